@@ -1,0 +1,1 @@
+"""Launching, configuration, the jimi command-line tool, recording and plotting."""

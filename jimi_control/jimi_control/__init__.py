@@ -1,0 +1,1 @@
+"""Pinocchio + OSQP centroidal momentum balancing controller and HypoSEA torque control."""

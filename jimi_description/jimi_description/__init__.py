@@ -1,0 +1,1 @@
+"""Robot description of JIMI: parameters, Pinocchio model builder, HypoSEA spring law, frames."""

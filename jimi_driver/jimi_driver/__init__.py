@@ -1,0 +1,1 @@
+"""UDP motor-board driver and Vicon pose bridge for JIMI."""

@@ -1,0 +1,1 @@
+"""Model-based HypoSEA estimation (EKF/UKF), robot state estimation and system identification."""

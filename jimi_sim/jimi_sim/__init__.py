@@ -1,0 +1,1 @@
+"""Lightweight simulator of JIMI with motor-board and Vicon emulators."""

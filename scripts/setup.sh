@@ -41,6 +41,10 @@ py="$(find_python)" || {
 }
 
 venv="$root/.venv"
+# One setup at a time per workspace (parallel builds into one build/ would corrupt it).
+mkdir -p "$root/log"
+exec 9>"$root/log/.setup.lock"
+flock 9
 if [ -x "$venv/bin/python" ] && ! "$venv/bin/python" -c 'import sys; assert sys.version_info[:2] == (3, 12)' 2>/dev/null; then
   say "existing .venv is not Python 3.12: recreating it"
   rm -rf "$venv"

@@ -1,0 +1,114 @@
+"""Entry point of the `jimi` command-line tool.
+
+Verbs are discovered, not registered: every module ``jimi_bringup/cli/verb_<name>.py`` that
+exposes
+
+- ``HELP: str`` (one line, shown by ``jimi --help``),
+- ``add_arguments(parser: argparse.ArgumentParser) -> None``,
+- ``run(args: argparse.Namespace) -> int`` (the process exit code),
+
+becomes ``jimi <name>`` (underscores in ``<name>`` become dashes). A verb module that fails to
+import does not break the other verbs: ``jimi --help`` lists it as broken with the reason, and
+``jimi <name>`` reports the import error and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
+import importlib
+import pkgutil
+import sys
+import types
+
+from jimi_bringup import cli as _cli_pkg
+from jimi_bringup.cli.errors import CliError
+
+VERB_PREFIX = 'verb_'
+EXIT_USAGE = 2
+
+
+@dataclass(frozen=True)
+class Verb:
+    """One discovered verb: its name, and its module or the reason it could not be loaded."""
+
+    name: str
+    module: types.ModuleType | None
+    problem: str = ''
+
+
+def verb_module_names() -> list[str]:
+    """Names of the ``verb_*`` modules of the ``jimi_bringup.cli`` package, sorted."""
+    return sorted(
+        info.name
+        for info in pkgutil.iter_modules(_cli_pkg.__path__)
+        if info.name.startswith(VERB_PREFIX) and not info.ispkg
+    )
+
+
+def discover_verbs() -> dict[str, Verb]:
+    """Import every verb module; a module missing the verb contract is reported, not fatal."""
+    verbs: dict[str, Verb] = {}
+    for module_name in verb_module_names():
+        name = module_name[len(VERB_PREFIX) :].replace('_', '-')
+        try:
+            module = importlib.import_module(f'{_cli_pkg.__name__}.{module_name}')
+        except ImportError as exc:  # a broken verb must not take the whole tool down
+            verbs[name] = Verb(name, None, f'cannot import {module_name}: {exc}')
+            continue
+        missing = [
+            attr
+            for attr, kind in (('HELP', str), ('add_arguments', None), ('run', None))
+            if not hasattr(module, attr)
+            or (kind is not None and not isinstance(getattr(module, attr), kind))
+            or (kind is None and not callable(getattr(module, attr)))
+        ]
+        if missing:
+            verbs[name] = Verb(name, None, f'{module_name} lacks {", ".join(missing)}')
+        else:
+            verbs[name] = Verb(name, module)
+    return verbs
+
+
+def build_parser(verbs: dict[str, Verb]) -> argparse.ArgumentParser:
+    """The top-level parser with one sub-parser per verb."""
+    parser = argparse.ArgumentParser(
+        prog='jimi',
+        description='JIMI command-line tool (run, topic, bag, ... like the ros2 CLI).',
+    )
+    sub = parser.add_subparsers(dest='verb', metavar='<verb>')
+    for name, verb in verbs.items():
+        if verb.module is None:
+            sub.add_parser(name, help=f'(unavailable: {verb.problem})')
+            continue
+        verb_parser = sub.add_parser(name, help=verb.module.HELP, description=verb.module.HELP)
+        verb.module.add_arguments(verb_parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` (default ``sys.argv[1:]``), run the verb, return its exit code."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    verbs = discover_verbs()
+    parser = build_parser(verbs)
+    args = parser.parse_args(args_list)
+    if args.verb is None:
+        parser.print_help()
+        return EXIT_USAGE
+    verb = verbs[args.verb]
+    if verb.module is None:
+        print(f'jimi {args.verb}: {verb.problem}', file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        code = verb.module.run(args)
+    except CliError as exc:
+        print(f'jimi {args.verb}: error: {exc}', file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        return 130
+    return int(code)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

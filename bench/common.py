@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import json
 import os
 import platform
 import sys
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -60,4 +60,6 @@ def emit(name: str, result: dict[str, Any], as_json: bool) -> None:
             )
             print(f'  {key:<28} {inner}')
         else:
-            print(f'  {key:<28} {value:.4g}' if isinstance(value, float) else f'  {key:<28} {value}')
+            print(
+                f'  {key:<28} {value:.4g}' if isinstance(value, float) else f'  {key:<28} {value}'
+            )

@@ -22,7 +22,7 @@ from rclpy.qos import qos_profile_sensor_data
 from jimi_msgs.msg import ActuatorState
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import emit, machine, summarize  # noqa: E402
+from common import emit, machine, summarize
 
 
 class Pong(Node):
@@ -31,7 +31,9 @@ class Pong(Node):
     def __init__(self) -> None:
         super().__init__('pong')
         self.pub = self.create_publisher(ActuatorState, 'bench/pong', qos_profile_sensor_data)
-        self.create_subscription(ActuatorState, 'bench/ping', self.pub.publish, qos_profile_sensor_data)
+        self.create_subscription(
+            ActuatorState, 'bench/ping', self.pub.publish, qos_profile_sensor_data
+        )
 
 
 class Ping(Node):
@@ -44,7 +46,9 @@ class Ping(Node):
         self.rtt: list[float] = []
         self.seq = 0
         self.pub = self.create_publisher(ActuatorState, 'bench/ping', qos_profile_sensor_data)
-        self.create_subscription(ActuatorState, 'bench/pong', self.on_pong, qos_profile_sensor_data)
+        self.create_subscription(
+            ActuatorState, 'bench/pong', self.on_pong, qos_profile_sensor_data
+        )
         self.timer = self.create_timer(1e-3, self.tick)
 
     def tick(self) -> None:

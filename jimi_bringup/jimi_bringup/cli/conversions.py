@@ -10,8 +10,8 @@ resolution (``jimi_msgs/msg/ActuatorState`` or ``jimi_msgs/ActuatorState``) and 
 from __future__ import annotations
 
 import array
-import difflib
 from collections.abc import Callable, Mapping
+import difflib
 import importlib
 import math
 import re

@@ -1,0 +1,240 @@
+"""``BagRecorder``: record live topics into a rosbag2 bag (version 9, MCAP storage).
+
+Raw (serialized CDR) subscriptions are written as received, with the message definitions
+embedded (MCAP schemas) from the workspace type store. The recorder re-scans the graph every
+``rescan_period`` s, so topics that appear after recording started are recorded too (for
+``-a`` / a profile / named topics that are not up yet). Each subscription adapts its QoS to the
+publishers (best-effort if any publisher is, e.g. the 1 kHz sensor-data streams). Timestamps are
+the receive time on the recorder node's clock [ns] (system time; sim time with use_sim_time).
+
+Lost messages the recorder can know about are counted per topic: the middleware's
+``message_lost`` events (e.g. best-effort samples dropped) and QoS-incompatible publishers.
+Usable as a library (``start()`` / ``stop()`` or ``with BagRecorder(...)``) and by
+``jimi bag record``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+import threading
+import time
+from typing import Any
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.typesys import TypesysError
+
+from jimi_bringup.bag.profiles import RecordProfile
+from jimi_bringup.bag.qos import qos_to_bag
+from jimi_bringup.bag.typestore import ensure_type, workspace_typestore
+from jimi_bringup.cli.conversions import resolve_type
+from jimi_bringup.cli.errors import CliError, OutputExistsError, UnknownTypeError
+from jimi_bringup.cli.graph import CliNode, absolute, qos_for
+
+
+@dataclass
+class TopicRecord:
+    """What happened to one recorded topic."""
+
+    topic: str
+    msgtype: str
+    qos: str  # 'reliable' / 'best_effort' (+ ' transient_local')
+    written: int = 0  # messages written to the bag
+    lost: int = 0  # messages the middleware reported lost (message_lost events)
+    incompatible_qos: int = 0  # publishers that could not be matched (QoS incompatible)
+
+
+@dataclass
+class RecordSummary:
+    """The result of a recording: per-topic counts, skipped / missing topics, duration."""
+
+    path: Path
+    topics: dict[str, TopicRecord] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)  # topic -> reason not recorded
+    missing: list[str] = field(default_factory=list)  # requested topics that never appeared
+    duration: float = 0.0  # wall time recorded [s]
+
+    @property
+    def written(self) -> int:
+        """Messages written, all topics."""
+        return sum(t.written for t in self.topics.values())
+
+    @property
+    def lost(self) -> int:
+        """Messages known lost, all topics."""
+        return sum(t.lost for t in self.topics.values())
+
+    def format(self) -> str:
+        """A table like the one ``jimi bag record`` prints at the end."""
+        lines = [f'bag: {self.path}  ({self.duration:.1f} s recorded)']
+        width = max([len(t) for t in self.topics] + [5])
+        lines.append(f'  {"topic":<{width}}  {"written":>8}  {"lost":>6}  type / qos')
+        for name in sorted(self.topics):
+            rec = self.topics[name]
+            note = (
+                f'  incompatible QoS pubs: {rec.incompatible_qos}' if rec.incompatible_qos else ''
+            )
+            lines.append(
+                f'  {name:<{width}}  {rec.written:>8}  {rec.lost:>6}  {rec.msgtype} / {rec.qos}'
+                + note
+            )
+        lines.append(f'  total: {self.written} written, {self.lost} known lost')
+        for name, reason in sorted(self.skipped.items()):
+            lines.append(f'  not recorded {name}: {reason}')
+        for name in self.missing:
+            lines.append(f'  never appeared: {name}')
+        return '\n'.join(lines)
+
+
+class BagRecorder:
+    """Record topics to ``output`` (a new folder). See the module docstring."""
+
+    def __init__(
+        self,
+        output: str | Path,
+        topics: Sequence[str] = (),
+        *,
+        all_topics: bool = False,
+        profile: RecordProfile | None = None,
+        qos: str = 'auto',
+        depth: int = 1000,
+        rescan_period: float = 0.25,
+        node_name: str = 'jimi_bag_recorder',
+        use_sim_time: bool = False,
+    ) -> None:
+        self.path = Path(output)
+        if self.path.exists():
+            raise OutputExistsError(f'output folder {str(self.path)!r} exists; not overwriting')
+        if not (topics or all_topics or profile):
+            raise CliError('nothing to record: give topics, -a or --profile')
+        if depth < 1:
+            raise CliError(f'depth = {depth} must be >= 1 (subscription queue length)')
+        if not rescan_period > 0.0:
+            raise CliError(f'rescan_period = {rescan_period} s must be > 0')
+        self.requested = [absolute(t) for t in topics]
+        self.all_topics = all_topics
+        self.profile = profile
+        self.qos_choice = qos
+        self.depth = depth
+        self.rescan_period = rescan_period
+        self.node_name = node_name
+        self.use_sim_time = use_sim_time
+        self._store = workspace_typestore()
+        self._lock = threading.Lock()
+        self._writer: Writer | None = None
+        self._cli: CliNode | None = None
+        self._connections: dict[str, Any] = {}
+        self._subscriptions: dict[str, Any] = {}
+        self._summary = RecordSummary(self.path)
+        self._started = 0.0
+
+    # -- public API ---------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the bag, create the node, subscribe to what is there and keep scanning."""
+        writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        try:
+            writer.open()
+        except WriterError as exc:
+            raise OutputExistsError(str(exc)) from None
+        self._writer = writer
+        self._cli = CliNode(self.node_name)
+        node = self._cli.node
+        if self.use_sim_time:
+            node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self._started = time.monotonic()
+        node.create_timer(self.rescan_period, self._scan)
+
+    def stop(self) -> RecordSummary:
+        """Stop recording, close the bag (metadata written) and return the summary."""
+        if self._cli is not None:
+            self._cli.close()
+            self._cli = None
+        with self._lock:
+            if self._writer is not None:
+                self._writer.close()
+                self._writer = None
+            self._summary.duration = time.monotonic() - self._started if self._started else 0.0
+            self._summary.missing = [t for t in self.requested if t not in self._summary.topics]
+            return self._summary
+
+    @property
+    def summary(self) -> RecordSummary:
+        """The live summary (counts so far)."""
+        return self._summary
+
+    def __enter__(self) -> BagRecorder:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- internals (executor thread) ----------------------------------------------------------
+    def wanted(self, topic: str) -> bool:
+        """True if ``topic`` is to be recorded."""
+        if self.all_topics or topic in self.requested:
+            return True
+        return self.profile is not None and self.profile.matches(topic)
+
+    def _scan(self) -> None:
+        if self._cli is None:
+            return
+        node = self._cli.node
+        for topic, types in node.get_topic_names_and_types():
+            if topic in self._subscriptions or topic in self._summary.skipped:
+                continue
+            if not self.wanted(topic) or node.count_publishers(topic) == 0:
+                continue
+            self._subscribe(topic, types[0])
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        assert self._cli is not None
+        node = self._cli.node
+        try:
+            cls = resolve_type(type_name)
+            ensure_type(self._store, type_name)
+        except (UnknownTypeError, TypesysError) as exc:
+            self._summary.skipped[topic] = str(exc)
+            node.get_logger().warning(f'not recording {topic}: {exc}')
+            return
+        qos = qos_for(node, topic, self.qos_choice, self.depth)
+        qos_text = qos.reliability.name.lower()
+        if qos.durability.name == 'TRANSIENT_LOCAL':
+            qos_text += ' transient_local'
+        record = TopicRecord(topic, type_name, qos_text)
+        offered = [
+            qos_to_bag(info.qos_profile) for info in node.get_publishers_info_by_topic(topic)
+        ]
+        with self._lock:
+            if self._writer is None:
+                return
+            self._connections[topic] = self._writer.add_connection(
+                topic, type_name, typestore=self._store, offered_qos_profiles=offered
+            )
+            self._summary.topics[topic] = record
+        clock = node.get_clock()
+
+        def on_message(data: bytes) -> None:
+            stamp = clock.now().nanoseconds
+            with self._lock:
+                if self._writer is None:
+                    return
+                self._writer.write(self._connections[topic], stamp, data)
+                record.written += 1
+
+        def on_lost(info: Any) -> None:
+            record.lost += int(info.total_count_change)
+
+        def on_incompatible(info: Any) -> None:
+            record.incompatible_qos += int(info.total_count_change)
+            node.get_logger().warning(
+                f'{topic}: a publisher has incompatible QoS (policy {info.last_policy_kind})'
+            )
+
+        events = SubscriptionEventCallbacks(message_lost=on_lost, incompatible_qos=on_incompatible)
+        self._subscriptions[topic] = node.create_subscription(
+            cls, topic, on_message, qos, raw=True, event_callbacks=events
+        )

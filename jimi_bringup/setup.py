@@ -31,6 +31,8 @@ setup(
             'jimi = jimi_bringup.cli.main:main',
             'talker = jimi_bringup.demo_nodes:talker_main',
             'listener = jimi_bringup.demo_nodes:listener_main',
+            'heartbeat = jimi_bringup.test_nodes:heartbeat_main',
+            'relay = jimi_bringup.test_nodes:relay_main',
         ],
     },
 )

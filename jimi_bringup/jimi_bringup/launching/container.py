@@ -1,0 +1,94 @@
+"""The composition container: several Node classes in ONE process on a MultiThreadedExecutor.
+
+The Python counterpart of ROS composition (``rclcpp_components``): the launcher starts
+``python -m jimi_bringup.launching.container SPEC_JSON`` with SPEC_JSON =
+``{"name": ..., "nodes": [{"plugin": "pkg.module:Class", "name": ..., "ros_args": [...]}]}``.
+
+Plugin contract: ``Class(**kwargs)`` forwards its keyword arguments to ``rclpy.node.Node``
+(``super().__init__('default_name', **kwargs)``). The container passes ``cli_args`` (the node's
+own ``--ros-args -r __node:=... --params-file ... -p ... -r ...``), so each node keeps its name,
+namespace, parameters and remappings exactly as when it runs alone. Messages between composed
+nodes still go through the RMW (no intra-process shortcut in rclpy) but skip the process hop.
+"""
+
+from collections.abc import Sequence
+import importlib
+import json
+import sys
+from typing import Any
+
+from jimi_bringup.launching.errors import ResolutionError
+
+
+def load_plugin(plugin: str) -> type:
+    """The class named by ``package.module:ClassName`` (ResolutionError when it is not)."""
+    module_name, sep, class_name = plugin.partition(':')
+    if not sep or not module_name or not class_name:
+        raise ResolutionError(f'plugin {plugin!r} is not of the form package.module:ClassName')
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise ResolutionError(f'plugin {plugin!r}: module not found ({exc})') from None
+    cls = getattr(module, class_name, None)
+    if not isinstance(cls, type):
+        raise ResolutionError(f'plugin {plugin!r}: {module_name} has no class {class_name!r}')
+    return cls
+
+
+def parse_spec(text: str) -> dict[str, Any]:
+    """Validate the container's JSON spec (ResolutionError naming what is wrong)."""
+    try:
+        spec = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ResolutionError(f'container spec is not JSON: {exc}') from None
+    if not isinstance(spec, dict) or not isinstance(spec.get('nodes'), list):
+        raise ResolutionError('container spec: expected {"name": ..., "nodes": [...]}')
+    for i, entry in enumerate(spec['nodes']):
+        if not isinstance(entry, dict) or not {'plugin', 'name', 'ros_args'} <= set(entry):
+            raise ResolutionError(f'container spec nodes[{i}]: needs plugin, name, ros_args')
+    return spec
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``python -m jimi_bringup.launching.container SPEC_JSON``."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 1:
+        print('usage: python -m jimi_bringup.launching.container SPEC_JSON', file=sys.stderr)
+        return 2
+    try:
+        spec = parse_spec(args[0])
+        classes = [load_plugin(entry['plugin']) for entry in spec['nodes']]
+    except ResolutionError as exc:
+        print(f'container: {exc}', file=sys.stderr)
+        return 2
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+    rclpy.init()
+    executor = MultiThreadedExecutor()
+    nodes: list[Any] = []
+    try:
+        for entry, cls in zip(spec['nodes'], classes, strict=True):
+            node = cls(cli_args=list(entry['ros_args']))
+            nodes.append(node)
+            executor.add_node(node)
+            print(
+                f'container {spec.get("name", "")}: loaded {entry["plugin"]} as '
+                f'{node.get_fully_qualified_name()}',
+                flush=True,
+            )
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in reversed(nodes):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""Finding packages, executables and launch descriptions the way ``ros2 run`` does.
+
+Executables live in ``<prefix>/lib/<pkg>/`` for each prefix of ``AMENT_PREFIX_PATH``
+(``source env.sh`` sets it to the colcon ``install/`` overlay plus the venv). A package's share
+directory is its source folder ``<workspace>/<pkg>`` when this module runs from a source
+checkout (as ``env.sh`` arranges: sources first, so an edited config or launch file takes effect
+without a rebuild), else ``<prefix>/share/<pkg>``.
+"""
+
+from collections.abc import Mapping
+import importlib.util
+import os
+from pathlib import Path
+
+# jimi_bringup/jimi_bringup/launching/packages.py -> the workspace root (source checkout).
+WORKSPACE_ROOT = Path(__file__).resolve().parents[3]
+
+
+def _prefixes(environ: Mapping[str, str]) -> list[Path]:
+    raw = environ.get('AMENT_PREFIX_PATH', '')
+    return [Path(p) for p in raw.split(os.pathsep) if p]
+
+
+def find_package_share(package: str, environ: Mapping[str, str] | None = None) -> Path | None:
+    """The share directory of ``package``, or None when it is nowhere to be found."""
+    env = os.environ if environ is None else environ
+    source = WORKSPACE_ROOT / package
+    if (source / 'package.xml').is_file():
+        return source
+    for prefix in _prefixes(env):
+        share = prefix / 'share' / package
+        if (share / 'package.xml').is_file():
+            return share
+    return None
+
+
+def find_executable(
+    package: str, executable: str, environ: Mapping[str, str] | None = None
+) -> Path | None:
+    """``<prefix>/lib/<package>/<executable>`` of the first prefix that has it, else None."""
+    env = os.environ if environ is None else environ
+    for prefix in _prefixes(env):
+        candidate = prefix / 'lib' / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+def plugin_importable(plugin: str) -> bool:
+    """True when the module of ``package.module:ClassName`` can be found (not imported)."""
+    module = plugin.split(':', 1)[0]
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        # find_spec imports parent packages; a missing parent raises ModuleNotFoundError.
+        return False
+
+
+def find_launch_file(name: str, environ: Mapping[str, str] | None = None) -> Path | None:
+    """A description by path (``x/y.yaml``) or by name (``robot`` -> jimi_bringup/launch/)."""
+    path = Path(name)
+    if path.suffix in ('.yaml', '.yml') or os.sep in name:
+        return path if path.is_file() else None
+    share = find_package_share('jimi_bringup', environ)
+    if share is None:
+        return None
+    for suffix in ('.yaml', '.yml'):
+        candidate = share / 'launch' / f'{name}{suffix}'
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def available_launch_files(environ: Mapping[str, str] | None = None) -> list[str]:
+    """Names of the descriptions shipped in jimi_bringup/launch (for error messages)."""
+    names: set[str] = set()
+    share = find_package_share('jimi_bringup', environ)
+    if share is not None and (share / 'launch').is_dir():
+        names.update(p.stem for p in (share / 'launch').glob('*.yaml'))
+    return sorted(names)

@@ -88,7 +88,14 @@ def _fields(cls: Any) -> list[tuple[str, Any]]:
 def message_to_data(msg: Any) -> Any:
     """A message as nested dicts / lists / scalars (field order kept), ready for YAML."""
     if is_message(msg):
-        return {name: message_to_data(getattr(msg, name)) for name, _ in _fields(type(msg))}
+        data = {}
+        for name, slot in _fields(type(msg)):
+            value = getattr(msg, name)
+            if isinstance(slot, rdef.BasicType) and slot.typename == 'octet':
+                data[name] = value[0] if isinstance(value, bytes) else int(value)
+            else:
+                data[name] = message_to_data(value)
+        return data
     if isinstance(msg, bytes):
         return list(msg)
     if isinstance(msg, (list, tuple, array.array)):

@@ -34,7 +34,8 @@ _NUMPY = {
 def default_message(store: Typestore, msgtype: str, **values: Any) -> Any:
     """A rosbags message of ``msgtype`` with zero / empty defaults, ``values`` overriding."""
     kwargs: dict[str, Any] = {}
-    for name, (kind, rest) in store.fielddefs[msgtype][1]:
+    fields: list[tuple[str, Any]] = list(store.fielddefs[msgtype][1])
+    for name, (kind, rest) in fields:
         if name in values:
             kwargs[name] = values[name]
             continue

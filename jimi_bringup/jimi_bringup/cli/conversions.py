@@ -13,7 +13,6 @@ import array
 from collections.abc import Callable, Mapping
 import difflib
 import importlib
-import math
 import re
 from typing import Any
 
@@ -111,6 +110,11 @@ def _convert_basic(typename: str, value: Any, path: str) -> Any:
             raise MessageFieldError(f'field {path!r}: expected true/false, got {value!r}')
         return value
     if typename in _FLOATS:
+        if isinstance(value, str):  # YAML 1.1 reads '1e-9' (no dot) as a string
+            try:
+                return float(value)
+            except ValueError:
+                pass
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise MessageFieldError(
                 f'field {path!r}: expected a number ({typename}), got {value!r}'
@@ -256,18 +260,10 @@ def get_field(msg: Any, field_path: str) -> Any:
 
 
 class _EchoDumper(yaml.SafeDumper):
-    """YAML like ``ros2 topic echo``: block style, field order kept."""
+    """YAML like ``ros2 topic echo``: block style, field order kept.
 
-
-def _float_representer(dumper: yaml.SafeDumper, value: float) -> yaml.Node:
-    if math.isnan(value):
-        return dumper.represent_scalar('tag:yaml.org,2002:float', '.nan')
-    if math.isinf(value):
-        return dumper.represent_scalar('tag:yaml.org,2002:float', '.inf' if value > 0 else '-.inf')
-    return dumper.represent_scalar('tag:yaml.org,2002:float', repr(value))
-
-
-_EchoDumper.add_representer(float, _float_representer)
+    SafeDumper writes floats so that YAML 1.1 reads them back as floats (``1.0e-09``, ``.nan``).
+    """
 
 
 def to_yaml(value: Any) -> str:

@@ -38,23 +38,23 @@ class Verb:
     problem: str = ''
 
 
-def verb_module_names() -> list[str]:
-    """Names of the ``verb_*`` modules of the ``jimi_bringup.cli`` package, sorted."""
+def verb_module_names(package: types.ModuleType = _cli_pkg) -> list[str]:
+    """Names of the ``verb_*`` modules of ``package`` (default ``jimi_bringup.cli``), sorted."""
     return sorted(
         info.name
-        for info in pkgutil.iter_modules(_cli_pkg.__path__)
+        for info in pkgutil.iter_modules(package.__path__)
         if info.name.startswith(VERB_PREFIX) and not info.ispkg
     )
 
 
-def discover_verbs() -> dict[str, Verb]:
+def discover_verbs(package: types.ModuleType = _cli_pkg) -> dict[str, Verb]:
     """Import every verb module; a module missing the verb contract is reported, not fatal."""
     verbs: dict[str, Verb] = {}
-    for module_name in verb_module_names():
+    for module_name in verb_module_names(package):
         name = module_name[len(VERB_PREFIX) :].replace('_', '-')
         try:
-            module = importlib.import_module(f'{_cli_pkg.__name__}.{module_name}')
-        except ImportError as exc:  # a broken verb must not take the whole tool down
+            module = importlib.import_module(f'{package.__name__}.{module_name}')
+        except (ImportError, SyntaxError) as exc:  # a broken verb must not break the tool
             verbs[name] = Verb(name, None, f'cannot import {module_name}: {exc}')
             continue
         missing = [
@@ -87,10 +87,10 @@ def build_parser(verbs: dict[str, Verb]) -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, package: types.ModuleType = _cli_pkg) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the verb, return its exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
-    verbs = discover_verbs()
+    verbs = discover_verbs(package)
     parser = build_parser(verbs)
     args = parser.parse_args(args_list)
     if args.verb is None:

@@ -182,6 +182,7 @@ class Command:
     max_current: float  # f32 [A]
     max_duty: float  # f32 in [0, 1]
     max_voltage: float  # f32 [V]
+    status_sequence: int = 0  # u32, sequence of the STATUS this command answers (0 = none)
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,7 +212,7 @@ _ANNOUNCE = struct.Struct('<BBBBIIHI')
 _SESSION_START = struct.Struct('<IHHffffH')
 _SESSION_ACK = struct.Struct('<IB')
 _STATUS = struct.Struct('<IIQiiffffBBII')
-_COMMAND = struct.Struct('<IIBffff')
+_COMMAND = struct.Struct('<IIBffffI')
 _HEARTBEAT = struct.Struct('<IIQ')
 _SESSION_END = struct.Struct('<I')
 
@@ -282,6 +283,7 @@ def encode(packet: Packet, version: int = PROTOCOL_VERSION) -> bytes:
                 packet.max_current,
                 packet.max_duty,
                 packet.max_voltage,
+                packet.status_sequence,
             )
             return _frame(PacketType.COMMAND, packet.board_id, payload, version)
         case Discover():
@@ -379,7 +381,7 @@ def _dec_command(board_id: int, data: bytes | bytearray | memoryview) -> Command
     f = _COMMAND.unpack_from(data, HEADER_SIZE)
     if f[2] > _MAX_MODE:
         raise DecodeError(DecodeError.PAYLOAD, f'COMMAND mode {f[2]} unknown')
-    _finite('COMMAND setpoint/limits', *f[3:])
+    _finite('COMMAND setpoint/limits', *f[3:7])
     return Command(board_id, *f)
 
 

@@ -45,7 +45,7 @@ packets = st.one_of(
     ),
     st.builds(proto.SessionAck, u16, u32, u8),
     st.builds(proto.Status, u16, u32, u32, u64, i32, i32, f32, f32, f32, f32, mode, u8, u32, u32),
-    st.builds(proto.Command, u16, u32, u32, mode, f32, f32, f32, f32),
+    st.builds(proto.Command, u16, u32, u32, mode, f32, f32, f32, f32, u32),
     st.builds(proto.Heartbeat, u16, u32, u32, u64),
     st.builds(proto.SessionEnd, u16, u32),
 )
@@ -111,7 +111,7 @@ def _recrc(body: bytes) -> bytes:
         (lambda d: d[:20] + bytes([d[20] ^ 1]) + d[21:], DecodeError.CRC),
         (lambda d: _recrc(d[:3] + bytes([99]) + d[4:-4]), DecodeError.TYPE),
         # a STATUS header whose payload has the size of a COMMAND: right CRC, wrong size
-        (lambda d: _recrc(d[:6] + struct.pack('<H', 25) + d[8:33]), DecodeError.PAYLOAD),
+        (lambda d: _recrc(d[:6] + struct.pack('<H', 29) + d[8:37]), DecodeError.PAYLOAD),
         # infinite bus voltage (offset 8 + 28): a sensor value must be finite
         (lambda d: _recrc(d[:36] + struct.pack('<f', math.inf) + d[40:-4]), DecodeError.PAYLOAD),
         # unknown mode 9 at offset 8 + 40

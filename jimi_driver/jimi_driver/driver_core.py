@@ -1,0 +1,817 @@
+"""The motor-board driver without ROS: sockets, sessions, conversion to SI, safety, commands.
+
+`DriverCore` owns one UDP socket and one I/O thread. For each STATUS from a known board it:
+classifies the sequence number (link_stats), converts the raw counts to SI with the board's
+encoder directions, calibration and the HypoSEA gearing (4.31) and spring (4.4), asks the
+board's `SafetyLayer` what may be sent and sends that COMMAND at once (so every safety decision
+reaches the board within one status period), then hands the sample to `on_sample` (the node
+publishes it). E-stop and disarm are sent immediately from the caller's thread as well.
+
+Nothing is dropped silently: every datagram that is not used is counted by cause (decode
+reason, unknown sender, foreign session, duplicate, late) and reported by `reports()`.
+Time: `clock()` is the node clock [s] (command ages, stamps); link statistics use
+`time.monotonic()` because they describe the wire, not the robot.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import math
+import random
+import socket
+import threading
+import time
+
+from jimi_description.hyposea import spring_torque
+from jimi_description.params import HypoSeaParams, RobotParams
+from jimi_driver import protocol as proto
+from jimi_driver.board_config import BoardConfig, Calibration
+from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
+from jimi_driver.errors import ConfigError, DecodeError, SessionError
+from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
+from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class DriverSettings:
+    """Driver-wide settings (the node's parameters; units beside each field)."""
+
+    host_address: str = '0.0.0.0'  # IPv4 the driver binds
+    host_port: int = proto.DEFAULT_HOST_PORT  # UDP port the driver binds (0 = any)
+    discovery_address: str = '255.255.255.255'  # where DISCOVER goes for boards without address
+    command_timeout: float = 0.05  # [s] a command older than this -> safe output
+    overvoltage: float = 50.0  # [V] bus over-voltage trip (regeneration, 4.6.4)
+    overvoltage_hysteresis: float = 2.0  # [V] re-arm only below overvoltage - this
+    allow_uncalibrated: bool = False  # allow arming a board without calibration
+    limit_policy: str = 'zero'  # 'zero': refuse over-limit setpoints; 'clamp': clamp them
+    silence_timeout: float = 0.05  # [s] no STATUS for this long -> FAULT_COMMS
+    resession_timeout: float = 1.0  # [s] silence after which SESSION_START is sent again
+    heartbeat_period: float = 0.1  # [s]
+    configure_timeout: float = 3.0  # [s] to discover and open every session
+    retry_period: float = 0.2  # [s] between DISCOVER / SESSION_START retries
+
+    def __post_init__(self) -> None:
+        """Validate every value; the message names the parameter, value and range."""
+        ranges = {
+            'host_port': (self.host_port, 0, 65535),
+            'command_timeout': (self.command_timeout, 1e-3, 5.0),
+            'overvoltage': (self.overvoltage, 5.0, 100.0),
+            'overvoltage_hysteresis': (self.overvoltage_hysteresis, 0.0, 20.0),
+            'silence_timeout': (self.silence_timeout, 1e-3, 10.0),
+            'resession_timeout': (self.resession_timeout, 0.01, 60.0),
+            'heartbeat_period': (self.heartbeat_period, 1e-3, 10.0),
+            'configure_timeout': (self.configure_timeout, 0.05, 120.0),
+            'retry_period': (self.retry_period, 1e-3, 10.0),
+        }
+        for name, (value, low, high) in ranges.items():
+            if not low <= value <= high:
+                raise ConfigError(f'{name} = {value} is out of range: allowed [{low:g}, {high:g}]')
+        if self.limit_policy not in ('zero', 'clamp'):
+            raise ConfigError(f"limit_policy = {self.limit_policy!r}: allowed 'zero', 'clamp'")
+
+
+@dataclass(slots=True)
+class BoardSample:
+    """One status packet converted to SI (what the node publishes as ActuatorState)."""
+
+    name: str
+    board_id: int
+    sequence: int
+    board_time: float  # [s]
+    stamp: float  # node clock at sampling [s] (board time mapped through the link latency)
+    rotor_angle: float  # theta_r [rad]
+    rotor_velocity: float  # [rad/s], NaN if not measured
+    spring_deflection: float  # theta_e [rad]
+    joint_angle: float  # theta_j [rad] (4.31)
+    joint_velocity: float  # d theta_j / dt from consecutive samples [rad/s], NaN at first
+    spring_torque: float  # tau_ee(theta_e) [N m] (4.4), NaN if uncalibrated
+    joint_torque: float  # G_je tau_ee [N m] (4.19), NaN if uncalibrated
+    motor_current: float  # [A]
+    bus_voltage: float  # [V]
+    applied_duty: float  # [-]
+    applied_voltage: float  # [V]
+    mode: int  # protocol Mode the board executes
+    armed: bool  # board output stage enabled
+    calibrated: bool
+    fault_flags: int  # board faults | driver faults
+    received: float  # time.monotonic() at receipt [s] (packet-to-topic latency)
+
+
+@dataclass
+class BoardLink:
+    """Runtime state of one board."""
+
+    config: BoardConfig
+    actuator: HypoSeaParams
+    safety: SafetyLayer
+    address: tuple[str, int] | None = None
+    announce: proto.Announce | None = None
+    session_id: int = 0
+    session_open: bool = False
+    calibration: Calibration | None = None
+    command: CommandRequest | None = None
+    command_sequence: int = 0
+    heartbeat_sequence: int = 0
+    seq: SequenceTracker = field(default_factory=SequenceTracker)
+    rate: RateMeter = field(default_factory=RateMeter)
+    latency: LatencyMeter = field(default_factory=LatencyMeter)
+    clock: BoardClock = field(default_factory=BoardClock)
+    drops: Counter[str] = field(default_factory=Counter)
+    commands_received: int = 0
+    commands_sent: int = 0
+    safe_outputs: int = 0
+    published: int = 0
+    last_status: float = -math.inf  # monotonic [s]
+    silent: bool = True
+    silences: int = 0
+    sessions_opened: int = 0
+    last_fault: str = ''
+    last_fault_flags: int = 0
+    last_reason: str = ''
+    last: BoardSample | None = None
+    routine: CalibrationRoutine | None = None
+    routine_done: threading.Event = field(default_factory=threading.Event)
+
+    @property
+    def calibrated(self) -> bool:
+        """A calibration valid for this power-up is loaded."""
+        return self.calibration is not None
+
+
+@dataclass(frozen=True)
+class BoardReport:
+    """Diagnostics of one board (converted to DiagnosticStatus by the node)."""
+
+    name: str
+    board_id: int
+    address: str
+    level: int  # 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs levels)
+    message: str
+    values: dict[str, str]
+
+
+def fault_names(bits: int) -> str:
+    """'OVERVOLTAGE|ESTOP' for a fault word, '' for none."""
+    return '|'.join(f.name or '' for f in proto.Fault if f and bits & f)
+
+
+class DriverCore:
+    """Sessions with every configured board, and the 1 kHz status/command loop."""
+
+    def __init__(
+        self,
+        boards: dict[str, BoardConfig],
+        robot: RobotParams,
+        settings: DriverSettings,
+        calibrations: dict[str, Calibration] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        on_sample: Callable[[BoardSample], None] | None = None,
+        calibration_settings: CalibrationSettings | None = None,
+    ) -> None:
+        """Validate the configuration against the robot description; open nothing yet."""
+        self.settings = settings
+        self.clock = clock
+        self.on_sample = on_sample
+        self.calibration_settings = calibration_settings or CalibrationSettings()
+        self.publishing = False
+        self.links: dict[str, BoardLink] = {}
+        calibrations = calibrations or {}
+        for name, cfg in boards.items():
+            if cfg.actuator not in robot.actuators:
+                raise ConfigError(
+                    f'boards.{name}.actuator = {cfg.actuator!r}: not in the robot description '
+                    f'(allowed: {sorted(robot.actuators)})'
+                )
+            act = robot.actuators[cfg.actuator]
+            limits = SafetyLimits(
+                max_current=cfg.max_current,
+                max_duty=cfg.max_duty,
+                max_voltage=cfg.max_voltage,
+                overvoltage=settings.overvoltage,
+                overvoltage_hysteresis=settings.overvoltage_hysteresis,
+                joint_min=cfg.joint_min,
+                joint_max=cfg.joint_max,
+                wiring_limit=cfg.wiring_limit,
+                command_timeout=settings.command_timeout,
+                rotor_direction=cfg.rotor_direction,
+                clamp=settings.limit_policy == 'clamp',
+            )
+            link = BoardLink(cfg, act, SafetyLayer(limits, settings.allow_uncalibrated))
+            cal = calibrations.get(name)
+            if cal is not None and cal.board_id == cfg.board_id:
+                link.calibration = cal
+            self.links[name] = link
+        self._by_id = {link.config.board_id: link for link in self.links.values()}
+        self._by_addr: dict[tuple[str, int], BoardLink] = {}
+        self.unknown_senders: Counter[str] = Counter()
+        self.decode_errors: Counter[str] = Counter()  # from senders not yet bound to a board
+        self._lock = threading.RLock()
+        self._sock: socket.socket | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._rng = random.Random()
+        self._last_heartbeat = 0.0
+        self._last_retry = 0.0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """(ip, port) the driver socket is bound to."""
+        if self._sock is None:
+            raise SessionError('driver socket is not open (call open() first)')
+        host, port = self._sock.getsockname()[:2]
+        return str(host), int(port)
+
+    def open(self) -> None:
+        """Bind, discover and open one session per board; start the I/O thread.
+
+        Raises SessionError naming the boards that did not answer within configure_timeout.
+        """
+        s = self.settings
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
+        try:
+            sock.bind((s.host_address, s.host_port))
+        except OSError as exc:
+            sock.close()
+            raise SessionError(
+                f'cannot bind {s.host_address}:{s.host_port}: {exc.strerror}'
+            ) from None
+        sock.settimeout(0.02)
+        self._sock = sock
+        self._stop.clear()
+        deadline = time.monotonic() + s.configure_timeout
+        while time.monotonic() < deadline:
+            if all(link.session_open for link in self.links.values()):
+                break
+            self._retry_sessions(time.monotonic(), force=True)
+            end = min(deadline, time.monotonic() + s.retry_period)
+            while time.monotonic() < end and not all(
+                link.session_open for link in self.links.values()
+            ):
+                self._receive_once()
+        missing = [n for n, link in self.links.items() if not link.session_open]
+        if missing:
+            self._close_socket()
+            raise SessionError(
+                f'no session with board(s) {missing} within {s.configure_timeout:g} s '
+                f'(check address/port in the boards file, or discovery)'
+            )
+        self._thread = threading.Thread(target=self._run, name='motor-board-io', daemon=True)
+        self._thread.start()
+
+    def activate(self) -> None:
+        """Start handing samples to on_sample."""
+        self.publishing = True
+
+    def deactivate(self) -> None:
+        """Stop publishing, disarm every board and send the safe output now."""
+        self.publishing = False
+        self.arm(False)
+
+    def close(self) -> None:
+        """SESSION_END to every board, stop the thread, release the socket."""
+        self.publishing = False
+        with self._lock:
+            for link in self.links.values():
+                link.safety.arm(False, link.calibrated)
+                if link.session_open:
+                    self._send_safe(link)
+                    self._send(link, proto.SessionEnd(link.config.board_id, link.session_id))
+                link.session_open = False
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        self._close_socket()
+
+    def _close_socket(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+    # -- operator / controller inputs (any thread) -------------------------------------------
+
+    def set_command(self, name: str, command: CommandRequest) -> bool:
+        """Store the latest command of a board; False if the name is unknown (counted)."""
+        link = self.links.get(name)
+        if link is None:
+            self.unknown_senders[f'command for unknown actuator {name!r}'] += 1
+            return False
+        link.command = command
+        link.commands_received += 1
+        return True
+
+    def set_estop(self, active: bool) -> None:
+        """E-stop every board; the safe output is sent immediately, not at the next STATUS."""
+        with self._lock:
+            for link in self.links.values():
+                link.safety.set_estop(active)
+                if active:
+                    if link.routine is not None:
+                        link.routine.fail('e-stop during calibration')
+                    self._send_safe(link)
+
+    def arm(self, enable: bool) -> tuple[bool, str]:
+        """Arm or disarm every board; disarm sends the safe output at once."""
+        with self._lock:
+            messages = []
+            ok = True
+            for name, link in self.links.items():
+                success, message = link.safety.arm(enable, link.calibrated)
+                ok &= success
+                messages.append(f'{name}: {message}')
+                if not enable:
+                    self._send_safe(link)
+            if enable and not ok:  # all or nothing: never leave one joint armed alone
+                for link in self.links.values():
+                    link.safety.arm(False, link.calibrated)
+            return ok, '; '.join(messages)
+
+    # -- calibration -------------------------------------------------------------------------
+
+    def start_calibration(self, names: list[str]) -> list[str]:
+        """Start the routine on the named boards ([] = all); returns the names started.
+
+        Refused (SessionError / ConfigError) when e-stopped, armed, or a name is unknown.
+        """
+        with self._lock:
+            targets = names or list(self.links)
+            unknown = [n for n in targets if n not in self.links]
+            if unknown:
+                raise ConfigError(
+                    f'calibrate: unknown actuator(s) {unknown}; known {list(self.links)}'
+                )
+            for name in targets:
+                link = self.links[name]
+                if link.safety.estop:
+                    raise SessionError(f'calibrate {name}: refused, e-stop is active')
+                if link.safety.armed:
+                    raise SessionError(f'calibrate {name}: refused, disarm first')
+                if not link.session_open:
+                    raise SessionError(f'calibrate {name}: no session with the board')
+            for name in targets:
+                link = self.links[name]
+                cfg = link.config
+                link.routine_done.clear()
+                link.routine = CalibrationRoutine(
+                    link.actuator.G_er,
+                    link.actuator.G_je,
+                    cfg.reference_angle,
+                    cfg.reference_direction,
+                    cfg.rotor_direction,
+                    self.calibration_settings,
+                )
+            return targets
+
+    def wait_calibration(self, names: list[str], timeout: float) -> dict[str, Calibration]:
+        """Block until the routines finish; install and return the calibrations.
+
+        Raises CalibrationError (from the routine) for the first board that failed.
+        """
+        deadline = time.monotonic() + timeout
+        for name in names:
+            link = self.links[name]
+            if not link.routine_done.wait(max(0.0, deadline - time.monotonic())):
+                if link.routine is not None:
+                    link.routine.fail(f'no result within {timeout:g} s')
+        results: dict[str, Calibration] = {}
+        with self._lock:
+            for name in names:
+                link = self.links[name]
+                routine = link.routine
+                link.routine = None
+                if routine is None:
+                    continue
+                routine.raise_if_failed()
+                if routine.result is None:
+                    routine.fail('finished without a result')
+                    routine.raise_if_failed()
+                assert routine.result is not None
+                cal = Calibration(
+                    board_id=link.config.board_id,
+                    spring_zero=routine.result.spring_zero,
+                    joint_offset=routine.result.joint_offset,
+                    board_time=routine.result.board_time,
+                    created=time.time(),
+                )
+                link.calibration = cal
+                results[name] = cal
+        return results
+
+    # -- sending -----------------------------------------------------------------------------
+
+    def _send(self, link: BoardLink, packet: proto.Packet) -> None:
+        if self._sock is None or link.address is None:
+            return
+        try:
+            self._sock.sendto(proto.encode(packet), link.address)
+        except OSError as exc:  # network down: counted, the watchdogs make the board safe
+            link.drops[f'send error: {exc.strerror}'] += 1
+
+    def _send_command(
+        self,
+        link: BoardLink,
+        mode: int,
+        setpoint: float,
+        limits: tuple[float, float, float],
+        status_sequence: int = 0,
+    ) -> None:
+        link.command_sequence = (link.command_sequence + 1) & 0xFFFFFFFF
+        max_current, max_duty, max_voltage = limits
+        self._send(
+            link,
+            proto.Command(
+                link.config.board_id,
+                link.session_id,
+                link.command_sequence,
+                mode,
+                setpoint,
+                max_current,
+                max_duty,
+                max_voltage,
+                status_sequence,
+            ),
+        )
+        link.commands_sent += 1
+
+    def _send_safe(self, link: BoardLink) -> None:
+        if link.session_open:
+            cfg = link.config
+            self._send_command(
+                link, proto.Mode.DISABLED, 0.0, (cfg.max_current, cfg.max_duty, cfg.max_voltage)
+            )
+            link.safe_outputs += 1
+
+    def _retry_sessions(self, now: float, force: bool = False) -> None:
+        if not force and now - self._last_retry < self.settings.retry_period:
+            return
+        self._last_retry = now
+        for link in self.links.values():
+            if link.session_open:
+                continue
+            cfg = link.config
+            if link.announce is None or link.address is None:
+                target = (cfg.address or self.settings.discovery_address, cfg.port)
+                self._send_raw(proto.Discover(self._rng.getrandbits(32), cfg.board_id), target)
+            else:
+                if link.session_id == 0:
+                    link.session_id = self._rng.randrange(1, 1 << 32)
+                start = proto.SessionStart(
+                    cfg.board_id,
+                    link.session_id,
+                    cfg.status_rate_hz,
+                    cfg.board_command_timeout_ms,
+                    cfg.max_current,
+                    cfg.max_duty,
+                    cfg.max_voltage,
+                    self.settings.overvoltage,
+                    cfg.session_timeout_ms,
+                )
+                self._send(link, start)
+
+    def _send_raw(self, packet: proto.Packet, target: tuple[str, int]) -> None:
+        if self._sock is None:
+            return
+        try:
+            self._sock.sendto(proto.encode(packet), target)
+        except OSError as exc:
+            self.unknown_senders[f'send to {target[0]}:{target[1]}: {exc.strerror}'] += 1
+
+    # -- receiving ---------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self._receive_once()
+            self._housekeeping(time.monotonic())
+
+    def _housekeeping(self, now: float) -> None:
+        s = self.settings
+        with self._lock:
+            for link in self.links.values():
+                silent_for = now - link.last_status
+                if link.session_open and not link.silent and silent_for > s.silence_timeout:
+                    link.silent = True
+                    link.silences += 1
+                    self._note_fault(
+                        link, proto.Fault.COMMS, f'silent for > {s.silence_timeout:g} s'
+                    )
+                    if link.routine is not None:
+                        link.routine.fail('board went silent during calibration')
+                        link.routine_done.set()
+                if link.session_open and silent_for > s.resession_timeout:
+                    link.session_open = False  # re-open (board may have closed or rebooted)
+                    link.drops['session re-opened after silence'] += 1
+            if now - self._last_heartbeat >= s.heartbeat_period:
+                self._last_heartbeat = now
+                for link in self.links.values():
+                    if link.session_open:
+                        link.heartbeat_sequence = (link.heartbeat_sequence + 1) & 0xFFFFFFFF
+                        self._send(
+                            link,
+                            proto.Heartbeat(
+                                link.config.board_id,
+                                link.session_id,
+                                link.heartbeat_sequence,
+                                int(now * 1e6),
+                            ),
+                        )
+            self._retry_sessions(now)
+
+    def _receive_once(self) -> None:
+        sock = self._sock
+        if sock is None:
+            return
+        try:
+            data, sender = sock.recvfrom(proto.MAX_PACKET_SIZE)
+        except TimeoutError:
+            return
+        except OSError:  # ICMP errors surface here on some stacks; the socket stays usable
+            return
+        received = time.monotonic()
+        sender = (str(sender[0]), int(sender[1]))
+        link = self._by_addr.get(sender)
+        try:
+            packet = proto.decode(data)
+        except DecodeError as err:
+            if link is not None:
+                link.drops[err.reason] += 1
+            elif self._expected_sender(sender):
+                self.decode_errors[err.reason] += 1
+            else:
+                self.unknown_senders[sender[0]] += 1
+            return
+        if isinstance(packet, proto.Status):
+            if link is None:
+                self.unknown_senders[sender[0]] += 1
+                return
+            self._on_status(link, packet, received)
+        elif isinstance(packet, proto.Announce):
+            self._on_announce(packet, sender)
+        elif isinstance(packet, proto.SessionAck):
+            self._on_ack(packet, sender)
+        elif link is None:
+            self.unknown_senders[sender[0]] += 1
+        elif not isinstance(packet, proto.Heartbeat):
+            link.drops[f'unexpected {type(packet).__name__}'] += 1
+
+    def _expected_sender(self, sender: tuple[str, int]) -> bool:
+        return any(
+            (link.config.address or '') in ('', sender[0]) and link.config.port == sender[1]
+            for link in self.links.values()
+        )
+
+    def _on_announce(self, packet: proto.Announce, sender: tuple[str, int]) -> None:
+        link = self._by_id.get(packet.board_id)
+        if link is None:
+            self.unknown_senders[f'announce of unknown board {packet.board_id}'] += 1
+            return
+        cfg = link.config
+        if cfg.address and cfg.address != sender[0]:
+            self.unknown_senders[f'board {packet.board_id} announced from {sender[0]}'] += 1
+            return
+        if packet.rotor_counts_per_rev != cfg.counts_per_rev:
+            link.drops['announce: encoder resolution mismatch'] += 1
+            self._note_fault(
+                link,
+                proto.Fault.ENCODER,
+                f'board reports {packet.rotor_counts_per_rev} counts/rev, configured '
+                f'{cfg.counts_per_rev}',
+            )
+            return
+        with self._lock:
+            if link.address is not None and link.address != sender:
+                self._by_addr.pop(link.address, None)
+            link.address = sender
+            link.announce = packet
+            self._by_addr[sender] = link
+
+    def _on_ack(self, packet: proto.SessionAck, sender: tuple[str, int]) -> None:
+        link = self._by_addr.get(sender)
+        if link is None or packet.board_id != link.config.board_id:
+            self.unknown_senders[sender[0]] += 1
+            return
+        if packet.session_id != link.session_id:
+            link.drops['ack of another session'] += 1
+            return
+        if packet.status != proto.AckStatus.OK:
+            link.drops[f'session refused: {proto.AckStatus(packet.status).name}'] += 1
+            self._note_fault(link, proto.Fault.COMMS, f'session refused ({packet.status})')
+            return
+        with self._lock:
+            if not link.session_open:
+                link.session_open = True
+                link.sessions_opened += 1
+                link.seq.reset()
+                link.clock.reset()
+                link.last_status = time.monotonic()
+                link.silent = True
+
+    def _note_fault(self, link: BoardLink, bits: int, text: str) -> None:
+        link.last_fault = f'{fault_names(bits)}: {text}'
+        link.last_fault_flags = bits
+
+    def _on_status(self, link: BoardLink, st: proto.Status, received: float) -> None:
+        if st.board_id != link.config.board_id:
+            link.drops['board id mismatch'] += 1
+            return
+        if not link.session_open or st.session_id != link.session_id:
+            link.drops['foreign session'] += 1
+            return
+        arrival = link.seq.classify(st.sequence)
+        if not arrival.publish:
+            link.drops[arrival.value] += 1
+            return
+        if arrival is Arrival.RESTART:
+            link.clock.reset()
+        link.last_status = received
+        link.rate.tick(received)
+        link.silent = False
+        sample, rotor_raw, hypo_raw = self._convert(link, st, received)
+        with self._lock:
+            self._command(link, sample, rotor_raw, hypo_raw)
+        link.last = sample
+        if self.publishing and self.on_sample is not None:
+            self.on_sample(sample)
+            link.published += 1
+            link.latency.add(time.monotonic() - received)
+
+    def _convert(
+        self, link: BoardLink, st: proto.Status, received: float
+    ) -> tuple[BoardSample, float, float]:
+        """The SI sample, and the raw rotor / hypocycloid angles [rad] (directions applied)."""
+        cfg, act = link.config, link.actuator
+        scale = TWO_PI / cfg.counts_per_rev
+        rotor_raw = cfg.rotor_direction * st.rotor_count * scale
+        hypo_raw = cfg.hypo_direction * st.hypo_count * scale
+        board_time = st.board_time_us * 1e-6
+        cal = link.calibration
+        if cal is not None and board_time < cal.board_time:
+            # The board clock went back: it rebooted since the calibration, whose encoder
+            # zeros are gone with the incremental counts (8.4.4).
+            link.calibration = None
+            link.safety.arm(False, False)
+            self._note_fault(link, proto.Fault.ENCODER, 'board rebooted: calibration invalid')
+            cal = None
+        if cal is not None:
+            theta_e = hypo_raw - cal.spring_zero
+            theta_r = rotor_raw + act.G_er * act.G_je * cal.joint_offset
+            tau_e = float(spring_torque(theta_e, act))
+        else:
+            theta_e = hypo_raw
+            theta_r = rotor_raw
+            tau_e = math.nan
+        theta_j = (theta_r / act.G_er - theta_e) / act.G_je  # (4.31)
+        last = link.last
+        velocity = math.nan
+        if last is not None and board_time > last.board_time:
+            velocity = (theta_j - last.joint_angle) / (board_time - last.board_time)
+        host_sample = link.clock.host_time(board_time, received)
+        stamp = self.clock() - (time.monotonic() - host_sample)
+        rotor_velocity = cfg.rotor_direction * st.rotor_velocity
+        sample = BoardSample(
+            name=cfg.name,
+            board_id=cfg.board_id,
+            sequence=st.sequence,
+            board_time=board_time,
+            stamp=stamp,
+            rotor_angle=theta_r,
+            rotor_velocity=rotor_velocity,
+            spring_deflection=theta_e,
+            joint_angle=theta_j,
+            joint_velocity=velocity,
+            spring_torque=tau_e,
+            joint_torque=act.G_je * tau_e,
+            motor_current=st.motor_current,
+            bus_voltage=st.bus_voltage,
+            applied_duty=st.applied_duty,
+            applied_voltage=st.applied_duty * st.bus_voltage,
+            mode=st.mode,
+            armed=st.armed,
+            calibrated=cal is not None,
+            fault_flags=st.fault_flags,
+            received=received,
+        )
+        return sample, rotor_raw, hypo_raw
+
+    def _command(
+        self, link: BoardLink, sample: BoardSample, rotor_raw: float, hypo_raw: float
+    ) -> None:
+        """Decide and send this period's command (called with the lock held)."""
+        cfg = link.config
+        limits = (cfg.max_current, cfg.max_duty, cfg.max_voltage)
+        routine = link.routine
+        if routine is not None and not routine.finished:
+            if link.safety.estop:
+                routine.fail('e-stop during calibration')
+            elif sample.bus_voltage > self.settings.overvoltage:
+                routine.fail(f'bus over-voltage {sample.bus_voltage:.2f} V during calibration')
+            else:
+                duty = routine.step(sample.board_time, rotor_raw, hypo_raw)
+                if routine.finished:
+                    link.routine_done.set()
+                self._send_command(link, proto.Mode.DUTY, duty, limits, sample.sequence)
+                return
+        if routine is not None and routine.phase is Phase.FAILED:
+            link.routine_done.set()
+        decision = link.safety.decide(
+            self.clock(),
+            link.command,
+            Feedback(sample.joint_angle, sample.bus_voltage, sample.motor_current),
+        )
+        board_faults = sample.fault_flags
+        if decision.faults or board_faults:
+            bits = decision.faults | board_faults
+            if bits != link.last_fault_flags:
+                self._note_fault(link, bits, decision.reason or 'reported by the board')
+        sample.fault_flags = board_faults | decision.faults
+        link.last_reason = decision.reason
+        if decision.safe:
+            link.safe_outputs += 1
+        self._send_command(
+            link,
+            decision.mode,
+            decision.setpoint,
+            (decision.max_current, decision.max_duty, decision.max_voltage),
+            sample.sequence,
+        )
+
+    # -- reporting ---------------------------------------------------------------------------
+
+    def reports(self) -> list[BoardReport]:
+        """One diagnostics report per board, plus one for the socket (unknown senders)."""
+        now = time.monotonic()
+        out = []
+        for name, link in self.links.items():
+            p50, p99 = link.latency.percentiles(50, 99)
+            seq = link.seq
+            silent_for = now - link.last_status
+            level, message = 0, 'streaming'
+            if not link.session_open:
+                level, message = 2, 'no session'
+            elif link.silent:
+                level, message = 2, f'silent for {silent_for:.3f} s'
+            elif link.safety.estop:
+                level, message = 1, 'e-stop active'
+            elif link.safety.latched:
+                level, message = 2, f'fault latched: {link.safety.latched_reason}'
+            elif not link.safety.armed:
+                level, message = 1, 'disarmed'
+            elif link.last_reason:
+                level, message = 1, link.last_reason
+            if not link.calibrated and level == 0:
+                level, message = 1, 'uncalibrated'
+            values = {
+                'session_open': str(link.session_open),
+                'armed': str(link.safety.armed),
+                'estop': str(link.safety.estop),
+                'calibrated': str(link.calibrated),
+                'rate_hz': f'{link.rate.rate(now):.1f}',
+                'received': str(seq.accepted + seq.duplicates + seq.reordered),
+                'published': str(link.published),
+                'lost': str(seq.lost),
+                'loss_percent': f'{100.0 * seq.loss_fraction:.4f}',
+                'sequence_gaps': str(seq.gaps),
+                'duplicates': str(seq.duplicates),
+                'reordered': str(seq.reordered),
+                'restarts': str(seq.restarts),
+                'crc_failures': str(link.drops.get(DecodeError.CRC, 0)),
+                'latency_p50_us': f'{p50 * 1e6:.1f}',
+                'latency_p99_us': f'{p99 * 1e6:.1f}',
+                'latency_max_us': f'{link.latency.maximum * 1e6:.1f}',
+                'silences': str(link.silences),
+                'sessions_opened': str(link.sessions_opened),
+                'commands_received': str(link.commands_received),
+                'commands_sent': str(link.commands_sent),
+                'safe_outputs': str(link.safe_outputs),
+                'last_fault': link.last_fault,
+                'safety_reason': link.last_reason,
+                'bus_voltage': f'{link.last.bus_voltage:.2f}' if link.last else 'nan',
+            }
+            for key, count in sorted(link.drops.items()):
+                values[f'dropped: {key}'] = str(count)
+            for key, count in sorted(link.safety.trips.items()):
+                values[f'safe output: {key}'] = str(count)
+            address = f'{link.address[0]}:{link.address[1]}' if link.address else ''
+            out.append(BoardReport(name, link.config.board_id, address, level, message, values))
+        values = {f'unknown sender {k}': str(v) for k, v in sorted(self.unknown_senders.items())}
+        values.update({f'decode error {k}': str(v) for k, v in sorted(self.decode_errors.items())})
+        total = sum(self.unknown_senders.values()) + sum(self.decode_errors.values())
+        address = '' if self._sock is None else f'{self.address[0]}:{self.address[1]}'
+        out.append(
+            BoardReport(
+                'socket',
+                0xFFFF,
+                address,
+                1 if total else 0,
+                f'{total} datagrams dropped from unknown senders' if total else 'ok',
+                values,
+            )
+        )
+        return out

@@ -1,0 +1,255 @@
+"""The driver's safety layer: decides, for every status sample, what a board may be sent.
+
+Pure (no rclpy, no sockets); time is float seconds of the node clock. One `SafetyLayer` per
+board. Every call of `decide` returns either the controller's command (possibly clamped, if the
+limit policy is 'clamp') or the safe output (mode DISABLED, zero duty) together with the
+fault bits (jimi_msgs/ActuatorState FAULT_*) and a human-readable reason for diagnostics.
+
+Checks, in order (the first that trips gives the reason; all tripped bits are reported):
+  e-stop (latched by the `estop` topic)            -> FAULT_ESTOP
+  disarmed (not armed via ~/arm, or a latched fault) -> FAULT_DISARMED
+  bus over-voltage (regeneration, thesis 4.6.4)     -> FAULT_OVERVOLTAGE, latched disarm
+  measured |motor current| above max_current        -> FAULT_OVERCURRENT, latched disarm
+  wiring guard: |theta_j| beyond wiring_limit (8.1) -> FAULT_JOINT_LIMIT, latched disarm
+  no command / command older than command_timeout   -> FAULT_COMMAND_TIMEOUT
+  mode the board cannot execute (JOINT_TORQUE)      -> FAULT_LIMIT
+  joint range: outside [joint_min, joint_max] and the command drives further out
+                                                    -> FAULT_JOINT_LIMIT
+  |setpoint| above the duty / voltage / current limit -> FAULT_LIMIT (zeroed, or clamped)
+
+A latched disarm stays until `arm(True)` succeeds; `arm` refuses while the cause persists
+(bus voltage still above the threshold, uncalibrated board unless allowed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+from jimi_driver.errors import ConfigError
+from jimi_driver.protocol import Fault, Mode
+
+MODE_JOINT_TORQUE = 4
+"""jimi_msgs/ActuatorCommand.MODE_JOINT_TORQUE: not a board mode (the torque loop is upstream)."""
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """Limits of one board (units beside each field)."""
+
+    max_current: float  # [A], > 0
+    max_duty: float  # [0, 1]
+    max_voltage: float  # [V], > 0
+    overvoltage: float  # bus voltage trip [V], > 0 (regeneration, 4.6.4)
+    overvoltage_hysteresis: float  # re-arm allowed below overvoltage - this [V], >= 0
+    joint_min: float  # [rad]
+    joint_max: float  # [rad]
+    wiring_limit: float  # [rad], inf = no guard
+    command_timeout: float  # [s], > 0
+    rotor_direction: int  # +1/-1: a positive setpoint moves theta_j in this direction
+    clamp: bool = False  # True: clamp over-limit setpoints; False: refuse them (zero duty)
+    overcurrent_factor: float = 1.25  # trip at this x max_current (measured) [-], >= 1
+
+    def __post_init__(self) -> None:
+        """Refuse impossible limits, naming the value and the allowed range."""
+        checks = {
+            'max_current': (self.max_current, 1e-3, 500.0),
+            'max_duty': (self.max_duty, 0.0, 1.0),
+            'max_voltage': (self.max_voltage, 1e-3, 100.0),
+            'overvoltage': (self.overvoltage, 1.0, 100.0),
+            'overvoltage_hysteresis': (self.overvoltage_hysteresis, 0.0, 20.0),
+            'command_timeout': (self.command_timeout, 1e-4, 10.0),
+            'overcurrent_factor': (self.overcurrent_factor, 1.0, 10.0),
+        }
+        for name, (value, low, high) in checks.items():
+            if not low <= value <= high:
+                raise ConfigError(f'{name} = {value} is out of range: allowed [{low:g}, {high:g}]')
+        if not self.joint_min < self.joint_max:
+            raise ConfigError(
+                f'joint_min = {self.joint_min} must be < joint_max = {self.joint_max}'
+            )
+        if self.rotor_direction not in (1, -1):
+            raise ConfigError(f'rotor_direction = {self.rotor_direction}: allowed +1 or -1')
+
+
+@dataclass(frozen=True)
+class CommandRequest:
+    """A controller command as the driver received it."""
+
+    mode: int  # ActuatorCommand MODE_*
+    setpoint: float  # unit per mode: duty [-], voltage [V], current [A]
+    max_current: float = 0.0  # [A], 0 = board default
+    max_duty: float = 0.0  # [0, 1], 0 = board default
+    max_voltage: float = 0.0  # [V], 0 = board default
+    received: float = 0.0  # node clock at receipt [s]
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """What the latest status sample says (after conversion to SI)."""
+
+    joint_angle: float  # theta_j [rad]
+    bus_voltage: float  # [V]
+    motor_current: float  # [A]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What to send to the board now."""
+
+    mode: int  # protocol Mode
+    setpoint: float
+    max_current: float  # [A]
+    max_duty: float  # [0, 1]
+    max_voltage: float  # [V]
+    faults: int  # FAULT_* bits raised by the driver
+    reason: str  # '' when the command passed unchanged
+
+    @property
+    def safe(self) -> bool:
+        """The output is the safe one (zero duty)."""
+        return self.mode == Mode.DISABLED
+
+
+class SafetyLayer:
+    """Per-board command gate. Not thread-safe by itself: the driver serializes calls."""
+
+    def __init__(self, limits: SafetyLimits, allow_uncalibrated: bool = False) -> None:
+        """Start disarmed, not e-stopped."""
+        self.limits = limits
+        self.allow_uncalibrated = allow_uncalibrated
+        self.armed = False
+        self.estop = False
+        self.latched = 0  # FAULT_* bits that disarmed the board and must be cleared by arm()
+        self.latched_reason = ''
+        self.last_bus_voltage = math.nan  # [V]
+        self.trips: dict[str, int] = {}  # reason keyword -> count of decisions it gave
+
+    # -- operator inputs ---------------------------------------------------------------------
+
+    def set_estop(self, active: bool) -> None:
+        """E-stop on (latched until set False) or off; off does not re-arm."""
+        self.estop = active
+        if active:
+            self.armed = False
+
+    def arm(self, enable: bool, calibrated: bool) -> tuple[bool, str]:
+        """Arm or disarm; returns (success, message). Arming clears latched faults if allowed."""
+        if not enable:
+            self.armed = False
+            return True, 'disarmed'
+        if self.estop:
+            return False, 'refused: e-stop is active'
+        if not calibrated and not self.allow_uncalibrated:
+            return (
+                False,
+                'refused: board is not calibrated (run ~/calibrate or allow_uncalibrated)',
+            )
+        lim = self.limits
+        if self.last_bus_voltage > lim.overvoltage - lim.overvoltage_hysteresis:
+            return False, (
+                f'refused: bus voltage {self.last_bus_voltage:.2f} V is above '
+                f'{lim.overvoltage - lim.overvoltage_hysteresis:.2f} V'
+            )
+        self.latched = 0
+        self.latched_reason = ''
+        self.armed = True
+        return True, 'armed'
+
+    # -- the decision ------------------------------------------------------------------------
+
+    def _safe(self, faults: int, reason: str) -> Decision:
+        key = reason.split(':', 1)[0]
+        self.trips[key] = self.trips.get(key, 0) + 1
+        lim = self.limits
+        return Decision(
+            Mode.DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, faults, reason
+        )
+
+    def _latch(self, bit: int, reason: str) -> None:
+        if not self.latched:
+            self.latched_reason = reason
+        self.latched |= bit
+        self.armed = False
+
+    def decide(self, now: float, command: CommandRequest | None, fb: Feedback) -> Decision:
+        """The output for this status period (see the module docstring for the order)."""
+        lim = self.limits
+        self.last_bus_voltage = fb.bus_voltage
+        if fb.bus_voltage > lim.overvoltage:
+            self._latch(
+                Fault.OVERVOLTAGE,
+                f'overvoltage: bus {fb.bus_voltage:.2f} V > {lim.overvoltage:.2f} V',
+            )
+        if abs(fb.motor_current) > lim.max_current * lim.overcurrent_factor:
+            self._latch(
+                Fault.OVERCURRENT,
+                f'overcurrent: |i_m| {abs(fb.motor_current):.2f} A > '
+                f'{lim.max_current * lim.overcurrent_factor:.2f} A',
+            )
+        if abs(fb.joint_angle) > lim.wiring_limit:
+            self._latch(
+                Fault.JOINT_LIMIT,
+                f'wiring guard: |theta_j| {abs(fb.joint_angle):.3f} rad > '
+                f'{lim.wiring_limit:.3f} rad',
+            )
+        if self.estop:
+            return self._safe(Fault.ESTOP | self.latched, 'estop: e-stop active')
+        if not self.armed:
+            if self.latched:
+                return self._safe(Fault.DISARMED | self.latched, self.latched_reason)
+            return self._safe(Fault.DISARMED, 'disarmed: not armed')
+        if command is None:
+            return self._safe(Fault.COMMAND_TIMEOUT, 'timeout: no command received')
+        age = now - command.received
+        if age > lim.command_timeout:
+            return self._safe(
+                Fault.COMMAND_TIMEOUT,
+                f'timeout: command is {age * 1e3:.1f} ms old > {lim.command_timeout * 1e3:.1f} ms',
+            )
+        if command.mode == Mode.DISABLED:
+            return Decision(
+                Mode.DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, 0, ''
+            )
+        if command.mode not in (Mode.DUTY, Mode.VOLTAGE, Mode.CURRENT):
+            return self._safe(
+                Fault.LIMIT, f'mode: {command.mode} is not a board mode (DUTY, VOLTAGE, CURRENT)'
+            )
+        if not math.isfinite(command.setpoint):
+            return self._safe(Fault.LIMIT, f'setpoint: {command.setpoint} is not finite')
+        direction = math.copysign(1.0, command.setpoint) * lim.rotor_direction
+        if command.setpoint != 0.0 and (
+            (fb.joint_angle > lim.joint_max and direction > 0)
+            or (fb.joint_angle < lim.joint_min and direction < 0)
+        ):
+            return self._safe(
+                Fault.JOINT_LIMIT,
+                f'joint range: theta_j {fb.joint_angle:.3f} rad outside '
+                f'[{lim.joint_min:.3f}, {lim.joint_max:.3f}] and the command drives outwards',
+            )
+        max_current = _tighter(lim.max_current, command.max_current)
+        max_duty = _tighter(lim.max_duty, command.max_duty)
+        max_voltage = _tighter(lim.max_voltage, command.max_voltage)
+        bound = {Mode.DUTY: max_duty, Mode.VOLTAGE: max_voltage, Mode.CURRENT: max_current}[
+            Mode(command.mode)
+        ]
+        setpoint = command.setpoint
+        faults = 0
+        reason = ''
+        if abs(setpoint) > bound:
+            unit = {Mode.DUTY: '', Mode.VOLTAGE: ' V', Mode.CURRENT: ' A'}[Mode(command.mode)]
+            reason = (
+                f'limit: |{Mode(command.mode).name.lower()}| {abs(setpoint):.3f}{unit} > '
+                f'{bound:.3f}{unit}'
+            )
+            if not lim.clamp:
+                return self._safe(Fault.LIMIT, reason)
+            setpoint = math.copysign(bound, setpoint)
+            faults = Fault.LIMIT
+            self.trips['limit'] = self.trips.get('limit', 0) + 1
+        return Decision(command.mode, setpoint, max_current, max_duty, max_voltage, faults, reason)
+
+
+def _tighter(own: float, requested: float) -> float:
+    """The tighter of the board's limit and a command's (0 or negative = board default)."""
+    return min(own, requested) if requested > 0.0 else own

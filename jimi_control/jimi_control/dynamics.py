@@ -1,0 +1,146 @@
+"""Rigid-body quantities the controller needs, from Pinocchio, in one snapshot per step.
+
+Configuration and velocity follow jimi_description.model: q = [x_h, z_h, theta_b, hip, knee]
+[m, m, rad, rad, rad], v = dq/dt. Planar vectors are (x, z) in the world frame [m]. Angles and
+angular momenta are thesis-CCW positive (rotation about world -y).
+
+Virtual leg (5.4-5.5): r = p_foot - c, leg_angle = atan2(r_x, -r_z) (angle of the CoM->foot
+vector from the downward vertical, positive when the foot is ahead of the CoM; this is the
+jimi_msgs/RobotState convention, the thesis' theta_l has the opposite sign), leg_length = |r|.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+import pinocchio as pin
+
+from jimi_control.errors import StateError
+from jimi_description.model import IDX_BODY, IDX_HIP, IDX_KNEE, NQ, JimiModel, build_model
+from jimi_description.params import RobotParams
+
+FloatArray = NDArray[np.float64]
+
+XZ = np.array([0, 2])
+"""Rows of a 3-D linear quantity that lie in the sagittal plane (world x and z)."""
+
+ACTUATED = np.array([IDX_HIP, IDX_KNEE])
+"""Velocity indices of the actuated joints (hip, knee)."""
+
+SELECTION = np.zeros((2, NQ))
+SELECTION[0, IDX_HIP] = SELECTION[1, IDX_KNEE] = 1.0
+"""S: joint torques enter the dynamics as S^T tau (tau = [hip, knee] [N m])."""
+
+
+@dataclass
+class Snapshot:
+    """Everything a control step uses, evaluated at one (q, v)."""
+
+    q: FloatArray  # [m, m, rad, rad, rad]
+    v: FloatArray  # [m/s, m/s, rad/s, rad/s, rad/s]
+    M: FloatArray  # joint-space inertia (5x5) [kg, kg m, kg m^2]
+    h: FloatArray  # C(q, v) v + g(q) + joint viscous friction (5) [N, N m]
+    foot: FloatArray  # foot position (x, z) [m]
+    foot_vel: FloatArray  # [m/s]
+    J_foot: FloatArray  # d foot / dq (2x5)
+    Jdot_v_foot: FloatArray  # foot acceleration at qdd = 0 [m/s^2]
+    com: FloatArray  # CoM (x, z) [m]
+    com_vel: FloatArray  # [m/s]
+    J_com: FloatArray  # d com / dq (2x5)
+    Jdot_v_com: FloatArray  # CoM acceleration at qdd = 0 [m/s^2]
+    L_c: float  # angular momentum about the CoM, thesis CCW [kg m^2/s] (5.6)
+    mass: float  # total mass [kg]
+
+    @property
+    def leg(self) -> FloatArray:
+        """Virtual leg vector r = foot - CoM (x, z) [m]."""
+        return self.foot - self.com
+
+    @property
+    def leg_vel(self) -> FloatArray:
+        """dr/dt [m/s]."""
+        return self.foot_vel - self.com_vel
+
+    @property
+    def leg_length(self) -> float:
+        """|r| [m] (5.5)."""
+        return float(np.hypot(*self.leg))
+
+    @property
+    def leg_angle(self) -> float:
+        """Angle of r from the downward vertical, foot ahead positive [rad] (5.4)."""
+        r = self.leg
+        return float(np.arctan2(r[0], -r[1]))
+
+    @property
+    def body_angle(self) -> float:
+        """theta_b [rad]."""
+        return float(self.q[IDX_BODY])
+
+    def com_torque(self, grf: FloatArray) -> float:
+        """Torque of a ground reaction force (x, z) [N] at the foot about the CoM [N m]."""
+        r = self.leg
+        return float(r[0] * grf[1] - r[1] * grf[0])
+
+
+class RobotDynamics:
+    """Pinocchio model + one data workspace; `snapshot(q, v)` evaluates a control step."""
+
+    def __init__(self, params: RobotParams):
+        """Build the model from the robot description (joint damping b_j from the actuators)."""
+        self.params = params
+        self.jimi: JimiModel = build_model(params)
+        self.model = self.jimi.model
+        self.data = self.model.createData()
+        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+        self.damping = np.zeros(NQ)
+        for name, idx in (('hip', IDX_HIP), ('knee', IDX_KNEE)):
+            if name in params.actuators:
+                self.damping[idx] = params.actuators[name].b_j
+        self._zero = np.zeros(NQ)
+
+    def snapshot(self, q: FloatArray, v: FloatArray) -> Snapshot:
+        """Evaluate M, h, foot and CoM kinematics and L_c at (q, v); refuses non-finite input."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (NQ,) or v.shape != (NQ,):
+            raise StateError(f'q and v must have shape ({NQ},); got {q.shape}, {v.shape}')
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise StateError(f'non-finite state: q = {q}, v = {v}')
+        model, data = self.model, self.data
+        pin.computeAllTerms(model, data, q, v)  # M, nle, joint Jacobians, com, vcom, Jcom, hg
+        M = np.array(data.M)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = np.array(data.nle) + self.damping * v
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.updateFramePlacements(model, data)
+        frame = self.jimi.foot_frame
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J_foot = pin.getFrameJacobian(model, data, frame, lwa)[XZ, :]
+        jdv_foot = pin.getFrameClassicalAcceleration(model, data, frame, lwa).linear[XZ]
+        foot = data.oMf[frame].translation[XZ].copy()
+        foot_vel = J_foot @ v
+        J_com = np.array(data.Jcom)[XZ, :]
+        pin.centerOfMass(model, data, q, v, self._zero)
+        com = np.array(data.com[0])[XZ]
+        com_vel = np.array(data.vcom[0])[XZ]
+        jdv_com = np.array(data.acom[0])[XZ]
+        hg = pin.computeCentroidalMomentum(model, data, q, v)
+        return Snapshot(
+            q=q.copy(),
+            v=v.copy(),
+            M=M,
+            h=h,
+            foot=foot,
+            foot_vel=foot_vel,
+            J_foot=J_foot,
+            Jdot_v_foot=jdv_foot,
+            com=com,
+            com_vel=com_vel,
+            J_com=J_com,
+            Jdot_v_com=jdv_com,
+            L_c=-float(hg.angular[1]),
+            mass=self.mass,
+        )

@@ -1,0 +1,337 @@
+"""Closed-loop scenarios of the acceptance list (issue 6), runnable from the command line.
+
+    python -m jimi_control.scenarios list
+    python -m jimi_control.scenarios hop_in_place --robot design [--plant harness|jimi_sim]
+
+Each scenario runs the controller against a plant in-process (no DDS) and prints its figures;
+`--json` prints one JSON object. The plant is the controller's own rigid-contact harness
+(jimi_control.harness) or, when it is importable, the suite's simulator jimi_sim.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import json
+import math
+import sys
+import time
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+import pinocchio as pin
+
+from jimi_control.controller import CentroidalController, ControlStatus, EstimatedState, Safety
+from jimi_control.gains import ControlGains
+from jimi_control.harness import HarnessConfig, HarnessSim
+from jimi_description.params import RobotParams, load_robot
+
+FloatArray = NDArray[np.float64]
+CONTROL_DT = 1e-3  # [s], the node's 1 kHz
+
+
+class Plant(Protocol):
+    """What a scenario needs of a simulator."""
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s]."""
+        ...
+
+    def state(self) -> EstimatedState:
+        """Current state (ground truth) with contact flag and GRF."""
+        ...
+
+    def apply(self, tau: FloatArray, duration: float) -> None:
+        """Hold joint torques [hip, knee] [N m] for duration [s]."""
+        ...
+
+    def push(self, impulse_x: float) -> None:
+        """Horizontal impulse [N s] on the torso."""
+        ...
+
+    def com(self) -> FloatArray:
+        """CoM (x, z) [m]."""
+        ...
+
+    def cone_violations(self) -> int:
+        """Contact forces / impulses outside the friction cone so far."""
+        ...
+
+
+class HarnessPlant:
+    """jimi_control.harness.HarnessSim as a Plant."""
+
+    def __init__(self, robot: RobotParams, step_x: float = math.inf, step_height: float = 0.0):
+        """Rigid ground, optional terrain step; starts 5 cm above the ground."""
+        self.sim = HarnessSim(robot, HarnessConfig(step_x=step_x, step_height=step_height))
+        self.sim.reset_drop(0.05, hip=0.45, knee=-0.9)
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s]."""
+        return self.sim.t
+
+    def state(self) -> EstimatedState:
+        """Ground truth."""
+        s = self.sim
+        return EstimatedState(
+            stamp=s.t, q=s.q.copy(), v=s.v.copy(), contact=2 if s.in_contact else 1, grf=s.grf
+        )
+
+    def apply(self, tau: FloatArray, duration: float) -> None:
+        """Advance."""
+        self.sim.step(tau, duration)
+
+    def push(self, impulse_x: float) -> None:
+        """Torso impulse."""
+        self.sim.push(impulse_x)
+
+    def com(self) -> FloatArray:
+        """CoM."""
+        c = pin.centerOfMass(self.sim.model, self.sim.data, self.sim.q)
+        return np.array([c[0], c[2]])
+
+    def cone_violations(self) -> int:
+        """Count."""
+        return self.sim.cone_violations
+
+
+@dataclass
+class Hop:
+    """One completed hop (lift-off to the next lift-off)."""
+
+    liftoff_time: float  # [s]
+    apex_height: float  # CoM rise above lift-off [m]
+    speed: float  # mean CoM x speed over the hop [m/s]
+
+
+@dataclass
+class RunResult:
+    """What a closed-loop run produced."""
+
+    duration: float  # simulated [s]
+    hops: list[Hop] = field(default_factory=list)
+    fallen: bool = False
+    reason: str = ''
+    cone_violations: int = 0
+    qp_failures: int = 0
+    wall_time: float = 0.0
+    final_x: float = 0.0
+    samples_x: list[tuple[float, float]] = field(default_factory=list)  # (t, com x)
+
+    def mean_speed(self, t0: float, t1: float) -> float:
+        """Mean CoM x speed between t0 and t1 [m/s] from the recorded CoM."""
+        pts = [(t, x) for t, x in self.samples_x if t0 <= t <= t1]
+        if len(pts) < 2:
+            return float('nan')
+        return (pts[-1][1] - pts[0][1]) / (pts[-1][0] - pts[0][0])
+
+
+def run(
+    plant: Plant,
+    controller: CentroidalController,
+    duration: float,
+    events: Callable[[float, Plant, CentroidalController], None] | None = None,
+) -> RunResult:
+    """Run the loop at 1 kHz for `duration` [s]; `events(t, plant, ctrl)` runs every step."""
+    controller.arm(True)
+    result = RunResult(duration=duration)
+    start = time.perf_counter()
+    last_hops = 0
+    last_lo: tuple[float, float] | None = None
+    status: ControlStatus | None = None
+    steps = round(duration / CONTROL_DT)
+    for k in range(steps):
+        t = plant.t
+        if events is not None:
+            events(t, plant, controller)
+        tau, status = controller.step(t, plant.state())
+        if status.safety_state != Safety.ARMED:
+            result.fallen = True
+            result.reason = status.safety_reason
+            break
+        plant.apply(tau, CONTROL_DT)
+        if k % 10 == 0:
+            result.samples_x.append((plant.t, float(plant.com()[0])))
+        if status.hop_count != last_hops:
+            last_hops = status.hop_count
+            x = float(plant.com()[0])
+            if last_lo is not None:
+                speed = (x - last_lo[1]) / (t - last_lo[0])
+                result.hops.append(Hop(t, math.nan, speed))
+            last_lo = (t, x)
+        if result.hops and status.apex_height != 0.0 and math.isnan(result.hops[-1].apex_height):
+            if status.last_liftoff == result.hops[-1].liftoff_time:
+                pass
+        if result.hops and math.isnan(result.hops[-1].apex_height) and status.phase == 1:
+            result.hops[-1].apex_height = status.apex_height
+    result.wall_time = time.perf_counter() - start
+    result.cone_violations = plant.cone_violations()
+    result.qp_failures = status.qp_failures if status is not None else 0
+    result.final_x = float(plant.com()[0])
+    return result
+
+
+def make_plant(kind: str, robot: RobotParams, **terrain: float) -> Plant:
+    """'harness' or 'jimi_sim'."""
+    if kind == 'harness':
+        return HarnessPlant(robot, **terrain)
+    if kind == 'jimi_sim':
+        from jimi_control.sim_plant import JimiSimPlant
+
+        return JimiSimPlant(robot, **terrain)
+    raise ValueError(f'plant = {kind!r}; allowed: harness, jimi_sim')
+
+
+# ------------------------------------------------------------------ scenarios
+
+
+def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
+    steady = res.hops[skip:]
+    apex = [h.apex_height for h in steady if math.isfinite(h.apex_height)]
+    return {
+        'hops': len(res.hops),
+        'fallen': res.fallen,
+        'reason': res.reason,
+        'cone_violations': res.cone_violations,
+        'qp_failures': res.qp_failures,
+        'apex_mean': float(np.mean(apex)) if apex else float('nan'),
+        'apex_std': float(np.std(apex)) if apex else float('nan'),
+        'sim_time': res.duration,
+        'wall_time': res.wall_time,
+    }
+
+
+def hop_in_place(plant: str, robot_name: str, hops: int = 100, model_scale: float = 1.0):
+    """>= `hops` consecutive hops in place; the model may be scaled (model-error study)."""
+    robot = load_robot(robot_name)
+    model = robot.with_scaled_inertia(model_scale) if model_scale != 1.0 else None
+    ctrl = CentroidalController(robot, ControlGains.defaults(), model=model)
+    res = run(make_plant(plant, robot), ctrl, duration=0.55 * (hops + 3))
+    out = _summary(res)
+    out['drift_x'] = res.final_x
+    out['model_scale'] = model_scale
+    return out
+
+
+def apex(plant: str, robot_name: str, target: float):
+    """Apex command `target` [m]: mean of 20 hops after 10 settling hops."""
+    robot = load_robot(robot_name)
+    ctrl = CentroidalController(robot, ControlGains.defaults())
+    ctrl.set_apex_target(target)
+    res = run(make_plant(plant, robot), ctrl, duration=0.62 * 32)
+    out = _summary(res, skip=10)
+    apexes = [h.apex_height for h in res.hops[10:30]]
+    out['target'] = target
+    out['apex_mean'] = float(np.mean(apexes)) if apexes else float('nan')
+    out['within_10pct'] = bool(apexes) and abs(out['apex_mean'] - target) <= 0.1 * target
+    return out
+
+
+def speed(plant: str, robot_name: str, target: float):
+    """Forward speed command `target` [m/s]: mean CoM speed over 10 s after 5 s settling."""
+    robot = load_robot(robot_name)
+    ctrl = CentroidalController(robot, ControlGains.defaults())
+    ramp = 2.0  # [s] ramp the command up
+
+    def events(t: float, _plant: Plant, c: CentroidalController) -> None:
+        c.set_speed_target(target * min(t / ramp, 1.0))
+
+    res = run(make_plant(plant, robot), ctrl, duration=15.0, events=events)
+    out = _summary(res)
+    out['target'] = target
+    out['mean_speed'] = res.mean_speed(5.0, 15.0)
+    out['within_0.1'] = (not res.fallen) and abs(out['mean_speed'] - target) <= 0.1
+    return out
+
+
+def push(plant: str, robot_name: str, impulse: float = 5.0):
+    """A horizontal impulse [N s] on the torso mid-stance; hops until the hop speed recovers."""
+    robot = load_robot(robot_name)
+    ctrl = CentroidalController(robot, ControlGains.defaults())
+    state = {'done': False, 'hop': 0}
+
+    def events(t: float, p: Plant, c: CentroidalController) -> None:
+        st = c.status
+        if not state['done'] and st.hop_count >= 10 and st.phase == 1 and st.sigma >= 0.5:
+            p.push(impulse)
+            state['done'] = True
+            state['hop'] = st.hop_count
+
+    res = run(make_plant(plant, robot), ctrl, duration=12.0, events=events)
+    out = _summary(res)
+    after = [h.speed for h in res.hops[state['hop'] :]]
+    recovered = next((k for k, s in enumerate(after) if abs(s) < 0.1), None)
+    out['impulse'] = impulse
+    out['hop_speeds_after_push'] = [round(s, 3) for s in after[:10]]
+    out['hops_to_recover'] = recovered
+    out['recovered_within_5'] = recovered is not None and recovered <= 5 and not res.fallen
+    return out
+
+
+def step_up(plant: str, robot_name: str, height: float = 0.10):
+    """Hop forward at 0.5 m/s onto a `height` [m] step at x = 1 m."""
+    robot = load_robot(robot_name)
+    ctrl = CentroidalController(robot, ControlGains.defaults())
+    ctrl.set_apex_target(0.15)
+
+    def events(t: float, _plant: Plant, c: CentroidalController) -> None:
+        c.set_speed_target(0.5 * min(t / 2.0, 1.0))
+
+    res = run(make_plant(plant, robot, step_x=1.0, step_height=height), ctrl, 12.0, events)
+    out = _summary(res)
+    out['final_x'] = res.final_x
+    out['crossed_step'] = res.final_x > 1.3 and not res.fallen
+    return out
+
+
+SCENARIOS: dict[str, Callable[..., dict[str, Any]]] = {
+    'hop_in_place': hop_in_place,
+    'apex': apex,
+    'speed': speed,
+    'push': push,
+    'step_up': step_up,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    fmt = argparse.RawTextHelpFormatter
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=fmt)
+    ap.add_argument('scenario', choices=[*SCENARIOS, 'list'])
+    ap.add_argument('--robot', default='design')
+    ap.add_argument('--plant', default='harness', choices=['harness', 'jimi_sim'])
+    ap.add_argument('--target', type=float, default=None, help='apex [m] / speed [m/s]')
+    ap.add_argument('--hops', type=int, default=100)
+    ap.add_argument('--model-scale', type=float, default=1.0)
+    ap.add_argument('--impulse', type=float, default=5.0)
+    ap.add_argument('--json', action='store_true')
+    args = ap.parse_args(argv)
+    if args.scenario == 'list':
+        for name, fn in SCENARIOS.items():
+            print(f'{name:14s} {(fn.__doc__ or "").strip()}')
+        return 0
+    fn = SCENARIOS[args.scenario]
+    if args.scenario == 'hop_in_place':
+        out = fn(args.plant, args.robot, args.hops, args.model_scale)
+    elif args.scenario in ('apex', 'speed'):
+        default = 0.10 if args.scenario == 'apex' else 0.5
+        out = fn(args.plant, args.robot, args.target if args.target is not None else default)
+    elif args.scenario == 'push':
+        out = fn(args.plant, args.robot, args.impulse)
+    else:
+        out = fn(args.plant, args.robot)
+    out = {'scenario': args.scenario, 'robot': args.robot, 'plant': args.plant, **out}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f'{k:24s} {v}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

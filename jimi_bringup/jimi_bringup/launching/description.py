@@ -30,6 +30,12 @@ A description file (``jimi_bringup/launch/*.yaml``)::
       - group: {namespace: ns, if: ..., actions: [...]}
       - include: {file: $(dirname)/other.yaml, arguments: {source: sim}}
       - container: {name: robot_container, compose: $(var compose), nodes: [{node: ...}]}
+      - process:                     # a plain (non-ROS-argument) process, e.g. a bag recorder
+          name: recorder             # required: the output prefix
+          package: jimi_bringup      # with executable: found like a node's; else cmd[0] on PATH
+          executable: jimi
+          cmd: [bag, record, -o, $(var bag)]   # items that resolve to '' are dropped
+          # and env, respawn, respawn_delay, respawn_max_retries, required, sigint_timeout, if
 
 Every string value may carry ``$(...)`` substitutions (see substitutions.py). Unknown keys,
 wrong types and missing required keys raise DescriptionError naming file and place.
@@ -43,6 +49,7 @@ from typing import Any
 import yaml
 
 from jimi_bringup.launching.errors import DescriptionError
+from jimi_bringup.launching.substitutions import has_substitution
 
 Scalar = str | bool | int | float
 
@@ -68,6 +75,19 @@ _NODE_KEYS = (
 )
 _GROUP_KEYS = ('namespace', 'actions', *_CONDITION_KEYS)
 _INCLUDE_KEYS = ('file', 'arguments', *_CONDITION_KEYS)
+_PROCESS_KEYS = (
+    'name',
+    'package',
+    'executable',
+    'cmd',
+    'env',
+    'respawn',
+    'respawn_delay',
+    'respawn_max_retries',
+    'required',
+    'sigint_timeout',
+    *_CONDITION_KEYS,
+)
 _CONTAINER_KEYS = (
     'name',
     'namespace',
@@ -80,7 +100,7 @@ _CONTAINER_KEYS = (
     'sigint_timeout',
     *_CONDITION_KEYS,
 )
-ACTION_KINDS = ('node', 'group', 'include', 'container')
+ACTION_KINDS = ('node', 'group', 'include', 'container', 'process')
 
 
 @dataclass(frozen=True)
@@ -160,7 +180,25 @@ class ContainerDecl:
     condition: Condition
 
 
-Action = NodeDecl | GroupDecl | IncludeDecl | ContainerDecl
+@dataclass(frozen=True)
+class ProcessDecl:
+    """A plain process: no ``--ros-args`` are added to its command line."""
+
+    where: str
+    name: str
+    package: str | None
+    executable: str | None
+    cmd: tuple[str, ...]
+    env: tuple[tuple[str, str], ...]
+    respawn: Scalar
+    respawn_delay: Scalar
+    respawn_max_retries: Scalar
+    required: Scalar
+    sigint_timeout: Scalar
+    condition: Condition
+
+
+Action = NodeDecl | GroupDecl | IncludeDecl | ContainerDecl | ProcessDecl
 
 
 @dataclass(frozen=True)
@@ -367,6 +405,29 @@ def _actions(raw: Any, where: str) -> tuple[Action, ...]:
                     condition=_condition(m, w),
                 )
             )
+        elif kind == 'process':
+            m = _check_keys(body, _PROCESS_KEYS, ('name',), w)
+            if (m.get('package') is None) != (m.get('executable') is None):
+                raise DescriptionError(f'{w}: give both `package:` and `executable:`, or neither')
+            cmd = _args(m.get('cmd'), f'{w}.cmd')
+            if m.get('executable') is None and not cmd:
+                raise DescriptionError(f'{w}: give `cmd:` (or `package:` + `executable:`)')
+            out.append(
+                ProcessDecl(
+                    where=w,
+                    name=_scalar_str(m['name'], f'{w}.name'),
+                    package=_opt_str(m, 'package', w),
+                    executable=_opt_str(m, 'executable', w),
+                    cmd=cmd,
+                    env=_pairs(m.get('env'), f'{w}.env'),
+                    respawn=_opt_scalar(m, 'respawn', False, w),
+                    respawn_delay=_opt_scalar(m, 'respawn_delay', 1.0, w),
+                    respawn_max_retries=_opt_scalar(m, 'respawn_max_retries', -1, w),
+                    required=_opt_scalar(m, 'required', False, w),
+                    sigint_timeout=_opt_scalar(m, 'sigint_timeout', 5.0, w),
+                    condition=_condition(m, w),
+                )
+            )
         else:
             close = difflib.get_close_matches(str(kind), ACTION_KINDS, n=1)
             hint = f' (did you mean {close[0]!r}?)' if close else ''
@@ -396,7 +457,12 @@ def _arguments(raw: Any, where: str) -> dict[str, ArgumentDecl]:
                 raise DescriptionError(f'{w}.choices: expected a non-empty list')
             choices = tuple(_scalar_str(c, f'{w}.choices') for c in choices_raw)
         default_str = None if default is None else _scalar_str(default, f'{w}.default')
-        if choices is not None and default_str is not None and default_str not in choices:
+        if (
+            choices is not None
+            and default_str is not None
+            and not has_substitution(default_str)  # checked once resolved
+            and default_str not in choices
+        ):
             raise DescriptionError(
                 f'{w}.default: {default_str!r} is not one of its choices {list(choices)}'
             )

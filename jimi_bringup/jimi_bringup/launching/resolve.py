@@ -8,10 +8,12 @@ collected in ``LaunchPlan.problems`` (a dry run shows them as warnings; ``run`` 
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import datetime
 import json
 import os
 from pathlib import Path
 import re
+import shutil
 import sys
 from typing import Any
 
@@ -26,6 +28,7 @@ from jimi_bringup.launching.description import (
     GroupDecl,
     IncludeDecl,
     NodeDecl,
+    ProcessDecl,
     Scalar,
     load_description,
 )
@@ -83,7 +86,7 @@ class ProcessSpec:
     """One process to start: a node's executable, or a container of composed nodes."""
 
     label: str  # output prefix; unique in the plan
-    kind: str  # 'node' or 'container'
+    kind: str  # 'node', 'container' or 'process'
     cmd: tuple[str, ...]
     env: tuple[tuple[str, str], ...]  # added to the launcher's environment
     respawn: bool
@@ -150,6 +153,7 @@ def bind_arguments(
     environ: Mapping[str, str],
     inherited: Mapping[str, str] | None = None,
     strict: bool = True,
+    now: datetime | None = None,
 ) -> dict[str, str]:
     """Values for every declared argument: given, else inherited, else the default.
 
@@ -174,7 +178,12 @@ def bind_arguments(
         elif inherited is not None and name in inherited:
             value = inherited[name]
         elif decl.default is not None:
-            ctx = Context(arguments=bound, current_file=desc.path, environ=environ)
+            ctx = Context(
+                arguments=bound,
+                current_file=desc.path,
+                environ=environ,
+                now=now if now is not None else datetime.now(),
+            )
             value = substitute(decl.default, ctx, f'{desc.path}: arguments.{name}.default')
         else:
             raise ArgumentError(
@@ -191,8 +200,9 @@ def bind_arguments(
 
 
 class _Resolver:
-    def __init__(self, environ: Mapping[str, str], check_installed: bool) -> None:
+    def __init__(self, environ: Mapping[str, str], check_installed: bool, now: datetime) -> None:
         self.environ = environ
+        self.now = now
         self.check_installed = check_installed
         self.processes: list[ProcessSpec] = []
         self.problems: list[str] = []
@@ -303,6 +313,45 @@ class _Resolver:
                 out.append((name, value))
         return out
 
+    def argv(self, items: Sequence[str], ctx: Context, where: str) -> tuple[str, ...]:
+        """Substituted command-line items; those that resolve to '' are dropped."""
+        values = (self.text(a, ctx, f'{where}[{i}]') for i, a in enumerate(items))
+        return tuple(v for v in values if v != '')
+
+    def process(self, decl: ProcessDecl, ctx: Context) -> ProcessSpec:
+        w = decl.where
+        name = self.text(decl.name, ctx, f'{w}.name')
+        cmd = list(self.argv(decl.cmd, ctx, f'{w}.cmd'))
+        if decl.package is not None and decl.executable is not None:
+            package = self.text(decl.package, ctx, f'{w}.package')
+            executable = self.text(decl.executable, ctx, f'{w}.executable')
+            exe = find_executable(package, executable, self.environ)
+            if exe is None:
+                self.problems.append(
+                    f'{w}: executable {executable!r} of package {package!r} not found'
+                )
+                cmd.insert(0, f'<{package}/{executable}: not installed>')
+            else:
+                cmd.insert(0, str(exe))
+        elif not cmd:
+            raise ResolutionError(f'{w}.cmd: the command resolves to nothing')
+        elif shutil.which(cmd[0], path=self.environ.get('PATH')) is None:
+            self.problems.append(f'{w}.cmd: {cmd[0]!r} not found on PATH')
+        return ProcessSpec(
+            label=name,
+            kind='process',
+            cmd=tuple(cmd),
+            env=tuple((k, self.text(v, ctx, f'{w}.env.{k}')) for k, v in decl.env),
+            respawn=self.boolean(decl.respawn, ctx, f'{w}.respawn'),
+            respawn_delay=self.number(decl.respawn_delay, ctx, f'{w}.respawn_delay', 0.0),
+            respawn_max_retries=self.integer(
+                decl.respawn_max_retries, ctx, f'{w}.respawn_max_retries'
+            ),
+            required=self.boolean(decl.required, ctx, f'{w}.required'),
+            sigint_timeout=self.number(decl.sigint_timeout, ctx, f'{w}.sigint_timeout', 0.0),
+            nodes=(),
+        )
+
     # -- actions --------------------------------------------------------------------------
     def node(self, decl: NodeDecl, ctx: Context, ns: str) -> NodeSpec:
         w = decl.where
@@ -334,7 +383,7 @@ class _Resolver:
                 (self.text(a, ctx, f'{w}.remappings'), self.text(b, ctx, f'{w}.remappings'))
                 for a, b in decl.remappings
             ),
-            args=tuple(self.text(a, ctx, f'{w}.args') for a in decl.args),
+            args=self.argv(decl.args, ctx, f'{w}.args'),
             env=tuple((k, self.text(v, ctx, f'{w}.env.{k}')) for k, v in decl.env),
             where=w,
         )
@@ -454,6 +503,8 @@ class _Resolver:
                 self.actions(action.actions, ctx, inner, stack)
             elif isinstance(action, IncludeDecl):
                 self.include(action, ctx, ns, stack)
+            elif isinstance(action, ProcessDecl):
+                self.add_process(self.process(action, ctx), action.where)
             else:
                 self.container(action, ctx, ns)
 
@@ -478,8 +529,10 @@ class _Resolver:
                 f'{w}.arguments: {path} declares no argument(s) {", ".join(unknown)} '
                 f'(declared: {", ".join(child.arguments) or "(none)"})'
             )
-        bound = bind_arguments(child, given, self.environ, inherited=ctx.arguments, strict=False)
-        child_ctx = Context(arguments=bound, current_file=path, environ=self.environ)
+        bound = bind_arguments(
+            child, given, self.environ, inherited=ctx.arguments, strict=False, now=self.now
+        )
+        child_ctx = Context(arguments=bound, current_file=path, environ=self.environ, now=self.now)
         self.actions(child.actions, child_ctx, ns, (*stack, path))
 
 
@@ -491,9 +544,10 @@ def resolve(
 ) -> LaunchPlan:
     """Bind ``given`` arguments and resolve ``desc`` into the processes to start."""
     env = dict(os.environ) if environ is None else dict(environ)
-    bound = bind_arguments(desc, given, env)
-    resolver = _Resolver(env, check_installed)
-    ctx = Context(arguments=bound, current_file=desc.path, environ=env)
+    now = datetime.now()
+    bound = bind_arguments(desc, given, env, now=now)
+    resolver = _Resolver(env, check_installed, now)
+    ctx = Context(arguments=bound, current_file=desc.path, environ=env, now=now)
     path = desc.path.resolve()
     resolver.files.append(path)
     resolver.actions(desc.actions, ctx, '/', (path,))

@@ -13,10 +13,13 @@ Functions:
 - ``$(eq A B)``, ``$(ne A B)``: ``true``/``false`` string comparison.
 - ``$(not X)``, ``$(and X Y ...)``, ``$(or X Y ...)``: boolean logic on ``true``/``false``.
 - ``$(in X A B ...)``: ``true`` when X equals one of A, B, ...
+- ``$(select COND THEN [ELSE])``: THEN when COND is true, else ELSE (default ``''``).
+- ``$(now [FORMAT])``: the local time of resolution, ``strftime`` FORMAT (``%Y%m%d-%H%M%S``).
 """
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from datetime import datetime
 import os
 from pathlib import Path
 
@@ -50,6 +53,7 @@ class Context:
     arguments: Mapping[str, str]
     current_file: Path | None = None
     environ: Mapping[str, str] = field(default_factory=lambda: dict(os.environ))
+    now: datetime = field(default_factory=datetime.now)
 
 
 def _fn_var(ctx: Context, args: list[str], where: str) -> str:
@@ -130,6 +134,19 @@ def _fn_in(ctx: Context, args: list[str], where: str) -> str:
     return _bool_str(args[0] in args[1:])
 
 
+def _fn_select(ctx: Context, args: list[str], where: str) -> str:
+    if len(args) not in (2, 3):
+        raise SubstitutionError(f'{where}: $(select COND THEN [ELSE]) takes 2 or 3 arguments')
+    chosen = parse_bool(args[0], f'{where}: $(select)')
+    return args[1] if chosen else (args[2] if len(args) == 3 else '')
+
+
+def _fn_now(ctx: Context, args: list[str], where: str) -> str:
+    if len(args) > 1:
+        raise SubstitutionError(f'{where}: $(now [FORMAT]) takes at most one argument')
+    return ctx.now.strftime(args[0] if args else '%Y%m%d-%H%M%S')
+
+
 FUNCTIONS: dict[str, Callable[[Context, list[str], str], str]] = {
     'var': _fn_var,
     'env': _fn_env,
@@ -141,6 +158,8 @@ FUNCTIONS: dict[str, Callable[[Context, list[str], str], str]] = {
     'and': _fn_and,
     'or': _fn_or,
     'in': _fn_in,
+    'select': _fn_select,
+    'now': _fn_now,
 }
 
 

@@ -1,0 +1,138 @@
+# JIMI, the whole graph: `jimi launch robot [source:=sim_udp|sim|hardware] [arg:=value ...]`.
+# `jimi launch robot --show-args` lists the arguments; `--dry-run` prints every process and its
+# command line without starting anything. Topic names follow CONTRIBUTING.md's topic graph.
+#
+#   source:=sim_udp   simulator (physics only, lockstep with the emulators) + board_emulator +
+#                     vicon_emulator on loopback UDP, behind the real motor_board_driver and
+#                     vicon_bridge (protocol-level swap).
+#   source:=sim       simulator publishing the driver's and the bridge's topics itself
+#                     (topic-level swap): no driver, no bridge, no UDP.
+#   source:=hardware  motor_board_driver + vicon_bridge against the addresses configured in
+#                     jimi_driver/config/boards.yaml and config/driver.yaml.
+# Estimators and controllers (estimation_control.yaml) are identical for the three sources.
+description: JIMI robot graph (simulated over UDP, simulated topics, or hardware)
+arguments:
+  source:
+    default: sim_udp
+    choices: [sim_udp, sim, hardware]
+    description: where sensor data comes from and commands go (see the header of robot.yaml)
+  params:
+    default: ''
+    description: >-
+      extra ROS 2 parameter file (e.g. written by `jimi sysid`), passed to every node after
+      the shipped config/*.yaml, so its values win; '' = none
+  namespace:
+    default: ''
+    description: namespace of the whole robot graph ('' = the root)
+  use_sim_time:
+    default: $(ne $(var source) hardware)
+    choices: ['true', 'false']
+    description: nodes take time from /clock (default true in simulation, false on hardware)
+  compose:
+    default: 'false'
+    choices: ['true', 'false']
+    description: run estimators and controllers in ONE process (MultiThreadedExecutor)
+  boards_file:
+    default: $(find-pkg-share jimi_driver)/config/$(select $(eq $(var source) hardware) boards.yaml boards_sim.yaml)
+    description: motor board table of the driver (and of the board emulator under sim_udp)
+  record:
+    default: 'false'
+    choices: ['true', 'false']
+    description: record a bag (jimi bag record) while the robot runs
+  record_profile:
+    default: all
+    description: record profile of jimi_bringup/config/record_profiles (all, sysid, ...)
+  bag:
+    default: runs/robot/$(now)
+    description: bag folder when record:=true (must not exist yet)
+  foxglove:
+    default: 'false'
+    choices: ['true', 'false']
+    description: start a Foxglove WebSocket live view (needs the foxglove-sdk package)
+  foxglove_port:
+    default: '8765'
+    description: TCP port of the Foxglove WebSocket server
+actions:
+  # The recorder starts first, so it sees every topic appear, and stops last.
+  - process:
+      name: recorder
+      if: $(var record)
+      package: jimi_bringup
+      executable: jimi
+      cmd: [bag, record, --profile, $(var record_profile), -o, $(var bag),
+            '$(select $(var use_sim_time) --use-sim-time)']
+      sigint_timeout: 10.0
+  - group:
+      namespace: $(var namespace)
+      actions:
+        # --- simulation -------------------------------------------------------------------
+        - node:
+            if: $(in $(var source) sim sim_udp)
+            package: jimi_sim
+            executable: simulator
+            name: simulator
+            plugin: jimi_sim.simulator_node:SimulatorNode
+            required: true
+            parameters:
+              - $(find-pkg-share jimi_bringup)/config/simulator.yaml
+              - $(var params)
+              - use_sim_time: false              # the simulator is the clock
+                interface: $(select $(eq $(var source) sim) topics udp)
+        - node:
+            if: $(eq $(var source) sim_udp)
+            package: jimi_sim
+            executable: board_emulator
+            name: board_emulator
+            required: true
+            parameters:
+              - $(find-pkg-share jimi_bringup)/config/simulator.yaml
+              - $(var params)
+              - use_sim_time: $(var use_sim_time)
+                boards_file: $(var boards_file)
+        - node:
+            if: $(eq $(var source) sim_udp)
+            package: jimi_sim
+            executable: vicon_emulator
+            name: vicon_emulator
+            required: true
+            parameters:
+              - $(find-pkg-share jimi_bringup)/config/simulator.yaml
+              - $(var params)
+              - use_sim_time: $(var use_sim_time)
+        # --- driver and Vicon bridge (real for sim_udp and hardware) ------------------------
+        - node:
+            unless: $(eq $(var source) sim)
+            package: jimi_driver
+            executable: motor_board_driver
+            name: motor_board_driver
+            required: true             # no driver: no safe state for the boards -> stop all
+            sigint_timeout: 3.0
+            parameters:
+              - $(find-pkg-share jimi_bringup)/config/driver.yaml
+              - $(var params)
+              - use_sim_time: $(var use_sim_time)
+                boards_file: $(var boards_file)
+        - node:
+            unless: $(eq $(var source) sim)
+            package: jimi_driver
+            executable: vicon_bridge
+            name: vicon_bridge
+            respawn: true              # stateless: a restart loses nothing
+            respawn_delay: 1.0
+            parameters:
+              - $(find-pkg-share jimi_bringup)/config/driver.yaml
+              - $(var params)
+              - use_sim_time: $(var use_sim_time)
+        # --- estimation and control: the same for every source -----------------------------
+        - include:
+            file: $(dirname)/estimation_control.yaml
+  # Live view (optional): a Foxglove WebSocket server bridging a few topics.
+  - node:
+      if: $(var foxglove)
+      package: jimi_bringup
+      executable: foxglove_bridge
+      name: foxglove_bridge
+      namespace: $(var namespace)
+      parameters:
+        - port: $(var foxglove_port)
+          use_sim_time: $(var use_sim_time)

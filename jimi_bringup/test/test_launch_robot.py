@@ -1,0 +1,191 @@
+"""The shipped robot description (launch/robot.yaml) resolved for every source, and the
+shipped parameter files (config/*.yaml): the sim/hardware swap changes only the sensor side.
+"""
+
+import argparse
+from pathlib import Path
+import re
+
+import pytest
+import yaml
+
+from jimi_bringup.cli import verb_launch
+from jimi_bringup.launching.description import load_description
+from jimi_bringup.launching.errors import ArgumentError, ResolutionError
+from jimi_bringup.launching.packages import find_launch_file
+from jimi_bringup.launching.resolve import LaunchPlan, ProcessSpec, resolve
+
+BRINGUP = Path(__file__).resolve().parents[1]
+CORE = ['hyposea_estimator', 'robot_state_estimator', 'centroidal_controller',
+        'hyposea_torque_controller']  # fmt: skip
+SENSORS = {
+    'sim_udp': ['simulator', 'board_emulator', 'vicon_emulator', 'motor_board_driver',
+                'vicon_bridge'],
+    'sim': ['simulator'],
+    'hardware': ['motor_board_driver', 'vicon_bridge'],
+}  # fmt: skip
+
+
+def plan_for(**arguments: str) -> LaunchPlan:
+    path = find_launch_file('robot')
+    assert path is not None and path.parent == BRINGUP / 'launch'
+    return resolve(load_description(path), arguments, check_installed=False)
+
+
+def by_label(plan: LaunchPlan) -> dict[str, ProcessSpec]:
+    return {p.label: p for p in plan.processes}
+
+
+def params(proc: ProcessSpec) -> dict[str, str]:
+    cmd = list(proc.cmd)
+    return dict(cmd[i + 1].split(':=', 1) for i, a in enumerate(cmd) if a == '-p')
+
+
+def param_files(proc: ProcessSpec) -> list[str]:
+    cmd = list(proc.cmd)
+    return [cmd[i + 1] for i, a in enumerate(cmd) if a == '--params-file']
+
+
+@pytest.mark.parametrize('source', ['sim_udp', 'sim', 'hardware'])
+def test_each_source_starts_its_sensor_side_then_the_same_core(source: str) -> None:
+    plan = plan_for(source=source)
+    assert [p.label for p in plan.processes] == SENSORS[source] + CORE
+    assert all(p.kind == 'node' for p in plan.processes)
+    procs = by_label(plan)
+    sim_time = 'false' if source == 'hardware' else 'true'
+    for name in CORE + [n for n in SENSORS[source] if n != 'simulator']:
+        assert params(procs[name])['use_sim_time'] == sim_time, name
+    if 'simulator' in procs:
+        # The simulator is the clock; it publishes the driver's topics only under source:=sim.
+        assert params(procs['simulator']) == {
+            'use_sim_time': 'false',
+            'interface': 'topics' if source == 'sim' else 'udp',
+        }
+    if 'motor_board_driver' in procs:
+        boards = params(procs['motor_board_driver'])['boards_file']
+        assert boards.endswith('boards.yaml' if source == 'hardware' else 'boards_sim.yaml')
+        assert Path(boards).is_file()
+
+
+def test_core_is_identical_for_every_source() -> None:
+    cores = {}
+    for source in SENSORS:
+        procs = by_label(plan_for(source=source, use_sim_time='true'))
+        cores[source] = [procs[name].cmd for name in CORE]
+    assert cores['sim_udp'] == cores['sim'] == cores['hardware']
+
+
+def test_required_and_respawn_policy() -> None:
+    procs = by_label(plan_for(source='sim_udp'))
+    assert all(procs[n].required for n in ['simulator', 'motor_board_driver', *CORE])
+    assert procs['vicon_bridge'].respawn and not procs['vicon_bridge'].required
+
+
+def test_compose_runs_the_core_in_one_container() -> None:
+    plan = plan_for(source='sim', compose='true')
+    assert [p.label for p in plan.processes] == ['simulator', 'jimi_core']
+    core = by_label(plan)['jimi_core']
+    assert core.kind == 'container' and core.required
+    assert [n.name for n in core.nodes] == CORE
+    assert all(n.plugin is not None and ':' in n.plugin for n in core.nodes)
+
+
+def test_params_override_file_follows_the_shipped_file_for_every_node(tmp_path: Path) -> None:
+    override = tmp_path / 'identified.yaml'
+    override.write_text('/**/hyposea_estimator:\n  ros__parameters:\n    filter: ukf\n')
+    plan = plan_for(source='sim_udp', params=str(override))
+    for proc in plan.processes:
+        files = param_files(proc)
+        assert len(files) == 2 and files[1] == str(override.resolve()), proc.label
+        assert Path(files[0]).parent == BRINGUP / 'config'
+
+
+def test_record_starts_the_recorder_first_and_namespace_moves_the_graph() -> None:
+    plan = plan_for(source='sim', record='true', bag='runs/x', namespace='jimi')
+    recorder = plan.processes[0]
+    assert recorder.label == 'recorder' and recorder.kind == 'process'
+    assert list(recorder.cmd[1:]) == [
+        'bag', 'record', '--profile', 'all', '-o', 'runs/x', '--use-sim-time'
+    ]  # fmt: skip
+    assert Path(recorder.cmd[0]).name == 'jimi'
+    assert {n.fqn for p in plan.processes for n in p.nodes} == {
+        f'/jimi/{n}' for n in ['simulator', *CORE]
+    }
+    hw = plan_for(source='hardware', record='true', bag='runs/y')
+    assert '--use-sim-time' not in hw.processes[0].cmd  # '' items are dropped
+
+
+def test_foxglove_option_adds_the_bridge_last() -> None:
+    plan = plan_for(source='sim', foxglove='true', foxglove_port='9000')
+    bridge = plan.processes[-1]
+    assert bridge.label == 'foxglove_bridge'
+    assert params(bridge) == {'port': '9000', 'use_sim_time': 'true'}
+
+
+def test_bad_source_and_missing_params_file_are_refused() -> None:
+    with pytest.raises(
+        ArgumentError,
+        match=r"source:='typo' is not allowed; choices: "
+        r'sim_udp \| sim \| hardware',
+    ):
+        plan_for(source='typo')
+    with pytest.raises(ResolutionError, match=r"parameter file '/nonexistent/p.yaml' does not"):
+        plan_for(params='/nonexistent/p.yaml')
+
+
+def cli(*argv: str) -> int:
+    parser = argparse.ArgumentParser()
+    verb_launch.add_arguments(parser)
+    return verb_launch.run(parser.parse_args(list(argv)))
+
+
+def test_cli_dry_run_show_args_and_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli('robot', 'source:=sim', '--dry-run') == 0
+    out = capsys.readouterr().out
+    assert re.search(r'\[1\] simulator: node, required', out)
+    assert '__node:=centroidal_controller' in out
+    assert cli('robot', '--show-args') == 0
+    assert 'choices: sim_udp | sim | hardware' in capsys.readouterr().out
+    assert cli('robot', 'source:=typo') == 2
+    assert 'choices: sim_udp | sim | hardware' in capsys.readouterr().err
+    assert cli('no_such_launch') == 2
+    err = capsys.readouterr().err
+    assert 'no launch description' in err and 'robot' in err
+
+
+def test_cli_refuses_to_launch_with_missing_executables(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / 'x.yaml'
+    path.write_text('actions:\n  - node: {package: jimi_bringup, executable: not_an_exe}\n')
+    assert cli(str(path)) == 2
+    err = capsys.readouterr().err
+    assert 'nothing was started' in err and "'not_an_exe'" in err
+
+
+# -- shipped parameter files ---------------------------------------------------------------
+
+CONFIGS = sorted((BRINGUP / 'config').glob('*.yaml'))
+LAUNCHED = set(CORE) | {n for names in SENSORS.values() for n in names}
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=lambda p: p.name)
+def test_config_files_are_ros_parameter_files_for_launched_nodes(path: Path) -> None:
+    data = yaml.safe_load(path.read_text())
+    assert isinstance(data, dict) and data
+    for key, section in data.items():
+        assert key.startswith('/**/') and key[4:] in LAUNCHED, key
+        assert set(section) == {'ros__parameters'} and section['ros__parameters']
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=lambda p: p.name)
+def test_every_config_key_has_its_meaning_unit_and_default_beside_it(path: Path) -> None:
+    for line in path.read_text().splitlines():
+        m = re.match(r'^ {4}(\w+):\s*(\S.*)$', line)
+        if m is None:
+            continue
+        value, _, comment = m.group(2).partition('#')
+        assert comment.strip(), f'{path.name}: {m.group(1)} has no comment'
+        default = re.search(r'\[([^\]]*)\]\s*(\(.*\))?\s*$', comment)
+        assert default is not None, f'{path.name}: {m.group(1)}: no [default] in {comment!r}'
+        assert yaml.safe_load(value) == yaml.safe_load(default.group(1)), m.group(1)

@@ -6,7 +6,6 @@ from rclpy.duration import Duration
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
-    LivelinessPolicy,
     QoSProfile,
     ReliabilityPolicy,
 )
@@ -27,10 +26,6 @@ def _time_to_bag(duration: Duration) -> QosTime:
     return QosTime(ns // _NS_PER_S, ns % _NS_PER_S)
 
 
-def _time_from_bag(value: QosTime) -> Duration:
-    return Duration(nanoseconds=value.sec * _NS_PER_S + value.nsec)
-
-
 def qos_to_bag(profile: QoSProfile) -> Qos:
     """An rclpy QoS profile as the rosbags ``Qos`` record stored in bag metadata."""
     return Qos(
@@ -47,7 +42,12 @@ def qos_to_bag(profile: QoSProfile) -> Qos:
 
 
 def qos_from_bag(qos: Qos, depth: int | None = None) -> QoSProfile:
-    """The rclpy QoS to publish a recorded topic with (unknown policies -> system default)."""
+    """The rclpy QoS to republish a recorded topic with.
+
+    Like rosbag2, only reliability, durability and history/depth are taken over: the graph
+    reports deadline / lifespan / lease of a default publisher as "infinite" sentinels that are
+    not valid as a publisher's request. Unknown policies become the system default.
+    """
 
     def pick(enum_type: type, value: int) -> int:
         try:
@@ -56,16 +56,17 @@ def qos_from_bag(qos: Qos, depth: int | None = None) -> QoSProfile:
             return int(enum_type(0))
 
     history = pick(HistoryPolicy, qos.history.value)
-    if history == int(HistoryPolicy.SYSTEM_DEFAULT):
+    if history in (int(HistoryPolicy.SYSTEM_DEFAULT), int(HistoryPolicy.UNKNOWN)):
         history = int(HistoryPolicy.KEEP_LAST)
+    reliability = pick(ReliabilityPolicy, qos.reliability.value)
+    if reliability == int(ReliabilityPolicy.UNKNOWN):
+        reliability = int(ReliabilityPolicy.SYSTEM_DEFAULT)
+    durability = pick(DurabilityPolicy, qos.durability.value)
+    if durability == int(DurabilityPolicy.UNKNOWN):
+        durability = int(DurabilityPolicy.SYSTEM_DEFAULT)
     return QoSProfile(
         history=HistoryPolicy(history),
         depth=max(1, qos.depth if depth is None else depth),
-        reliability=ReliabilityPolicy(pick(ReliabilityPolicy, qos.reliability.value)),
-        durability=DurabilityPolicy(pick(DurabilityPolicy, qos.durability.value)),
-        deadline=_time_from_bag(qos.deadline),
-        lifespan=_time_from_bag(qos.lifespan),
-        liveliness=LivelinessPolicy(pick(LivelinessPolicy, qos.liveliness.value)),
-        liveliness_lease_duration=_time_from_bag(qos.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
+        reliability=ReliabilityPolicy(reliability),
+        durability=DurabilityPolicy(durability),
     )

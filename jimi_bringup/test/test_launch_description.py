@@ -260,7 +260,7 @@ def node_desc(tmp_path: Path, extra: str = '') -> Path:
 
 
 def test_resolved_node_command_line(tmp_path: Path) -> None:
-    plan = resolve(load_description(node_desc(tmp_path)), {}, ENV, check_installed=False)
+    plan = resolve(load_description(node_desc(tmp_path)), {}, ENV)
     beat, relay2 = plan.processes
     assert beat.label == 'robot/beat' and beat.required and not beat.respawn
     node = beat.nodes[0]

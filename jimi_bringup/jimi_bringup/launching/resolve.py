@@ -326,16 +326,17 @@ class _Resolver:
             package = self.text(decl.package, ctx, f'{w}.package')
             executable = self.text(decl.executable, ctx, f'{w}.executable')
             exe = find_executable(package, executable, self.environ)
-            if exe is None:
+            if exe is None and self.check_installed:
                 self.problems.append(
                     f'{w}: executable {executable!r} of package {package!r} not found'
                 )
+            if exe is None:
                 cmd.insert(0, f'<{package}/{executable}: not installed>')
             else:
                 cmd.insert(0, str(exe))
         elif not cmd:
             raise ResolutionError(f'{w}.cmd: the command resolves to nothing')
-        elif shutil.which(cmd[0], path=self.environ.get('PATH')) is None:
+        elif self.check_installed and shutil.which(cmd[0], path=self.environ.get('PATH')) is None:
             self.problems.append(f'{w}.cmd: {cmd[0]!r} not found on PATH')
         return ProcessSpec(
             label=name,
@@ -411,14 +412,14 @@ class _Resolver:
                 'in its own process (compose:=false)'
             )
         exe = find_executable(node.package, node.executable, self.environ)
-        if exe is None:
+        if exe is None and self.check_installed:
             self.problems.append(
                 f'{w}: executable {node.executable!r} of package {node.package!r} not found '
                 '(is the package built? run `bash scripts/setup.sh`)'
             )
-            exe_text = f'<{node.package}/{node.executable}: not installed>'
-        else:
-            exe_text = str(exe)
+        exe_text = (
+            f'<{node.package}/{node.executable}: not installed>' if exe is None else str(exe)
+        )
         return ProcessSpec(
             label=node.name if node.namespace == '/' else node.fqn.lstrip('/'),
             kind='node',

@@ -1,0 +1,134 @@
+"""Message <-> core conversions of jimi_driver (the only module that touches both).
+
+ActuatorState / JointState from `BoardSample`, `CommandRequest` from ActuatorCommand,
+DiagnosticArray from `BoardReport`s, PoseStamped from `vicon_core.BodyPose`, and float seconds
+<-> builtin_interfaces/Time. Units follow the messages' comments (SI).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+
+from jimi_driver.driver_core import BoardReport, BoardSample
+from jimi_driver.safety import CommandRequest
+from jimi_driver.vicon_core import BodyPose
+from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
+
+
+def to_time(seconds: float) -> Time:
+    """builtin_interfaces/Time from float seconds (>= 0; negatives clamp to 0)."""
+    if not math.isfinite(seconds) or seconds <= 0.0:
+        return Time()
+    sec = int(seconds)
+    nanosec = round((seconds - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def from_time(stamp: Time) -> float:
+    """Float seconds from builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def actuator_state(sample: BoardSample) -> ActuatorState:
+    """ActuatorState of one status sample (header.frame_id empty: joint-space quantities)."""
+    msg = ActuatorState()
+    msg.header.stamp = to_time(sample.stamp)
+    msg.name = sample.name
+    msg.board_id = sample.board_id
+    msg.sequence = sample.sequence
+    msg.board_time = sample.board_time
+    msg.rotor_angle = sample.rotor_angle
+    msg.rotor_velocity = sample.rotor_velocity
+    msg.spring_deflection = sample.spring_deflection
+    msg.joint_angle = sample.joint_angle
+    msg.spring_torque = sample.spring_torque
+    msg.motor_current = sample.motor_current
+    msg.bus_voltage = sample.bus_voltage
+    msg.applied_duty = sample.applied_duty
+    msg.applied_voltage = sample.applied_voltage
+    msg.mode = int(sample.mode)
+    msg.armed = sample.armed
+    msg.calibrated = sample.calibrated
+    msg.fault_flags = int(sample.fault_flags)
+    return msg
+
+
+def joint_state(samples: Sequence[BoardSample]) -> JointState:
+    """JointState of the latest sample of every board; stamp = the oldest sample's stamp.
+
+    position theta_j [rad], velocity [rad/s] (NaN until two samples), effort
+    G_je tau_ee [N m] (4.19; NaN when uncalibrated).
+    """
+    msg = JointState()
+    msg.header.stamp = to_time(min(s.stamp for s in samples))
+    msg.name = [s.name for s in samples]
+    msg.position = [s.joint_angle for s in samples]
+    msg.velocity = [s.joint_velocity for s in samples]
+    msg.effort = [s.joint_torque for s in samples]
+    return msg
+
+
+def command_request(msg: ActuatorCommand, received: float) -> CommandRequest:
+    """CommandRequest from an ActuatorCommand received at node-clock time `received` [s]."""
+    return CommandRequest(
+        mode=int(msg.mode),
+        setpoint=float(msg.setpoint),
+        max_current=float(msg.max_current),
+        max_duty=float(msg.max_duty),
+        max_voltage=float(msg.max_voltage),
+        received=received,
+    )
+
+
+_LEVELS = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+
+
+def diagnostic_status(
+    prefix: str, name: str, hardware_id: str, level: int, message: str, values: dict[str, str]
+) -> DiagnosticStatus:
+    """One DiagnosticStatus named '<prefix>: <name>'."""
+    status = DiagnosticStatus()
+    status.level = _LEVELS.get(level, DiagnosticStatus.ERROR)
+    status.name = f'{prefix}: {name}'
+    status.hardware_id = hardware_id
+    status.message = message
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return status
+
+
+def diagnostics(prefix: str, reports: Iterable[BoardReport], stamp: float) -> DiagnosticArray:
+    """DiagnosticArray with one status per board report."""
+    msg = DiagnosticArray()
+    msg.header.stamp = to_time(stamp)
+    msg.status = [
+        diagnostic_status(
+            prefix,
+            r.name,
+            f'board {r.board_id} @ {r.address}' if r.address else f'board {r.board_id}',
+            r.level,
+            r.message,
+            r.values,
+        )
+        for r in reports
+    ]
+    return msg
+
+
+def pose_stamped(pose: BodyPose, frame_id: str) -> PoseStamped:
+    """PoseStamped of a body in the robot frame: position [m], orientation quaternion."""
+    msg = PoseStamped()
+    msg.header.stamp = to_time(pose.stamp)
+    msg.header.frame_id = frame_id
+    p = msg.pose.position
+    p.x, p.y, p.z = (float(v) for v in pose.position)
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = (float(v) for v in pose.quaternion_xyzw)
+    return msg

@@ -1,0 +1,226 @@
+"""motor_board_driver: lifecycle node around `DriverCore` (docs/driver.md).
+
+configure: load boards/robot/calibration YAML, open the sessions; activate: publish;
+deactivate: disarm + zero duty; cleanup: SESSION_END and release the socket.
+Publishes actuators/<name>/state, joint_states, diagnostics; takes actuators/<name>/command,
+estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
+
+from jimi_description.params import load_robot
+from jimi_driver import conversions as conv
+from jimi_driver.board_config import load_boards, load_calibrations, save_calibrations
+from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
+from jimi_driver.errors import DriverError
+from jimi_driver.node_params import DRIVER_PARAMS, declare
+from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate  # type: ignore[attr-defined]
+
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+class MotorBoardDriver(LifecycleNode):
+    """The node: parameters, publishers and services around the core."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('motor_board_driver', **kwargs)
+        self.p = declare(self, DRIVER_PARAMS)
+        self.core: DriverCore | None = None
+        self._pubs: list[Any] = []
+        self._subs: list[Any] = []
+        self._srvs: list[Any] = []
+        self._timer: Any = None
+        self._fresh: dict[str, BoardSample] = {}
+        if self.p['autostart'] and self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+            self.trigger_activate()
+
+    def now(self) -> float:
+        """Node clock [s] (use_sim_time aware)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        """Load the YAMLs, open the sessions, create the ROS interfaces."""
+        p = self.p
+        try:
+            boards = load_boards(p['boards_file'])
+            settings = DriverSettings(
+                host_address=p['host_address'],
+                host_port=p['host_port'],
+                discovery_address=p['discovery_address'],
+                command_timeout=p['command_timeout'],
+                overvoltage=p['overvoltage_threshold'],
+                overvoltage_hysteresis=p['overvoltage_hysteresis'],
+                allow_uncalibrated=p['allow_uncalibrated'],
+                limit_policy=p['limit_policy'],
+                silence_timeout=p['silence_timeout'],
+                configure_timeout=p['configure_timeout'],
+            )
+            core = DriverCore(
+                boards,
+                load_robot(p['robot_description']),
+                settings,
+                load_calibrations(p['calibration_file']),
+                clock=self.now,
+                on_sample=self._on_sample,
+            )
+            core.open()
+        except (DriverError, ValueError) as exc:
+            self.get_logger().error(f'configure failed: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self.core = core
+        self._state_pubs = {
+            n: self.create_publisher(
+                ActuatorState, f'actuators/{n}/state', qos_profile_sensor_data
+            )
+            for n in boards
+        }
+        self._joints_pub = self.create_publisher(
+            JointState, 'joint_states', qos_profile_sensor_data
+        )
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        safety = MutuallyExclusiveCallbackGroup()
+        self._pubs = [*self._state_pubs.values(), self._joints_pub, self._diag_pub]
+        self._subs = [
+            self.create_subscription(
+                ActuatorCommand, f'actuators/{n}/command', self._command_cb(n), COMMAND_QOS
+            )
+            for n in boards
+        ]
+        self._subs.append(
+            self.create_subscription(Bool, 'estop', self._on_estop, LATCHED, callback_group=safety)
+        )
+        self._srvs = [
+            self.create_service(SetBool, '~/arm', self._on_arm, callback_group=safety),
+            self.create_service(
+                Calibrate,
+                '~/calibrate',
+                self._on_calibrate,
+                callback_group=MutuallyExclusiveCallbackGroup(),
+            ),
+        ]
+        self._timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self.get_logger().info(f'sessions open with {list(boards)} from {core.address}')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        """Start publishing (boards stay disarmed until ~/arm)."""
+        if self.core is not None:
+            self.core.activate()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        """Stop publishing; disarm and send zero duty to every board."""
+        if self.core is not None:
+            self.core.deactivate()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        """End the sessions and release every ROS interface."""
+        if self.core is not None:
+            self.core.close()
+            self.core = None
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        for pub in self._pubs:
+            self.destroy_publisher(pub)
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        for srv in self._srvs:
+            self.destroy_service(srv)
+        self._pubs, self._subs, self._srvs = [], [], []
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        """Same as cleanup."""
+        return self.on_cleanup(state)
+
+    # -- callbacks ---------------------------------------------------------------------------
+
+    def _on_sample(self, sample: BoardSample) -> None:  # I/O thread
+        self._state_pubs[sample.name].publish(conv.actuator_state(sample))
+        self._fresh[sample.name] = sample
+        if len(self._fresh) == len(self._state_pubs):
+            self._joints_pub.publish(conv.joint_state(list(self._fresh.values())))
+            self._fresh = {}
+
+    def _command_cb(self, name: str) -> Any:
+        def callback(msg: ActuatorCommand) -> None:
+            if self.core is not None:
+                self.core.set_command(name, conv.command_request(msg, self.now()))
+
+        return callback
+
+    def _on_estop(self, msg: Bool) -> None:
+        if self.core is not None:
+            self.core.set_estop(bool(msg.data))
+            self.get_logger().warn(f'e-stop {"ACTIVE" if msg.data else "released"}')
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if self.core is None:
+            response.success, response.message = False, 'not configured'
+        else:
+            response.success, response.message = self.core.arm(bool(request.data))
+        return response
+
+    def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
+        core = self.core
+        if core is None:
+            response.success, response.message = False, 'not configured'
+            return response
+        try:
+            names = core.start_calibration(list(request.actuators))
+            results = core.wait_calibration(names, self.p['calibration_timeout'])
+            if request.write_file:
+                path = save_calibrations(self.p['calibration_file'], results)
+                response.calibration_file = str(path)
+        except DriverError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, f'calibrated {names}'
+        response.spring_zero_offsets = [results[n].spring_zero for n in names]
+        response.joint_offsets = [results[n].joint_offset for n in names]
+        return response
+
+    def _publish_diagnostics(self) -> None:
+        if self.core is not None:
+            self._diag_pub.publish(
+                conv.diagnostics(self.get_name(), self.core.reports(), self.now())
+            )
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the driver (MultiThreadedExecutor: e-stop stays live during ~/calibrate)."""
+    rclpy.init(args=args)
+    node = MotorBoardDriver()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node.core is not None:
+            node.core.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

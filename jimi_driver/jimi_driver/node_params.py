@@ -1,0 +1,119 @@
+"""Parameter declaration tables of the jimi_driver nodes (ParameterDescriptor per entry).
+
+Each entry: name -> (default, description with unit, (low, high) range or None, read_only).
+The cores validate the values again (`DriverSettings`, `ViconBridgeCore`), so a value set by
+a YAML file that bypasses the descriptor's range is still refused with its allowed range.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+
+from jimi_driver.vicon_core import BACKBOARD_TILT
+
+Spec = tuple[Any, str, tuple[float, float] | None, bool]
+
+DRIVER_PARAMS: dict[str, Spec] = {
+    'boards_file': ('', "boards YAML ('' = shipped config/boards.yaml)", None, True),
+    'robot_description': ('as_built', 'jimi_description robot (name or YAML path)', None, True),
+    'calibration_file': (
+        '~/.ros/jimi_calibration.yaml',
+        'calibration YAML read at configure, written by ~/calibrate',
+        None,
+        True,
+    ),
+    'host_address': ('0.0.0.0', 'IPv4 the driver binds', None, True),
+    'host_port': (47000, 'UDP port the driver binds (0 = any)', (0, 65535), True),
+    'discovery_address': (
+        '255.255.255.255',
+        'DISCOVER target for boards without address',
+        None,
+        True,
+    ),
+    'command_timeout': (0.05, 'command older than this -> zero duty [s]', (0.001, 5.0), False),
+    'overvoltage_threshold': (
+        50.0,
+        'bus over-voltage trip (regeneration, 4.6.4) [V]',
+        (5.0, 100.0),
+        True,
+    ),
+    'overvoltage_hysteresis': (2.0, 're-arm only below threshold - this [V]', (0.0, 20.0), True),
+    'allow_uncalibrated': (False, 'allow arming boards without calibration', None, False),
+    'limit_policy': ('zero', "over-limit setpoint: 'zero' (refuse) or 'clamp'", None, True),
+    'silence_timeout': (0.05, 'no STATUS for this long -> FAULT_COMMS [s]', (0.001, 10.0), True),
+    'configure_timeout': (
+        3.0,
+        'time to discover and open all sessions [s]',
+        (0.05, 120.0),
+        True,
+    ),
+    'calibration_timeout': (30.0, 'max duration of ~/calibrate [s]', (0.1, 600.0), False),
+    'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
+    'autostart': (True, 'configure and activate at start (outputs stay disarmed)', None, True),
+}
+
+VICON_PARAMS: dict[str, Spec] = {
+    'source': ('tracker_udp', "'tracker_udp', 'simulator' or 'datastream'", None, True),
+    'address': (
+        '0.0.0.0',
+        'UDP bind address (tracker_udp/simulator) or Vicon host (datastream)',
+        None,
+        True,
+    ),
+    'port': (51001, 'UDP port of the Tracker stream', (0, 65535), True),
+    'bodies': (
+        ['body', 'thigh', 'shank'],
+        'published body names (vicon/<body>/pose)',
+        None,
+        True,
+    ),
+    'vicon_names': ([''], "Vicon object name per body ([''] = same as bodies)", None, True),
+    'frame_id': ('world', 'frame of the published poses', None, True),
+    'backboard_tilt': (
+        BACKBOARD_TILT,
+        'theta_B = pi/2 - acos(37/140) (7.2) [rad]',
+        (-1.5, 1.5),
+        True,
+    ),
+    'yaw': (0.0, 'backboard edge direction from Vicon x about z [rad]', (-3.1416, 3.1416), True),
+    'origin': ([0.0, 0.0, 0.0], 'world origin in the Vicon frame [m]', None, True),
+    'latency': (
+        0.0,
+        'capture-to-receipt latency when the source gives none [s]',
+        (0.0, 1.0),
+        False,
+    ),
+    'stale_timeout': (
+        0.05,
+        'no pose for this long -> stale on diagnostics [s]',
+        (0.001, 10.0),
+        True,
+    ),
+    'publish_tf': (
+        False,
+        'also broadcast world -> vicon/<body> on /tf (needs tf2_msgs)',
+        None,
+        True,
+    ),
+    'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
+}
+
+
+def declare(node: Node, table: dict[str, Spec]) -> dict[str, Any]:
+    """Declare every parameter of the table on the node; returns name -> value."""
+    values = {}
+    for name, (default, text, bounds, read_only) in table.items():
+        desc = ParameterDescriptor(description=text, read_only=read_only)
+        if bounds is not None and isinstance(default, bool):
+            pass
+        elif bounds is not None and isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(bounds[0]), to_value=int(bounds[1]))]
+        elif bounds is not None:
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(bounds[0]), to_value=float(bounds[1]))
+            ]
+        values[name] = node.declare_parameter(name, default, desc).value
+    return values

@@ -1,0 +1,427 @@
+"""Vicon bridge without ROS: pose sources, the Vicon -> robot frame map, body bookkeeping.
+
+Frames (jimi_msgs/RobotState header): the robot moves in the x-z plane of `world` (x forward,
+z up within the plane). The planarizing backboard leans by theta_B = pi/2 - acos(37/140)
+~ 0.267 rad (thesis 7.2), so the robot's plane is not vertical in the Vicon frame. With the
+Vicon world frame z up and its x axis (after `yaw`) along the backboard's horizontal edge, the
+robot's axes expressed in the Vicon frame are
+
+    x_w = (1, 0, 0),  z_w = (0, sin theta_B, cos theta_B),  y_w = z_w x x_w
+
+(positive theta_B leans the plane's "up" towards Vicon +y), i.e. vicon_R_world =
+Rz(yaw) Rx(-theta_B), and
+
+    p_world = world_R_vicon (p_vicon - vicon_p_origin),  world_R_body = world_R_vicon vicon_R_body
+
+with vicon_R_body = Rx(rx) Ry(ry) Rz(rz) from Tracker's Euler XYZ and positions in metres.
+Gravity in `world` is then g cos(theta_B) along -z within the plane (the simulator's concern).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import math
+import socket
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jimi_driver.errors import ConfigError, DecodeError, SourceUnavailableError
+from jimi_driver.link_stats import RateMeter
+from jimi_driver.vicon_stream import DEFAULT_PORT, ViconItem, decode_frame
+
+BACKBOARD_TILT = math.pi / 2.0 - math.acos(37.0 / 140.0)
+"""theta_B of thesis 7.2 [rad] (~0.2676, 15.3 deg)."""
+
+FloatArray = NDArray[np.float64]
+
+
+def rot_x(a: float) -> FloatArray:
+    """Rotation matrix about x by a [rad]."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> FloatArray:
+    """Rotation matrix about y by a [rad]."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> FloatArray:
+    """Rotation matrix about z by a [rad]."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def euler_xyz(rx: float, ry: float, rz: float) -> FloatArray:
+    """Vicon's Euler XYZ [rad]: R = Rx(rx) Ry(ry) Rz(rz)."""
+    return rot_x(rx) @ rot_y(ry) @ rot_z(rz)
+
+
+def quaternion_xyzw(R: FloatArray) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
+    m = R
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
+        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
+        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    q = np.array([x, y, z, w])
+    q /= np.linalg.norm(q)
+    if q[3] < 0.0:
+        q = -q
+    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
+
+
+@dataclass(frozen=True)
+class ViconToWorld:
+    """The map from the Vicon frame to the robot's `world` frame (module docstring)."""
+
+    tilt: float = BACKBOARD_TILT  # theta_B [rad]
+    yaw: float = 0.0  # rotation of the backboard's horizontal edge from Vicon x about z [rad]
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # world origin in Vicon [m]
+
+    def __post_init__(self) -> None:
+        """Refuse values outside their range."""
+        if not -math.pi / 2 < self.tilt < math.pi / 2:
+            raise ConfigError(f'tilt = {self.tilt} rad is out of range: allowed (-pi/2, pi/2)')
+        if not -math.pi <= self.yaw <= math.pi:
+            raise ConfigError(f'yaw = {self.yaw} rad is out of range: allowed [-pi, pi]')
+        if len(self.origin) != 3 or not all(math.isfinite(v) for v in self.origin):
+            raise ConfigError(f'origin = {self.origin}: expected 3 finite values [m]')
+
+    @property
+    def world_rotation(self) -> FloatArray:
+        """Rotation taking Vicon-frame vectors into world: (Rz(yaw) Rx(-tilt))^T."""
+        return (rot_z(self.yaw) @ rot_x(-self.tilt)).T
+
+    def apply(self, item: ViconItem) -> tuple[FloatArray, FloatArray]:
+        """(world position [m], world_R_body) of a Tracker item (mm, Euler XYZ rad)."""
+        R = self.world_rotation
+        p_vicon = np.asarray(item.translation_mm) * 1e-3
+        position = R @ (p_vicon - np.asarray(self.origin))
+        return position, R @ euler_xyz(*item.rotation_xyz)
+
+
+@dataclass(frozen=True)
+class BodyPose:
+    """A body pose ready to publish."""
+
+    body: str  # configured body name ('body', 'thigh', 'shank')
+    stamp: float  # capture time on the node clock [s] (receipt - latency)
+    position: FloatArray  # [m], world
+    rotation: FloatArray  # world_R_body
+    frame_number: int
+
+    @property
+    def quaternion_xyzw(self) -> tuple[float, float, float, float]:
+        """Orientation as a unit quaternion (x, y, z, w)."""
+        return quaternion_xyzw(self.rotation)
+
+    @property
+    def pitch(self) -> float:
+        """Rotation about world +y [rad] (= -theta of the thesis' CCW link angle)."""
+        R = self.rotation
+        return math.atan2(R[0, 2], R[2, 2])
+
+
+@dataclass(frozen=True)
+class SourceFrame:
+    """One frame from any pose source."""
+
+    frame_number: int
+    items: tuple[ViconItem, ...]
+    latency: float | None  # [s] reported by the source (DataStream SDK); None = unknown
+
+
+class PoseSource(Protocol):
+    """A Vicon pose source (Tracker UDP stream, DataStream SDK, simulator)."""
+
+    decode_errors: Counter[str]
+
+    def open(self) -> None:
+        """Connect / bind; raise SourceUnavailableError if impossible."""
+        ...
+
+    def read(self, timeout: float) -> SourceFrame | None:
+        """The next frame, or None after timeout [s]."""
+        ...
+
+    def close(self) -> None:
+        """Release the connection."""
+        ...
+
+
+class TrackerUdpSource:
+    """Vicon Tracker's UDP object stream (also what the simulator's Vicon emulator sends)."""
+
+    def __init__(self, address: str = '0.0.0.0', port: int = DEFAULT_PORT) -> None:
+        """Listen on address:port (UDP)."""
+        if not 0 <= port <= 65535:
+            raise ConfigError(f'port = {port} is out of range: allowed [0, 65535]')
+        self.address, self.port = address, port
+        self.decode_errors: Counter[str] = Counter()
+        self.sock: socket.socket | None = None
+
+    def open(self) -> None:
+        """Bind the socket."""
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((self.address, self.port))
+        except OSError as exc:
+            sock.close()
+            raise SourceUnavailableError(
+                f'Tracker UDP source: cannot bind {self.address}:{self.port}: {exc.strerror}'
+            ) from None
+        self.sock = sock
+
+    @property
+    def bound_port(self) -> int:
+        """The UDP port actually bound (useful with port 0)."""
+        if self.sock is None:
+            raise SourceUnavailableError('Tracker UDP source is not open')
+        return int(self.sock.getsockname()[1])
+
+    def read(self, timeout: float) -> SourceFrame | None:
+        """Next decodable datagram; undecodable ones are counted by reason and skipped."""
+        if self.sock is None:
+            raise SourceUnavailableError('Tracker UDP source is not open')
+        self.sock.settimeout(timeout)
+        try:
+            data = self.sock.recv(65535)
+        except TimeoutError:
+            return None
+        try:
+            frame = decode_frame(data)
+        except DecodeError as err:
+            self.decode_errors[err.reason] += 1
+            return None
+        return SourceFrame(frame.frame_number, frame.items, None)
+
+    def close(self) -> None:
+        """Close the socket."""
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+
+class DataStreamSdkSource:
+    """The Vicon DataStream SDK through the optional `pyvicon-datastream` package."""
+
+    def __init__(self, host: str) -> None:
+        """host: 'ip' or 'ip:801' of the Vicon PC."""
+        self.host = host
+        self.decode_errors: Counter[str] = Counter()
+        self._client: Any = None
+        self._pv: Any = None
+
+    def open(self) -> None:
+        """Connect in server-push mode; SourceUnavailableError if the package is missing."""
+        try:
+            import pyvicon_datastream as pv  # optional dependency
+        except ImportError:
+            raise SourceUnavailableError(
+                "source 'datastream' needs the optional package pyvicon-datastream "
+                '(pip install pyvicon-datastream); use source tracker_udp otherwise'
+            ) from None
+        client = pv.PyVicon()
+        if client.connect(self.host) != pv.Result.Success:
+            raise SourceUnavailableError(f'DataStream SDK: cannot connect to {self.host}')
+        client.enable_segment_data()
+        client.set_stream_mode(pv.StreamMode.ServerPush)
+        self._client, self._pv = client, pv
+
+    def read(self, timeout: float) -> SourceFrame | None:
+        """Next frame (the SDK blocks in get_frame; timeout is the SDK's own)."""
+        client, pv = self._client, self._pv
+        if client is None:
+            raise SourceUnavailableError('DataStream SDK source is not open')
+        if client.get_frame() != pv.Result.Success:
+            self.decode_errors['get_frame failed'] += 1
+            return None
+        items = []
+        for index in range(client.get_subject_count()):
+            name = client.get_subject_name(index)
+            segment = client.get_subject_root_segment_name(name)
+            translation = client.get_segment_global_translation(name, segment)
+            rotation = client.get_segment_global_rotation_euler_xyz(name, segment)
+            if translation is None or rotation is None:  # occluded
+                items.append(ViconItem(name, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+                continue
+            items.append(ViconItem(name, tuple(translation[:3]), tuple(rotation[:3])))
+        return SourceFrame(
+            int(client.get_frame_number()), tuple(items), float(client.get_latency_total())
+        )
+
+    def close(self) -> None:
+        """Disconnect."""
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
+
+
+def make_source(kind: str, address: str, port: int) -> PoseSource:
+    """'tracker_udp' | 'simulator' (Tracker UDP from jimi_sim) | 'datastream' (SDK)."""
+    if kind in ('tracker_udp', 'simulator'):
+        return TrackerUdpSource(address, port)
+    if kind == 'datastream':
+        return DataStreamSdkSource(address if ':' in address else f'{address}:801')
+    raise ConfigError(f"source = {kind!r}: allowed 'tracker_udp', 'simulator', 'datastream'")
+
+
+@dataclass
+class BodyStats:
+    """Bookkeeping of one configured body."""
+
+    published: int = 0
+    occluded: int = 0
+    last_seen: float = -math.inf  # node clock [s]
+    rate: RateMeter = field(default_factory=RateMeter)
+    out_of_plane: float = math.nan  # |y_world| of the last pose [m]: checks the tilt
+
+
+@dataclass(frozen=True)
+class ViconReport:
+    """Diagnostics of the bridge (one per body + one for the stream)."""
+
+    name: str
+    level: int  # 0 OK, 1 WARN, 2 ERROR
+    message: str
+    values: dict[str, str]
+
+
+class ViconBridgeCore:
+    """Turns source frames into world-frame body poses; counts everything it drops."""
+
+    def __init__(
+        self,
+        bodies: dict[str, str],
+        transform: ViconToWorld,
+        latency: float = 0.0,
+        stale_timeout: float = 0.05,
+    ) -> None:
+        """bodies: published body name -> Vicon object name; latency [s] when unknown."""
+        if not bodies:
+            raise ConfigError('bodies: at least one body must be configured')
+        if not 0.0 <= latency <= 1.0:
+            raise ConfigError(f'latency = {latency} s is out of range: allowed [0, 1]')
+        if not 1e-3 <= stale_timeout <= 10.0:
+            raise ConfigError(
+                f'stale_timeout = {stale_timeout} s is out of range: allowed [0.001, 10]'
+            )
+        self.by_vicon_name = {vicon: body for body, vicon in bodies.items()}
+        self.transform = transform
+        self.latency = latency
+        self.stale_timeout = stale_timeout
+        self.stats = {body: BodyStats() for body in bodies}
+        self.unknown: Counter[str] = Counter()
+        self.frames = 0
+        self.frame_gaps = 0
+        self.frames_lost = 0
+        self.out_of_order = 0
+        self._last_frame: int | None = None
+
+    def process(self, frame: SourceFrame, received: float) -> list[BodyPose]:
+        """Poses of the visible configured bodies in one frame (received: node clock [s])."""
+        if self._last_frame is not None:
+            delta = ((frame.frame_number - self._last_frame + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
+            if delta <= 0:
+                self.out_of_order += 1
+                return []  # an old or repeated frame would make the pose go back in time
+            if delta > 1:
+                self.frame_gaps += 1
+                self.frames_lost += delta - 1
+        self._last_frame = frame.frame_number
+        self.frames += 1
+        latency = frame.latency if frame.latency is not None else self.latency
+        stamp = received - latency
+        poses = []
+        for item in frame.items:
+            body = self.by_vicon_name.get(item.name)
+            if body is None:
+                self.unknown[item.name] += 1
+                continue
+            stats = self.stats[body]
+            if item.occluded:
+                stats.occluded += 1
+                continue
+            position, rotation = self.transform.apply(item)
+            stats.published += 1
+            stats.last_seen = received
+            stats.rate.tick(received)
+            stats.out_of_plane = abs(float(position[1]))
+            poses.append(BodyPose(body, stamp, position, rotation, frame.frame_number))
+        return poses
+
+    def reports(self, now: float, decode_errors: Counter[str]) -> list[ViconReport]:
+        """One report per body (stale / occluded / rate) and one for the stream."""
+        out = []
+        for body, s in self.stats.items():
+            age = now - s.last_seen
+            if s.published == 0:
+                level, message = 2, 'never seen'
+            elif age > self.stale_timeout:
+                level, message = 1, f'stale: last pose {age:.3f} s ago'
+            else:
+                level, message = 0, 'tracking'
+            out.append(
+                ViconReport(
+                    body,
+                    level,
+                    message,
+                    {
+                        'rate_hz': f'{s.rate.rate(now):.1f}',
+                        'published': str(s.published),
+                        'occluded_frames': str(s.occluded),
+                        'age_s': f'{age:.4f}' if math.isfinite(age) else 'inf',
+                        'out_of_plane_m': f'{s.out_of_plane:.4f}',
+                    },
+                )
+            )
+        all_stale = all(r.level > 0 for r in out)
+        values = {
+            'frames': str(self.frames),
+            'frame_gaps': str(self.frame_gaps),
+            'frames_lost': str(self.frames_lost),
+            'out_of_order': str(self.out_of_order),
+            'unknown_bodies': str(sum(self.unknown.values())),
+        }
+        values.update({f'unknown body {k}': str(v) for k, v in sorted(self.unknown.items())})
+        values.update({f'decode error {k}': str(v) for k, v in sorted(decode_errors.items())})
+        out.append(
+            ViconReport(
+                'stream',
+                2 if all_stale else 0,
+                'no body visible (state must come from joints)' if all_stale else 'ok',
+                values,
+            )
+        )
+        return out
+
+
+def parse_bodies(names: Sequence[str], vicon_names: Sequence[str]) -> dict[str, str]:
+    """Body -> Vicon object name; vicon_names empty = same names. Refuses mismatched lists."""
+    if vicon_names and len(vicon_names) != len(names):
+        raise ConfigError(
+            f'vicon_names has {len(vicon_names)} entries, bodies {len(names)}: must match'
+        )
+    if len(set(names)) != len(names):
+        raise ConfigError(f'bodies = {list(names)}: names must be unique')
+    return dict(zip(names, vicon_names or names, strict=True))

@@ -1,0 +1,97 @@
+"""``jimi plot`` on bags: dashboard, series, CSV, --list, and clear errors (exit codes)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jimi_bringup.cli.main import main
+from jimi_bringup.plotting.csvio import read_csv
+from jimi_bringup.plotting.synthetic import Signals, write_synthetic_bag
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Signals]:
+    path = tmp_path_factory.mktemp('cli') / 'bag'
+    return path, write_synthetic_bag(path, duration=0.4)
+
+
+def test_dashboard_writes_png_and_summary(
+    bag: tuple[Path, Signals], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    png, summary = tmp_path / 'dash.png', tmp_path / 'summary.json'
+    code = main(
+        ['plot', '--bag', str(bag[0]), '--dashboard', '-o', str(png), '--summary-json',
+         str(summary), '--no-progress']
+    )  # fmt: skip
+    assert code == 0
+    assert png.read_bytes()[:4] == b'\x89PNG'
+    data = json.loads(summary.read_text())
+    assert data['panels'] == 16 and data['empty_panels'] == {} and data['missing_topics'] == []
+    assert data['messages']['actuators/knee/state'] == 160
+    assert f'wrote {png}: 16 panels' in capsys.readouterr().out
+
+
+def test_dashboard_of_a_partial_bag_reports_the_empty_panels(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / 'bag'
+    write_synthetic_bag(path, duration=0.2, topics=['robot_state', 'controller/status'])
+    assert main(['plot', '--bag', str(path), '--dashboard', '-o', str(tmp_path / 'd.png')]) == 0
+    out = capsys.readouterr().out
+    assert 'empty panel rotor_angles: no data: actuators/knee/state, actuators/hip/state' in out
+    assert 'missing topics: ' in out and 'joint_torque_command' in out
+
+
+def test_series_to_png_and_csv(bag: tuple[Path, Signals], tmp_path: Path) -> None:
+    sig = bag[1]
+    csv, png = tmp_path / 's.csv', tmp_path / 's.png'
+    code = main(
+        ['plot', '--bag', str(bag[0]), 'robot_state/knee_angle', 'controller/status/sigma',
+         '-o', str(png), '--csv', str(csv), '--subplots']
+    )  # fmt: skip
+    assert code == 0 and png.stat().st_size > 0
+    knee, sigma = read_csv(csv)
+    assert (knee.name, sigma.name) == ('robot_state/knee_angle', 'controller/status/sigma')
+    np.testing.assert_allclose(knee.values, sig.joint('knee', knee.t)[0], atol=1e-12)
+    assert len(sigma) == 40
+
+
+def test_list_shows_numeric_fields(
+    bag: tuple[Path, Signals], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(['plot', '--bag', str(bag[0]), '--list']) == 0
+    out = capsys.readouterr().out
+    assert '/actuators/hip/state [jimi_msgs/msg/ActuatorState] 160 msgs' in out
+    assert '  joint_torque_command/torque.<i>' in out
+    assert 'actuators/hip/state/name' not in out
+
+
+@pytest.mark.parametrize(
+    ('argv', 'message'),
+    [
+        (['--bag', '{tmp}/nope', '-o', 'x.png', 'robot_state/knee_angle'], 'no such file'),
+        (['--bag', '{bag}', '-o', '{tmp}/x.png', 'robot_state/kne'], 'did you mean'),
+        (['--bag', '{bag}', '-o', '{tmp}/x.png'], 'no series selected'),
+        (['--bag', '{bag}', 'robot_state/knee_angle'], 'nothing to write'),
+        (['--bag', '{bag}', '--dashboard'], '--dashboard needs -o'),
+        (['--dashboard', '-o', 'x.png'], 'need --bag'),
+        (['--bag', '{bag}', '--dashboard', '-o', 'x.png', 'robot_state/x'], 'takes no topic'),
+        (['--bag', '{bag}', '--dashboard', '-o', 'x.png', '--robot', 'nope'], 'unknown robot'),
+    ],
+)
+def test_errors_are_clear_and_non_zero(
+    bag: tuple[Path, Signals],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    argv: list[str],
+    message: str,
+) -> None:
+    args = [a.format(tmp=tmp_path, bag=bag[0]) for a in argv]
+    assert main(['plot', *args]) != 0
+    err = capsys.readouterr().err
+    assert err.startswith('jimi plot: error: ') and message in err
+    assert 'Traceback' not in err

@@ -1,0 +1,100 @@
+"""``jimi plot`` live and headless: a publisher of known values, the CSV and PNG it yields."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+import threading
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+
+from jimi_bringup.cli.main import main
+from jimi_bringup.plotting.csvio import read_csv
+from jimi_msgs.msg import RobotState
+
+PERIOD = 0.02  # publish period [s]
+STAMP_STEP_NS = 50_000_000  # header stamp step per message [ns]
+
+
+@pytest.fixture
+def publisher(ros_domain_id: int) -> Iterator[list[int]]:
+    """RobotState k: knee_angle = 0.01 k, header stamp = 100 s + k * 50 ms (sensor QoS)."""
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('known_state', context=context)
+    pub = node.create_publisher(RobotState, 'robot_state', qos_profile_sensor_data)
+    sent: list[int] = []
+
+    def tick() -> None:
+        k = len(sent)
+        msg = RobotState()
+        stamp = 100 * 10**9 + k * STAMP_STEP_NS
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+        msg.knee_angle = 0.01 * k
+        msg.contact = RobotState.CONTACT_STANCE
+        pub.publish(msg)
+        sent.append(k)
+
+    node.create_timer(PERIOD, tick)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield sent
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        node.destroy_node()
+        context.try_shutdown()
+        thread.join(timeout=5.0)
+
+
+def test_live_headless_plot_records_the_published_values(
+    publisher: list[int], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv('DISPLAY', raising=False)  # no display: headless even without the flag
+    png, csv = tmp_path / 'live.png', tmp_path / 'live.csv'
+    code = main(
+        ['plot', 'robot_state/knee_angle', 'robot_state/contact', '-o', str(png),
+         '--csv', str(csv), '--duration', '1.5', '--timeout', '20']
+    )  # fmt: skip
+    assert code == 0
+    assert png.read_bytes()[:4] == b'\x89PNG'
+    knee, contact = read_csv(csv)
+    assert len(knee) >= 5  # ~75 sent in 1.5 s; a loaded machine still delivers some
+    assert len(knee) <= len(publisher)
+    index = np.round(knee.values / 0.01)
+    np.testing.assert_allclose(knee.values, 0.01 * index, atol=1e-12)  # only sent values
+    # Times come from the header stamps: t = (k - k0) * 50 ms, exactly as published.
+    np.testing.assert_allclose(knee.t, (index - index[0]) * STAMP_STEP_NS * 1e-9, atol=1e-9)
+    assert np.all(np.diff(index) > 0)
+    assert set(contact.values) == {float(RobotState.CONTACT_STANCE)}
+
+
+def test_live_unknown_field_and_topic_fail_clearly(
+    publisher: list[int], capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = str(tmp_path / 'x.png')
+    assert (
+        main(['plot', 'robot_state/knee_angel', '--headless', '-o', out, '--timeout', '20']) != 0
+    )
+    assert 'did you mean: robot_state/knee_angle' in capsys.readouterr().err
+    code = main(['plot', 'no_such_topic/x', '--headless', '-o', out, '--timeout', '0.5'])
+    assert code != 0
+    assert 'no topic for' in capsys.readouterr().err
+
+
+def test_live_needs_an_output_without_a_window(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv('DISPLAY', raising=False)
+    monkeypatch.delenv('WAYLAND_DISPLAY', raising=False)
+    assert main(['plot', 'robot_state/knee_angle']) != 0
+    assert 'needs -o FILE.png' in capsys.readouterr().err
+    assert main(['plot']) != 0
+    assert 'nothing to plot' in capsys.readouterr().err

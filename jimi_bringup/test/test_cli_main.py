@@ -1,9 +1,11 @@
 """Verb discovery, the ament index look-ups of `jimi run`, and their error contracts (pure)."""
 
+import importlib
 import os
 from pathlib import Path
 import sys
 import types
+import uuid
 
 import pytest
 
@@ -12,7 +14,8 @@ from jimi_bringup.cli.errors import UnknownExecutableError, UnknownPackageError
 
 
 def _fake_verbs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    pkg = tmp_path / 'fakeverbs'
+    name = f'fakeverbs_{uuid.uuid4().hex[:8]}'  # a fresh package per test (sys.modules)
+    pkg = tmp_path / name
     pkg.mkdir()
     (pkg / '__init__.py').write_text('')
     (pkg / 'verb_hello_world.py').write_text(
@@ -27,9 +30,7 @@ def _fake_verbs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> types.Module
     (pkg / 'verb_broken.py').write_text('import does_not_exist_anywhere\n')
     (pkg / 'helper.py').write_text('x = 1\n')  # not a verb
     monkeypatch.syspath_prepend(str(tmp_path))
-    import fakeverbs
-
-    return fakeverbs
+    return importlib.import_module(name)
 
 
 def test_verbs_are_discovered_from_verb_modules(tmp_path, monkeypatch, capsys) -> None:
@@ -43,6 +44,19 @@ def test_verbs_are_discovered_from_verb_modules(tmp_path, monkeypatch, capsys) -
     assert capsys.readouterr().out == 'hello you\n'
     assert main.main(['broken'], pkg) == 2
     assert 'cannot import verb_broken' in capsys.readouterr().err
+
+
+def test_a_verb_imports_only_its_own_module(tmp_path, monkeypatch, capsys) -> None:
+    pkg = _fake_verbs(tmp_path, monkeypatch)
+    # verb_broken cannot be imported, yet `hello-world` runs without trying to import it
+    assert set(main.discover_verbs(pkg, only='hello-world')) == {'hello-world'}
+    assert main.main(['hello-world'], pkg) == 3
+    assert f'{pkg.__name__}.verb_broken' not in sys.modules
+    assert set(main.discover_verbs(pkg, only='no-such-verb')) == {
+        'hello-world',
+        'nohelp',
+        'broken',
+    }
 
 
 def test_the_shipped_verbs_are_all_loadable() -> None:

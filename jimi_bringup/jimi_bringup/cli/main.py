@@ -7,9 +7,11 @@ exposes
 - ``add_arguments(parser: argparse.ArgumentParser) -> None``,
 - ``run(args: argparse.Namespace) -> int`` (the process exit code),
 
-becomes ``jimi <name>`` (underscores in ``<name>`` become dashes). A verb module that fails to
-import does not break the other verbs: ``jimi --help`` lists it as broken with the reason, and
-``jimi <name>`` reports the import error and exits 2.
+becomes ``jimi <name>`` (underscores in ``<name>`` become dashes). ``jimi <name> ...`` imports
+only that verb's module, so one verb's heavy imports do not slow the others down; ``jimi
+--help`` imports all. A verb module that fails to import does not break the other verbs:
+``jimi --help`` lists it as broken with the reason, and ``jimi <name>`` reports the import
+error and exits 2.
 """
 
 from __future__ import annotations
@@ -47,10 +49,19 @@ def verb_module_names(package: types.ModuleType = _cli_pkg) -> list[str]:
     )
 
 
-def discover_verbs(package: types.ModuleType = _cli_pkg) -> dict[str, Verb]:
-    """Import every verb module; a module missing the verb contract is reported, not fatal."""
+def discover_verbs(
+    package: types.ModuleType = _cli_pkg, only: str | None = None
+) -> dict[str, Verb]:
+    """Import the verb modules (just ``only``'s, if given and it exists).
+
+    A module missing the verb contract, or failing to import, is reported, not fatal.
+    """
     verbs: dict[str, Verb] = {}
-    for module_name in verb_module_names(package):
+    names = verb_module_names(package)
+    wanted = VERB_PREFIX + only.replace('-', '_') if only else None
+    if wanted in names:
+        names = [wanted]
+    for module_name in names:
         name = module_name[len(VERB_PREFIX) :].replace('_', '-')
         try:
             module = importlib.import_module(f'{package.__name__}.{module_name}')
@@ -90,7 +101,9 @@ def build_parser(verbs: dict[str, Verb]) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None, package: types.ModuleType = _cli_pkg) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the verb, return its exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
-    verbs = discover_verbs(package)
+    # `jimi <verb> ...` imports only that verb's module (fast start); --help imports all
+    first = args_list[0] if args_list and not args_list[0].startswith('-') else None
+    verbs = discover_verbs(package, only=first)
     parser = build_parser(verbs)
     args = parser.parse_args(args_list)
     if args.verb is None:

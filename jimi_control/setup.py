@@ -22,6 +22,10 @@ setup(
     description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'centroidal_controller = jimi_control.centroidal_controller_node:main',
+            'hyposea_torque_controller = jimi_control.hyposea_torque_controller_node:main',
+            'scenarios = jimi_control.scenarios:main',
+        ],
     },
 )

@@ -71,10 +71,10 @@ PARAMETERS: dict[str, ParameterSpec] = {
         0.74, 0.4, 0.9, 'm', 'stance ends (lift-off requested) beyond this virtual leg length'
     ),
     'raibert_gain': ParameterSpec(
-        0.06, 0.0, 0.5, 's', 'foot placement gain on the speed error (Raibert)'
+        0.1, 0.0, 0.5, 's', 'foot placement gain on the speed error (Raibert)'
     ),
     'raibert_integral': ParameterSpec(
-        0.03, 0.0, 0.5, 's', 'per-hop integral gain of the foot placement on the hop speed error'
+        0.01, 0.0, 0.5, 's', 'per-hop integral gain of the foot placement on the hop speed error'
     ),
     'max_leg_angle': ParameterSpec(
         0.5, 0.05, 1.2, 'rad', 'limit of the touch-down virtual leg angle from the vertical'
@@ -221,7 +221,7 @@ class ControlGains:
                 f'unknown control parameter(s) {unknown}; known: {sorted(PARAMETERS)}'
             ) from None
         merged = {name: spec.default for name, spec in PARAMETERS.items()}
-        merged.update({k: float(v) for k, v in values.items()})
+        merged.update({k: check(k, v) for k, v in values.items()})
         return cls(**merged)
 
     def with_updates(self, values: dict[str, Any]) -> ControlGains:
@@ -231,7 +231,7 @@ class ControlGains:
             raise ControlParameterError(
                 f'unknown control parameter(s) {unknown}; known: {sorted(PARAMETERS)}'
             ) from None
-        return replace(self, **{k: float(v) for k, v in values.items()})
+        return replace(self, **{k: check(k, v) for k, v in values.items()})
 
     def as_dict(self) -> dict[str, float]:
         """All values by name."""

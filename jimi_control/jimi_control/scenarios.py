@@ -140,8 +140,8 @@ def run(
     controller.arm(True)
     result = RunResult(duration=duration)
     start = time.perf_counter()
-    last_hops = 0
-    last_lo: tuple[float, float] | None = None
+    prev_phase = -1
+    prev_td: tuple[float, float] | None = None  # (t, com x) at the previous touch-down
     status: ControlStatus | None = None
     steps = round(duration / CONTROL_DT)
     for k in range(steps):
@@ -156,18 +156,13 @@ def run(
         plant.apply(tau, CONTROL_DT)
         if k % 10 == 0:
             result.samples_x.append((plant.t, float(plant.com()[0])))
-        if status.hop_count != last_hops:
-            last_hops = status.hop_count
+        if status.phase == 1 and prev_phase == 0:  # touch-down: the hop before it is complete
             x = float(plant.com()[0])
-            if last_lo is not None:
-                speed = (x - last_lo[1]) / (t - last_lo[0])
-                result.hops.append(Hop(t, math.nan, speed))
-            last_lo = (t, x)
-        if result.hops and status.apex_height != 0.0 and math.isnan(result.hops[-1].apex_height):
-            if status.last_liftoff == result.hops[-1].liftoff_time:
-                pass
-        if result.hops and math.isnan(result.hops[-1].apex_height) and status.phase == 1:
-            result.hops[-1].apex_height = status.apex_height
+            if prev_td is not None and status.hop_count > 0:
+                speed = (x - prev_td[1]) / (t - prev_td[0])
+                result.hops.append(Hop(status.last_liftoff, status.apex_height, speed))
+            prev_td = (t, x)
+        prev_phase = status.phase
     result.wall_time = time.perf_counter() - start
     result.cone_violations = plant.cone_violations()
     result.qp_failures = status.qp_failures if status is not None else 0
@@ -232,18 +227,17 @@ def apex(plant: str, robot_name: str, target: float):
 
 
 def speed(plant: str, robot_name: str, target: float):
-    """Forward speed command `target` [m/s]: mean CoM speed over 10 s after 5 s settling."""
+    """Forward speed `target` [m/s], ramped over 1.5-6.5 s: mean CoM speed over 8-18 s."""
     robot = load_robot(robot_name)
     ctrl = CentroidalController(robot, ControlGains.defaults())
-    ramp = 2.0  # [s] ramp the command up
 
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:
-        c.set_speed_target(target * min(t / ramp, 1.0))
+        c.set_speed_target(target * min(max(t - 1.5, 0.0) / 5.0, 1.0))
 
-    res = run(make_plant(plant, robot), ctrl, duration=15.0, events=events)
+    res = run(make_plant(plant, robot), ctrl, duration=18.0, events=events)
     out = _summary(res)
     out['target'] = target
-    out['mean_speed'] = res.mean_speed(5.0, 15.0)
+    out['mean_speed'] = res.mean_speed(8.0, 18.0)
     out['within_0.1'] = (not res.fallen) and abs(out['mean_speed'] - target) <= 0.1
     return out
 
@@ -263,8 +257,11 @@ def push(plant: str, robot_name: str, impulse: float = 5.0):
 
     res = run(make_plant(plant, robot), ctrl, duration=12.0, events=events)
     out = _summary(res)
-    after = [h.speed for h in res.hops[state['hop'] :]]
-    recovered = next((k for k, s in enumerate(after) if abs(s) < 0.1), None)
+    after = [h.speed for h in res.hops[state['hop'] - 1 :]]  # the pushed hop first
+    # Recovered at hop k: that hop and the 4 after it all within 0.1 m/s of standing still.
+    recovered = next(
+        (k for k in range(len(after) - 4) if all(abs(s) < 0.1 for s in after[k : k + 5])), None
+    )
     out['impulse'] = impulse
     out['hop_speeds_after_push'] = [round(s, 3) for s in after[:10]]
     out['hops_to_recover'] = recovered
@@ -279,7 +276,7 @@ def step_up(plant: str, robot_name: str, height: float = 0.10):
     ctrl.set_apex_target(0.15)
 
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:
-        c.set_speed_target(0.5 * min(t / 2.0, 1.0))
+        c.set_speed_target(0.5 * min(max(t - 1.5, 0.0) / 3.0, 1.0))
 
     res = run(make_plant(plant, robot, step_x=1.0, step_height=height), ctrl, 12.0, events)
     out = _summary(res)

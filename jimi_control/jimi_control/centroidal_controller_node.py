@@ -1,0 +1,182 @@
+"""centroidal_controller: the chapter-5 hopping controller as a ROS 2 node (thin wrapper).
+
+Subscribes robot_state, cmd_vel, apex_height, estop; publishes joint_torque_command and
+controller/status; service ~/arm (std_srvs/SetBool). The 1 kHz step runs in its own callback
+group; a step whose wall time exceeds the period is counted as an overrun.
+"""
+
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool
+
+from jimi_control.controller import CentroidalController, EstimatedState
+from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
+from jimi_control.errors import ControlError
+from jimi_control.gains import PARAMETERS, ControlGains
+from jimi_description.params import load_robot
+from jimi_msgs.msg import (  # type: ignore[attr-defined]
+    ControllerStatus,
+    JointTorqueCommand,
+    RobotState,
+)
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+class CentroidalControllerNode(Node):
+    """Wires the CentroidalController core to topics, parameters and a 1 kHz timer."""
+
+    def __init__(self, **kwargs):
+        super().__init__('centroidal_controller', **kwargs)
+        robot_name = self.declare_parameter(
+            'robot',
+            'design',
+            ParameterDescriptor(
+                description='robot description (jimi_description: design, as_built or a path)',
+                read_only=True,
+            ),
+        ).value
+        values = {}
+        for name, spec in PARAMETERS.items():
+            desc = ParameterDescriptor(
+                description=f'{spec.description} [{spec.unit}]',
+                read_only=spec.read_only,
+                floating_point_range=[
+                    FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)
+                ],
+            )
+            values[name] = self.declare_parameter(name, spec.default, desc).value
+        self.robot = load_robot(robot_name)
+        self.core = CentroidalController(self.robot, ControlGains.from_dict(values))
+        self.state: EstimatedState | None = None
+        self.rejected_states = 0
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.torque_pub = self.create_publisher(
+            JointTorqueCommand, 'joint_torque_command', qos_profile_sensor_data
+        )
+        self.status_pub = self.create_publisher(ControllerStatus, 'controller/status', RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
+        sensor = qos_profile_sensor_data
+        self.create_subscription(RobotState, 'robot_state', self._on_state, sensor)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, RELIABLE)
+        self.create_subscription(Float64, 'apex_height', self._on_apex, RELIABLE)
+        self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        self.create_service(SetBool, '~/arm', self._on_arm)
+        self.period = 1.0 / values['rate']
+        group = MutuallyExclusiveCallbackGroup()
+        self.create_timer(self.period, self._step, callback_group=group)
+        self.create_timer(1.0, self._diagnostics)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        updates = {p.name: p.value for p in params if p.name in PARAMETERS}
+        if not updates:
+            return SetParametersResult(successful=True)
+        try:
+            self.core.set_gains(self.core.gains.with_updates(updates))
+        except ControlError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _on_state(self, msg: RobotState) -> None:
+        try:
+            self.state = robot_state_to_estimate(msg, self.robot)
+        except ControlError as exc:
+            self.rejected_states += 1
+            self.get_logger().warn(f'robot_state rejected: {exc}', throttle_duration_sec=1.0)
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        try:
+            self.core.set_speed_target(msg.linear.x)
+        except ControlError as exc:
+            self.get_logger().warn(f'cmd_vel rejected: {exc}')
+
+    def _on_apex(self, msg: Float64) -> None:
+        try:
+            self.core.set_apex_target(msg.data)
+        except ControlError as exc:
+            self.get_logger().warn(f'apex_height rejected: {exc}')
+
+    def _on_estop(self, msg: Bool) -> None:
+        self.core.set_estop(bool(msg.data))
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        response.success, response.message = self.core.arm(bool(request.data))
+        return response
+
+    def _step(self) -> None:
+        start = time.perf_counter()
+        t = self._now()
+        tau, status = self.core.step(t, self.state)
+        self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
+        self.status_pub.publish(fill_status(ControllerStatus(), status))
+        if time.perf_counter() - start > self.period:
+            status.step_overruns += 1
+
+    def _diagnostics(self) -> None:
+        st = self.core.status
+        level = DiagnosticStatus.OK if st.safety_state == 1 else DiagnosticStatus.WARN
+        if st.safety_state in (4, 5):
+            level = DiagnosticStatus.ERROR
+        values = {
+            'safety_state': st.safety_state,
+            'safety_reason': st.safety_reason,
+            'hop_count': st.hop_count,
+            'qp_failures': st.qp_failures,
+            'step_overruns': st.step_overruns,
+            'friction_cone_clips': st.friction_cone_violations,
+            'rejected_states': self.rejected_states + st.bad_states,
+            'rocket_rise_m': f'{st.rocket_rise:.4f}',
+            'qp_solve_time_s': f'{st.qp_solve_time:.6f}',
+        }
+        diag = DiagnosticStatus(
+            level=level,
+            name=f'{self.get_name()}: controller',
+            message=st.safety_reason or 'armed',
+            hardware_id='jimi',
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+        )
+        msg = DiagnosticArray(status=[diag])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node: init, spin (timer group on its own thread), shut down (Jazzy shape)."""
+    rclpy.init(args=args)
+    node = CentroidalControllerNode()
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

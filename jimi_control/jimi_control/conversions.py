@@ -1,0 +1,175 @@
+"""Message <-> numpy conversions of jimi_control (the only module that knows message layouts).
+
+Messages are duck-typed (any object with the fields works), so these functions are tested
+without a ROS context; the nodes pass real jimi_msgs instances.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from jimi_control.controller import ControlStatus, EstimatedState
+from jimi_control.errors import StateError
+from jimi_control.hyposea_torque import ActuatorMeasurement, TorqueCommand
+from jimi_description.model import model_to_thesis, thesis_to_model, thesis_velocity_map
+from jimi_description.params import RobotParams
+
+FloatArray = NDArray[np.float64]
+
+JOINT_NAMES = ('hip', 'knee')
+
+
+def stamp_to_seconds(stamp: Any) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def seconds_to_stamp(t: float, stamp: Any) -> Any:
+    """Fill a builtin_interfaces/Time from float seconds (t >= 0); returns it."""
+    if not math.isfinite(t) or t < 0.0:
+        t = 0.0
+    sec = math.floor(t)
+    nanosec = round((t - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    stamp.sec, stamp.nanosec = int(sec), int(nanosec)
+    return stamp
+
+
+def robot_state_to_estimate(msg: Any, params: RobotParams) -> EstimatedState:
+    """jimi_msgs/RobotState -> EstimatedState in model coordinates (jimi_description.model).
+
+    q from the thesis coordinates [theta_s, theta_t, theta_b, x_f, z_f]; v by solving
+    qdot_thesis = T(q) v with T = thesis_velocity_map. Raises StateError on non-finite input.
+    """
+    th = np.array([msg.theta_shank, msg.theta_thigh, msg.theta_body, msg.foot_x, msg.foot_z])
+    th_dot = np.array(
+        [
+            msg.theta_shank_rate,
+            msg.theta_thigh_rate,
+            msg.theta_body_rate,
+            msg.foot_x_rate,
+            msg.foot_z_rate,
+        ]
+    )
+    if not (np.all(np.isfinite(th)) and np.all(np.isfinite(th_dot))):
+        raise StateError(f'non-finite RobotState: q = {th}, qdot = {th_dot}')
+    q = thesis_to_model(th[0], th[1], th[2], th[3], th[4], params)
+    v = np.linalg.solve(thesis_velocity_map(params, q), th_dot)
+    grf = np.array([msg.grf_x, msg.grf_z], dtype=float)
+    return EstimatedState(
+        stamp=stamp_to_seconds(msg.header.stamp), q=q, v=v, contact=int(msg.contact), grf=grf
+    )
+
+
+def estimate_to_thesis(q: FloatArray, v: FloatArray, params: RobotParams) -> dict[str, float]:
+    """Model (q, v) -> the RobotState coordinate fields (for tests and tools)."""
+    th = model_to_thesis(q, params)
+    th_dot = thesis_velocity_map(params, q) @ v
+    names = ('theta_shank', 'theta_thigh', 'theta_body', 'foot_x', 'foot_z')
+    out = {n: float(x) for n, x in zip(names, th, strict=True)}
+    out.update({f'{n}_rate': float(x) for n, x in zip(names, th_dot, strict=True)})
+    return out
+
+
+def fill_torque_command(msg: Any, t: float, tau: FloatArray) -> Any:
+    """jimi_msgs/JointTorqueCommand from tau [hip, knee] [N m]."""
+    seconds_to_stamp(t, msg.header.stamp)
+    msg.name = list(JOINT_NAMES)
+    msg.torque = [float(tau[0]), float(tau[1])]
+    return msg
+
+
+def torque_command_to_dict(msg: Any) -> dict[str, float]:
+    """JointTorqueCommand -> {name: torque}; refuses mismatched lengths or non-finite values."""
+    if len(msg.name) != len(msg.torque):
+        raise StateError(f'JointTorqueCommand: {len(msg.name)} names, {len(msg.torque)} torques')
+    out = {str(n): float(x) for n, x in zip(msg.name, msg.torque, strict=True)}
+    bad = [n for n, x in out.items() if not math.isfinite(x)]
+    if bad:
+        raise StateError(f'JointTorqueCommand: non-finite torque for {bad}')
+    return out
+
+
+STATUS_FIELDS = (
+    'phase',
+    'sigma',
+    'hop_count',
+    'apex_height',
+    'apex_height_target',
+    'forward_speed_target',
+    'forward_speed',
+    'desired_grf_x',
+    'desired_grf_z',
+    'estimated_grf_x',
+    'estimated_grf_z',
+    'desired_com_torque',
+    'knee_torque',
+    'hip_torque',
+    'qp_solve_time',
+    'qp_status',
+    'qp_failures',
+    'step_overruns',
+    'friction_cone_violations',
+    'safety_state',
+    'safety_reason',
+)
+
+
+def fill_status(msg: Any, status: ControlStatus) -> Any:
+    """jimi_msgs/ControllerStatus from a ControlStatus."""
+    seconds_to_stamp(status.stamp, msg.header.stamp)
+    seconds_to_stamp(status.last_touchdown, msg.last_touchdown)
+    seconds_to_stamp(status.last_liftoff, msg.last_liftoff)
+    for name in STATUS_FIELDS:
+        value = getattr(status, name)
+        current = getattr(msg, name)
+        if isinstance(current, str):
+            setattr(msg, name, str(value))
+        elif isinstance(current, int) and not isinstance(current, bool):
+            setattr(msg, name, int(value))
+        else:
+            setattr(msg, name, float(value))
+    return msg
+
+
+def actuator_measurement(state: Any, estimate: Any | None, gear_je: float, gear_er: float):
+    """ActuatorState (+ optional HypoSeaEstimate) -> ActuatorMeasurement.
+
+    With an estimate, the deflection rate is thetadot_e = thetadot_r / G_er - G_je thetadot_j
+    from its efforts psi = [i_m, thetadot_r, thetadot_j, tau_ee] (4.20-4.24, 4.31).
+    """
+    rate = math.nan
+    rotor_velocity = float(state.rotor_velocity)
+    if estimate is not None:
+        psi = list(estimate.effort)
+        if len(psi) == 4 and all(math.isfinite(x) for x in psi[1:3]):
+            rotor_velocity = float(psi[1])
+            rate = psi[1] / gear_er - gear_je * psi[2]
+    return ActuatorMeasurement(
+        stamp=stamp_to_seconds(state.header.stamp),
+        joint_angle=float(state.joint_angle),
+        spring_deflection=float(state.spring_deflection),
+        rotor_velocity=rotor_velocity,
+        rotor_angle=float(state.rotor_angle),
+        motor_current=float(state.motor_current),
+        bus_voltage=float(state.bus_voltage),
+        deflection_rate=rate,
+    )
+
+
+def fill_actuator_command(
+    msg: Any, t: float, name: str, cmd: TorqueCommand, max_current: float, max_duty: float
+) -> Any:
+    """jimi_msgs/ActuatorCommand from a TorqueCommand."""
+    seconds_to_stamp(t, msg.header.stamp)
+    msg.name = name
+    msg.mode = int(cmd.mode)
+    msg.setpoint = float(cmd.setpoint)
+    msg.max_current = float(max_current)
+    msg.max_duty = float(max_duty)
+    return msg

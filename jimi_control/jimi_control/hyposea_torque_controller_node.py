@@ -1,0 +1,166 @@
+"""hyposea_torque_controller: joint torque -> motor voltage/duty per actuator (4.25-4.29).
+
+Subscribes joint_torque_command, actuators/<name>/state and (optionally)
+actuators/<name>/estimate; publishes actuators/<name>/command at every actuator state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from jimi_control.conversions import (
+    actuator_measurement,
+    fill_actuator_command,
+    stamp_to_seconds,
+    torque_command_to_dict,
+)
+from jimi_control.errors import ControlError
+from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
+from jimi_description.params import load_robot
+from jimi_msgs.msg import (  # type: ignore[attr-defined]
+    ActuatorCommand,
+    ActuatorState,
+    HypoSeaEstimate,
+    JointTorqueCommand,
+)
+
+COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+GAINS = {  # name: (default, low, high, description)
+    'K_P': (20.0, 0.0, 1000.0, 'rotor torque per deflection error (4.26) [N m/rad]'),
+    'K_D': (0.3, 0.0, 100.0, 'rotor torque per deflection rate error (4.26) [N m s/rad]'),
+    'K_i': (0.0, 0.0, 1000.0, 'voltage per current error (added to 4.28) [V/A]'),
+    'max_current': (0.0, 0.0, 500.0, '|i_md| limit, 0 = actuator max_current [A]'),
+    'max_duty': (0.95, 0.0, 1.0, '|duty| limit [-]'),
+    'timeout': (0.02, 1e-4, 10.0, 'older torque command or state -> output disabled [s]'),
+}
+
+
+class HypoSeaTorqueControllerNode(Node):
+    """One torque loop per actuator, run at the actuator state rate."""
+
+    def __init__(self, **kwargs):
+        super().__init__('hyposea_torque_controller', **kwargs)
+        ro = ParameterDescriptor(read_only=True)
+        robot_name = self.declare_parameter('robot', 'design', ro).value
+        names = self.declare_parameter('actuators', ['hip', 'knee'], ro).value
+        output = self.declare_parameter('output', 'voltage', ro).value
+        values = {}
+        for name, (default, low, high, text) in GAINS.items():
+            desc = ParameterDescriptor(
+                description=text,
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+            )
+            values[name] = self.declare_parameter(name, default, desc).value
+        robot = load_robot(robot_name)
+        gains = TorqueGains(output=output, **values)
+        self.loops = {n: HypoSeaTorqueController(robot.actuators[n], gains) for n in names}
+        self.desired: dict[str, tuple[float, float]] = {}  # name -> (torque, stamp)
+        self.estimates: dict[str, HypoSeaEstimate] = {}
+        self.rejected = 0
+        self.disabled_reason: dict[str, str] = {}
+        self.pubs = {
+            n: self.create_publisher(ActuatorCommand, f'actuators/{n}/command', COMMAND_QOS)
+            for n in names
+        }
+        self.create_subscription(
+            JointTorqueCommand, 'joint_torque_command', self._on_torque, qos_profile_sensor_data
+        )
+        for n in names:
+            self.create_subscription(
+                ActuatorState, f'actuators/{n}/state', self._state_cb(n), qos_profile_sensor_data
+            )
+            self.create_subscription(
+                HypoSeaEstimate,
+                f'actuators/{n}/estimate',
+                self._estimate_cb(n),
+                qos_profile_sensor_data,
+            )
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        self.create_timer(1.0, self._diagnostics)
+
+    def _state_cb(self, name: str) -> Callable[[ActuatorState], None]:
+        return lambda msg: self._on_state(name, msg)
+
+    def _estimate_cb(self, name: str) -> Callable[[HypoSeaEstimate], None]:
+        def store(msg: HypoSeaEstimate) -> None:
+            self.estimates[name] = msg
+
+        return store
+
+    def _on_torque(self, msg: JointTorqueCommand) -> None:
+        try:
+            torques = torque_command_to_dict(msg)
+        except ControlError as exc:
+            self.rejected += 1
+            self.get_logger().warn(
+                f'joint_torque_command rejected: {exc}', throttle_duration_sec=1.0
+            )
+            return
+        stamp = stamp_to_seconds(msg.header.stamp)
+        for n, tau in torques.items():
+            if n in self.loops:
+                self.desired[n] = (tau, stamp)
+
+    def _on_state(self, name: str, msg: ActuatorState) -> None:
+        loop = self.loops[name]
+        t = self.get_clock().now().nanoseconds * 1e-9
+        meas = actuator_measurement(msg, self.estimates.get(name), loop.p.G_je, loop.p.G_er)
+        if name not in self.desired:
+            cmd = loop.disabled('no joint_torque_command yet')
+        else:
+            tau, stamp = self.desired[name]
+            cmd = loop.step(t, tau, meas, tau_stamp=stamp)
+        self.disabled_reason[name] = cmd.reason
+        out = fill_actuator_command(
+            ActuatorCommand(), t, name, cmd, loop.current_limit, loop.gains.max_duty
+        )
+        self.pubs[name].publish(out)
+
+    def _diagnostics(self) -> None:
+        statuses = []
+        for n, loop in self.loops.items():
+            reason = self.disabled_reason.get(n, 'no actuator state yet')
+            values = {
+                'rejected_measurements': loop.rejected,
+                'limited_commands': loop.limited,
+                'rejected_torque_commands': self.rejected,
+                'disabled_reason': reason,
+            }
+            statuses.append(
+                DiagnosticStatus(
+                    level=DiagnosticStatus.WARN if reason else DiagnosticStatus.OK,
+                    name=f'{self.get_name()}: {n}',
+                    message=reason or 'running',
+                    hardware_id=n,
+                    values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+                )
+            )
+        msg = DiagnosticArray(status=statuses)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (Jazzy shape)."""
+    rclpy.init(args=args)
+    node = HypoSeaTorqueControllerNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

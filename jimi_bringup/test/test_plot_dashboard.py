@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.typesys import get_types_from_msg
 
+from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.plotting.dashboard import Dashboard, dashboard_data
 from jimi_bringup.plotting.render import dashboard_figure, render_dashboard
 from jimi_bringup.plotting.synthetic import Signals, write_synthetic_bag
@@ -306,3 +308,25 @@ def test_supply_voltage_override_scales_the_diamond(bag: tuple[Path, Signals]) -
     assert np.max(diamond.x) == pytest.approx(24.0 / p.K_T)
     with pytest.raises(ValueError, match=r'supply_voltage = -1\.0 V'):
         dashboard_data(bag[0], ROBOT, supply_voltage=-1.0)
+
+
+def test_simulator_energies_and_contact_events_are_drawn(tmp_path: Path) -> None:
+    store = workspace_typestore()
+    source = Path(__file__).resolve().parents[2] / 'jimi_msgs' / 'msg'
+    for name in ('SimEnergy', 'ContactEvent'):  # until jimi_msgs is rebuilt with them
+        if f'jimi_msgs/msg/{name}' not in store.fielddefs:
+            text = (source / f'{name}.msg').read_text()
+            store.register(get_types_from_msg(text, f'jimi_msgs/msg/{name}'))
+    path = tmp_path / 'bag'
+    write_synthetic_bag(path, duration=1.2, sim_truth=True, store=store)
+    dash = dashboard_data(path)
+    assert dash.sources['energy'] == 'simulator/ground_truth/energy'
+    energy = dash.panel('energies')
+    sim_t = energy.trace('T (sim)')
+    np.testing.assert_allclose(sim_t.y, 10.0 + sim_t.x, atol=1e-9)
+    assert energy.trace('E (sim, + motors)').offset == energy.trace('V (sim)').offset == -40.0
+    assert dash.panel('joint_power').trace('P_k (sim)').y.tolist() == [-1.0] * len(sim_t.x)
+    assert dash.stats['sim.energy_balance_drift_J'] == pytest.approx(1e-6 * sim_t.x[-1])
+    sigma = dash.panel('sigma')
+    np.testing.assert_allclose(sigma.trace('touchdown').x, [0.25, 0.75], atol=1e-9)
+    np.testing.assert_allclose(sigma.trace('liftoff').x, [0.5, 1.0], atol=1e-9)

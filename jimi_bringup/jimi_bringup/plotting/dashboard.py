@@ -45,6 +45,8 @@ ACTUATORS = ('knee', 'hip')  # thesis order of the legends: knee first
 SHORT = {'knee': 'k', 'hip': 'h'}
 TOPIC_TRUTH = 'simulator/ground_truth/robot_state'
 TOPIC_STATE = 'robot_state'
+TOPIC_SIM_ENERGY = 'simulator/ground_truth/energy'
+TOPIC_SIM_EVENTS = 'simulator/ground_truth/contact_events'
 TOPIC_COMMAND = 'joint_torque_command'
 TOPIC_STATUS = 'controller/status'
 COLUMNS = 4
@@ -59,6 +61,12 @@ _ROBOT_FIELDS = (
 _ACTUATOR_FIELDS = ('rotor_angle', 'rotor_velocity', 'spring_deflection', 'joint_angle')
 _ACTUATOR_FIELDS_ALL = (*_ACTUATOR_FIELDS, 'spring_torque', 'bus_voltage')
 _STATUS_FIELDS = ('sigma', 'phase', 'knee_torque', 'hip_torque')
+_SIM_ENERGY_FIELDS = (
+    'kinetic', 'potential', 'spring', 'total', 'balance', 'power_joint_hip', 'power_joint_knee',
+)  # fmt: skip
+_OPTIONAL_FIELDS = (TOPIC_SIM_ENERGY, TOPIC_SIM_EVENTS)
+"""Topics of the simulator whose fields are read only where the bag's type has them."""
+TOUCHDOWN, LIFTOFF = 1, 2  # jimi_msgs/ContactEvent kinds
 
 
 def state_topic(name: str) -> str:
@@ -190,6 +198,8 @@ def _requests(ns: str) -> dict[str, dict[str, Extractor]]:
         f'{ns}/{TOPIC_STATE}': cols(_ROBOT_FIELDS),
         f'{ns}/{TOPIC_COMMAND}': {n: torque_by_name(n) for n in ACTUATORS},
         f'{ns}/{TOPIC_STATUS}': cols(_STATUS_FIELDS),
+        f'{ns}/{TOPIC_SIM_ENERGY}': cols(_SIM_ENERGY_FIELDS),
+        f'{ns}/{TOPIC_SIM_EVENTS}': cols(('kind',)),
     }
     for name in ACTUATORS:
         req[f'{ns}/{state_topic(name)}'] = cols(_ACTUATOR_FIELDS_ALL)
@@ -353,6 +363,12 @@ class _Builder:
             t = self.t(status)
             sigma.traces.append(Trace('sigma', t, status.columns['sigma']))
             sigma.traces.append(Trace('stance', t, status.columns['phase']))
+        events = self.get(TOPIC_SIM_EVENTS)
+        if events is not None and 'kind' in events.columns:
+            t, kind = self.t(events), events.columns['kind']
+            for label, code, level in (('touchdown', TOUCHDOWN, np.pi), ('liftoff', LIFTOFF, 0.0)):
+                at = t[kind == code]
+                sigma.traces.append(Trace(label, at, np.full(at.shape, level), 'points'))
         if self.state is None:
             com.missing.append(TOPIC_STATE)
         else:
@@ -380,6 +396,7 @@ class _Builder:
             joint.traces.append(Trace(f'P_{k}v', t, pw.viscous))
             rotor.traces.append(Trace(f'P_{k}r', t, pw.rotor))
             rotor.traces.append(Trace(f'P_{k}e', t, pw.spring))
+        self._sim_energy(energy, joint)
         if self.state is None:
             energy.missing.append(TOPIC_STATE)
             for name, (t, v_e) in springs.items():
@@ -405,6 +422,30 @@ class _Builder:
             self.stats['energy.E_min_J'] = float(ok.min()) if ok.size else math.nan
             self.stats['energy.E_max_J'] = float(ok.max()) if ok.size else math.nan
         return [defl, energy, joint, rotor]
+
+    def _sim_energy(self, energy: Panel, joint: Panel) -> None:
+        """The simulator's own energies and joint powers, beside ours, when the bag has them."""
+        sim = self.get(TOPIC_SIM_ENERGY)
+        if sim is None:
+            return
+        t, c = self.t(sim), sim.columns
+        self.sources['energy'] = TOPIC_SIM_ENERGY
+        pot = c.get('potential')
+        finite = pot[np.isfinite(pot)] if pot is not None else np.array([])
+        shift = -10.0 * math.floor(float(np.min(finite)) / 10.0) if finite.size else 0.0
+        for label, key, offset in (
+            ('T (sim)', 'kinetic', 0.0), ('V (sim)', 'potential', shift),
+            ('V_e (sim)', 'spring', 0.0), ('E (sim, + motors)', 'total', shift),
+        ):  # fmt: skip
+            if key in c:
+                energy.traces.append(Trace(label, t, c[key], offset=offset))
+        if 'balance' in c:
+            ok = c['balance'][np.isfinite(c['balance'])]
+            self.stats['sim.energy_balance_drift_J'] = float(np.ptp(ok)) if ok.size else math.nan
+        for name in ACTUATORS:
+            key = f'power_joint_{name}'
+            if key in c:
+                joint.traces.append(Trace(f'P_{SHORT[name]} (sim)', t, c[key]))
 
     def column_torque(self) -> list[Panel]:
         pos = Panel('position_torque', 3, 0, 'Position-torque', 'theta_j [rad]', 'tau_j [N m]')
@@ -483,6 +524,10 @@ def dashboard_data(
     requests = _requests(ns)
     with open_bag(bag) as opened:
         present = {t: r for t, r in requests.items() if t in opened.topics}
+        for topic in (f'{ns}/{t}' for t in _OPTIONAL_FIELDS):
+            if topic in present:  # read the fields this version of the message has
+                have = set(opened.numeric_fields(topic))
+                present[topic] = {k: e for k, e in present[topic].items() if k in have}
         tables = opened.read(present, time_source=time_source, progress=progress)
     builder = _Builder(tables, params, ns, supply_voltage)
     panels = (

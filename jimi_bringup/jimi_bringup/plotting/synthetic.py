@@ -151,15 +151,22 @@ def write_synthetic_bag(
     start_ns: int = 1_000_000_000_000,
     topics: Sequence[str] | None = None,
     ground_truth: bool = False,
+    sim_truth: bool = False,
+    store: Typestore | None = None,
 ) -> Signals:
     """Write the synthetic bag (MCAP) at ``path``; returns the signals used.
 
     ``topics``: write only these (relative names; default all). Sample k of a stream at rate f
-    [Hz] has header stamp and log time ``start_ns + k / f`` (exact in ns).
+    [Hz] has header stamp and log time ``start_ns + k / f`` (exact in ns). ``ground_truth``
+    adds ``simulator/ground_truth/robot_state`` (same values); ``sim_truth`` adds the
+    simulator's ``energy`` (kinetic = 10 + t, potential = 50 - t, spring = 2, total = their
+    sum, balance = 1e-6 t [J], joint powers hip = 1, knee = -1 W at ``state_rate``) and
+    ``contact_events`` (touch-down every 0.5 s from 0.25 s, lift-off every 0.5 s from 0.5 s);
+    ``store`` must then know jimi_msgs/SimEnergy and ContactEvent (default: the workspace's).
     """
     sig = signals or Signals()
     params = robot or load_robot('design')
-    store = workspace_typestore()
+    store = store or workspace_typestore()
     wanted = set(topics) if topics is not None else None
 
     def times(rate: float) -> np.ndarray:
@@ -198,6 +205,17 @@ def write_synthetic_bag(
                 grf_x=10.0 * np.sin(sig.w * t), grf_z=100.0 + 50.0 * np.cos(sig.w * t),
                 contact=2, status_flags=flags,
             )  # fmt: skip
+    if sim_truth:
+        for t in ts:
+            add(
+                'simulator/ground_truth/energy', 'jimi_msgs/msg/SimEnergy', t,
+                kinetic=10.0 + t, potential=50.0 - t, spring=2.0, total=62.0, balance=1e-6 * t,
+                power_joint_hip=1.0, power_joint_knee=-1.0,
+            )  # fmt: skip
+        for t in np.arange(0.25, duration, 0.25):
+            kind = 1 if round(t / 0.25) % 2 else 2
+            add('simulator/ground_truth/contact_events', 'jimi_msgs/msg/ContactEvent', t,
+                kind=kind, kind_name='TOUCHDOWN' if kind == 1 else 'LIFTOFF')  # fmt: skip
     ta = times(actuator_rate)
     for board, name in enumerate(('hip', 'knee')):
         p = params.actuators[name]

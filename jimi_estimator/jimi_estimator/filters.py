@@ -131,7 +131,7 @@ class _Ekf(ExtendedKalmanFilter):
         self._u = np.zeros(2)
 
     def predict_x(self, u: object = 0) -> None:
-        x_now: FloatArray = np.asarray(self.x, dtype=float)
+        x_now = np.array(self.__dict__['x'], dtype=np.float64)
         x_prior, F = self._owner.propagate(x_now, self._u, self._dt, jacobian=True)
         self.x, self.F = x_prior, F
 
@@ -159,6 +159,7 @@ class HypoSeaFilter:
             ]
         )
         self._t: float | None = None
+        self._v_prev: float | None = None
         self._energy_rate = BackwardDifferentiator(1, c.power_fd_order)
         self.energy_unmodelled = 0.0
         self._last_unmodelled: float | None = None
@@ -307,7 +308,9 @@ class HypoSeaFilter:
     def step(self, m: Measurement) -> Estimate:
         """Fuse one sample; raises MeasurementError (counted) for a rejected one."""
         self.validate(m)
-        u = np.array([m.voltage, 0.0])
+        # The duty reported with sample k-1 was applied over [t_k-1, t_k) (PWM hold).
+        v_held = m.voltage if self._v_prev is None else self._v_prev
+        u = np.array([v_held, 0.0])
         if self._t is None or m.t - self._t > self.config.max_gap:
             if self._t is not None:
                 self.counters.long_gaps += 1
@@ -324,6 +327,7 @@ class HypoSeaFilter:
             dt = m.t - self._t
             self._predict_update(m, u, dt)
         self._t = m.t
+        self._v_prev = m.voltage
         self.counters.fused += 1
         return self._estimate(m)
 

@@ -127,9 +127,17 @@ def central_derivative(t: ArrayLike, y: ArrayLike, m: int = 1, order: int = 4) -
     # Vectorized path: group interior points by their (normalized) stencil shape would be an
     # optimization; the direct loop is O(n size^2) and fast enough offline.
     starts = np.clip(np.arange(n) - half, 0, n - size)
+    cache: dict[tuple[int, ...], FloatArray] = {}
+    resolution = 1e-7  # stencils equal to 0.1 us share their weights [s]
     for k in range(n):
         s = starts[k]
-        w = fornberg_weights(times[k], times[s : s + size], m)
+        local = times[s : s + size] - times[k]
+        key = (k - s, *np.round(local / resolution).astype(int))
+        w = cache.get(key)
+        if w is None:
+            w = fornberg_weights(0.0, local, m)
+            if len(cache) < 4096:
+                cache[key] = w
         out[k] = w @ values[s : s + size]
     return out
 

@@ -92,7 +92,7 @@ def test_hamiltonian_rate_equals_port_power_along_trajectory():
     budget closes to integration accuracy over 0.5 s."""
     m = HypoSeaModel(V2)
     x = np.array([0.0, 0.0, 0.0, 0.3])
-    dt = 1e-5
+    dt = 5e-5
     supplied = 0.0
     h0 = m.hamiltonian(x)
 
@@ -104,7 +104,7 @@ def test_hamiltonian_rate_equals_port_power_along_trajectory():
         u = u_of(t)
         return u[0] * psi[0] - u[1] * psi[2] + m.dissipation(psi)
 
-    for k in range(50000):
+    for k in range(10000):
         t = k * dt
         k1 = m.derivative(x, u_of(t))
         k2 = m.derivative(x + dt / 2 * k1, u_of(t + dt / 2))

@@ -1,0 +1,256 @@
+"""Offline HypoSEA system identification (thesis 6.2.4, 6.5-6.6): batch weighted least squares.
+
+The three port equations of the model are linear in the parameters once the spring law (4.4)
+is split as tau_ee = K_e f1(theta_e) + (K_e l_p) f2(theta_e), f1 = 4 r^2 sin(1 - cos),
+f2 = 2 r sin:
+
+    E1 electrical  v_a       = R_m i_m + L_m di_m/dt + K_T thetadot_r                   (6.41)
+    E2 rotor       0         = K_T i_m - I_r thetaddot_r - b_r thetadot_r - tau_e / G_er  (6.48)
+    E3 joint       tau_known = G_je tau_e - I_j thetaddot_j - b_j thetadot_j              (6.52)
+
+with tau_e = K_e f1 + (K_e l_p) f2 + b_e thetadot_e and tau_known the known bench load
+(tau_ext = I_L thetaddot_j + m g l sin theta_j, 6.2.1: "the external torque due to gravity ...
+assumed perfectly known"). E2 alone is homogeneous; E1 fixes the scale through K_T.
+
+Derivatives: central differences on the actual (irregular) stamps (Table 6.3, 6.4.6). Smoothing:
+every regressor column and target is passed through the same zero-phase low-pass filter on a
+uniform grid; a linear time-invariant filter commutes with the (linear-in-signals) equations, so
+they stay exact while the differentiated quantization noise, which would bias the estimates as
+errors-in-variables, is removed. Weighting: feasible generalized least squares, iterated: each
+equation is weighted by the inverse variance of its own residual (maximum likelihood for
+Gaussian equation errors; the power-domain weighting of 6.2.4 is the same up to a constant per
+equation). Standard deviations are corrected for the filter's correlation (effective samples
+n 2 f_c / f_s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+from scipy.signal import butter, sosfiltfilt
+
+from jimi_description.params import HypoSeaParams
+from jimi_estimator.errors import EstimatorParameterError, IdentificationError, check_range
+from jimi_estimator.finite_diff import uniform_central_derivative
+from jimi_estimator.phs import with_parameters
+
+FloatArray = NDArray[np.float64]
+THETA_NAMES = ('R_m', 'L_m', 'K_T', 'I_r', 'b_r', 'K_e', 'K_e_l_p', 'b_e', 'I_j', 'b_j')
+EQUATIONS = ('electrical', 'rotor', 'joint')
+
+
+@dataclass(frozen=True)
+class BenchLoad:
+    """Known joint-side load of the identification bench."""
+
+    inertia: float = 0.0  # I_L [kg m^2]
+    mgl: float = 0.0  # gravity moment m g l [N m], tau = mgl sin(theta_j)
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        check_range('load_inertia', self.inertia, 0.0, 100.0)
+        check_range('load_mgl', self.mgl, 0.0, 1000.0)
+
+
+@dataclass
+class SysIdResult:
+    """Identified parameters with standard deviations and the residuals of each equation."""
+
+    estimates: dict[str, float]  # PHI_NAMES values [SI]
+    std: dict[str, float]  # their standard deviations [SI]
+    prior: dict[str, float]  # the values the bag was analysed with (YAML) [SI]
+    residual_rms: dict[str, float]  # per equation, in its unit (V, N m, N m)
+    t: FloatArray  # grid [s]
+    residuals: dict[str, FloatArray] = field(default_factory=dict)
+    samples: int = 0
+    lost: int = 0
+
+    def params(self, base: HypoSeaParams) -> HypoSeaParams:
+        """The base parameters with the identified values."""
+        return with_parameters(base, self.estimates)
+
+
+def _regressors(
+    grid: FloatArray,
+    t: FloatArray,
+    theta_r: FloatArray,
+    theta_e: FloatArray,
+    current: FloatArray,
+    voltage: FloatArray,
+    p: HypoSeaParams,
+    load: BenchLoad,
+) -> dict[str, FloatArray]:
+    """Signals on the uniform grid and their central differences (Table 6.3, order 4).
+
+    Lost samples are filled by a cubic spline through the received stamps before
+    differencing: irregular stencils (central_derivative) amplify the encoder quantization in
+    bursts at every gap, broadband noise that survives the low-pass and biases the
+    regression as errors-in-variables (measured on the acceptance data: I_r -32 % instead of
+    -1.5 %). The voltage is a PWM hold, so a lost sample keeps the previous value.
+    """
+    h = float(grid[1] - grid[0])
+
+    def fill(y: FloatArray) -> FloatArray:
+        out: FloatArray = CubicSpline(t, y)(grid)
+        return out
+
+    th_r, th_e, i = fill(theta_r), fill(theta_e), fill(current)
+    hold = np.clip(np.searchsorted(t, grid + 1e-9, side='right') - 1, 0, t.size - 1)
+    held = voltage[hold]
+    # The duty of sample k is applied over [t_k, t_k+1): as a band-limited signal it is
+    # delayed by half a period, so its value at t_k is the mean of samples k-1 and k.
+    v = held.copy()
+    v[1:] = 0.5 * (held[1:] + held[:-1])
+    th_j = (th_r / p.G_er - th_e) / p.G_je
+    two_r = 2.0 * p.r
+    sn = np.sin(th_e)
+    return {
+        'v': v,
+        'i': i,
+        'di': uniform_central_derivative(i, h, 1, 4),
+        'w_r': uniform_central_derivative(th_r, h, 1, 4),
+        'a_r': uniform_central_derivative(th_r, h, 2, 4),
+        'w_j': uniform_central_derivative(th_j, h, 1, 4),
+        'a_j': uniform_central_derivative(th_j, h, 2, 4),
+        'w_e': uniform_central_derivative(th_e, h, 1, 4),
+        'f1': two_r * sn * two_r * (1.0 - np.cos(th_e)),
+        'f2': two_r * sn,
+        'tau_known': load.inertia * uniform_central_derivative(th_j, h, 2, 4)
+        + load.mgl * np.sin(th_j),
+    }
+
+
+def identify(
+    t: FloatArray,
+    theta_r: FloatArray,
+    theta_e: FloatArray,
+    current: FloatArray,
+    voltage: FloatArray,
+    prior: HypoSeaParams,
+    load: BenchLoad | None = None,
+    cutoff: float = 30.0,
+    iterations: int = 3,
+) -> SysIdResult:
+    """Identify the HypoSEA parameters from received samples (t [s] strictly increasing)."""
+    load = load or BenchLoad()
+    t = np.asarray(t, dtype=float)
+    if t.size < 2000:
+        raise IdentificationError(f'{t.size} samples: need at least 2000 (2 s at 1 kHz)')
+    if np.any(np.diff(t) <= 0):
+        raise IdentificationError('stamps must be strictly increasing (sort and deduplicate)')
+    dt = float(np.median(np.diff(t)))
+    fs = 1.0 / dt
+    if not 0.0 < cutoff < 0.45 * fs:
+        raise EstimatorParameterError(
+            f'cutoff = {cutoff} Hz is out of range: allowed (0, {0.45 * fs:g}) at {fs:g} Hz'
+        )
+    grid = t[0] + np.arange(round((t[-1] - t[0]) / dt) + 1) * dt
+    grid = grid[grid <= t[-1]]
+    sig = _regressors(grid, t, theta_r, theta_e, current, voltage, prior, load)
+    sos = butter(4, cutoff, fs=fs, output='sos')
+    margin = int(0.5 * fs)  # drop filter edge transients [samples]
+
+    def smooth(y: FloatArray) -> FloatArray:
+        out: FloatArray = sosfiltfilt(sos, y)[margin:-margin]
+        return out
+
+    s = {k: smooth(v) for k, v in sig.items()}
+    G_er, G_je = prior.G_er, prior.G_je
+    n = s['v'].size
+    z = np.zeros(n)
+    # Rows: theta = [R, L, K_T, I_r, b_r, K_e, K_e l_p, b_e, I_j, b_j]
+    A1 = np.column_stack([s['i'], s['di'], s['w_r'], z, z, z, z, z, z, z])
+    y1 = s['v']
+    A2 = np.column_stack(
+        [
+            z,
+            z,
+            s['i'],
+            -s['a_r'],
+            -s['w_r'],
+            -s['f1'] / G_er,
+            -s['f2'] / G_er,
+            -s['w_e'] / G_er,
+            z,
+            z,
+        ]
+    )
+    y2 = z
+    A3 = np.column_stack(
+        [z, z, z, z, z, G_je * s['f1'], G_je * s['f2'], G_je * s['w_e'], -s['a_j'], -s['w_j']]
+    )
+    y3 = s['tau_known']
+    blocks = [(A1, y1), (A2, y2), (A3, y3)]
+    # Column scaling for conditioning (parameters span 1e-4 .. 1e4).
+    scale = np.array(
+        [
+            prior.R_m,
+            prior.L_m,
+            prior.K_T,
+            prior.I_r,
+            max(prior.b_r, 1e-5),
+            prior.K_e,
+            prior.K_e * max(prior.l_p, 1e-3),
+            max(prior.b_e, 1e-4),
+            prior.I_j,
+            max(prior.b_j, 1e-3),
+        ]
+    )
+    weights = np.ones(3)
+    theta = np.zeros(10)
+    cov = np.eye(10)
+    res: list[FloatArray] = []
+    for _ in range(max(1, iterations)):
+        A = np.vstack([b[0] * scale * np.sqrt(w) for b, w in zip(blocks, weights, strict=True)])
+        y = np.concatenate([b[1] * np.sqrt(w) for b, w in zip(blocks, weights, strict=True)])
+        sol, _resid, rank, _sv = np.linalg.lstsq(A, y, rcond=None)
+        if rank < 10:
+            raise IdentificationError(
+                f'regression rank {rank} < 10: the data does not excite every parameter'
+            )
+        theta = sol * scale
+        res = [b[1] - b[0] @ theta for b in blocks]
+        var = np.array([max(float(np.mean(r**2)), 1e-30) for r in res])
+        weights = 1.0 / var
+        AtA = A.T @ A
+        cov = np.linalg.inv(AtA) * np.outer(scale, scale)
+    n_eff_factor = fs / (2.0 * cutoff)  # correlated residuals after the low-pass
+    std = np.sqrt(np.diag(cov) * n_eff_factor)
+    est = dict(zip(THETA_NAMES, theta, strict=True))
+    sd = dict(zip(THETA_NAMES, std, strict=True))
+    K_e = est['K_e']
+    if K_e <= 0:
+        raise IdentificationError(f'identified K_e = {K_e:g} N/m is not positive')
+    l_p = est['K_e_l_p'] / K_e
+    cov_kl = cov[5, 6] * n_eff_factor
+    var_lp = (
+        (sd['K_e_l_p'] / K_e) ** 2
+        + (est['K_e_l_p'] * sd['K_e'] / K_e**2) ** 2
+        - 2 * est['K_e_l_p'] / K_e**3 * cov_kl
+    )
+    names = ('R_m', 'L_m', 'K_T', 'I_r', 'I_j', 'b_r', 'b_e', 'b_j', 'K_e')
+    estimates = {k: float(est[k]) for k in names}
+    estimates['l_p'] = float(l_p)
+    stds = {k: float(sd[k]) for k in names}
+    stds['l_p'] = float(np.sqrt(max(var_lp, 0.0)))
+    for k in ('R_m', 'L_m', 'K_T', 'I_r', 'I_j', 'K_e'):
+        if estimates[k] <= 0:
+            raise IdentificationError(f'identified {k} = {estimates[k]:g} is not positive')
+    for k in ('b_r', 'b_e', 'b_j', 'l_p'):
+        estimates[k] = max(estimates[k], 0.0)  # a tiny negative friction is noise
+    grid_t = grid[margin:-margin]
+    return SysIdResult(
+        estimates=estimates,
+        std=stds,
+        prior=prior.parameter_vector(),
+        residual_rms={
+            e: float(np.sqrt(np.mean(r**2))) for e, r in zip(EQUATIONS, res, strict=True)
+        },
+        t=grid_t,
+        residuals=dict(zip(EQUATIONS, res, strict=True)),
+        samples=int(t.size),
+        lost=round((t[-1] - t[0]) / dt) + 1 - int(t.size),
+    )

@@ -1,0 +1,132 @@
+"""`jimi sysid BAG -o params.yaml [--actuator NAME] [--report FILE]`: offline identification.
+
+Reads every `actuators/<name>/state` of the bag (rosbags, no DDS), identifies the HypoSEA
+parameters per actuator (sysid.identify: central differences, zero-phase smoothing, iterated
+weighted least squares), runs the EKF with the identified values to check the power balance,
+and writes the `actuators:` YAML (jimi_description format) and optionally a report.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from jimi_description.errors import DescriptionError
+from jimi_description.params import HypoSeaParams, load_robot
+from jimi_estimator.bag_io import ActuatorRecord, read_actuator_states
+from jimi_estimator.errors import EstimatorError
+from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
+from jimi_estimator.report import actuator_yaml, write_report
+from jimi_estimator.sysid import BenchLoad, SysIdResult, identify
+
+HELP = 'Identify HypoSEA parameters from a bag: writes an actuator YAML and a report.'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `jimi sysid`."""
+    parser.add_argument('bag', help='bag folder or .mcap file with actuators/<name>/state')
+    parser.add_argument('-o', '--output', required=True, help='parameter YAML to write')
+    parser.add_argument('--actuator', default=None, help='only this actuator (hip, knee)')
+    parser.add_argument('--report', default=None, help='Markdown report to write (+ PNG plots)')
+    parser.add_argument(
+        '--robot', default='as_built', help='prior description (name or YAML path)'
+    )
+    parser.add_argument(
+        '--load-inertia', type=float, default=0.0, help='known bench load inertia [kg m^2]'
+    )
+    parser.add_argument(
+        '--load-mgl', type=float, default=0.0, help='known bench gravity moment m g l [N m]'
+    )
+    parser.add_argument('--cutoff', type=float, default=30.0, help='smoothing cut-off [Hz]')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+def power_balance(record: ActuatorRecord, params: HypoSeaParams) -> dict[str, float]:
+    """Mean electrical and unmodelled power [W] of the EKF over the record."""
+    f = HypoSeaFilter(params, FilterConfig(kind='ekf'))
+    electrical, unmodelled = [], []
+    for k in range(len(record)):
+        est = f.step(
+            Measurement(
+                float(record.t[k]),
+                float(record.motor_current[k]),
+                float(record.rotor_angle[k]),
+                float(record.spring_deflection[k]),
+                float(record.applied_voltage[k]),
+            )
+        )
+        if est.power is not None:
+            electrical.append(float(est.power.electrical))
+            unmodelled.append(float(est.power.unmodelled))
+    return {'electrical': float(np.mean(electrical)), 'unmodelled': float(np.mean(unmodelled))}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the identification; 0 on success, 1 on an error (printed)."""
+    try:
+        robot = load_robot(args.robot)
+        load = BenchLoad(args.load_inertia, args.load_mgl)
+        bar = None if args.no_progress else tqdm(total=1, unit='msg', desc='reading')
+
+        def progress(done: int, total: int) -> None:
+            if bar is not None:
+                bar.total = total
+                bar.n = done
+                bar.refresh()
+
+        records = read_actuator_states(args.bag, args.actuator, progress)
+        if bar is not None:
+            bar.close()
+        results: dict[str, tuple[HypoSeaParams, SysIdResult]] = {}
+        balance: dict[str, dict[str, float]] = {}
+        steps = tqdm(records.items(), desc='identifying', disable=args.no_progress)
+        for name, rec in steps:
+            if name not in robot.actuators:
+                raise EstimatorError(
+                    f'actuator {name!r} not in {args.robot}: {sorted(robot.actuators)}'
+                )
+            prior = robot.actuators[name]
+            keep = np.isfinite(rec.rotor_angle + rec.spring_deflection + rec.motor_current)
+            keep &= np.isfinite(rec.applied_voltage)
+            keep[1:] &= np.diff(rec.t) > 0
+            res = identify(
+                rec.t[keep],
+                rec.rotor_angle[keep],
+                rec.spring_deflection[keep],
+                rec.motor_current[keep],
+                rec.applied_voltage[keep],
+                prior,
+                load,
+                cutoff=args.cutoff,
+            )
+            results[name] = (prior, res)
+            if args.report:
+                balance[name] = power_balance(rec, res.params(prior))
+        Path(args.output).write_text(actuator_yaml(results, str(args.bag)))
+        print(f'sysid: wrote {args.output}')
+        for name, (_prior, res) in results.items():
+            text = ', '.join(f'{k} {v:.4g}' for k, v in res.estimates.items())
+            print(f'  {name}: {text}')
+        if args.report:
+            write_report(Path(args.report), results, str(args.bag), balance)
+            print(f'sysid: wrote {args.report}')
+    except (EstimatorError, DescriptionError, OSError) as exc:
+        print(f'jimi sysid: error: {exc}', file=sys.stderr)
+        return 1
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point (`jimi sysid ...` delegates here)."""
+    parser = argparse.ArgumentParser(prog='jimi sysid', description=HELP)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

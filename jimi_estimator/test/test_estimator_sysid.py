@@ -1,0 +1,130 @@
+"""System identification: bag round trip, CLI, and the issue-5 acceptance on a simulated bag."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from jimi_description.params import load_robot, robot_from_dict
+from jimi_estimator import sysid_cli
+from jimi_estimator.bag_io import StateSample, read_actuator_states, write_actuator_bag
+from jimi_estimator.errors import BagError, IdentificationError
+from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
+from jimi_estimator.make_dataset import TRUE_DEVIATION, make_dataset, true_params
+from jimi_estimator.simulate import SensorNoise, simulate
+from jimi_estimator.sysid import BenchLoad, identify
+
+PRIOR = load_robot('as_built').actuators['knee']
+
+
+def test_bag_write_read_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    rows = [
+        StateSample(100.0 + k * 1e-3, k, *rng.normal(size=5), 42.0, 0.1)
+        for k in range(50)
+        if k != 7
+    ]
+    assert write_actuator_bag(tmp_path / 'b', {'knee': rows}) == 49
+    rec = read_actuator_states(tmp_path / 'b')['knee']
+    np.testing.assert_allclose(rec.t, [r.t for r in rows], atol=1e-9)
+    np.testing.assert_array_equal(rec.rotor_angle, [r.rotor_angle for r in rows])
+    np.testing.assert_array_equal(rec.motor_current, [r.motor_current for r in rows])
+    np.testing.assert_allclose(rec.applied_voltage, [0.1 * 42.0] * 49)
+    assert np.all(np.isnan(rec.rotor_velocity))
+    assert 7 not in rec.sequence
+    with pytest.raises(BagError, match='no jimi_msgs/msg/ActuatorState topic for actuator'):
+        read_actuator_states(tmp_path / 'b', 'hip')
+    with pytest.raises(BagError, match='exists'):
+        write_actuator_bag(tmp_path / 'b', {'knee': rows})
+
+
+def test_identification_refuses_unexciting_data():
+    t = np.arange(3000) * 1e-3
+    z = np.zeros_like(t)
+    with pytest.raises(IdentificationError, match='rank'):
+        identify(t, z, z, z, z, PRIOR)
+    with pytest.raises(IdentificationError, match='at least 2000'):
+        identify(t[:100], z[:100], z[:100], z[:100], z[:100], PRIOR)
+
+
+def test_short_bench_run_recovers_the_spring_and_motor_constants():
+    truth = true_params(PRIOR)
+    r = simulate(truth, 12.0, 'bench', seed=4, noise=SensorNoise(loss=0.05))
+    k = r.received
+    res = identify(
+        r.stamp[k],
+        r.meas_theta_r[k],
+        r.meas_theta_e[k],
+        r.meas_current[k],
+        r.meas_voltage[k],
+        PRIOR,
+        load=BenchLoad(0.05, 2.0),
+    )
+    for name in ('R_m', 'K_T', 'K_e', 'l_p'):
+        assert res.estimates[name] == pytest.approx(TRUE_DEVIATION[name], rel=0.05), name
+    assert res.params(PRIOR).R_m == res.estimates['R_m']
+
+
+def test_cli_reports_a_missing_bag(tmp_path, capsys):
+    code = sysid_cli.main(
+        [str(tmp_path / 'nope'), '-o', str(tmp_path / 'p.yaml'), '--no-progress']
+    )
+    assert code == 1
+    assert 'bag not found' in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
+    """Issue 5 acceptance: 60 s simulated bag (noise, quantization, 5 % loss, true parameters
+    unlike the YAML) -> `jimi sysid` -> R_m, K_T, K_e, l_p, b_r, b_j within 5 %, I_r within
+    10 %; then the EKF with the identified parameters while hopping: joint-torque RMS < 1 N m
+    and mean unmodelled power within 2 % of the mean electrical power."""
+    bag = tmp_path / 'bench'
+    make_dataset(bag, duration=60.0, seed=3, scenario='bench')
+    out = tmp_path / 'params.yaml'
+    report = tmp_path / 'report.md'
+    code = sysid_cli.main(
+        [
+            str(bag),
+            '-o',
+            str(out),
+            '--report',
+            str(report),
+            '--no-progress',
+            '--load-inertia',
+            '0.05',
+            '--load-mgl',
+            '2.0',
+        ]
+    )
+    assert code == 0
+    raw = yaml.safe_load(out.read_text())
+    base = yaml.safe_load(Path(load_robot.__globals__['config_path']('as_built')).read_text())
+    base['actuators'] = raw['actuators'] | {'hip': raw['actuators']['knee']}
+    ident = robot_from_dict(base).actuators['knee']  # the YAML loads as a robot description
+    for name in ('R_m', 'K_T', 'K_e', 'l_p', 'b_r', 'b_j'):
+        assert getattr(ident, name) == pytest.approx(TRUE_DEVIATION[name], rel=0.05), name
+    assert ident.I_r == pytest.approx(TRUE_DEVIATION['I_r'], rel=0.10)
+    assert report.exists() and (tmp_path / 'report_knee_residuals.png').exists()
+
+    truth = true_params(PRIOR)
+    hop = simulate(truth, 60.0, 'hopping', seed=8, noise=SensorNoise(loss=0.05))
+    f = HypoSeaFilter(ident, FilterConfig(kind='ekf'))
+    err, p_el, p_un = [], [], []
+    for k in np.flatnonzero(hop.received):
+        e = f.step(
+            Measurement(
+                hop.stamp[k],
+                hop.meas_current[k],
+                hop.meas_theta_r[k],
+                hop.meas_theta_e[k],
+                hop.meas_voltage[k],
+            )
+        )
+        if k > 500 and e.power is not None:
+            err.append(e.joint_torque - hop.joint_torque[k])
+            p_el.append(e.power.electrical)
+            p_un.append(e.power.unmodelled)
+    assert np.sqrt(np.mean(np.square(err))) < 1.0
+    assert abs(np.mean(p_un)) < 0.02 * abs(np.mean(p_el))

@@ -116,7 +116,8 @@ class RunResult:
     hops: list[Hop] = field(default_factory=list)
     fallen: bool = False
     reason: str = ''
-    cone_violations: int = 0
+    cone_violations: int = 0  # whole run
+    cone_violations_steady: int = 0  # after the 10th hop (steady hopping)
     qp_failures: int = 0
     wall_time: float = 0.0
     final_x: float = 0.0
@@ -141,6 +142,7 @@ def run(
     result = RunResult(duration=duration)
     start = time.perf_counter()
     prev_phase = -1
+    violations_at_settle: int | None = None
     prev_td: tuple[float, float] | None = None  # (t, com x) at the previous touch-down
     status: ControlStatus | None = None
     steps = round(duration / CONTROL_DT)
@@ -163,8 +165,12 @@ def run(
                 result.hops.append(Hop(status.last_liftoff, status.apex_height, speed))
             prev_td = (t, x)
         prev_phase = status.phase
+        if violations_at_settle is None and status.hop_count >= 10:
+            violations_at_settle = plant.cone_violations()
     result.wall_time = time.perf_counter() - start
     result.cone_violations = plant.cone_violations()
+    if violations_at_settle is not None:
+        result.cone_violations_steady = result.cone_violations - violations_at_settle
     result.qp_failures = status.qp_failures if status is not None else 0
     result.final_x = float(plant.com()[0])
     return result
@@ -192,6 +198,7 @@ def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
         'fallen': res.fallen,
         'reason': res.reason,
         'cone_violations': res.cone_violations,
+        'cone_violations_after_hop_10': res.cone_violations_steady,
         'qp_failures': res.qp_failures,
         'apex_mean': float(np.mean(apex)) if apex else float('nan'),
         'apex_std': float(np.std(apex)) if apex else float('nan'),

@@ -33,8 +33,8 @@ def _fd_jacobian(f, q, h=1e-6):
 def test_foot_and_com_jacobians_match_finite_differences(dyn):
     for q, v in _configs():
         snap = dyn.snapshot(q, v)
-        J_foot = _fd_jacobian(lambda x: dyn.snapshot(x, v).foot, q)
-        J_com = _fd_jacobian(lambda x: dyn.snapshot(x, v).com, q)
+        J_foot = _fd_jacobian(lambda x, v=v: dyn.snapshot(x, v).foot, q)
+        J_com = _fd_jacobian(lambda x, v=v: dyn.snapshot(x, v).com, q)
         np.testing.assert_allclose(snap.J_foot, J_foot, atol=1e-7)
         np.testing.assert_allclose(snap.J_com, J_com, atol=1e-7)
 

@@ -73,18 +73,19 @@ def test_polar_acceleration_matches_differentiating_the_polar_map():
     rng = np.random.default_rng(2)
     h = 1e-5
     for _ in range(10):
-        th, l, thd, ld, thdd, ldd = rng.uniform(-1, 1, 6)
-        l += 1.0
+        th, length, thd, ld, thdd, ldd = rng.uniform(-1, 1, 6)
+        length += 1.0
 
-        def r_of(t):
-            tt, ll = th + thd * t + 0.5 * thdd * t * t, l + ld * t + 0.5 * ldd * t * t
+        def r_of(t, c=(th, length, thd, ld, thdd, ldd)):
+            tt = c[0] + c[2] * t + 0.5 * c[4] * t * t
+            ll = c[1] + c[3] * t + 0.5 * c[5] * t * t
             return np.array([ll * math.sin(tt), -ll * math.cos(tt)])
 
         r, r_dot = r_of(0.0), (r_of(h) - r_of(-h)) / (2 * h)
         acc_fd = (r_of(h) - 2 * r_of(0.0) + r_of(-h)) / (h * h)
         np.testing.assert_allclose(polar_leg_acceleration(r, r_dot, thdd, ldd), acc_fd, atol=1e-4)
         got = leg_polar_state(r, r_dot)
-        assert got == pytest.approx((th, thd, l, ld), abs=1e-6)
+        assert got == pytest.approx((th, thd, length, ld), abs=1e-6)
 
 
 def test_flight_inverse_dynamics_produces_the_desired_leg_acceleration():

@@ -1,0 +1,106 @@
+"""The HypoSEA torque loop (4.25-4.29) against equations and a simulated actuator."""
+
+import math
+
+import pytest
+
+from jimi_control.errors import ControlParameterError
+from jimi_control.hyposea_torque import (
+    MODE_DISABLED,
+    MODE_DUTY,
+    MODE_VOLTAGE,
+    ActuatorMeasurement,
+    HypoSeaTorqueController,
+    TorqueGains,
+)
+from jimi_description.hyposea import rotor_angle, spring_torque
+from jimi_description.params import load_robot
+
+
+@pytest.fixture(scope='module')
+def p():
+    return load_robot('design').actuators['knee']
+
+
+def _meas(t, th_j=0.0, th_e=0.0, w_r=0.0, i=0.0, vb=42.0, p=None):
+    th_r = float(rotor_angle(th_j, th_e, p)) if p is not None else 0.0
+    return ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, vb)
+
+
+def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0):
+    """Locked (or driven) joint; motor RL circuit, rotor inertia, spring (4.4), 1 kHz loop."""
+    ctrl = HypoSeaTorqueController(p, gains)
+    dt, i, th_r, w_r, v = 1e-5, 0.0, 0.0, 0.0, 0.0
+    taus, cmds = [], []
+    for k in range(int(duration / dt)):
+        t = k * dt
+        th_j = joint(t)
+        th_e = th_r / p.G_er - p.G_je * th_j
+        if k % 100 == 0:
+            cmd = ctrl.step(t, tau_d, ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, 42.0))
+            v = cmd.v_md
+            cmds.append(cmd)
+        tau_e = float(spring_torque(th_e, p))
+        i += (v - p.R_m * i - p.K_T * w_r) / p.L_m * dt
+        w_r += (p.K_T * i - p.b_r * w_r - tau_e / p.G_er) / p.I_r * dt
+        th_r += w_r * dt
+        taus.append(tau_e * p.G_je)
+    return taus, cmds
+
+
+@pytest.mark.parametrize('tau_d', [-50.0, 10.0, 40.0, 70.0])
+def test_closed_loop_reaches_the_desired_joint_torque(p, tau_d):
+    taus, cmds = _simulate(p, tau_d, TorqueGains())
+    assert taus[-1] == pytest.approx(tau_d, abs=0.02 * abs(tau_d) + 0.2)
+    assert all(abs(c.v_md) <= 0.95 * 42.0 + 1e-9 for c in cmds)
+    assert all(abs(c.i_md) <= p.max_current + 1e-9 for c in cmds)
+
+
+def test_beyond_the_stall_torque_the_voltage_limit_holds_it_there(p):
+    # Holding torque needs i = tau_j / (G_je G_er K_T) at R_m i <= 0.95 v_bus: 77 N m at 42 V.
+    stall = 0.95 * 42.0 / p.R_m * p.K_T * p.G_er * p.G_je
+    taus, cmds = _simulate(p, 90.0, TorqueGains())
+    assert taus[-1] == pytest.approx(stall, rel=0.01)
+    assert cmds[-1].limited
+
+
+def test_equations_4_25_to_4_29(p):
+    g = TorqueGains(K_P=2.0, K_D=0.0)
+    ctrl = HypoSeaTorqueController(p, g)
+    m = ActuatorMeasurement(0.0, 0.3, 0.1, 50.0, float(rotor_angle(0.3, 0.1, p)), 2.0, 40.0)
+    cmd = ctrl.step(0.0, 30.0, m)
+    assert float(spring_torque(cmd.theta_ed, p)) * p.G_je == pytest.approx(30.0, abs=0.02)
+    assert cmd.theta_rd == pytest.approx(p.G_er * (p.G_je * 0.3 + cmd.theta_ed))  # (4.25)
+    tau_md = 2.0 * (cmd.theta_ed - 0.1) + 30.0 / (p.G_je * p.G_er)  # (4.26)
+    assert cmd.tau_md == pytest.approx(tau_md)
+    assert cmd.i_md == pytest.approx(tau_md / p.K_T)  # (4.27)
+    assert cmd.v_md == pytest.approx(p.R_m * cmd.i_md + p.K_T * 50.0)  # (4.28), first step
+    assert cmd.duty == pytest.approx(cmd.v_md / 40.0)  # (4.29)
+    assert cmd.mode == MODE_VOLTAGE and cmd.setpoint == cmd.v_md
+
+
+def test_duty_output_and_limits(p):
+    ctrl = HypoSeaTorqueController(p, TorqueGains(output='duty', max_duty=0.5))
+    cmd = ctrl.step(0.0, 100.0, _meas(0.0, p=p))  # far from the target: saturates
+    assert cmd.mode == MODE_DUTY and cmd.limited
+    assert abs(cmd.setpoint) <= 0.5 + 1e-12
+    assert abs(cmd.i_md) <= p.max_current
+    assert ctrl.limited == 1
+
+
+def test_bad_inputs_disable_the_output_and_are_counted(p):
+    ctrl = HypoSeaTorqueController(p)
+    assert ctrl.step(0.0, math.nan, _meas(0.0, p=p)).mode == MODE_DISABLED
+    assert ctrl.step(0.0, 5.0, _meas(0.0, vb=0.2, p=p)).reason.startswith('bus voltage')
+    assert ctrl.rejected == 2
+    stale = ctrl.step(1.0, 5.0, _meas(0.0, p=p))
+    assert stale.mode == MODE_DISABLED and 'old' in stale.reason
+    old_cmd = ctrl.step(1.0, 5.0, _meas(1.0, p=p), tau_stamp=0.5)
+    assert old_cmd.mode == MODE_DISABLED and 'command' in old_cmd.reason
+
+
+def test_gain_validation_names_the_gain():
+    with pytest.raises(ControlParameterError, match='K_P = -1'):
+        TorqueGains(K_P=-1.0)
+    with pytest.raises(ControlParameterError, match='output'):
+        TorqueGains(output='current')

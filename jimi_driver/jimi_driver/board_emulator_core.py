@@ -18,6 +18,7 @@ truncation, bad CRC, a foreign protocol version, and `silent` (nothing is sent a
 
 from __future__ import annotations
 
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
@@ -67,12 +68,18 @@ class BoardPhysics(Protocol):
 
 @dataclass
 class DcMotorPhysics:
-    """A brushed-DC equivalent of the HypoSEA motor with a free (unloaded) output.
+    """A brushed-DC equivalent of the HypoSEA motor, optionally with a joint end stop.
 
     Quasi-static electrical part (L_m neglected): i = (duty v_bus - K_T w) / R_m; rotor
-    I_r dw/dt = K_T i - b_r w. The spring is not loaded: the hypocycloid encoder reads
-    `hypo_angle` [rad], settable by tests. Defaults: thesis Table 4.1 (K_T 0.30 N m/A,
-    R_m 2.64 ohm), reflected rotor inertia of 4.8.1 divided by G_er^2.
+    I_r dw/dt = K_T i - b_r w - tau_e / G_er. Free joint: theta_e = 0 and theta_j =
+    theta_r / G_er (the spring is unloaded). With `joint_stop` set, the joint cannot pass it on
+    the side `stop_side` (-1: lower end, +1: upper end); past it the rotor loads the spring
+    linearly, theta_e = theta_r / G_er - joint_stop, tau_e = spring_stiffness theta_e (a
+    linearization of 4.4 around its incremental stiffness, 4.8.1: ~75 N m/rad).
+
+    The encoders are incremental: they count from `rotor_zero` / `hypo_zero` [rad] (the
+    power-up position), which the driver's calibration must find. Defaults: thesis Table 4.1
+    (K_T 0.30 N m/A, R_m 2.64 ohm, 8192 counts/rev, G_er 17).
     """
 
     bus_voltage: float = 42.0  # [V], settable (over-voltage tests)
@@ -80,23 +87,45 @@ class DcMotorPhysics:
     R_m: float = 2.64  # [ohm]
     I_r: float = 1.2e-4  # [kg m^2]
     b_r: float = 2.0e-4  # [N m s/rad]
+    G_er: float = 17.0  # [-]
+    spring_stiffness: float = 75.0  # [N m/rad]
     counts_per_rev: int = 8192  # [counts/rev]
-    rotor_angle: float = 0.0  # [rad]
+    joint_stop: float | None = None  # true joint angle of the end stop [rad]
+    stop_side: int = -1  # -1: stop limits the joint from below, +1: from above
+    rotor_zero: float = 0.0  # true rotor angle at encoder power-up [rad]
+    hypo_zero: float = 0.0  # hypocycloid encoder reading at zero deflection [rad]
+    rotor_angle: float = 0.0  # true theta_r [rad]
     rotor_velocity: float = 0.0  # [rad/s]
-    hypo_angle: float = 0.0  # [rad]
+    current: float = 0.0  # [A], override with `current_override` in tests
+    current_override: float | None = None  # [A] reported instead of the model's current
+
+    @property
+    def spring_deflection(self) -> float:
+        """theta_e [rad]: nonzero only while the joint is pressed against its stop."""
+        if self.joint_stop is None:
+            return 0.0
+        past = self.rotor_angle / self.G_er - self.joint_stop
+        return past if past * self.stop_side > 0.0 else 0.0
+
+    @property
+    def joint_angle(self) -> float:
+        """True theta_j = theta_r / G_er - theta_e [rad] (4.31, G_je = 1)."""
+        return self.rotor_angle / self.G_er - self.spring_deflection
 
     def step(self, dt: float, duty: float) -> MotorSample:
         """Explicit Euler step of the rotor (dt <= 1 ms keeps it well inside stability)."""
-        current = (duty * self.bus_voltage - self.K_T * self.rotor_velocity) / self.R_m
-        accel = (self.K_T * current - self.b_r * self.rotor_velocity) / self.I_r
-        # Semi-implicit in the damping so that a large dt stays stable.
+        self.current = (duty * self.bus_voltage - self.K_T * self.rotor_velocity) / self.R_m
+        load = self.spring_stiffness * self.spring_deflection / self.G_er
+        accel = (self.K_T * self.current - self.b_r * self.rotor_velocity - load) / self.I_r
+        # Semi-implicit in the (back-EMF + viscous) damping so that dt = 10 ms stays stable.
         tau = self.I_r * self.R_m / (self.K_T**2 + self.b_r * self.R_m)
         self.rotor_velocity += accel * dt * tau / (tau + dt)
         self.rotor_angle += self.rotor_velocity * dt
         scale = self.counts_per_rev / (2.0 * math.pi)
+        current = self.current if self.current_override is None else self.current_override
         return MotorSample(
-            rotor_count=round(self.rotor_angle * scale),
-            hypo_count=round(self.hypo_angle * scale),
+            rotor_count=round((self.rotor_angle - self.rotor_zero) * scale),
+            hypo_count=round((self.spring_deflection + self.hypo_zero) * scale),
             motor_current=current,
             bus_voltage=self.bus_voltage,
             rotor_velocity=self.rotor_velocity,
@@ -141,6 +170,7 @@ class BoardCounters:
     sessions_opened: int = 0
     sessions_timed_out: int = 0
     deadline_skips: int = 0  # status deadlines skipped because the thread ran late
+    injected: Counter[str] = field(default_factory=Counter)  # fault kind -> packets affected
 
 
 class EmulatedBoard:
@@ -156,8 +186,12 @@ class EmulatedBoard:
         firmware: tuple[int, int, int] = (1, 0, 0),
         counts_per_rev: int = 8192,
         hardware: HardwareLimits | None = None,
+        status_log: int = 0,
     ) -> None:
-        """Bind the socket now; `start()` runs the board. `clock` [s] is the board clock."""
+        """Bind the socket now; `start()` runs the board. `clock` [s] is the board clock.
+
+        `status_log` > 0 keeps the last that many STATUS packets generated (`status_log()`).
+        """
         if not 0 <= board_id < 0xFFFF:
             raise ValueError(f'board_id = {board_id} out of range: allowed [0, 65534]')
         self.board_id = board_id
@@ -174,6 +208,8 @@ class EmulatedBoard:
         self._held: bytes | None = None
         self._session: _Session | None = None
         self._received: list[Received] = []
+        self._status_log: deque[proto.Status] = deque(maxlen=max(status_log, 1))
+        self._log_status = status_log > 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -199,6 +235,11 @@ class EmulatedBoard:
         with self._lock:
             items = list(self._received)
         return [r for r in items if kind is None or isinstance(r.packet, kind)]
+
+    def status_log(self) -> list[proto.Status]:
+        """Copy of the logged STATUS packets (as generated, before fault injection)."""
+        with self._lock:
+            return list(self._status_log)
 
     def clear_received(self) -> None:
         """Forget the recorded packets."""
@@ -396,28 +437,38 @@ class EmulatedBoard:
             last_command_sequence=session.command.sequence if session.command else 0,
         )
         self.counters.status_generated += 1
+        if self._log_status:
+            with self._lock:
+                self._status_log.append(status)
         self._emit(proto.encode(status), status, session.host)
 
     def _emit(self, data: bytes, status: proto.Status, host: tuple[str, int]) -> None:
         f, rng = self.faults, self._rng
         if f.silent:
             return
+        injected = self.counters.injected
         if f.loss and rng.random() < f.loss:
+            injected['loss'] += 1
             return
         if f.wrong_version and rng.random() < f.wrong_version:
+            injected['wrong_version'] += 1
             data = proto.encode(status, version=proto.PROTOCOL_VERSION + 1)
-        if f.bad_crc and rng.random() < f.bad_crc:
+        elif f.bad_crc and rng.random() < f.bad_crc:
+            injected['bad_crc'] += 1
             index = proto.HEADER_SIZE + rng.randrange(len(data) - proto.HEADER_SIZE - 4)
             data = data[:index] + bytes([data[index] ^ 0xFF]) + data[index + 1 :]
-        if f.truncate and rng.random() < f.truncate:
+        elif f.truncate and rng.random() < f.truncate:
+            injected['truncate'] += 1
             data = data[: rng.randrange(len(data))]
         out = [data]
         if f.duplicate and rng.random() < f.duplicate:
+            injected['duplicate'] += 1
             out.append(data)
         if self._held is not None:
             out.append(self._held)
             self._held = None
         elif f.reorder and rng.random() < f.reorder:
+            injected['reorder'] += 1
             self._held = out.pop(0)
         for datagram in out:
             try:

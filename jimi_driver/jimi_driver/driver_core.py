@@ -15,7 +15,7 @@ Time: `clock()` is the node clock [s] (command ages, stamps); link statistics us
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
@@ -131,6 +131,7 @@ class BoardLink:
     sessions_opened: int = 0
     last_fault: str = ''
     last_fault_flags: int = 0
+    fault_history: deque[str] = field(default_factory=lambda: deque(maxlen=16))
     last_reason: str = ''
     last: BoardSample | None = None
     routine: CalibrationRoutine | None = None
@@ -614,8 +615,11 @@ class DriverCore:
                 link.silent = True
 
     def _note_fault(self, link: BoardLink, bits: int, text: str) -> None:
-        link.last_fault = f'{fault_names(bits)}: {text}'
+        """Record a fault event (a change of the fault word; DISARMED alone is a state)."""
         link.last_fault_flags = bits
+        if bits & ~proto.Fault.DISARMED:
+            link.last_fault = f'{fault_names(bits)}: {text}'
+            link.fault_history.append(link.last_fault)
 
     def _on_status(self, link: BoardLink, st: proto.Status, received: float) -> None:
         if st.board_id != link.config.board_id:

@@ -18,7 +18,7 @@ import time
 from typing import Any
 
 from jimi_bringup.cli import conversions as conv
-from jimi_bringup.cli.errors import CliError, MessageFieldError
+from jimi_bringup.cli.errors import MessageFieldError
 from jimi_bringup.plotting.errors import NothingToPlotError, PlotError, UnknownSeriesError
 from jimi_bringup.plotting.series import Selector, check_field, message_stamp_ns, split_selector
 
@@ -127,8 +127,16 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
     return 0
 
 
-def _has_display() -> bool:
-    return bool(os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY'))
+_NON_INTERACTIVE = ('agg', 'cairo', 'pdf', 'pgf', 'ps', 'svg', 'template')
+
+
+def _window_possible() -> bool:
+    """A display exists and matplotlib found a GUI backend for it (else: headless)."""
+    if not (os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')):
+        return False
+    import matplotlib
+
+    return matplotlib.get_backend().lower() not in _NON_INTERACTIVE
 
 
 def _live_selectors(node: Any, texts: list[str], timeout: float) -> list[tuple[Selector, Any]]:
@@ -161,9 +169,12 @@ def _live(args: argparse.Namespace) -> int:
 
     if not args.series:
         raise NothingToPlotError('nothing to plot: name some topic/field (or use --bag BAG)')
-    headless = args.headless or not _has_display()
+    headless = args.headless or not _window_possible()
     if headless and not (args.output or args.csv):
-        raise PlotError('live plot without a window needs -o FILE.png (and/or --csv FILE)')
+        raise PlotError(
+            'live plot without a window (no display or no GUI backend) needs -o FILE.png '
+            '(and/or --csv FILE)'
+        )
     duration = args.duration if args.duration is not None else (10.0 if headless else None)
     with cli_node('jimi_plot') as node:
         resolved = _live_selectors(node, args.series, args.timeout)
@@ -205,8 +216,6 @@ def _live(args: argparse.Namespace) -> int:
 def _window(buffer: Any, duration: float | None) -> None:
     import matplotlib.pyplot as plt
 
-    if not plt.isinteractive() and plt.get_backend().lower() in ('agg', 'pdf', 'svg', 'ps'):
-        raise CliError('no interactive matplotlib backend: use --headless -o FILE.png')
     plt.ion()
     fig, ax = plt.subplots()
     lines = {name: ax.plot([], [], label=name)[0] for name in buffer.names}

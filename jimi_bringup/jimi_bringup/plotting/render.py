@@ -17,7 +17,7 @@ from jimi_bringup.plotting.dashboard import COLUMNS, ROWS, Dashboard, Panel
 from jimi_bringup.plotting.errors import NothingToPlotError
 from jimi_bringup.plotting.series import Series
 
-MAX_POINTS = 20_000
+MAX_POINTS = 8_000
 """Lines longer than this are decimated for drawing (the data behind stays whole)."""
 
 

@@ -70,7 +70,7 @@ def test_echo_field_and_hz_of_a_known_rate_publisher(
             ros_env,
             timeout=90.0,
         )
-        listing = run_jimi(['topic', 'list', '-t', '--spin-time', '2'], ros_env)
+        listing = run_jimi(['topic', 'list', '-t', '--spin-time', '4'], ros_env)
     finally:
         running.clear()
         thread.join()

@@ -76,8 +76,18 @@ def run(args: argparse.Namespace) -> int:
 
 def _list(args: argparse.Namespace) -> int:
     with cli_node('jimi_topic_list') as node:
+        # discovery has no end marker: wait spin_time, then on while the graph still grows
+        # (bounded by 3 x spin_time), so a loaded machine still lists every topic
+        start = time.monotonic()
         time.sleep(args.spin_time)
-        for topic, types in sorted(topic_types(node).items()):
+        known = topic_types(node)
+        changed = time.monotonic()
+        while time.monotonic() - changed < 0.5 and time.monotonic() - start < 3 * args.spin_time:
+            time.sleep(0.1)
+            now = topic_types(node)
+            if now != known:
+                known, changed = now, time.monotonic()
+        for topic, types in sorted(known.items()):
             print(f'{topic} [{", ".join(types)}]' if args.show_types else topic, flush=True)
     return 0
 

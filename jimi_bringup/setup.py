@@ -33,6 +33,7 @@ setup(
             'listener = jimi_bringup.demo_nodes:listener_main',
             'heartbeat = jimi_bringup.test_nodes:heartbeat_main',
             'relay = jimi_bringup.test_nodes:relay_main',
+            'foxglove_bridge = jimi_bringup.launching.foxglove_bridge:main',
         ],
     },
 )

@@ -22,6 +22,10 @@ setup(
     description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'simulator = jimi_sim.simulator_node:main',
+            'board_emulator = jimi_sim.board_emulator_node:main',
+            'vicon_emulator = jimi_sim.vicon_emulator_node:main',
+        ],
     },
 )

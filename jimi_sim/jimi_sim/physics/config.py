@@ -147,6 +147,7 @@ class SimConfig:
     hyposea_input: str = 'voltage'  # hyposea u: motor 'voltage' [V] or PWM 'duty' [-1, 1]
     friction_slip: bool = False  # simulate slip outside the cone (else: report only)
     joint_friction: bool = True  # viscous joint friction b_j (3.27-3.29)
+    plane_tilt: float = 0.0  # backboard tilt of the robot plane: gravity g cos(tilt) [rad] (7.2)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     supply: SupplyConfig = field(default_factory=SupplyConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -165,6 +166,7 @@ class SimConfig:
         check_choice('actuators', self.actuators, ACTUATOR_MODELS)
         check_choice('hyposea_input', self.hyposea_input, HYPOSEA_INPUTS)
         check_range('seed', self.seed, 0, 2**63 - 1)
+        check_range('plane_tilt', self.plane_tilt, 0.0, 1.0)
         check_range('baumgarte_frequency', self.baumgarte_frequency, 0.0, 0.2 / self.dt)
         check_range('event_time_tolerance', self.event_time_tolerance, 1e-16, 1e-6)
         check_range('max_events_per_step', self.max_events_per_step, 2, 1000)

@@ -103,10 +103,12 @@ class Simulator:
 
     def __init__(self, robot: RobotParams, config: SimConfig | None = None) -> None:
         """Build the model once; refuse inconsistent settings (SimConfigError)."""
-        self.robot = robot
         self.config = config if config is not None else SimConfig()
         self.config.validate()
         cfg = self.config
+        if cfg.plane_tilt > 0.0:  # the robot hops on a plane leaning by theta_B (7.2)
+            robot = replace(robot, gravity=robot.gravity * math.cos(cfg.plane_tilt))
+        self.robot = robot
         self._hyposea = cfg.actuators == 'hyposea'
         if self._hyposea:
             missing = [n for n in ACTUATOR_NAMES if n not in robot.actuators]

@@ -1,0 +1,148 @@
+"""The simulator node's parameters: table (default, description, range) and -> SimConfig.
+
+Pure (no rclpy): `node_params.declare` turns the table into ParameterDescriptors, and
+`sim_config(values)` builds the validated SimConfig, so a bad value is refused by the core
+with the parameter's name, value and allowed range.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from jimi_sim.errors import SimConfigError
+from jimi_sim.physics.config import (
+    BACKBOARD_TILT,
+    Box,
+    SensorConfig,
+    SimConfig,
+    SupplyConfig,
+    TerrainConfig,
+    check_choice,
+    check_range,
+)
+
+Spec = tuple[Any, str, tuple[float, float] | None, bool]
+"""(default, description with unit, (low, high) or None, read_only)."""
+
+PARAMETERS: dict[str, Spec] = {
+    'robot': ('design', "robot description: 'design', 'as_built' or a YAML path", None, True),
+    'initial_state': ('standing', 'named initial state (jimi_sim/config)', None, False),
+    'dt': (1e-3, 'RK4 step [s]', (1e-5, 0.01), True),
+    'substeps': (1, 'RK4 sub-steps per step (stiff settings, soft ground)', (1, 100), True),
+    'contact': ('rigid', "ground model: 'rigid' (3.34) or 'soft' (3.30-3.31)", None, True),
+    'actuators': ('hyposea', "'hyposea' (electromechanical) or 'ideal' (torque)", None, True),
+    'friction_slip': (False, 'simulate slip outside the friction cone', None, True),
+    'joint_friction': (True, 'viscous joint friction b_j (3.27-3.29)', None, True),
+    'plane_tilt': (0.0, 'backboard tilt applied to gravity (g cos tilt) [rad]', (0.0, 1.0), True),
+    'regeneration': (True, 'the bus can sink regenerated current (4.6.4)', None, True),
+    'bus_capacitance': (
+        2e-3,
+        'bus capacitance when it cannot sink current [F]',
+        (1e-6, 10.0),
+        True,
+    ),
+    'terrain_boxes': (
+        [0.0],
+        'steps: flat list x_min, x_max, height [m] ...; [0.0] = flat',
+        None,
+        True,
+    ),
+    'sensors': (True, 'sensor models on (quantization, noise, loss, latency)', None, True),
+    'status_rate': (1000.0, 'board status rate [Hz]', (1.0, 10000.0), True),
+    'status_loss': (0.0, 'status packet loss probability [-]', (0.0, 1.0), True),
+    'status_jitter_std': (5e-5, 'status sample time jitter [s]', (0.0, 1e-3), True),
+    'current_noise_std': (0.02, 'motor current noise [A]', (0.0, 10.0), True),
+    'vicon_rate': (500.0, 'Vicon frame rate [Hz]', (1.0, 10000.0), True),
+    'vicon_latency_min': (0.005, 'Vicon latency lower bound [s]', (0.0, 1.0), True),
+    'vicon_latency_max': (0.010, 'Vicon latency upper bound [s]', (0.0, 1.0), True),
+    'vicon_loss': (0.0, 'Vicon frame loss probability [-]', (0.0, 1.0), True),
+    'vicon_position_noise_std': (2e-4, 'Vicon position noise [m]', (0.0, 0.1), True),
+    'vicon_angle_noise_std': (2e-3, 'Vicon angle noise [rad]', (0.0, 0.5), True),
+    'backboard_tilt': (
+        BACKBOARD_TILT,
+        'robot plane tilt in the Vicon frame [rad] (7.2)',
+        (-1.0, 1.0),
+        True,
+    ),
+    'seed': (0, 'seed of every random draw', (0, 2**31 - 1), True),
+    'real_time_factor': (
+        1.0,
+        'sim seconds per wall second; 0 = as fast as possible',
+        (0.0, 1000.0),
+        False,
+    ),
+    'start_paused': (False, 'start paused (use ~/step or ~/pause)', None, True),
+    'ground_truth_state': (False, 'also publish robot_state from ground truth', None, True),
+    'ground_truth_rate': (1000.0, 'ground truth robot_state rate [Hz]', (1.0, 10000.0), True),
+    'energy_rate': (100.0, 'ground truth energy rate [Hz]', (0.1, 10000.0), True),
+    'command_timeout': (
+        0.05,
+        'command older than this -> zero duty [s] (driver semantics)',
+        (1e-4, 10.0),
+        True,
+    ),
+    'limit_policy': ('zero', "over-limit setpoint: 'zero' (refuse) or 'clamp'", None, True),
+    'armed': (True, 'boards start armed (else call ~/arm)', None, True),
+}
+
+
+def terrain(flat: list[float]) -> TerrainConfig:
+    """TerrainConfig of the flat list [x_min, x_max, height, ...] ([0.0] or [] = flat)."""
+    values = [float(v) for v in flat]
+    if values in ([], [0.0]):
+        return TerrainConfig()
+    if len(values) % 3:
+        raise SimConfigError(
+            f'terrain_boxes = {values}: expected triples x_min, x_max, height [m]'
+        ) from None
+    boxes = tuple(Box(*values[k : k + 3]) for k in range(0, len(values), 3))
+    return TerrainConfig(boxes)
+
+
+def sim_config(v: dict[str, Any]) -> SimConfig:
+    """The validated SimConfig of the node's parameter values (names as in PARAMETERS)."""
+    for name, (_, _, bounds, _) in PARAMETERS.items():
+        if bounds is not None and name in v:
+            check_range(name, v[name], *bounds)
+    check_choice('limit_policy', v['limit_policy'], ('zero', 'clamp'))
+    if v['vicon_latency_max'] < v['vicon_latency_min']:
+        raise SimConfigError(
+            f'vicon_latency_max = {v["vicon_latency_max"]} is out of range: allowed '
+            f'[{v["vicon_latency_min"]}, 1] (>= vicon_latency_min)'
+        )
+    sensors = SensorConfig(
+        enabled=bool(v['sensors']),
+        status_rate=float(v['status_rate']),
+        status_loss=float(v['status_loss']),
+        status_jitter_std=float(v['status_jitter_std']),
+        current_noise_std=float(v['current_noise_std']),
+        vicon_rate=float(v['vicon_rate']),
+        vicon_latency_min=float(v['vicon_latency_min']),
+        vicon_latency_max=float(v['vicon_latency_max']),
+        vicon_loss=float(v['vicon_loss']),
+        vicon_position_noise_std=float(v['vicon_position_noise_std']),
+        vicon_angle_noise_std=float(v['vicon_angle_noise_std']),
+        backboard_tilt=float(v['backboard_tilt']),
+    )
+    config = SimConfig(
+        dt=float(v['dt']),
+        substeps=int(v['substeps']),
+        contact=str(v['contact']),
+        actuators=str(v['actuators']),
+        friction_slip=bool(v['friction_slip']),
+        joint_friction=bool(v['joint_friction']),
+        plane_tilt=float(v['plane_tilt']),
+        terrain=terrain(list(v['terrain_boxes'])),
+        supply=SupplyConfig(
+            regeneration=bool(v['regeneration']), capacitance=float(v['bus_capacitance'])
+        ),
+        sensors=sensors,
+        seed=int(v['seed']),
+    )
+    config.validate()
+    return config
+
+
+def defaults() -> dict[str, Any]:
+    """Every parameter at its default."""
+    return {name: spec[0] for name, spec in PARAMETERS.items()}

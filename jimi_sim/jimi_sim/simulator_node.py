@@ -1,0 +1,201 @@
+"""`simulator` node: the topic-level swap for motor_board_driver + vicon_bridge, plus truth.
+
+Publishes /clock, actuators/<name>/state, joint_states, vicon/<body>/pose (the driver's and
+bridge's topics and types), ~/ground_truth/{robot_state,energy,contact_events}, diagnostics,
+and with ground_truth_state:=true also robot_state. Subscribes actuators/<name>/command and
+estop. Services ~/reset, ~/pause, ~/step, ~/push, ~/arm. Stamps are sim time.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy as Durability
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import QoSReliabilityPolicy as Reliability
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
+
+from jimi_description.params import ACTUATOR_NAMES, load_robot
+from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy
+from jimi_msgs.srv import Push, Reset, Step
+from jimi_sim import conversions as cv
+from jimi_sim.errors import SimError
+from jimi_sim.node_params import declare
+from jimi_sim.physics.sensors import VICON_BODIES
+from jimi_sim.runner import SimRunner, StepOutput
+from jimi_sim.settings import PARAMETERS, sim_config
+
+RELIABLE = QoSProfile(depth=10, reliability=Reliability.RELIABLE)
+COMMAND = QoSProfile(depth=1, reliability=Reliability.BEST_EFFORT)
+SENSOR = qos_profile_sensor_data
+LATCHED = QoSProfile(
+    depth=1, reliability=Reliability.RELIABLE, durability=Durability.TRANSIENT_LOCAL
+)
+
+
+class SimulatorNode(Node):
+    """Steps a SimRunner on a steady wall timer (real time x factor, or as fast as possible)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, build the runner, wire topics, services and timers."""
+        super().__init__('simulator', **kwargs)
+        p = declare(self, PARAMETERS)
+        clamp = p['limit_policy'] == 'clamp'
+        robot, config = load_robot(p['robot']), sim_config(p)
+        self.runner = SimRunner(
+            robot, config, p['initial_state'], p['command_timeout'], clamp, p['armed']
+        )
+        self.runner.paused = bool(p['start_paused'])
+        pub = self.create_publisher
+        self.pub_clock = pub(ClockMsg, '/clock', RELIABLE)
+        names = ACTUATOR_NAMES
+        self.pub_state = {n: pub(ActuatorState, f'actuators/{n}/state', SENSOR) for n in names}
+        self.pub_joints = pub(JointState, 'joint_states', SENSOR)
+        self.pub_pose = {b: pub(PoseStamped, f'vicon/{b}/pose', SENSOR) for b in VICON_BODIES}
+        self.pub_truth = pub(RobotState, '~/ground_truth/robot_state', RELIABLE)
+        self.pub_energy = pub(SimEnergy, '~/ground_truth/energy', RELIABLE)
+        self.pub_events = pub(ContactEvent, '~/ground_truth/contact_events', RELIABLE)
+        self.pub_rs = pub(RobotState, 'robot_state', SENSOR) if p['ground_truth_state'] else None
+        self.pub_diag = pub(DiagnosticArray, 'diagnostics', RELIABLE)
+        for n in ACTUATOR_NAMES:
+            callback = partial(self._on_command, n)
+            self.create_subscription(ActuatorCommand, f'actuators/{n}/command', callback, COMMAND)
+        self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        self.create_service(Reset, '~/reset', self._on_reset)
+        self.create_service(SetBool, '~/pause', self._on_pause)
+        self.create_service(Step, '~/step', self._on_step)
+        self.create_service(Push, '~/push', self._on_push)
+        self.create_service(SetBool, '~/arm', self._on_arm)
+        dt = self.runner.sim.config.dt
+        self.truth_every = max(1, round(1.0 / (p['ground_truth_rate'] * dt)))
+        self.energy_every = max(1, round(1.0 / (p['energy_rate'] * dt)))
+        self.faults, self.last_fault = 0, ''
+        self._restart_pacing()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        group = MutuallyExclusiveCallbackGroup()
+        self.create_timer(min(dt, 0.002), self._on_tick, callback_group=group, clock=steady)
+        self.create_timer(1.0, self._on_diagnostics, clock=steady)
+
+    def _restart_pacing(self) -> None:
+        self.wall0, self.steps0 = time.monotonic(), 0
+
+    def _on_command(self, name: str, msg: ActuatorCommand) -> None:
+        if msg.name and msg.name != name:
+            self.runner.counters.rejected_commands += 1
+            self.runner.counters.last_rejection = f'command on the {name} topic names {msg.name!r}'
+            return
+        self.runner.command(name, cv.command_request(msg, self.runner.sim.t))
+
+    def _on_estop(self, msg: Bool) -> None:
+        self.runner.set_estop(bool(msg.data))
+
+    def _on_tick(self) -> None:
+        if self.runner.paused:
+            return
+        factor = float(self.get_parameter('real_time_factor').value)
+        n = self.runner.steps_due(time.monotonic() - self.wall0, self.steps0, factor, 20)
+        self.steps0 += self.advance(n)
+
+    def advance(self, n: int) -> int:
+        """Run n steps and publish their outputs; a SimError pauses (reported). Steps done."""
+        for k in range(n):
+            try:
+                out = self.runner.step()
+            except SimError as exc:
+                self.faults += 1
+                self.last_fault = str(exc)
+                self.get_logger().error(f'simulation fault, paused: {exc}')
+                self.runner.paused = True
+                return k
+            self._publish(out)
+        return n
+
+    def _publish(self, out: StepOutput) -> None:
+        r = self.runner
+        self.pub_clock.publish(cv.clock(out.t))
+        armed = all(b.safety.armed for b in r.boards.values())
+        for name, reading in out.status.items():
+            self.pub_state[name].publish(cv.actuator_state(reading, out.board.get(name), armed))
+        if len(out.status) == len(ACTUATOR_NAMES):
+            self.pub_joints.publish(cv.joint_state(out.status))
+        for pose in out.vicon:
+            if not pose.occluded:
+                self.pub_pose[pose.body].publish(cv.pose(pose))
+        for event in out.events:
+            self.pub_events.publish(cv.contact_event(event))
+        if r.counters.steps % self.truth_every == 0:
+            msg = cv.robot_state(r.sim.robot_state(), out.t)
+            self.pub_truth.publish(msg)
+            if self.pub_rs is not None:
+                self.pub_rs.publish(msg)
+        if r.counters.steps % self.energy_every == 0:
+            self.pub_energy.publish(cv.energy(r.sim.energies(), r.sim.powers(), out.t))
+
+    def _on_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
+        try:
+            self.runner.reset(req.initial_state)
+        except SimError as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        self._restart_pacing()
+        self.pub_clock.publish(cv.clock(0.0))
+        res.success, res.message = (
+            True,
+            f'reset to {req.initial_state or self.runner.initial_state}',
+        )
+        return res
+
+    def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.runner.paused = bool(req.data)
+        self._restart_pacing()
+        res.success, res.message = True, 'paused' if req.data else 'running'
+        return res
+
+    def _on_step(self, req: Step.Request, res: Step.Response) -> Step.Response:
+        if not self.runner.paused:
+            res.success, res.message = False, 'refused: not paused (call ~/pause true first)'
+        else:
+            done = self.advance(int(req.steps))
+            res.success, res.message = done == req.steps, f'{done} of {req.steps} steps'
+        res.sim_time = self.runner.sim.t
+        return res
+
+    def _on_push(self, req: Push.Request, res: Push.Response) -> Push.Response:
+        try:
+            self.runner.push(req.force_x, req.force_z, req.duration, req.start_delay)
+            res.success, res.message = True, 'push scheduled'
+        except SimError as exc:
+            res.success, res.message = False, str(exc)
+        return res
+
+    def _on_arm(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        res.success, res.message = self.runner.arm(bool(req.data))
+        return res
+
+    def _on_diagnostics(self) -> None:
+        self.pub_diag.publish(cv.diagnostics(self.runner, self.faults, self.last_fault))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the simulator node (Jazzy main shape)."""
+    rclpy.init(args=args)
+    node = SimulatorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -44,7 +44,12 @@ PARAMETERS: dict[str, ParameterSpec] = {
         3800.0, 100.0, 100000.0, 'N/m', 'K_R: virtual rocket spring stiffness (5.8)'
     ),
     'h_R': ParameterSpec(
-        0.1, 0.0, 0.6, 'm', 'h_R: initial rocket rise per stance (5.7); adapted to apex_height'
+        0.03,
+        0.0,
+        0.6,
+        'm',
+        'h_R: initial rocket rise per stance (5.7), then adapted to apex_height (Table 5.1: '
+        '0.1, which here gives ~0.3 m first hops)',
     ),
     'K_lP': ParameterSpec(300.0, 0.0, 5000.0, '1/s^2', 'K_lP: flight leg length P gain'),
     'K_lD': ParameterSpec(30.0, 0.0, 500.0, '1/s', 'K_lD: flight leg length D gain'),

@@ -9,7 +9,9 @@ def test_defaults_are_table_5_1():
     # Table 5.1 of the thesis
     assert (g.stance_time, g.flight_time) == (0.2, 0.25)
     assert (g.K_cP, g.K_cD) == (50.0, 25.0)
-    assert (g.K_R, g.h_R) == (3800.0, 0.1)
+    assert g.K_R == 3800.0
+    # h_R is only the start of the apex adaptation here: 0.03 m, not Table 5.1's 0.1 m
+    assert g.h_R == 0.03
     assert (g.K_lP, g.K_lD, g.K_thlP, g.K_thlD) == (300.0, 30.0, 300.0, 30.0)
 
 

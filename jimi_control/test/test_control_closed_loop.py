@@ -1,0 +1,86 @@
+"""Acceptance of issue 6 in closed loop with the controller's rigid-contact harness.
+
+The long runs are marked slow (they also run in CI); `python -m jimi_control.scenarios ...`
+prints the same figures (docs/CONTROL.md).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from jimi_control import scenarios
+from jimi_control.controller import CentroidalController
+from jimi_control.scenarios import make_plant, run
+from jimi_description.params import load_robot
+
+
+def test_hops_in_place_20_hops_apex_near_command_and_no_cone_violation():
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot)
+    res = run(make_plant('harness', robot), ctrl, duration=11.0)
+    assert not res.fallen, res.reason
+    assert len(res.hops) >= 20
+    apex = np.array([h.apex_height for h in res.hops[10:]])
+    assert abs(apex.mean() - 0.10) < 0.01
+    assert res.cone_violations_steady == 0
+    assert abs(res.final_x) < 0.5  # in place: no runaway drift
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('robot', ['design', 'as_built'])
+def test_100_consecutive_hops_in_place(robot):
+    out = scenarios.hop_in_place('harness', robot, hops=100)
+    assert not out['fallen'], out['reason']
+    assert out['hops'] >= 100
+    assert out['cone_violations_after_hop_10'] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('target', [0.05, 0.10, 0.15])
+def test_apex_command_mean_of_20_hops_within_10_percent(target):
+    out = scenarios.apex('harness', 'design', target)
+    assert out['within_10pct'], out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('target', [0.5, 1.1])
+def test_forward_speed_mean_over_10_s_within_0_1(target):
+    out = scenarios.speed('harness', 'design', target)
+    assert out['within_0.1'], out
+
+
+@pytest.mark.slow
+def test_recovers_from_a_5_newton_second_push_within_5_hops():
+    out = scenarios.push('harness', 'design', 5.0)
+    assert out['recovered_within_5'], out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('scale', [0.9, 1.1])
+def test_still_hops_with_the_model_off_by_10_percent(scale):
+    out = scenarios.hop_in_place('harness', 'design', hops=50, model_scale=scale)
+    assert not out['fallen'], out['reason']
+    assert out['hops'] >= 50
+
+
+def test_apex_record_matches_ballistics():
+    """The reported apex is the CoM rise above lift-off: v_z(LO)^2 / 2g for a ballistic CoM."""
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot)
+    plant = make_plant('harness', robot)
+    seen = {}
+
+    def events(t, p, c):
+        st = c.status
+        if st.hop_count == 6 and 'vz' not in seen and st.phase == 0:
+            from jimi_control.dynamics import RobotDynamics
+
+            s = RobotDynamics(robot).snapshot(p.sim.q, p.sim.v)
+            seen['vz'] = s.com_vel[1]
+        if st.hop_count == 6 and st.phase == 1 and 'apex' not in seen:
+            seen['apex'] = st.apex_height
+
+    run(plant, ctrl, duration=4.0, events=events)
+    assert seen['apex'] == pytest.approx(seen['vz'] ** 2 / (2 * robot.gravity), abs=3e-3)
+    assert math.isfinite(seen['apex'])

@@ -472,3 +472,58 @@ def test_param_value_formatting_round_trips_through_yaml(value: object, text: st
 
     assert format_param_value(value) == text
     assert yaml.safe_load(text if text else "''") == value
+
+
+def test_process_action_keeps_its_command_and_drops_empty_items(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        'p.yaml',
+        """
+        arguments: {flag: {default: 'false'}}
+        actions:
+          - process:
+              name: rec
+              cmd: [sh, -c, 'echo hi', '$(select $(var flag) --extra)']
+              required: true
+              env: {A: b}
+        """,
+    )
+    (proc,) = resolve(load_description(path), {}, {'PATH': '/usr/bin:/bin'}).processes
+    assert proc.kind == 'process' and proc.cmd == ('sh', '-c', 'echo hi') and proc.required
+    assert dict(proc.env) == {'A': 'b'}
+    (proc,) = resolve(
+        load_description(path), {'flag': 'true'}, ENV, check_installed=False
+    ).processes
+    assert proc.cmd[-1] == '--extra' and '--ros-args' not in proc.cmd
+
+
+def test_process_action_errors(tmp_path: Path) -> None:
+    with pytest.raises(DescriptionError, match=r'give both `package:` and `executable:`'):
+        load_description(
+            write(tmp_path, 'a.yaml', 'actions:\n  - process: {name: x, package: p}\n')
+        )
+    with pytest.raises(DescriptionError, match=r'give `cmd:`'):
+        load_description(write(tmp_path, 'b.yaml', 'actions:\n  - process: {name: x}\n'))
+    plan = resolve(
+        load_description(
+            write(tmp_path, 'c.yaml', 'actions:\n  - process: {name: x, cmd: nope_cmd}\n')
+        ),
+        {},
+        {'PATH': str(tmp_path)},
+    )
+    assert plan.problems and "'nope_cmd' not found on PATH" in plan.problems[0]
+
+
+def test_container_spec_and_plugin_loading_errors() -> None:
+    from jimi_bringup.launching.container import load_plugin, parse_spec
+    from jimi_bringup.test_nodes import Heartbeat
+
+    assert load_plugin('jimi_bringup.test_nodes:Heartbeat') is Heartbeat
+    with pytest.raises(ResolutionError, match='module not found'):
+        load_plugin('jimi_no_such.module:X')
+    with pytest.raises(ResolutionError, match="has no class 'Nope'"):
+        load_plugin('jimi_bringup.test_nodes:Nope')
+    with pytest.raises(ResolutionError, match='not JSON'):
+        parse_spec('{')
+    with pytest.raises(ResolutionError, match=r'nodes\[0\]: needs plugin, name, ros_args'):
+        parse_spec('{"nodes": [{"plugin": "a:b"}]}')

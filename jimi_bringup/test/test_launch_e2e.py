@@ -304,3 +304,28 @@ def test_bad_argument_starts_nothing(ros_env: dict[str, str], tmp_path: Path) ->
     assert result.returncode == 2
     assert 'choices: sim_udp | sim | hardware' in result.stderr
     assert 'started' not in result.stdout + result.stderr
+
+
+BROKEN_PLUGIN = """
+actions:
+  - node: {package: jimi_bringup, executable: heartbeat, name: bystander}
+  - container:
+      name: box
+      required: true
+      nodes:
+        - node: {package: jimi_bringup, executable: relay, plugin: 'jimi_bringup.test_nodes:Relay'}
+        - node: {package: jimi_bringup, executable: heartbeat, name: bad,
+                 plugin: 'jimi_bringup.test_nodes:Heartbeat', parameters: [{period: -1.0}]}
+"""
+
+
+def test_container_whose_plugin_fails_is_reported_and_stops_the_launch(
+    ros_env: dict[str, str], launches: list[Launch], tmp_path: Path
+) -> None:
+    launch = Launch(ros_env, str(write(tmp_path, BROKEN_PLUGIN)))
+    launches.append(launch)
+    assert launch.finish() == 1
+    text = launch.text()
+    assert 'period' in text  # the node's own error, printed by the container
+    assert re.search(r"required process 'box' died \(code 1\)", text)
+    assert re.search(r"process 'bystander' \(pid \d+\) exited with code 0", text)

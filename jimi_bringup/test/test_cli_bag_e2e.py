@@ -17,10 +17,13 @@ import pytest
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from jimi_bringup.bag.player import BagPlayer
+from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.cli.graph import CliNode
 from jimi_bringup.cli.testing import run_jimi, start_jimi, stop, wait_until
 from jimi_msgs.msg import ActuatorState  # type: ignore[attr-defined]
@@ -184,3 +187,33 @@ def test_bag_cli_errors_exit_non_zero_with_the_reason(
     assert result.returncode != 0 and 'does not exist' in result.stderr
     result = run_jimi(['bag', 'record', '-o', str(tmp_path / 'x'), '--profile', 'sysd'], ros_env)
     assert result.returncode != 0 and 'did you mean: sysid' in result.stderr
+
+
+@pytest.mark.e2e
+def test_player_loops_and_filters_topics(ros_domain_id: int, tmp_path: Path) -> None:
+    bag = tmp_path / 'loop'
+    store = workspace_typestore()
+    states = _states()[:5]
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection(STATE, 'jimi_msgs/msg/ActuatorState', typestore=store)
+        other = writer.add_connection('/rec/other', 'jimi_msgs/msg/ActuatorState', typestore=store)
+        for i, msg in enumerate(states):
+            writer.write(conn, 10**18 + i * 20_000_000, serialize_message(msg))  # 50 Hz
+            writer.write(other, 10**18 + i * 20_000_000 + 1, serialize_message(msg))
+    received: list[Any] = []
+    cli = CliNode('loop_subscriber')
+    cli.node.create_subscription(ActuatorState, STATE, received.append, QoSProfile(depth=100))
+    player = BagPlayer(bag, rate=1.0, topics=[STATE], loop=True, wait_subscribers=30.0)
+    thread = threading.Thread(target=lambda: summaries.append(player.run()), daemon=True)
+    summaries: list[Any] = []
+    try:
+        thread.start()
+        assert wait_until(lambda: len(received) >= 3 * len(states), timeout=60.0)
+        player.stop()
+        thread.join(timeout=30.0)
+    finally:
+        player.stop()
+        cli.close()
+    summary = summaries[0]
+    assert summary.loops >= 2 and '/rec/other' not in summary.published
+    assert received[: 3 * len(states)] == states * 3  # the bag again and again, in order

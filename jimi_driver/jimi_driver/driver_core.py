@@ -503,12 +503,12 @@ class DriverCore:
                     self._note_fault(
                         link, proto.Fault.COMMS, f'silent for > {s.silence_timeout:g} s'
                     )
-                    if link.routine is not None:
-                        link.routine.fail('board went silent during calibration')
-                        link.routine_done.set()
                 if link.session_open and silent_for > s.resession_timeout:
                     link.session_open = False  # re-open (board may have closed or rebooted)
                     link.drops['session re-opened after silence'] += 1
+                    if link.routine is not None:
+                        link.routine.fail('session lost during calibration')
+                        link.routine_done.set()
             if now - self._last_heartbeat >= s.heartbeat_period:
                 self._last_heartbeat = now
                 for link in self.links.values():

@@ -157,7 +157,7 @@ class MotorBoardDriver(LifecycleNode):
         self._state_pubs[sample.name].publish(conv.actuator_state(sample))
         self._fresh[sample.name] = sample
         if len(self._fresh) == len(self._state_pubs):
-            self._joints_pub.publish(conv.joint_state(list(self._fresh.values())))
+            self._joints_pub.publish(conv.joint_state([self._fresh[n] for n in self._state_pubs]))
             self._fresh = {}
 
     def _command_cb(self, name: str) -> Any:

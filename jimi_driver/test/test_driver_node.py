@@ -1,0 +1,233 @@
+"""motor_board_driver node in a private context against emulated boards (topics, services)."""
+
+from collections.abc import Iterator
+from pathlib import Path
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
+import yaml
+
+from jimi_driver import protocol as proto
+from jimi_driver.board_config import load_calibrations
+from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard
+from jimi_driver.motor_board_driver import MotorBoardDriver
+from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate  # type: ignore[attr-defined]
+
+CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+
+
+def wait_for(predicate, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
+
+
+class NodeRig:
+    def __init__(self, tmp_path: Path, overrides: dict | None = None) -> None:
+        self.physics = {
+            'hip': DcMotorPhysics(joint_stop=-2.5, stop_side=-1, hypo_zero=0.05),
+            'knee': DcMotorPhysics(joint_stop=2.8, stop_side=1, hypo_zero=-0.03),
+        }
+        self.boards = {
+            'hip': EmulatedBoard(1, physics=self.physics['hip']).start(),
+            'knee': EmulatedBoard(2, physics=self.physics['knee']).start(),
+        }
+        raw = yaml.safe_load(CONFIG.read_text())
+        for name, board in self.boards.items():
+            raw['boards'][name]['port'] = board.address[1]
+        boards_file = tmp_path / 'boards.yaml'
+        boards_file.write_text(yaml.safe_dump(raw))
+        self.calibration_file = tmp_path / 'calibration.yaml'
+        params = {
+            'boards_file': str(boards_file),
+            'host_address': '127.0.0.1',
+            'host_port': 0,
+            'calibration_file': str(self.calibration_file),
+            'diagnostics_period': 0.2,
+            **(overrides or {}),
+        }
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = MotorBoardDriver(
+            context=self.context,
+            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+        )
+        self.probe = rclpy.create_node('probe', context=self.context)
+        self.states: list[ActuatorState] = []
+        self.joints: list[JointState] = []
+        self.diags: list[DiagnosticArray] = []
+        self.probe.create_subscription(
+            ActuatorState, 'actuators/hip/state', self.states.append, qos_profile_sensor_data
+        )
+        self.probe.create_subscription(
+            JointState, 'joint_states', self.joints.append, qos_profile_sensor_data
+        )
+        self.probe.create_subscription(DiagnosticArray, 'diagnostics', self.diags.append, 10)
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.estop = self.probe.create_publisher(Bool, 'estop', latched)
+        self.command = self.probe.create_publisher(
+            ActuatorCommand, 'actuators/hip/command', qos_profile_sensor_data
+        )
+        self.arm = self.probe.create_client(SetBool, 'motor_board_driver/arm')
+        self.calibrate = self.probe.create_client(Calibrate, 'motor_board_driver/calibrate')
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.probe)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def call(self, client, request, timeout: float = 60.0):
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(request)
+        assert wait_for(future.done, timeout)
+        return future.result()
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        if self.node.core is not None:
+            self.node.core.close()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=5.0)
+        for board in self.boards.values():
+            board.stop()
+
+
+@pytest.fixture
+def node_rig(ros_domain_id: int, tmp_path: Path) -> Iterator[NodeRig]:
+    rig = NodeRig(tmp_path, {'allow_uncalibrated': False})
+    yield rig
+    rig.close()
+
+
+def test_publishes_state_joint_states_and_diagnostics(node_rig: NodeRig):
+    assert wait_for(lambda: len(node_rig.states) > 200 and len(node_rig.joints) > 100)
+    assert wait_for(lambda: len(node_rig.diags) >= 2)
+    state = node_rig.states[-1]
+    assert state.name == 'hip' and state.board_id == 1 and not state.calibrated
+    assert state.fault_flags & ActuatorState.FAULT_DISARMED
+    joints = node_rig.joints[-1]
+    assert list(joints.name) == ['hip', 'knee'] and len(joints.position) == 2
+    names = {s.name for s in node_rig.diags[-1].status}
+    assert names == {'motor_board_driver: hip', 'motor_board_driver: knee',
+                     'motor_board_driver: socket'}  # fmt: skip
+    hip = next(s for s in node_rig.diags[-1].status if s.name.endswith('hip'))
+    values = {kv.key: kv.value for kv in hip.values}
+    for key in ('rate_hz', 'loss_percent', 'sequence_gaps', 'duplicates', 'reordered',
+                'crc_failures', 'latency_p99_us', 'last_fault'):  # fmt: skip
+        assert key in values
+    assert (
+        hip.level == DiagnosticStatus.WARN and 'disarmed' in hip.message
+    )  # uncalibrated + disarmed: a warning
+
+
+def test_uncalibrated_refuses_to_arm_then_calibrate_writes_yaml_and_arms(node_rig: NodeRig):
+    response = node_rig.call(node_rig.arm, SetBool.Request(data=True))
+    assert not response.success and 'not calibrated' in response.message
+    request = Calibrate.Request(actuators=[], write_file=True)
+    response = node_rig.call(node_rig.calibrate, request)
+    assert response.success, response.message
+    assert response.calibration_file == str(node_rig.calibration_file)
+    saved = load_calibrations(node_rig.calibration_file)
+    assert saved['hip'].spring_zero == pytest.approx(0.05, abs=1e-3)
+    assert list(response.spring_zero_offsets) == pytest.approx([0.05, -0.03], abs=1e-3)
+    assert wait_for(lambda: node_rig.states[-1].calibrated)
+    assert node_rig.states[-1].joint_angle == pytest.approx(
+        node_rig.physics['hip'].joint_angle, abs=5e-3
+    )
+    response = node_rig.call(node_rig.arm, SetBool.Request(data=True))
+    assert response.success, response.message
+
+
+def test_commands_drive_the_board_and_estop_topic_stops_it(ros_domain_id: int, tmp_path: Path):
+    rig = NodeRig(tmp_path, {'allow_uncalibrated': True, 'command_timeout': 1.0})
+    try:
+        assert rig.call(rig.arm, SetBool.Request(data=True)).success
+        board = rig.boards['hip']
+
+        def duty_commands() -> int:
+            return sum(r.packet.mode == proto.Mode.DUTY for r in board.received(proto.Command))
+
+        msg = ActuatorCommand(name='hip', mode=ActuatorCommand.MODE_DUTY, setpoint=0.1)
+        assert wait_for(lambda: rig.command.publish(msg) or duty_commands() > 20)
+        rig.estop.publish(Bool(data=True))
+        assert wait_for(
+            lambda: rig.node.core is not None and rig.node.core.links['hip'].safety.estop
+        )
+        seq = rig.node.core.links['hip'].command_sequence
+        rig.command.publish(msg)
+        time.sleep(0.2)
+        later = [r.packet for r in board.received(proto.Command) if r.packet.sequence > seq]
+        assert later and all(c.mode == proto.Mode.DISABLED for c in later)
+        assert rig.states[-1].fault_flags & ActuatorState.FAULT_ESTOP
+        assert not rig.call(rig.arm, SetBool.Request(data=True)).success
+    finally:
+        rig.close()
+
+
+def test_lifecycle_deactivate_makes_safe_and_cleanup_ends_sessions(node_rig: NodeRig):
+    node = node_rig.node
+    assert wait_for(lambda: len(node_rig.states) > 10)
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    count = len(node_rig.states)
+    time.sleep(0.2)
+    assert len(node_rig.states) <= count + 5  # publishing stopped (in-flight ones only)
+    assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+    assert node.core is None
+    assert wait_for(lambda: not node_rig.boards['hip'].session_open)
+    assert node_rig.boards['hip'].received(proto.SessionEnd)
+
+
+def test_configure_fails_cleanly_when_boards_do_not_answer(ros_domain_id: int, tmp_path: Path):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        node = MotorBoardDriver(
+            context=context,
+            parameter_overrides=[
+                Parameter('boards_file', value=str(CONFIG)),  # nobody on 47011/47012
+                Parameter('host_port', value=0),
+                Parameter('host_address', value='127.0.0.1'),
+                Parameter('configure_timeout', value=0.3),
+            ],
+        )
+        assert node.core is None  # autostart tried, configure failed, node still alive
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_bad_parameter_is_refused_with_its_range(ros_domain_id: int, tmp_path: Path):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        node = MotorBoardDriver(
+            context=context,
+            parameter_overrides=[
+                Parameter('autostart', value=False),
+                Parameter('limit_policy', value='ignore'),
+            ],
+        )
+        assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -110,7 +110,7 @@ def test_unknown_topic_for_echo_and_hz_fails_after_the_bounded_wait(
     ],
 )
 def test_pub_refuses_bad_input_before_touching_dds(
-    argv: list[str], expected: str, capsys: pytest.CaptureFixture[str]
+    argv: list[str], expected: str, capsys: pytest.CaptureFixture[str], ros_domain_id: int
 ) -> None:
     assert main.main(['topic', 'pub', '/x', *argv, '--once']) == 1
     err = capsys.readouterr().err

@@ -22,6 +22,10 @@ setup(
     description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'hyposea_estimator = jimi_estimator.hyposea_estimator_node:main',
+            'sysid = jimi_estimator.sysid_cli:main',
+            'make_dataset = jimi_estimator.make_dataset:main',
+        ],
     },
 )

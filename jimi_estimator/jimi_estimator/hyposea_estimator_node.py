@@ -1,0 +1,170 @@
+"""hyposea_estimator: EKF/UKF per HypoSEA actuator as a ROS 2 node (thin wrapper).
+
+Subscribes actuators/<name>/state (jimi_msgs/ActuatorState) for every configured actuator,
+publishes actuators/<name>/estimate (jimi_msgs/HypoSeaEstimate) for every fused sample (the
+status rate), and diagnostics (~1 Hz) with fused / rejected / repaired / re-init counts. With
+track_resistance the stator resistance is tracked online (online_id) and fed to the filter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+import yaml
+
+from jimi_description.params import load_robot
+from jimi_estimator.conversions import fill_estimate, measurement_from_state
+from jimi_estimator.errors import EstimatorParameterError, MeasurementError
+from jimi_estimator.filters import FilterConfig, HypoSeaFilter
+from jimi_estimator.online_id import ElectricalTracker
+from jimi_estimator.phs import with_parameters
+from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+_DOUBLES = {  # name: (default, low, high, description)
+    'current_std': (0.05, 1e-6, 10.0, 'motor current sensor noise [A]'),
+    'tau_ext_rate_std': (1000.0, 1e-3, 1e6, 'random walk of the external torque [N m/sqrt(s)]'),
+    'max_gap': (0.05, 1e-4, 10.0, 'a longer gap between samples re-initializes the filter [s]'),
+    'load_inertia': (0.0, 0.0, 100.0, 'joint-side link inertia added to I_j [kg m^2]'),
+    'tracker_time_constant': (10.0, 0.01, 1e6, 'forgetting time constant of R_m tracking [s]'),
+}
+
+
+class HypoSeaEstimatorNode(Node):
+    """One filter (+ optional R_m tracker) per actuator."""
+
+    def __init__(self, **kwargs):
+        super().__init__('hyposea_estimator', **kwargs)
+        ro = {'read_only': True}
+        names = self.declare_parameter(
+            'actuators', ['hip', 'knee'], ParameterDescriptor(description='actuator names', **ro)
+        ).value
+        robot = self.declare_parameter(
+            'robot', 'as_built', ParameterDescriptor(description='robot description', **ro)
+        ).value
+        params_file = self.declare_parameter(
+            'params_file', '', ParameterDescriptor(description='`jimi sysid` YAML or ""', **ro)
+        ).value
+        kind = self.declare_parameter(
+            'filter', 'ekf', ParameterDescriptor(description='ekf or ukf', **ro)
+        ).value
+        self.track = self.declare_parameter(
+            'track_resistance', True, ParameterDescriptor(description='track R_m online', **ro)
+        ).value
+        values = {}
+        for key, (default, low, high, text) in _DOUBLES.items():
+            rng = FloatingPointRange(from_value=low, to_value=high, step=0.0)
+            desc = ParameterDescriptor(description=text, floating_point_range=[rng], **ro)
+            values[key] = float(self.declare_parameter(key, default, desc).value)
+        tc = values.pop('tracker_time_constant')
+        config = FilterConfig(
+            kind=str(kind),
+            current_std=values['current_std'],
+            tau_ext_rate_std=values['tau_ext_rate_std'],
+            max_gap=values['max_gap'],
+            load_inertia=values['load_inertia'],
+        )
+        actuators = dict(load_robot(robot).actuators)
+        if params_file:
+            identified = yaml.safe_load(open(params_file).read()).get('actuators', {})
+            for name, section in identified.items():
+                if name in actuators:
+                    actuators[name] = replace(actuators[name], **section)
+        self.kind = 0 if config.kind == 'ekf' else 1
+        self.filters: dict[str, HypoSeaFilter] = {}
+        self.trackers: dict[str, ElectricalTracker] = {}
+        self.pubs = {}
+        for name in names:
+            if name not in actuators:
+                raise EstimatorParameterError(
+                    f'actuators = {list(names)}: {name!r} not in {robot} ({sorted(actuators)})'
+                )
+            p = actuators[name]
+            self.filters[name] = HypoSeaFilter(p, config)
+            self.trackers[name] = ElectricalTracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
+            self.pubs[name] = self.create_publisher(
+                HypoSeaEstimate, f'actuators/{name}/estimate', qos_profile_sensor_data
+            )
+            self.create_subscription(
+                ActuatorState,
+                f'actuators/{name}/state',
+                self._callback(name),
+                qos_profile_sensor_data,
+            )
+        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
+        self.create_timer(1.0, self._diagnostics)
+
+    def _callback(self, name: str) -> Callable[[ActuatorState], None]:
+        def on_state(msg: ActuatorState) -> None:
+            self._on_state(name, msg)
+
+        return on_state
+
+    def _on_state(self, name: str, msg: ActuatorState) -> None:
+        f = self.filters[name]
+        m = measurement_from_state(msg)
+        try:
+            est = f.step(m)
+        except MeasurementError as exc:  # counted by the filter, reported on diagnostics
+            self.get_logger().warn(f'{name}: {exc}', throttle_duration_sec=1.0)
+            return
+        std: dict[str, float] = {}
+        if self.track:
+            tracker = self.trackers[name]
+            theta = tracker.update(m.t, m.voltage, float(est.psi[0]), float(est.psi[1]))
+            if theta is not None and tracker.rls.updates % 100 == 0:
+                r_m = min(max(float(theta[0]), 0.5 * tracker_base(f)), 2.0 * tracker_base(f))
+                f.set_params(with_parameters(f.base_params, {'R_m': r_m}))
+            std['R_m'] = float(tracker.rls.std[0])
+        out = fill_estimate(HypoSeaEstimate(), name, self.kind, est, f.params, std, f.counters)
+        self.pubs[name].publish(out)
+
+    def _diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for name, f in self.filters.items():
+            c = f.counters
+            status = DiagnosticStatus(name=f'hyposea_estimator: {name}', hardware_id=name)
+            status.level = DiagnosticStatus.OK if c.rejected == 0 else DiagnosticStatus.WARN
+            status.message = 'ok' if c.fused else 'no samples yet'
+            values = {
+                'filter': 'ekf' if self.kind == 0 else 'ukf',
+                'samples_fused': c.fused,
+                'rejected_nonfinite': c.rejected_nonfinite,
+                'rejected_backwards': c.rejected_backwards,
+                'covariance_repairs': c.covariance_repairs,
+                'reinitializations': c.reinitializations,
+                'R_m': f.params.R_m,
+            }
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+            array.status.append(status)
+        self.diag_pub.publish(array)
+
+
+def tracker_base(f: HypoSeaFilter) -> float:
+    """The configured (not tracked) R_m of a filter [ohm], the centre of the clamp."""
+    return float(f.base_params.R_m)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (the Jazzy main shape)."""
+    rclpy.init(args=args)
+    node = HypoSeaEstimatorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,93 @@
+"""hyposea_estimator in a private ROS context: estimates, diagnostics, bad data counted."""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+
+from jimi_description.params import load_robot
+from jimi_estimator.conversions import seconds_to_stamp
+from jimi_estimator.errors import EstimatorParameterError
+from jimi_estimator.hyposea_estimator_node import HypoSeaEstimatorNode
+from jimi_estimator.simulate import simulate
+from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
+
+P = load_robot('as_built').actuators['knee']
+
+
+@pytest.fixture
+def context(ros_domain_id):
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _spin_until(executor, cond, timeout=20.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        executor.spin_once(timeout_sec=0.01)
+    return cond()
+
+
+def test_node_publishes_estimates_and_counts_bad_samples(context):
+    node = HypoSeaEstimatorNode(
+        context=context, parameter_overrides=[Parameter('actuators', value=['knee'])]
+    )
+    peer = rclpy.create_node('peer', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    estimates, diags = [], []
+    peer.create_subscription(
+        HypoSeaEstimate, 'actuators/knee/estimate', estimates.append, qos_profile_sensor_data
+    )
+    peer.create_subscription(DiagnosticArray, 'diagnostics', diags.append, 10)
+    pub = peer.create_publisher(ActuatorState, 'actuators/knee/state', qos_profile_sensor_data)
+    assert _spin_until(ex, lambda: pub.get_subscription_count() > 0)
+    r = simulate(P, 0.4, 'hopping', seed=1)
+    sent = 0
+    for k in range(r.t.size):
+        msg = ActuatorState()
+        seconds_to_stamp(10.0 + r.stamp[k], msg.header.stamp)
+        msg.name = 'knee'
+        msg.rotor_angle = float(r.meas_theta_r[k])
+        msg.rotor_velocity = math.nan
+        msg.spring_deflection = float(r.meas_theta_e[k])
+        msg.motor_current = math.nan if k % 40 == 39 else float(r.meas_current[k])
+        msg.applied_voltage = float(r.meas_voltage[k])
+        pub.publish(msg)
+        sent += 1
+        for _ in range(4):  # sensor-data QoS keeps 5 samples: keep the queues short
+            ex.spin_once(timeout_sec=0.001)
+    # best effort on a loaded machine: many, not all, samples arrive
+    assert _spin_until(ex, lambda: len(estimates) >= 0.2 * sent and diags)
+    last = estimates[-1]
+    assert last.name == 'knee' and last.filter == HypoSeaEstimate.FILTER_EKF
+    assert np.isfinite(last.joint_torque) and np.isfinite(last.power_unmodelled)
+    assert 'R_m' in last.parameter_names
+    assert _spin_until(
+        ex,
+        lambda: any(
+            kv.key == 'rejected_nonfinite' and int(kv.value) >= 1
+            for d in diags
+            for s in d.status
+            for kv in s.values
+        ),
+    )
+    node.destroy_node()
+    peer.destroy_node()
+
+
+def test_unknown_actuator_is_refused_by_name(context):
+    with pytest.raises(EstimatorParameterError, match="'elbow' not in as_built"):
+        HypoSeaEstimatorNode(
+            context=context, parameter_overrides=[Parameter('actuators', value=['elbow'])]
+        )

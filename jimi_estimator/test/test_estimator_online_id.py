@@ -1,0 +1,62 @@
+"""Recursive WLS with forgetting: converges, tracks a drifting stator resistance."""
+
+import numpy as np
+import pytest
+
+from jimi_description.params import load_robot
+from jimi_estimator.errors import EstimatorParameterError
+from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
+from jimi_estimator.online_id import ElectricalTracker, RecursiveWLS
+from jimi_estimator.phs import with_parameters
+from jimi_estimator.simulate import simulate
+
+
+def test_rwls_without_forgetting_equals_batch_least_squares():
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(400, 3))
+    y = X @ [1.0, -2.0, 0.5] + rng.normal(0, 0.1, 400)
+    rls = RecursiveWLS(np.zeros(3), [1e6] * 3, 1.0)
+    for row, yk in zip(X, y, strict=True):
+        rls.update(row, yk)
+    batch = np.linalg.lstsq(X, y, rcond=None)[0]
+    np.testing.assert_allclose(rls.theta, batch, atol=1e-4)
+
+
+def test_forgetting_tracks_a_step_change():
+    rng = np.random.default_rng(2)
+    rls = RecursiveWLS([0.0], [100.0], 0.99)
+    for k in range(2000):
+        a = 1.0 if k < 1000 else 3.0
+        phi = rng.normal(size=1)
+        rls.update(phi, a * phi[0] + rng.normal(0, 0.01))
+    assert rls.theta[0] == pytest.approx(3.0, abs=0.01)
+    with pytest.raises(EstimatorParameterError, match=r'forgetting = 0\.0 is out of range'):
+        RecursiveWLS([0.0], [1.0], 0.0)
+
+
+def test_electrical_tracker_follows_resistance_heating_through_the_filter():
+    p = load_robot('as_built').actuators['knee']
+    r = simulate(p, 12.0, 'hopping', seed=6, r_m_drift=0.25)  # R_m +25 % over the run
+    f = HypoSeaFilter(p, FilterConfig())
+    tracker = ElectricalTracker(p.R_m, p.K_T, p.L_m, time_constant=2.0)
+    estimate = None
+    for k in np.flatnonzero(r.received):
+        e = f.step(
+            Measurement(
+                r.stamp[k],
+                r.meas_current[k],
+                r.meas_theta_r[k],
+                r.meas_theta_e[k],
+                r.meas_voltage[k],
+            )
+        )
+        out = tracker.update(e.t, r.meas_voltage[k], e.psi[0], e.psi[1])
+        if out is not None:
+            estimate = out
+            if tracker.rls.updates % 200 == 0:  # feed the tracked R_m back (as the node does)
+                f.set_params(with_parameters(p, {'R_m': float(out[0])}))
+    assert estimate is not None
+    # first-order forgetting lags a ramp by its time constant (2 s of a 12 s ramp)
+    true_final = p.R_m * (1.0 + 0.25 * (12.0 - 2.0) / 12.0)
+    assert estimate[0] == pytest.approx(true_final, rel=0.05)
+    assert abs(estimate[0] - p.R_m) > 0.15 * p.R_m  # really moved away from the prior

@@ -14,13 +14,14 @@ from typing import Any
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 
 from jimi_bringup.bag.player import BagPlayer
 from jimi_bringup.bag.typestore import workspace_typestore
@@ -217,3 +218,26 @@ def test_player_loops_and_filters_topics(ros_domain_id: int, tmp_path: Path) -> 
     summary = summaries[0]
     assert summary.loops >= 2 and '/rec/other' not in summary.published
     assert received[: 3 * len(states)] == states * 3  # the bag again and again, in order
+
+
+@pytest.mark.e2e
+def test_record_gets_latched_messages_and_names_topics_that_never_appeared(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    cli = CliNode('latched_publisher')
+    try:
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        cli.node.create_publisher(Bool, '/estop', latched).publish(Bool(data=True))
+        bag = tmp_path / 'latched'
+        result = run_jimi(
+            ['bag', 'record', '-o', str(bag), 'estop', '/never/there', '--duration', '4'],
+            ros_env,
+            timeout=90.0,
+        )
+    finally:
+        cli.close()
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'reliable transient_local' in result.stdout  # matched the latched publisher
+    assert 'never appeared: /never/there' in result.stdout
+    recorded = _by_topic(bag)
+    assert [deserialize_message(r, Bool) for r in recorded['/estop']] == [Bool(data=True)]

@@ -176,15 +176,28 @@ def run(
     return result
 
 
-def make_plant(kind: str, robot: RobotParams, **terrain: float) -> Plant:
-    """'harness' or 'jimi_sim'."""
+PLANTS = ('harness', 'jimi_sim', 'jimi_sim_hyposea')
+
+
+def make_plant(
+    kind: str, robot: RobotParams, step_x: float = math.inf, step_height: float = 0.0
+) -> Plant:
+    """'harness' (own rigid-contact sim), 'jimi_sim' (ideal torques) or 'jimi_sim_hyposea'."""
     if kind == 'harness':
-        return HarnessPlant(robot, **terrain)
-    if kind == 'jimi_sim':
+        return HarnessPlant(robot, step_x=step_x, step_height=step_height)
+    if kind in ('jimi_sim', 'jimi_sim_hyposea'):
         from jimi_control.sim_plant import JimiSimPlant
 
-        return JimiSimPlant(robot, **terrain)
-    raise ValueError(f'plant = {kind!r}; allowed: harness, jimi_sim')
+        hyposea = kind == 'jimi_sim_hyposea'
+        return JimiSimPlant(
+            robot,
+            step_x=step_x,
+            step_height=step_height,
+            actuators='hyposea' if hyposea else 'ideal',
+            initial='standing' if hyposea else 'drop',
+            substeps=2 if hyposea else 1,
+        )
+    raise ValueError(f'plant = {kind!r}; allowed: {list(PLANTS)}')
 
 
 # ------------------------------------------------------------------ scenarios
@@ -307,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=fmt)
     ap.add_argument('scenario', choices=[*SCENARIOS, 'list'])
     ap.add_argument('--robot', default='design')
-    ap.add_argument('--plant', default='harness', choices=['harness', 'jimi_sim'])
+    ap.add_argument('--plant', default='harness', choices=PLANTS)
     ap.add_argument('--target', type=float, default=None, help='apex [m] / speed [m/s]')
     ap.add_argument('--hops', type=int, default=100)
     ap.add_argument('--model-scale', type=float, default=1.0)

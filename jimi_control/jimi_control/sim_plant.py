@@ -42,7 +42,7 @@ class JimiSimPlant:
         torque_gains: TorqueGains | None = None,
     ):
         """Rigid ground; optional step of `step_height` [m] from `step_x` [m]."""
-        boxes = ()
+        boxes: tuple[Box, ...] = ()
         if step_height > 0.0 and math.isfinite(step_x):
             boxes = (Box(step_x, step_x + 100.0, step_height),)
         self.substeps = max(1, substeps)

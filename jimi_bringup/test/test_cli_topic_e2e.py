@@ -71,6 +71,7 @@ def test_echo_field_and_hz_of_a_known_rate_publisher(
             timeout=90.0,
         )
         listing = run_jimi(['topic', 'list', '-t', '--spin-time', '4'], ros_env)
+        info = run_jimi(['topic', 'info', '/hz/signal', '-v', '--timeout', '30'], ros_env)
     finally:
         running.clear()
         thread.join()
@@ -86,6 +87,12 @@ def test_echo_field_and_hz_of_a_known_rate_publisher(
     assert len(values) == 3 and values == sorted(values) and values[1] - values[0] == 1.0
     assert listing.returncode == 0
     assert '/hz/signal [std_msgs/msg/Float64]' in listing.stdout.splitlines()
+    assert info.returncode == 0, info.stderr
+    assert info.stdout.splitlines()[:3] == [
+        'Type: std_msgs/msg/Float64',
+        'Publisher count: 1',
+        '  node /hz_publisher: reliable, volatile',
+    ]
 
 
 @pytest.mark.e2e

@@ -16,7 +16,7 @@ from jimi_bringup.cli.graph import QOS_CHOICES, absolute, cli_node, qos_for, top
 from jimi_bringup.cli.graph import wait_for_topic as _wait
 from jimi_bringup.cli.rate import RateMeter
 
-HELP = 'Inspect and publish topics: list [-t], echo, hz, pub (like ros2 topic).'
+HELP = 'Inspect and publish topics: list [-t], info, echo, hz, pub (like ros2 topic).'
 
 
 def _positive(text: str) -> float:
@@ -32,6 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser('list', help='list the topics of the graph')
     p.add_argument('-t', '--show-types', action='store_true', help='also print each type')
     p.add_argument('--spin-time', type=_positive, default=1.0, help='discovery wait [s]')
+
+    p = sub.add_parser('info', help='type, publishers and subscriptions of a topic')
+    p.add_argument('topic')
+    p.add_argument('-v', '--verbose', action='store_true', help='each endpoint with its QoS')
+    p.add_argument('--timeout', type=_positive, default=5.0, help='wait for the topic [s]')
 
     p = sub.add_parser('echo', help='print messages of a topic as YAML')
     p.add_argument('topic')
@@ -70,7 +75,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Dispatch to the sub-command."""
-    handler = {'list': _list, 'echo': _echo, 'hz': _hz, 'pub': _pub}[args.topic_command]
+    handler = {'list': _list, 'info': _info, 'echo': _echo, 'hz': _hz, 'pub': _pub}[
+        args.topic_command
+    ]
     return handler(args)
 
 
@@ -89,6 +96,31 @@ def _list(args: argparse.Namespace) -> int:
                 known, changed = now, time.monotonic()
         for topic, types in sorted(known.items()):
             print(f'{topic} [{", ".join(types)}]' if args.show_types else topic, flush=True)
+    return 0
+
+
+def _endpoint_lines(kind: str, infos: list[Any]) -> list[str]:
+    lines = [f'{kind} count: {len(infos)}']
+    for info in infos:
+        qos = info.qos_profile
+        lines.append(
+            f'  node {info.node_namespace.rstrip("/")}/{info.node_name}: '
+            f'{qos.reliability.name.lower()}, {qos.durability.name.lower()}'
+        )  # history / depth are not propagated by discovery
+    return lines
+
+
+def _info(args: argparse.Namespace) -> int:
+    with cli_node('jimi_topic_info') as node:
+        topic = absolute(args.topic)
+        type_name = _wait(node, topic, args.timeout)
+        time.sleep(0.3)  # let the other endpoints of the topic be discovered too
+        pubs = node.get_publishers_info_by_topic(topic)
+        subs = node.get_subscriptions_info_by_topic(topic)
+        print(f'Type: {type_name}')
+        for kind, infos in (('Publisher', pubs), ('Subscription', subs)):
+            lines = _endpoint_lines(kind, infos)
+            print('\n'.join(lines if args.verbose else lines[:1]), flush=True)
     return 0
 
 

@@ -330,3 +330,14 @@ def test_simulator_energies_and_contact_events_are_drawn(tmp_path: Path) -> None
     sigma = dash.panel('sigma')
     np.testing.assert_allclose(sigma.trace('touchdown').x, [0.25, 0.75], atol=1e-9)
     np.testing.assert_allclose(sigma.trace('liftoff').x, [0.5, 1.0], atol=1e-9)
+
+
+def test_namespace_is_detected_or_given(tmp_path: Path) -> None:
+    path = tmp_path / 'bag'
+    write_synthetic_bag(path, duration=0.2, namespace='jimi')
+    dash = dashboard_data(path)
+    assert dash.sources['namespace'] == '/jimi' and dash.missing == []
+    assert 'jimi/robot_state' in dash.messages
+    root = dashboard_data(path, namespace='')  # told to look at the root: nothing there
+    assert len(root.summary()['empty_panels']) == 16
+    assert 'robot_state' in root.missing and 'actuators/knee/state' in root.missing

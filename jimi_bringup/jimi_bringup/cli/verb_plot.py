@@ -45,7 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--list', action='store_true', help='list the numeric fields of a bag')
     parser.add_argument('--subplots', action='store_true', help='one axes per series')
     parser.add_argument('--robot', default='design', help='robot YAML (name or path)')
-    parser.add_argument('--namespace', default='', help='namespace of the robot topics')
+    parser.add_argument(
+        '--namespace', default=None, help='namespace of the robot topics (default: detect)'
+    )
     parser.add_argument('--supply-voltage', type=_positive, help='diamonds: supply V [V]')
     parser.add_argument('--time', choices=TIME_SOURCES, default='header', help='time stamps')
     parser.add_argument('--summary-json', help='dashboard: write its summary as JSON here')

@@ -115,6 +115,8 @@ class Bag:
             raise ValueError(f'time_source {time_source!r} is not one of {TIME_SOURCES}')
         wanted = {absolute_topic(t): cols for t, cols in requests.items()}
         conns = [c for c in self.reader.connections if c.topic in wanted]
+        if not conns:
+            return {}  # (rosbags reads every connection when given none)
         total = sum(c.msgcount for c in conns)
         rows: dict[str, dict[str, list[float]]] = {t: {k: [] for k in wanted[t]} for t in wanted}
         header_ns: dict[str, list[int]] = {t: [] for t in wanted}

@@ -19,6 +19,7 @@ renderer draws it empty with 'no data: <topic>'. Derived quantities: ``physics``
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -501,11 +502,39 @@ def _fraction(inside: np.ndarray, x: FloatArray, y: FloatArray) -> float:
     return float(np.mean(inside[finite])) if np.any(finite) else math.nan
 
 
+_ANCHORS = (TOPIC_STATE, TOPIC_TRUTH, state_topic('knee'), state_topic('hip'))
+
+
+def _namespace(namespace: str | None, topics: Iterable[str]) -> str:
+    """'/ns' (or '') of the robot's topics: the given one, else found from the bag.
+
+    ``None`` = detect: root if any anchor topic (robot_state, actuator states) is there at the
+    root, else the one namespace in which they are; several candidates are an error naming
+    them (choose one with ``namespace``).
+    """
+    if namespace is not None:
+        return '/' + namespace.strip('/') if namespace.strip('/') else ''
+    names = set(topics)
+    if any(f'/{a}' in names for a in _ANCHORS):
+        return ''
+    found = sorted(
+        {
+            t[: -len(a) - 1]
+            for t in names
+            for a in _ANCHORS
+            if t.endswith(f'/{a}') and len(t) > len(a) + 1
+        }
+    )
+    if len(found) > 1:
+        raise ValueError(f'the bag has the robot topics in several namespaces {found}: pick one')
+    return found[0] if found else ''
+
+
 def dashboard_data(
     bag: str | Path,
     robot: str | Path | RobotParams = 'design',
     *,
-    namespace: str = '',
+    namespace: str | None = None,
     time_source: TimeSource = 'header',
     supply_voltage: float | None = None,
     progress: bool | None = None,
@@ -514,15 +543,16 @@ def dashboard_data(
 
     ``robot``: a shipped description name ('design', 'as_built'), a YAML path or RobotParams
     (masses for the energies, HypoSEA parameters for powers, diamonds and the spring curve).
-    ``namespace``: prefix of the robot's topics in the bag ('' = root). ``supply_voltage`` [V]:
+    ``namespace``: prefix of the robot's topics in the bag ('' = root, None = detect it from
+    the topics, see ``_namespace``). ``supply_voltage`` [V]:
     the diamonds' V (default: each actuator's ``supply_voltage``).
     """
     params = robot if isinstance(robot, RobotParams) else load_robot(robot)
     if supply_voltage is not None and not supply_voltage > 0.0:
         raise ValueError(f'supply_voltage = {supply_voltage} V: must be > 0')
-    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    requests = _requests(ns)
     with open_bag(bag) as opened:
+        ns = _namespace(namespace, opened.topics)
+        requests = _requests(ns)
         present = {t: r for t, r in requests.items() if t in opened.topics}
         for topic in (f'{ns}/{t}' for t in _OPTIONAL_FIELDS):
             if topic in present:  # read the fields this version of the message has
@@ -539,6 +569,8 @@ def dashboard_data(
     for p in panels:
         p.missing = [f'{ns}/{m}'.lstrip('/') for m in dict.fromkeys(p.missing)]
     absent = sorted({m for p in panels for m in p.missing})
+    if ns:
+        builder.sources['namespace'] = ns
     return Dashboard(
         bag=str(bag),
         robot=params.name,

@@ -153,6 +153,7 @@ def write_synthetic_bag(
     ground_truth: bool = False,
     sim_truth: bool = False,
     store: Typestore | None = None,
+    namespace: str = '',
 ) -> Signals:
     """Write the synthetic bag (MCAP) at ``path``; returns the signals used.
 
@@ -163,6 +164,7 @@ def write_synthetic_bag(
     sum, balance = 1e-6 t [J], joint powers hip = 1, knee = -1 W at ``state_rate``) and
     ``contact_events`` (touch-down every 0.5 s from 0.25 s, lift-off every 0.5 s from 0.5 s);
     ``store`` must then know jimi_msgs/SimEnergy and ContactEvent (default: the workspace's).
+    ``namespace``: prefix of every topic ('jimi' -> /jimi/robot_state).
     """
     sig = signals or Signals()
     params = robot or load_robot('design')
@@ -257,7 +259,8 @@ def write_synthetic_bag(
         conns: dict[str, Any] = {}
         for ns, topic, msgtype, msg in msgs:
             if topic not in conns:
-                conns[topic] = writer.add_connection(f'/{topic}', msgtype, typestore=store)
+                name = '/'.join(p for p in (namespace.strip('/'), topic) if p)
+                conns[topic] = writer.add_connection(f'/{name}', msgtype, typestore=store)
             writer.write(conns[topic], ns, store.serialize_cdr(msg, msgtype))
     finally:
         writer.close()

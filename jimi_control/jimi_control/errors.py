@@ -15,3 +15,7 @@ class StateError(ControlError, ValueError):
 
 class QPError(ControlError):
     """The stance QP could not be built (for example a non-finite matrix entry)."""
+
+
+class PlantError(ControlError):
+    """The simulated plant of a scenario refused to continue (e.g. a simulator event storm)."""

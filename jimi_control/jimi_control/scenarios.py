@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 import pinocchio as pin
 
 from jimi_control.controller import CentroidalController, ControlStatus, EstimatedState, Safety
+from jimi_control.errors import PlantError
 from jimi_control.gains import ControlGains
 from jimi_control.harness import HarnessConfig, HarnessSim
 from jimi_description.params import RobotParams, load_robot
@@ -155,7 +156,12 @@ def run(
             result.fallen = True
             result.reason = status.safety_reason
             break
-        plant.apply(tau, CONTROL_DT)
+        try:
+            plant.apply(tau, CONTROL_DT)
+        except PlantError as exc:
+            result.fallen = True
+            result.reason = str(exc)
+            break
         if k % 10 == 0:
             result.samples_x.append((plant.t, float(plant.com()[0])))
         if status.phase == 1 and prev_phase == 0:  # touch-down: the hop before it is complete

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jimi_control.controller import EstimatedState
+from jimi_control.errors import PlantError
 from jimi_control.hyposea_torque import (
     MODE_DISABLED,
     ActuatorMeasurement,
@@ -21,6 +22,7 @@ from jimi_control.hyposea_torque import (
     TorqueGains,
 )
 from jimi_description.params import RobotParams
+from jimi_sim.errors import SimStateError
 from jimi_sim.physics import Box, SimConfig, Simulator, TerrainConfig
 from jimi_sim.physics.types import EventKind
 
@@ -84,7 +86,7 @@ class JimiSimPlant:
         n = max(1, round(duration / self.dt))
         for _ in range(n):
             if not self.hyposea:
-                self.sim.step({'hip': float(tau[0]), 'knee': float(tau[1])})
+                self._step({'hip': float(tau[0]), 'knee': float(tau[1])})
                 continue
             u = {}
             for k, name in enumerate(NAMES):
@@ -102,7 +104,13 @@ class JimiSimPlant:
                 u[name] = 0.0 if cmd.mode == MODE_DISABLED else cmd.v_md
                 if self.sim.in_contact:
                     self.torque_errors.append(abs(a.spring_torque - float(tau[k])))
+            self._step(u)
+
+    def _step(self, u: dict[str, float]) -> None:
+        try:
             self.sim.step(u)
+        except SimStateError as exc:
+            raise PlantError(f'jimi_sim: {exc}') from None
 
     def push(self, impulse_x: float) -> None:
         """Horizontal impulse [N s] on the torso CoM (applied in the next step)."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -39,9 +40,9 @@ class DemoSignal:
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.amplitude <= 1.5:
-            raise ValueError(f'amplitude = {self.amplitude} rad is outside [0, 1.5]')
+            raise ValueError(f'parameter amplitude = {self.amplitude} rad is outside [0, 1.5]')
         if not 0.0 <= self.frequency <= 50.0:
-            raise ValueError(f'frequency = {self.frequency} Hz is outside [0, 50]')
+            raise ValueError(f'parameter frequency = {self.frequency} Hz is outside [0, 50]')
 
     def state(self, t: float) -> tuple[float, float, float, float]:
         """(theta_r, theta_e, theta_j [rad], tau_ee [N m]) at time ``t`` [s]."""
@@ -100,16 +101,16 @@ def _diagnostics(
 class Talker(Node):
     """Publishes the DemoSignal as ActuatorState at ``rate`` Hz (node clock)."""
 
-    def __init__(self) -> None:
-        super().__init__('talker')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('talker', **kwargs)
         rate = self.declare_parameter(
             'rate', 50.0, _descriptor('publish rate [Hz]', *RATE_RANGE, read_only=True)
         ).value
         amp = self.declare_parameter(
-            'amplitude', 0.5, _descriptor('joint amplitude [rad]', 0.0, 1.5)
+            'amplitude', 0.5, _descriptor('joint amplitude [rad]', 0.0, 1.5, read_only=True)
         ).value
         freq = self.declare_parameter(
-            'frequency', 0.5, _descriptor('joint frequency [Hz]', 0.0, 50.0)
+            'frequency', 0.5, _descriptor('joint frequency [Hz]', 0.0, 50.0, read_only=True)
         ).value
         name = self.declare_parameter(
             'actuator', 'knee', _descriptor('actuator of design.yaml', read_only=True)
@@ -179,8 +180,8 @@ class Talker(Node):
 class Listener(Node):
     """Checks the talker's stream (StreamCheck) and reports on diagnostics."""
 
-    def __init__(self) -> None:
-        super().__init__('listener')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('listener', **kwargs)
         name = self.declare_parameter(
             'actuator', 'knee', _descriptor('actuator of design.yaml', read_only=True)
         ).value

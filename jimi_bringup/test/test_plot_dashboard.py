@@ -287,6 +287,7 @@ def test_missing_sources_are_drawn_empty_and_listed(tmp_path: Path) -> None:
     energy = dash.panel('energies')
     assert 'E' not in energy.labels() and 'T' in energy.labels()
     assert energy.missing == ['actuators/knee/state', 'actuators/hip/state']
+    assert dash.panel('joint_torques').missing[-1] == 'actuators/hip/estimate'
     fig = dashboard_figure(dash)
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert any(t.startswith('no data: actuators/knee/state') for t in texts)
@@ -341,3 +342,19 @@ def test_namespace_is_detected_or_given(tmp_path: Path) -> None:
     root = dashboard_data(path, namespace='')  # told to look at the root: nothing there
     assert len(root.summary()['empty_panels']) == 16
     assert 'robot_state' in root.missing and 'actuators/knee/state' in root.missing
+
+
+def test_commanded_torques_fall_back_to_the_controller_status(
+    tmp_path: Path, bag: tuple[Path, Signals]
+) -> None:
+    sig = bag[1]
+    path = tmp_path / 'bag'
+    write_synthetic_bag(
+        path, duration=0.3, topics=['robot_state', 'actuators/knee/state', 'controller/status']
+    )
+    dash = dashboard_data(path)
+    assert dash.sources['command'] == 'controller/status'
+    cmd = dash.panel('joint_torques').trace('tau_kn (cmd)')
+    np.testing.assert_allclose(cmd.y, sig.command('knee', cmd.x), atol=1e-9)
+    assert 'joint_torque_command' not in dash.panel('joint_torques').missing
+    assert 'tau_kn (cmd)' in dash.panel('position_torque').labels()

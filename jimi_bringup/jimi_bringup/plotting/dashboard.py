@@ -282,6 +282,22 @@ class _Builder:
             self.params(name),
         )
 
+    def commands(self) -> tuple[FloatArray, dict[str, FloatArray]] | None:
+        """Commanded joint torques tau_jn [N m] over time [s], by joint name.
+
+        From ``joint_torque_command``, else the torques ``controller/status`` reports
+        (``knee_torque``, ``hip_torque``); None when the bag has neither.
+        """
+        cmd = self.get(TOPIC_COMMAND)
+        if cmd is not None:
+            self.sources['command'] = TOPIC_COMMAND
+            return self.t(cmd), {n: cmd.columns[n] for n in ACTUATORS}
+        status = self.get(TOPIC_STATUS)
+        if status is not None:
+            self.sources['command'] = TOPIC_STATUS
+            return self.t(status), {n: status.columns[f'{n}_torque'] for n in ACTUATORS}
+        return None
+
     def voltage(self, name: str) -> float:
         return (
             self.params(name).supply_voltage
@@ -327,13 +343,13 @@ class _Builder:
             else:
                 tau_j = self.params(name).G_je * self.spring_tau(name)
                 torques.traces.append(Trace(f'tau_{SHORT[name]}', self.t(a), tau_j))
-        cmd = self.get(TOPIC_COMMAND)
+        cmd = self.commands()
         if cmd is None:
             torques.missing.append(TOPIC_COMMAND)
         else:
             for name in ACTUATORS:
                 label = f'tau_{SHORT[name]}n (cmd)'
-                torques.traces.append(Trace(label, self.t(cmd), cmd.columns[name]))
+                torques.traces.append(Trace(label, cmd[0], cmd[1][name]))
         for name in ACTUATORS:
             est = self.get(estimate_topic(name))
             if est is None:
@@ -458,7 +474,7 @@ class _Builder:
         defl = Panel(
             'deflection_torque', 3, 3, 'Deflection-torque', 'theta_e [rad]', 'tau_e [N m]'
         )
-        cmd = self.get(TOPIC_COMMAND)
+        cmd = self.commands()
         for name in ACTUATORS:
             p = self.params(name)
             k = SHORT[name]
@@ -474,7 +490,7 @@ class _Builder:
                 tau_j = p.G_je * tau_e
                 pos.traces.append(Trace(f'tau_{k}', c['joint_angle'], tau_j, 'points'))
                 if cmd is not None:
-                    tau_n = _resample(self.t(cmd), cmd.columns[name], t)
+                    tau_n = _resample(cmd[0], cmd[1][name], t)
                     pos.traces.append(Trace(f'tau_{k}n (cmd)', c['joint_angle'], tau_n, 'points'))
                 vel.traces.append(Trace(f'tau_{k}', pw.rotor_velocity, tau_j, 'points'))
                 acc.traces.append(Trace(f'tau_{k}', pw.rotor_acceleration, tau_j, 'points'))

@@ -185,6 +185,7 @@ class CentroidalController:
         self._rising = False
         self._liftoff_request = False
         self._placement_bias = 0.0  # integral term of the foot placement [m]
+        self._tau_previous = np.zeros(2)  # last commanded torques [N m]
         self.status.apex_height_target = self.apex_target
         self.status.rocket_rise = self.rocket_rise
 
@@ -279,6 +280,7 @@ class CentroidalController:
             tau, self._liftoff_request = self._flight(t, snap), False
         st.phase = int(self.phase.phase)
         st.hip_torque, st.knee_torque = float(tau[0]), float(tau[1])
+        self._tau_previous = np.array(tau, dtype=float)
         st.rocket_rise = self.rocket_rise
         return tau, st
 
@@ -392,6 +394,8 @@ class CentroidalController:
             w_grf=g.w_grf,
             w_com_torque=g.w_com_torque,
             w_reg=g.w_reg,
+            w_torque_rate=g.w_torque_rate,
+            tau_previous=self._tau_previous,
         )
         try:
             res: QPResult = self.qp.solve_qp(build_qp(snap, targets))

@@ -112,6 +112,9 @@ PARAMETERS: dict[str, ParameterSpec] = {
     'w_grf': ParameterSpec(1.0, 1e-6, 1e6, '1/N^2', 'QP weight on vertical GRF tracking'),
     'w_com_torque': ParameterSpec(2.0, 1e-6, 1e6, '1/(N m)^2', 'QP weight on CoM torque tracking'),
     'w_reg': ParameterSpec(1e-5, 1e-9, 1.0, '-', 'QP regularization on accelerations/torques'),
+    'w_torque_rate': ParameterSpec(
+        0.0, 0.0, 1e3, '1/(N m)^2', 'QP weight on torque change per step (0 = off; SEA smoothing)'
+    ),
     'qp_time_limit': ParameterSpec(
         8e-4, 1e-5, 0.1, 's', 'a QP solve longer than this is late -> fallback torque'
     ),
@@ -187,6 +190,7 @@ class ControlGains:
     w_grf: float
     w_com_torque: float
     w_reg: float
+    w_torque_rate: float
     qp_time_limit: float
     torque_limit: float
     touchdown_debounce: float

@@ -4,13 +4,15 @@ Variables x = [qdd (5), f (2), tau (2)]: joint accelerations [m/s^2, rad/s^2], t
 reaction force on the foot f = (F_x, F_z) [N] in the world frame, joint torques [hip, knee] [N m].
 
     minimize    w_grf (F_z - F_zd)^2 + w_tc (tau_c(f) - tau_cd)^2
-                + w_reg (|qdd|^2 + |tau|^2 + |f|^2)
+                + w_reg (|qdd|^2 + |tau|^2 + |f|^2) + w_rate |tau - tau_prev|^2
     subject to  M qdd - J^T f - S^T tau = -h          (dynamics; h = C v + g + joint friction)
                 J qdd = -Jdot v                       (the foot does not move)
                 0 <= F_z <= F_max                     (unilateral contact)
                 |F_x| <= mu_ctrl F_z                  (friction cone, linear in the plane)
                 |tau_i| <= tau_max                    (HypoSEA torque capability)
 
+The optional w_rate term smooths the torques for series-elastic actuators whose torque cannot
+jump (HypoSEA, thesis 4.6: limited torque bandwidth); it is off (0) for ideal actuators.
 tau_c(f) = r_x F_z - r_z F_x with r = foot - CoM is the torque of f about the CoM (dL_c/dt).
 The thesis solves (5.1) for one GRF and clamps F_x into the cone (5.10); the QP instead trades
 the two tracking goals optimally inside the cone and the torque limits.
@@ -93,6 +95,8 @@ class StanceTargets:
     w_grf: float = 1.0
     w_com_torque: float = 2.0
     w_reg: float = 1e-5
+    w_torque_rate: float = 0.0  # weight on |tau - tau_previous|^2 [1/(N m)^2] (SEA lag)
+    tau_previous: FloatArray = field(default_factory=lambda: np.zeros(N_TAU))  # [N m]
 
 
 @dataclass
@@ -131,10 +135,11 @@ def build_qp(snap: Snapshot, targets: StanceTargets) -> QPData:
     wg, wt, wr = targets.w_grf, targets.w_com_torque, targets.w_reg
     P = np.zeros((N_X, N_X))
     P[:N_QDD, :N_QDD] = 2.0 * wr * np.eye(N_QDD)
-    P[I_TAU, I_TAU] = 2.0 * wr * np.eye(N_TAU)
+    P[I_TAU, I_TAU] = 2.0 * (wr + targets.w_torque_rate) * np.eye(N_TAU)
     P[I_F, I_F] = 2.0 * (wg * np.outer(e_z, e_z) + wt * np.outer(a, a) + wr * np.eye(N_F))
     qv = np.zeros(N_X)
     qv[I_F] = -2.0 * (wg * targets.grf_z * e_z + wt * targets.com_torque * a)
+    qv[I_TAU] = -2.0 * targets.w_torque_rate * np.asarray(targets.tau_previous, dtype=float)
 
     mu = targets.mu
     A = np.zeros((N_CON, N_X))

@@ -8,6 +8,8 @@
    this process, recorded by a `jimi bag record` child process (a separate process, as in use);
    messages sent / written / known lost, and the written ratio.
 3. read: `bag_info` and a full rosbags read-back of the live bag (messages/s).
+4. play: BagPlayer republishing the live bag (2 kHz aggregate) at rate 1: lateness of each
+   publish against the recorded schedule (median / p99) and wall duration / bag duration.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from jimi_bringup.bag.info import bag_info
+from jimi_bringup.bag.player import BagPlayer
 from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.cli.graph import CliNode
 from jimi_bringup.cli.testing import jimi_argv, wait_until
@@ -130,6 +133,24 @@ def bench_read(bag: Path) -> dict:
     }
 
 
+def bench_play(bag: Path) -> dict:
+    """Timing of BagPlayer against the recorded schedule (no subscriber: publish cost only)."""
+    lateness: list[float] = []
+
+    def on_publish(_topic: str, _stamp: int, late: float) -> None:
+        lateness.append(late)
+
+    info = bag_info(bag)
+    t0 = time.monotonic()
+    summary = BagPlayer(bag, rate=1.0).run(on_publish)
+    wall = time.monotonic() - t0
+    return {
+        'published': sum(summary.published.values()),
+        'lateness': summarize(lateness),
+        'wall_over_bag_duration': wall / info.duration if info.duration else float('nan'),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=5.0)
@@ -147,14 +168,25 @@ def main() -> None:
         writer = bench_writer(n, tmp)
         live, bag = bench_live(seconds, tmp, env)
         read = bench_read(bag)
+        play = bench_play(bag)
     result = {
         'machine': machine(),
         'writer': writer,
         'live_2x1kHz': live,
         'read': read,
-        'ratios': {'written_ratio': live['written_ratio']},
-        'medians': {'write_per_msg_us': writer['write_per_msg']['p50_us']},
-        'p99s': {'write_per_msg_us': writer['write_per_msg']['p99_us']},
+        'play': play,
+        'ratios': {
+            'written_ratio': live['written_ratio'],
+            'play_wall_over_bag': play['wall_over_bag_duration'],
+        },
+        'medians': {
+            'write_per_msg_us': writer['write_per_msg']['p50_us'],
+            'play_lateness_us': play['lateness']['p50_us'],
+        },
+        'p99s': {
+            'write_per_msg_us': writer['write_per_msg']['p99_us'],
+            'play_lateness_us': play['lateness']['p99_us'],
+        },
     }
     emit('bag_record', result, args.json)
 

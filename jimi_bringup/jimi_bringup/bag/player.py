@@ -76,8 +76,11 @@ class BagPlayer:
         """Ask ``run()`` to return (thread- and signal-safe)."""
         self._stop = True
 
-    def run(self, on_publish: Callable[[str, int], None] | None = None) -> PlaySummary:
-        """Publish the bag; ``on_publish(topic, stamp_ns)`` is called after each message."""
+    def run(self, on_publish: Callable[[str, int, float], None] | None = None) -> PlaySummary:
+        """Publish the bag; ``on_publish(topic, stamp_ns, late_s)`` is called after each message.
+
+        ``late_s`` [s] is how much later than its scheduled wall time the message went out.
+        """
         summary = PlaySummary()
         cli = CliNode(self.node_name)
         try:
@@ -137,7 +140,7 @@ class BagPlayer:
         publishers: dict[str, Any],
         clock_pub: Any,
         summary: PlaySummary,
-        on_publish: Callable[[str, int], None] | None,
+        on_publish: Callable[[str, int, float], None] | None,
     ) -> None:
         start_wall = time.monotonic()
         t0: int | None = None
@@ -166,7 +169,7 @@ class BagPlayer:
             publishers[conn.topic].publish(bytes(data))
             summary.published[conn.topic] += 1
             if on_publish is not None:
-                on_publish(conn.topic, stamp)
+                on_publish(conn.topic, stamp, time.monotonic() - due)
 
 
 def _clock(ns: int) -> Clock:

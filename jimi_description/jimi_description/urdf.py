@@ -106,7 +106,7 @@ def write_urdf(params: RobotParams, path: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """python -m jimi_description.urdf [design|as_built|file.yaml] > jimi.urdf."""
+    """Print the URDF: `python -m jimi_description.urdf [design|as_built|file.yaml]`."""
     import sys
 
     from jimi_description.params import load_robot

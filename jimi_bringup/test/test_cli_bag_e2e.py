@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from jimi_bringup.bag.player import BagPlayer
+from jimi_bringup.bag.recorder import BagRecorder
 from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.cli.graph import CliNode
 from jimi_bringup.cli.testing import run_jimi, start_jimi, stop, wait_until
@@ -241,3 +242,33 @@ def test_record_gets_latched_messages_and_names_topics_that_never_appeared(
     assert 'never appeared: /never/there' in result.stdout
     recorded = _by_topic(bag)
     assert [deserialize_message(r, Bool) for r in recorded['/estop']] == [Bool(data=True)]
+
+
+@pytest.mark.e2e
+def test_a_write_failure_stops_recording_and_is_reported(
+    ros_domain_id: int, tmp_path: Path
+) -> None:
+    recorder = BagRecorder(tmp_path / 'full', ['/fail/state'])
+    recorder.start()
+    cli = CliNode('failing_disk_publisher')
+    try:
+        pub = cli.node.create_publisher(ActuatorState, '/fail/state', QoSProfile(depth=10))
+        assert wait_until(lambda: pub.get_subscription_count() >= 1, timeout=60.0)
+        pub.publish(ActuatorState(sequence=1))
+        assert wait_until(lambda: recorder.summary.written == 1, timeout=30.0)
+
+        def disk_full(*_: Any) -> None:
+            raise OSError(28, 'No space left on device')
+
+        assert recorder._writer is not None
+        recorder._writer.write = disk_full  # type: ignore[method-assign]
+        for i in range(3):
+            pub.publish(ActuatorState(sequence=2 + i))
+        record = recorder.summary.topics['/fail/state']
+        assert wait_until(lambda: record.not_written == 3, timeout=30.0)
+    finally:
+        cli.close()
+        summary = recorder.stop()
+    assert 'No space left on device' in summary.failure and record.written == 1
+    assert 'FAILED: writing /fail/state failed' in summary.format()
+    assert '3 received not written' in summary.format()

@@ -45,6 +45,7 @@ class TopicRecord:
     written: int = 0  # messages written to the bag
     lost: int = 0  # messages the middleware reported lost (message_lost events)
     incompatible_qos: int = 0  # publishers that could not be matched (QoS incompatible)
+    not_written: int = 0  # received but not written because the bag failed (see failure)
 
 
 @dataclass
@@ -56,6 +57,7 @@ class RecordSummary:
     skipped: dict[str, str] = field(default_factory=dict)  # topic -> reason not recorded
     missing: list[str] = field(default_factory=list)  # requested topics that never appeared
     duration: float = 0.0  # wall time recorded [s]
+    failure: str = ''  # why the bag could not be written completely ('' = it was)
 
     @property
     def written(self) -> int:
@@ -82,6 +84,9 @@ class RecordSummary:
                 + note
             )
         lines.append(f'  total: {self.written} written, {self.lost} known lost')
+        if self.failure:
+            not_written = sum(t.not_written for t in self.topics.values())
+            lines.append(f'  FAILED: {self.failure}; {not_written} received not written')
         for name, reason in sorted(self.skipped.items()):
             lines.append(f'  not recorded {name}: {reason}')
         for name in self.missing:
@@ -130,6 +135,7 @@ class BagRecorder:
         self._subscriptions: dict[str, Any] = {}
         self._summary = RecordSummary(self.path)
         self._started = 0.0
+        self.failure = ''  # set when the bag cannot be written any more (then nothing is)
 
     # -- public API ---------------------------------------------------------------------------
     def start(self) -> None:
@@ -154,8 +160,12 @@ class BagRecorder:
             self._cli = None
         with self._lock:
             if self._writer is not None:
-                self._writer.close()
+                try:
+                    self._writer.close()
+                except (WriterError, OSError) as exc:
+                    self.failure = self.failure or f'closing the bag failed: {exc}'
                 self._writer = None
+            self._summary.failure = self.failure
             self._summary.duration = time.monotonic() - self._started if self._started else 0.0
             self._summary.missing = [t for t in self.requested if t not in self._summary.topics]
             return self._summary
@@ -222,7 +232,16 @@ class BagRecorder:
             with self._lock:
                 if self._writer is None:
                     return
-                self._writer.write(self._connections[topic], stamp, data)
+                if self.failure:
+                    record.not_written += 1
+                    return
+                try:
+                    self._writer.write(self._connections[topic], stamp, data)
+                except (WriterError, OSError) as exc:  # e.g. disk full: stop, do not hide
+                    self.failure = f'writing {topic} failed: {exc}'
+                    record.not_written += 1
+                    node.get_logger().error(self.failure)
+                    return
                 record.written += 1
 
         def on_lost(info: Any) -> None:

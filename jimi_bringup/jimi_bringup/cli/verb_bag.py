@@ -90,7 +90,7 @@ def _record(args: argparse.Namespace) -> int:
     print(f'recording {what} to {args.output} (Ctrl-C to stop)', flush=True)
     try:
         start = time.monotonic()
-        while not stop.is_set():
+        while not stop.is_set() and not recorder.failure:
             left = args.duration - (time.monotonic() - start) if args.duration else 0.5
             if args.duration and left <= 0.0:
                 break
@@ -98,6 +98,8 @@ def _record(args: argparse.Namespace) -> int:
     finally:
         summary = recorder.stop()
     print(summary.format(), flush=True)
+    if summary.failure:
+        raise CliError(f'the bag {args.output} is incomplete: {summary.failure}')
     return 0
 
 

@@ -1,0 +1,153 @@
+"""Protocol-level swap without ROS: the simulated robot behind emulated boards and Vicon.
+
+- `SharedRobot` is one Simulator (hyposea, duty input) shared by the boards: each board's
+  `RobotBoardPhysics` (jimi_driver.board_emulator_core.BoardPhysics) sets its actuator's duty
+  and advances the simulation to the latest time any board asked for, under a lock (each
+  EmulatedBoard runs its own thread). Readings are the simulator's truth, quantized by the
+  encoders (incremental counts from the power-up pose) with current noise.
+- `ViconStreamer` encodes the SensorSuite's Vicon-frame poses with jimi_driver.vicon_stream
+  (Tracker UDP object stream; occluded bodies as all-zero poses) and sends them by UDP.
+
+The codecs are jimi_driver's (protocol.py, vicon_stream.py): no wire format is written here.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import threading
+
+import numpy as np
+
+from jimi_description.params import ACTUATOR_NAMES, RobotParams
+from jimi_driver.board_emulator_core import MotorSample
+from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
+from jimi_sim.physics.config import SimConfig
+from jimi_sim.physics.sensors import VICON_BODIES, SensorSuite, ViconReading
+from jimi_sim.physics.simulator import Simulator
+
+_TWO_PI = 2.0 * math.pi
+
+
+class SharedRobot:
+    """One simulated robot advanced by several boards' threads (thread-safe)."""
+
+    def __init__(self, robot: RobotParams, config: SimConfig, initial_state: str = 'standing'):
+        """Build the simulator (forced to hyposea actuators with duty input) and its sensors."""
+        from dataclasses import replace
+
+        config = replace(config, actuators='hyposea', hyposea_input='duty')
+        self.sim = Simulator(robot, config)
+        self.sim.reset(initial_state)
+        self.sensors = SensorSuite(self.sim, config.sensors, config.seed)
+        self.lock = threading.Lock()
+        self.duty = dict.fromkeys(ACTUATOR_NAMES, 0.0)
+        self.target = 0.0  # latest sim time any board asked for [s]
+        self.board_time = dict.fromkeys(ACTUATOR_NAMES, 0.0)  # each board's own time [s]
+        self._rng = np.random.default_rng(config.seed + 1)
+        self.vicon_out: list[ViconReading] = []
+        self.faults = 0
+        self.last_fault = ''
+        self.zero = {
+            n: self.sim.actuator_truth(n).rotor_angle for n in ACTUATOR_NAMES
+        }  # power-up rotor angles: the incremental encoders count from here [rad]
+
+    def advance(self, name: str, dt: float, duty: float) -> None:
+        """Board `name` applied `duty` for dt [s]: run the physics up to the newest time."""
+        with self.lock:
+            self.duty[name] = max(-1.0, min(1.0, duty))
+            self.board_time[name] += dt
+            self.target = max(self.board_time.values())
+            step = self.sim.config.dt
+            while self.sim.t + 0.5 * step <= self.target:
+                try:
+                    self.sim.step(self.duty)
+                except (ValueError, RuntimeError) as exc:  # SimError: keep the boards alive
+                    self.faults += 1
+                    self.last_fault = str(exc)
+                    self.target = self.sim.t
+                    break
+                self.vicon_out.extend(self.sensors.vicon())
+
+    def sample(self, name: str, counts_per_rev: int) -> MotorSample:
+        """What board `name` reads now: encoder counts, noisy current, bus, rotor rate."""
+        with self.lock:
+            truth = self.sim.actuator_truth(name)
+            scale = counts_per_rev / _TWO_PI
+            noise = self.sensors.config.current_noise_std if self.sensors.config.enabled else 0.0
+            return MotorSample(
+                rotor_count=math.floor((truth.rotor_angle - self.zero[name]) * scale),
+                hypo_count=math.floor(truth.spring_deflection * scale),
+                motor_current=truth.motor_current + noise * float(self._rng.standard_normal()),
+                bus_voltage=truth.bus_voltage,
+                rotor_velocity=truth.rotor_velocity,
+            )
+
+    def take_vicon(self) -> list[ViconReading]:
+        """Vicon readings delivered since the last call."""
+        with self.lock:
+            out, self.vicon_out = self.vicon_out, []
+            return out
+
+
+class RobotBoardPhysics:
+    """BoardPhysics of one actuator of a SharedRobot (plugged into an EmulatedBoard).
+
+    Each board's status period advances its own time; the physics follows the newest, so
+    one board streaming alone still runs the robot.
+    """
+
+    def __init__(self, shared: SharedRobot, name: str, counts_per_rev: int = 8192) -> None:
+        """Plug actuator `name` of `shared`."""
+        self.shared, self.name, self.counts = shared, name, counts_per_rev
+
+    def step(self, dt: float, duty: float) -> MotorSample:
+        """Apply `duty` for dt [s] (BoardPhysics protocol) and read the sensors."""
+        self.shared.advance(self.name, dt, duty)
+        return self.shared.sample(self.name, self.counts)
+
+
+def tracker_frame(frame_number: int, readings: list[ViconReading]) -> ViconFrame:
+    """A Tracker frame of one capture: every body, occluded ones as all-zero poses."""
+    items = []
+    by_body = {r.body: r for r in readings}
+    for body in VICON_BODIES:
+        r = by_body.get(body)
+        if r is None or r.occluded:
+            items.append(ViconItem(body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+            continue
+        R = r.vicon_rotation  # vicon_R_link = Rx(rx) Ry(ry) Rz(rz)
+        ry = math.asin(max(-1.0, min(1.0, float(R[0, 2]))))
+        rx = math.atan2(-float(R[1, 2]), float(R[2, 2]))
+        rz = math.atan2(-float(R[0, 1]), float(R[0, 0]))
+        mm = tuple(float(c) * 1e3 for c in r.vicon_position)
+        items.append(ViconItem(body, (mm[0], mm[1], mm[2]), (rx, ry, rz)))
+    return ViconFrame(frame_number % (1 << 32), tuple(items))
+
+
+class ViconStreamer:
+    """Sends Tracker frames of Vicon readings to a UDP address (the bridge's port)."""
+
+    def __init__(self, target: tuple[str, int]) -> None:
+        """UDP socket towards target (host, port)."""
+        self.target = target
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sent = 0
+        self.errors = 0
+
+    def send(self, readings: list[ViconReading]) -> int:
+        """Group readings by frame and send one datagram per frame; returns frames sent."""
+        frames: dict[int, list[ViconReading]] = {}
+        for r in readings:
+            frames.setdefault(r.frame_number, []).append(r)
+        for number in sorted(frames):
+            try:
+                self.sock.sendto(encode_frame(tracker_frame(number, frames[number])), self.target)
+                self.sent += 1
+            except OSError:
+                self.errors += 1  # nobody listening: UDP semantics, counted
+        return len(frames)
+
+    def close(self) -> None:
+        """Release the socket."""
+        self.sock.close()

@@ -7,6 +7,7 @@ group; a step whose wall time exceeds the period is counted as an overrun.
 
 from __future__ import annotations
 
+from collections import deque
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -70,6 +71,8 @@ class CentroidalControllerNode(Node):
         self.core = CentroidalController(self.robot, ControlGains.from_dict(values))
         self.state: EstimatedState | None = None
         self.rejected_states = 0
+        self.step_count = 0
+        self.step_times: deque[float] = deque(maxlen=10000)  # wall time per step [s]
         self.add_on_set_parameters_callback(self._on_parameters)
         self.torque_pub = self.create_publisher(
             JointTorqueCommand, 'joint_torque_command', qos_profile_sensor_data
@@ -132,7 +135,10 @@ class CentroidalControllerNode(Node):
         tau, status = self.core.step(t, self.state)
         self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
         self.status_pub.publish(fill_status(ControllerStatus(), status))
-        if time.perf_counter() - start > self.period:
+        elapsed = time.perf_counter() - start
+        self.step_count += 1
+        self.step_times.append(elapsed)
+        if elapsed > self.period:
             status.step_overruns += 1
 
     def _diagnostics(self) -> None:

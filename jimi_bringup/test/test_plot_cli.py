@@ -23,11 +23,17 @@ def test_dashboard_writes_png_and_summary(
     bag: tuple[Path, Signals], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     png, summary = tmp_path / 'dash.png', tmp_path / 'summary.json'
+    csv = tmp_path / 'dash.csv'
     code = main(
         ['plot', '--bag', str(bag[0]), '--dashboard', '-o', str(png), '--summary-json',
-         str(summary), '--no-progress']
+         str(summary), '--no-progress', '--csv', str(csv)]
     )  # fmt: skip
     assert code == 0
+    exported = {s.name: s for s in read_csv(csv)}
+    assert 'energies/E' in exported and 'com_torque/dL_c/dt' in exported
+    assert not any(name.startswith('velocity_torque/') for name in exported)  # x-y panels
+    knee = exported['joint_angles/theta_k']
+    np.testing.assert_allclose(knee.values, bag[1].joint('knee', knee.t)[0], atol=1e-12)
     assert png.read_bytes()[:4] == b'\x89PNG'
     data = json.loads(summary.read_text())
     assert data['panels'] == 16 and data['empty_panels'] == {} and data['missing_topics'] == []
@@ -43,7 +49,8 @@ def test_dashboard_of_a_partial_bag_reports_the_empty_panels(
     assert main(['plot', '--bag', str(path), '--dashboard', '-o', str(tmp_path / 'd.png')]) == 0
     out = capsys.readouterr().out
     assert 'empty panel rotor_angles: no data: actuators/knee/state, actuators/hip/state' in out
-    assert 'missing topics: ' in out and 'joint_torque_command' in out
+    assert 'missing topics: ' in out and 'actuators/knee/estimate' in out
+    assert 'joint_torque_command' not in out  # commands came from controller/status
 
 
 def test_series_to_png_and_csv(bag: tuple[Path, Signals], tmp_path: Path) -> None:

@@ -61,12 +61,12 @@ def test_live_headless_plot_records_the_published_values(
     png, csv = tmp_path / 'live.png', tmp_path / 'live.csv'
     code = main(
         ['plot', 'robot_state/knee_angle', 'robot_state/contact', '-o', str(png),
-         '--csv', str(csv), '--duration', '1.5', '--timeout', '20']
+         '--csv', str(csv), '--duration', '3', '--timeout', '20']
     )  # fmt: skip
     assert code == 0
     assert png.read_bytes()[:4] == b'\x89PNG'
     knee, contact = read_csv(csv)
-    assert len(knee) >= 5  # ~75 sent in 1.5 s; a loaded machine still delivers some
+    assert len(knee) >= 5  # ~150 sent in 3 s; a loaded machine still delivers some
     assert len(knee) <= len(publisher)
     index = np.round(knee.values / 0.01)
     np.testing.assert_allclose(knee.values, 0.01 * index, atol=1e-12)  # only sent values

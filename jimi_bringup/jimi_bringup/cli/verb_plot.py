@@ -115,6 +115,12 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
     except ValueError as exc:  # a robot description that lacks an actuator, bad parameters
         raise PlotError(str(exc)) from None
     render_dashboard(dash, args.output)
+    if args.csv:
+        from jimi_bringup.plotting.csvio import write_csv
+
+        series = dash.time_series()
+        rows = write_csv(series, args.csv)
+        print(f'wrote {args.csv} ({rows} rows, {len(series)} dashboard series)')
     summary = dash.summary()
     if args.summary_json:
         Path(args.summary_json).write_text(json.dumps(summary, indent=2) + '\n')

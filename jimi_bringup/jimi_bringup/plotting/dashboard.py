@@ -37,7 +37,7 @@ from jimi_bringup.plotting.physics import (
     spring_energies,
     velocity_diamond,
 )
-from jimi_bringup.plotting.series import Extractor, field_extractor
+from jimi_bringup.plotting.series import Extractor, Series, field_extractor
 from jimi_description.hyposea import spring_torque
 from jimi_description.model import build_model
 from jimi_description.params import ACTUATOR_NAMES, RobotParams, load_robot
@@ -52,6 +52,7 @@ TOPIC_COMMAND = 'joint_torque_command'
 TOPIC_STATUS = 'controller/status'
 COLUMNS = 4
 ROWS = 4
+TIME_LABEL = 't [s]'
 
 _ROBOT_FIELDS = (
     'theta_shank', 'theta_thigh', 'theta_body', 'foot_x', 'foot_z',
@@ -151,6 +152,19 @@ class Dashboard:
             if p.key == key:
                 return p
         raise KeyError(f'no panel {key!r}: {[p.key for p in self.panels]}')
+
+    def time_series(self) -> list[Series]:
+        """Every data trace of the time panels as a series ``<panel>/<label>``, for CSV export.
+
+        Values as computed (no display offsets); the x-y panels of column 4 are left out.
+        """
+        return [
+            Series(f'{p.key}/{t.label}', t.x, t.y)
+            for p in self.panels
+            if p.xlabel == TIME_LABEL
+            for t in p.traces
+            if t.style == 'line'
+        ]
 
     def summary(self) -> dict[str, Any]:
         """A JSON-able summary: panels (empty ones named with their missing topics), stats."""
@@ -308,10 +322,12 @@ class _Builder:
     # -- one method per column ------------------------------------------------------------
     def column_motion(self) -> list[Panel]:
         s = self.state
-        angles = Panel('joint_angles', 0, 0, 'Joint angles', 't [s]', 'rad, m')
-        rates = Panel('joint_velocities', 0, 1, 'Joint and foot velocities', 't [s]', 'rad/s, m/s')
-        torques = Panel('joint_torques', 0, 2, 'Joint torques and GRF', 't [s]', 'N m, N')
-        momenta = Panel('com_momenta', 0, 3, 'CoM momenta', 't [s]', 'kg m/s, kg m^2/s')
+        angles = Panel('joint_angles', 0, 0, 'Joint angles', TIME_LABEL, 'rad, m')
+        rates = Panel(
+            'joint_velocities', 0, 1, 'Joint and foot velocities', TIME_LABEL, 'rad/s, m/s'
+        )
+        torques = Panel('joint_torques', 0, 2, 'Joint torques and GRF', TIME_LABEL, 'N m, N')
+        momenta = Panel('com_momenta', 0, 3, 'CoM momenta', TIME_LABEL, 'kg m/s, kg m^2/s')
         if s is None:
             for p in (angles, rates, momenta):
                 p.missing.append(TOPIC_STATE)
@@ -360,10 +376,10 @@ class _Builder:
         return [angles, rates, torques, momenta]
 
     def column_rotor(self) -> list[Panel]:
-        angle = Panel('rotor_angles', 1, 0, 'Rotor angles', 't [s]', 'rad')
-        vel = Panel('rotor_velocities', 1, 1, 'Rotor velocities', 't [s]', 'rad/s')
-        sigma = Panel('sigma', 1, 2, 'Controller phase sigma', 't [s]', '-')
-        com = Panel('com_torque', 1, 3, 'CoM torque dL_c/dt', 't [s]', 'N m')
+        angle = Panel('rotor_angles', 1, 0, 'Rotor angles', TIME_LABEL, 'rad')
+        vel = Panel('rotor_velocities', 1, 1, 'Rotor velocities', TIME_LABEL, 'rad/s')
+        sigma = Panel('sigma', 1, 2, 'Controller phase sigma', TIME_LABEL, '-')
+        com = Panel('com_torque', 1, 3, 'CoM torque dL_c/dt', TIME_LABEL, 'N m')
         for name in ACTUATORS:
             a, pw = self.act[name], self.powers[name]
             if a is None:
@@ -394,10 +410,10 @@ class _Builder:
         return [angle, vel, sigma, com]
 
     def column_energy(self) -> list[Panel]:
-        defl = Panel('deflections', 2, 0, 'HypoSEA deflections', 't [s]', 'rad')
-        energy = Panel('energies', 2, 1, 'Mechanical energy', 't [s]', 'J')
-        joint = Panel('joint_power', 2, 2, 'Joint power', 't [s]', 'W')
-        rotor = Panel('rotor_spring_power', 2, 3, 'Rotor and spring power', 't [s]', 'W')
+        defl = Panel('deflections', 2, 0, 'HypoSEA deflections', TIME_LABEL, 'rad')
+        energy = Panel('energies', 2, 1, 'Mechanical energy', TIME_LABEL, 'J')
+        joint = Panel('joint_power', 2, 2, 'Joint power', TIME_LABEL, 'W')
+        rotor = Panel('rotor_spring_power', 2, 3, 'Rotor and spring power', TIME_LABEL, 'W')
         springs: dict[str, tuple[FloatArray, FloatArray]] = {}
         for name in ACTUATORS:
             a, pw = self.act[name], self.powers[name]

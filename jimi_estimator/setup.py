@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'hyposea_estimator = jimi_estimator.hyposea_estimator_node:main',
+            'robot_state_estimator = jimi_estimator.robot_state_estimator_node:main',
             'sysid = jimi_estimator.sysid_cli:main',
             'make_dataset = jimi_estimator.make_dataset:main',
         ],

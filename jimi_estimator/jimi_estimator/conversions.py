@@ -7,7 +7,9 @@ from typing import Any
 import numpy as np
 
 from jimi_description.params import PHI_NAMES, HypoSeaParams
+from jimi_estimator.errors import MeasurementError
 from jimi_estimator.filters import Counters, Estimate, Measurement
+from jimi_estimator.robot_state import Pose, RobotStateEstimate, pose_from_quaternion
 
 
 def stamp_to_seconds(stamp: Any) -> float:
@@ -82,4 +84,59 @@ def fill_estimate(
     msg.samples_rejected = counters.rejected % (1 << 32)
     msg.covariance_repairs = counters.covariance_repairs % (1 << 32)
     msg.reinitializations = counters.reinitializations % (1 << 32)
+    return msg
+
+
+def pose_from_msg(body: str, msg: Any) -> Pose:
+    """geometry_msgs/PoseStamped (frame world) -> robot_state.Pose (capture-time stamp)."""
+    p, o = msg.pose.position, msg.pose.orientation
+    return pose_from_quaternion(
+        body,
+        stamp_to_seconds(msg.header.stamp),
+        np.array([p.x, p.y, p.z]),
+        np.array([o.x, o.y, o.z, o.w]),
+    )
+
+
+def joints_from_joint_state(msg: Any) -> tuple[float, float, float, np.ndarray | None]:
+    """sensor_msgs/JointState -> (t, hip, knee, rates or None); names must include hip, knee."""
+    names = list(msg.name)
+    try:
+        i_h, i_k = names.index('hip'), names.index('knee')
+    except ValueError:
+        raise MeasurementError(f'joint_states names {names}: need hip and knee') from None
+    rates = None
+    if len(msg.velocity) == len(names):
+        rates = np.array([msg.velocity[i_h], msg.velocity[i_k]], dtype=float)
+    return (
+        stamp_to_seconds(msg.header.stamp),
+        float(msg.position[i_h]),
+        float(msg.position[i_k]),
+        rates,
+    )
+
+
+def fill_robot_state(msg: Any, est: RobotStateEstimate) -> Any:
+    """Fill a jimi_msgs/RobotState from a RobotStateEstimate; returns msg."""
+    seconds_to_stamp(est.t, msg.header.stamp)
+    msg.header.frame_id = 'world'
+    th, thd = est.thesis_q, est.thesis_v
+    msg.theta_shank, msg.theta_thigh, msg.theta_body = (float(v) for v in th[:3])
+    msg.foot_x, msg.foot_z = float(th[3]), float(th[4])
+    msg.theta_shank_rate, msg.theta_thigh_rate, msg.theta_body_rate = (float(v) for v in thd[:3])
+    msg.foot_x_rate, msg.foot_z_rate = float(thd[3]), float(thd[4])
+    msg.hip_angle, msg.knee_angle = float(est.q[3]), float(est.q[4])
+    msg.hip_rate, msg.knee_rate = float(est.v[3]), float(est.v[4])
+    msg.total_mass = float(est.total_mass)
+    msg.com_x, msg.com_z = float(est.com[0]), float(est.com[1])
+    msg.com_x_rate, msg.com_z_rate = float(est.com_rate[0]), float(est.com_rate[1])
+    msg.p_cx, msg.p_cz = float(est.p_c[0]), float(est.p_c[1])
+    msg.l_c = float(est.l_c)
+    msg.leg_angle, msg.leg_length = float(est.leg_angle), float(est.leg_length)
+    msg.leg_angle_rate, msg.leg_length_rate = float(est.leg_angle_rate), float(est.leg_length_rate)
+    msg.contact = int(est.contact)
+    msg.grf_x = msg.grf_z = float('nan')  # not estimated here (the controller's QP has it)
+    msg.source_body = est.source_body
+    msg.pose_age = float(est.pose_age)
+    msg.status_flags = int(est.status_flags)
     return msg

@@ -91,3 +91,54 @@ def test_unknown_actuator_is_refused_by_name(context):
         HypoSeaEstimatorNode(
             context=context, parameter_overrides=[Parameter('actuators', value=['elbow'])]
         )
+
+
+def test_robot_state_node_builds_state_from_vicon_and_joint_states(context):
+    from geometry_msgs.msg import PoseStamped
+    import pinocchio as pin
+    from sensor_msgs.msg import JointState
+
+    from jimi_description.model import build_model
+    from jimi_estimator.robot_state_estimator_node import RobotStateEstimatorNode
+    from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
+
+    robot = load_robot('as_built')
+    jm = build_model(robot)
+    q = np.array([0.2, 0.9, 0.05, -0.4, 0.8])
+    data = jm.model.createData()
+    pin.framesForwardKinematics(jm.model, data, q)
+    M = data.oMf[jm.model.getFrameId('body_com')]
+    node = RobotStateEstimatorNode(context=context)
+    peer = rclpy.create_node('peer2', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    states = []
+    peer.create_subscription(RobotState, 'robot_state', states.append, qos_profile_sensor_data)
+    js_pub = peer.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+    pose_pub = peer.create_publisher(PoseStamped, 'vicon/body/pose', qos_profile_sensor_data)
+
+    def publish():
+        now = node.get_clock().now().to_msg()
+        js = JointState(name=['hip', 'knee'], position=[q[3], q[4]], velocity=[0.0, 0.0])
+        js.header.stamp = now
+        js_pub.publish(js)
+        pose = PoseStamped()
+        pose.header.stamp = now
+        pose.header.frame_id = 'world'
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = M.translation
+        qx, qy, qz, qw = pin.Quaternion(M.rotation).coeffs()
+        pose.pose.orientation.x, pose.pose.orientation.y = qx, qy
+        pose.pose.orientation.z, pose.pose.orientation.w = qz, qw
+        pose_pub.publish(pose)
+
+    peer.create_timer(0.002, publish)
+    assert _spin_until(ex, lambda: len(states) > 20)
+    s = states[-1]
+    assert s.source_body == 'body'
+    assert s.hip_angle == pytest.approx(q[3]) and s.knee_angle == pytest.approx(q[4])
+    assert s.theta_body == pytest.approx(q[2], abs=1e-6)
+    assert s.total_mass == pytest.approx(robot.total_mass)
+    assert abs(s.p_cx) < 0.05 and abs(s.p_cz) < 0.05  # standing still
+    node.destroy_node()
+    peer.destroy_node()

@@ -1,0 +1,152 @@
+"""Robot state from one Vicon body + joint angles: exact reconstruction, switching, momenta."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from jimi_description.model import build_model
+from jimi_description.params import load_robot
+from jimi_estimator.errors import EstimatorParameterError, MeasurementError
+from jimi_estimator.robot_state import (
+    BODIES,
+    STATUS_BODY_SWITCHED,
+    STATUS_POSE_STALE,
+    Pose,
+    RobotStateEstimator,
+    StateConfig,
+    pose_from_quaternion,
+)
+
+ROBOT = load_robot('as_built')
+JM = build_model(ROBOT)
+FRAMES = {'body': 'body_com', 'thigh': 'thigh_com', 'shank': 'shank_com'}
+
+
+def truth_pose(q, body, t, noise=None, rng=None, bias=0.0):
+    data = JM.model.createData()
+    pin.framesForwardKinematics(JM.model, data, q)
+    M = data.oMf[JM.model.getFrameId(FRAMES[body])]
+    quat = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w
+    pos = np.array(M.translation) + np.array([bias, 0.0, 0.0])
+    if noise:
+        pos = pos + rng.normal(0, noise, 3)
+    return pose_from_quaternion(body, t, pos, quat)
+
+
+def trajectory(t):
+    q = np.array(
+        [
+            0.1 + 0.5 * t,
+            0.8 + 0.05 * np.sin(6 * t),
+            0.1 * np.sin(3 * t),
+            -0.4 + 0.2 * np.sin(5 * t),
+            0.8 + 0.3 * np.sin(4 * t),
+        ]
+    )
+    v = np.array(
+        [0.5, 0.3 * np.cos(6 * t), 0.3 * np.cos(3 * t), 1.0 * np.cos(5 * t), 1.2 * np.cos(4 * t)]
+    )
+    return q, v
+
+
+@pytest.mark.parametrize('body', BODIES)
+def test_any_single_body_gives_the_full_configuration(body):
+    rng = np.random.default_rng(0)
+    est = RobotStateEstimator(ROBOT)
+    for _ in range(5):
+        q = pin.randomConfiguration(JM.model, -np.ones(5), np.ones(5))
+        est2 = RobotStateEstimator(ROBOT)
+        est2.add_joints(0.0, q[3], q[4])
+        est2.add_pose(truth_pose(q, body, 0.0))
+        out = est2.estimate(0.0)
+        np.testing.assert_allclose(out.q, q, atol=1e-9)
+        assert out.source_body == body
+    del est, rng
+
+
+def test_centroidal_momentum_matches_sum_of_link_momenta():
+    q, v = trajectory(0.3)
+    est = RobotStateEstimator(ROBOT)
+    out = est._derived(0.0, q, v, 0, 0.0)
+    data = JM.model.createData()
+    pin.forwardKinematics(JM.model, data, q, v)
+    pin.updateFramePlacements(JM.model, data)
+    p = np.zeros(3)
+    for name, link in (
+        ('body_com', ROBOT.body),
+        ('thigh_com', ROBOT.thigh),
+        ('shank_com', ROBOT.shank),
+    ):
+        fid = JM.model.getFrameId(name)
+        vel = pin.getFrameVelocity(JM.model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        p += link.mass * vel.linear
+    np.testing.assert_allclose(out.p_c, [p[0], p[2]], rtol=1e-9, atol=1e-9)
+    assert out.total_mass == pytest.approx(ROBOT.total_mass)
+    np.testing.assert_allclose(out.com_rate * out.total_mass, out.p_c, rtol=1e-12)
+
+
+def test_tracking_with_latency_occlusion_switch_and_no_jump():
+    rng = np.random.default_rng(3)
+    cfg = StateConfig()
+    est = RobotStateEstimator(ROBOT, cfg)
+    latency = 0.008
+    outputs = []
+    for k in range(1500):  # 1.5 s at 1 kHz joints, 500 Hz Vicon
+        t = k * 1e-3
+        q, v = trajectory(t)
+        est.add_joints(t, q[3], q[4], rates=v[3:])
+        if k % 2 == 0 and t >= latency:
+            tc = t - latency
+            qc, _ = trajectory(tc)
+            for body in BODIES:
+                occluded = body == 'body' and 0.6 <= tc < 1.0
+                if not occluded:
+                    # the thigh's markers carry a 5 mm calibration error: a naive switch jumps
+                    bias = 5e-3 if body == 'thigh' else 0.0
+                    est.add_pose(truth_pose(qc, body, tc, noise=3e-4, rng=rng, bias=bias))
+        out = est.estimate(t)
+        if out is not None:
+            outputs.append((t, out, q, v))
+    late = [(t, o, q, v) for t, o, q, v in outputs if t > 0.2]
+    before = [(t, o, q, v) for t, o, q, v in late if o.source_body == 'body']
+    err = np.array([o.q[:3] - q[:3] for _, o, q, _ in before])
+    assert np.sqrt(np.mean(err[:, :2] ** 2)) < 2e-3  # latency compensated (8 ms * 0.5 m/s = 4 mm)
+    verr = np.array([o.v[:2] - v[:2] for _, o, _, v in late])
+    # differencing 0.3 mm noise at 500 Hz alone gives sqrt(2) 0.3 mm / 2 ms = 0.21 m/s
+    assert np.sqrt(np.mean(verr**2)) < 0.15
+    sources = [o.source_body for _, o, _, _ in late]
+    # switched to the thigh on occlusion; stays there while it is fresh (no needless switch)
+    assert 'thigh' in sources and sources[0] == 'body'
+    assert est.switches == 1
+    assert any(o.status_flags & STATUS_BODY_SWITCHED for _, o, _, _ in late)
+    # no jump: the output step at the switch is no larger than the ordinary (noise) steps
+    qs = np.array([o.q[:3] for _, o, _, _ in late])
+    steps = np.abs(np.diff(qs, axis=0)).max(axis=1)
+    at_switch = [
+        i - 1 for i, (_, o, _, _) in enumerate(late) if o.status_flags & STATUS_BODY_SWITCHED
+    ]
+    assert at_switch
+    ordinary = np.delete(steps, at_switch)
+    assert steps[at_switch].max() <= 1.5 * np.percentile(ordinary, 99)
+    assert steps[at_switch].max() < 2.5e-3  # half the 5 mm calibration error
+    # ...which is then absorbed smoothly: the output converges to the thigh's (biased) frame
+    _, o_end, q_end, _ = late[-1]
+    assert o_end.q[0] - q_end[0] == pytest.approx(5e-3, abs=1.5e-3)
+
+
+def test_stale_pose_is_flagged_and_bad_poses_rejected():
+    est = RobotStateEstimator(ROBOT)
+    q, _ = trajectory(0.0)
+    est.add_joints(0.0, q[3], q[4])
+    est.add_pose(truth_pose(q, 'body', 0.0))
+    assert est.estimate(0.001).status_flags & STATUS_POSE_STALE == 0
+    assert est.estimate(0.2).status_flags & STATUS_POSE_STALE
+    with pytest.raises(MeasurementError, match='not after'):
+        est.add_pose(Pose('body', 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(MeasurementError, match='occluded'):
+        pose_from_quaternion('body', 1.0, np.zeros(3), np.zeros(4))
+    with pytest.raises(MeasurementError, match='unknown Vicon body'):
+        pose_from_quaternion('head', 1.0, np.zeros(3), np.array([0, 0, 0, 1.0]))
+    assert est.rejected == 1
+    with pytest.raises(EstimatorParameterError, match='pose_timeout'):
+        StateConfig(pose_timeout=-1.0)

@@ -59,6 +59,7 @@ def resolve_type(name: str, kind: str = 'msg') -> Any:
     if cls is None:
         known = sorted(n for n in dir(module) if n[:1].isupper() and not n.startswith('_'))
         hint = [n for n in known if n.lower() == cls_name.lower()]
+        hint = hint or difflib.get_close_matches(cls_name, known, n=1)
         msg = f'unknown type {name!r}: {pkg}.{sub} has no {cls_name} (types: {", ".join(known)})'
         if hint:
             msg += f'; did you mean {pkg}/{sub}/{hint[0]}?'

@@ -454,4 +454,12 @@ class CentroidalController:
         acc = polar_leg_acceleration(snap.leg, snap.leg_vel, angle_acc, length_acc)
         st.desired_grf_x = st.desired_grf_z = st.desired_com_torque = 0.0
         st.qp_status = int(QPStatus.NOT_RUN)
+        foot_z, foot_zdot = float(snap.foot[1]), float(snap.foot_vel[1])
+        if foot_zdot < 0.0 and foot_z < -foot_zdot / g.rate and tf > g.min_phase_time:
+            # Touch-down is due within this control period: hold the torques that keep a pinned
+            # foot unloaded (the stance law at F_zd = 0), not the swing torques, so the rest of
+            # the period after the impact does not push the foot sideways.
+            tau, _ = analytic_stance_torques(snap, np.zeros(2), self.torque_limit)
+            if np.all(np.isfinite(tau)):
+                return tau
         return flight_torques(snap, acc, self.torque_limit)

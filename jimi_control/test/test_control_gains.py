@@ -49,3 +49,15 @@ def test_updates_make_a_new_instance_and_leave_the_old_one():
 def test_cross_parameter_check_on_retraction():
     with pytest.raises(ControlParameterError, match='leg_retraction'):
         ControlGains.from_dict({'leg_length_touchdown': 0.35, 'leg_retraction': 0.2})
+
+
+def test_shipped_parameter_file_matches_the_parameter_table():
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(__file__).resolve().parent.parent / 'config' / 'centroidal_controller.yaml'
+    params = yaml.safe_load(path.read_text())['centroidal_controller']['ros__parameters']
+    for name, spec in PARAMETERS.items():
+        assert params[name] == spec.default, name
+    ControlGains.from_dict({k: v for k, v in params.items() if k != 'robot'})

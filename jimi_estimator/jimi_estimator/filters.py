@@ -21,6 +21,7 @@ that is not positive definite is repaired (eigenvalue floor) and counted.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 import math
 
@@ -121,6 +122,18 @@ class Estimate:
     innovation: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
+@dataclass(frozen=True)
+class StepRecord:
+    """What an RTS smoother needs of one EKF step (F is NaN at a (re)initialization)."""
+
+    t: float  # [s]
+    x_prior: FloatArray
+    P_prior: FloatArray
+    F: FloatArray  # d x_k / d x_k-1 of the prediction into this step
+    x_post: FloatArray
+    P_post: FloatArray
+
+
 class _Ekf(ExtendedKalmanFilter):
     """filterpy's EKF with our nonlinear prediction (x_prior from RK4, F from the caller)."""
 
@@ -143,6 +156,7 @@ class HypoSeaFilter:
         """Model parameters (e.g. identified) and tuning."""
         self.config = config or FilterConfig()
         self.counters = Counters()
+        self.on_step: Callable[[StepRecord], None] | None = None  # EKF only: smoother hook
         self.set_params(params)
         q = 2.0 * math.pi / params.encoder_counts  # encoder quantum [rad]
         self.encoder_var = q * q / 12.0  # uniform quantization noise [rad^2]
@@ -321,6 +335,8 @@ class HypoSeaFilter:
                 inflation, tau_ext = 1.0, 0.0
             s0, P0 = self._initial(m, inflation, tau_ext)
             self._set(s0, P0)
+            if self.on_step is not None:  # a restart: the smoother must not cross it
+                self.on_step(StepRecord(m.t, s0, P0, np.full((NS, NS), np.nan), s0, P0))
             self._energy_rate.reset()
             self._last_unmodelled = None
         else:
@@ -347,9 +363,14 @@ class HypoSeaFilter:
             ekf.x = ekf.x.reshape(NS)
             ekf.predict()
             ekf.P = self._repair(ekf.P)
+            prior = (np.array(ekf.x, dtype=float), np.array(ekf.P), np.array(ekf.F))
             ekf.dim_z = z.size
             ekf.update(z, HJacobian=lambda _x: H, Hx=lambda x: H @ x, R=R)
             ekf.P = self._repair(ekf.P)
+            if self.on_step is not None:
+                self.on_step(
+                    StepRecord(m.t, *prior, np.array(ekf.x, dtype=float), np.array(ekf.P))
+                )
         else:
             ukf = self._ukf
             assert ukf is not None

@@ -1,4 +1,4 @@
-"""`jimi param list/get/set` against a live node of this process (its parameter services)."""
+"""`jimi param list/get/set` and `jimi node list/info` against a live node of this process."""
 
 import pytest
 from rcl_interfaces.msg import ParameterDescriptor
@@ -33,6 +33,15 @@ def test_param_list_get_set_and_refusals(
         assert "has no parameter 'nope'" in capsys.readouterr().err
         assert main.main(['param', 'get', '/nobody', 'x', '--timeout', '0.5']) == 1
         assert "no parameter service '/nobody/get_parameters'" in capsys.readouterr().err
+
+        assert main.main(['node', 'list']) == 0
+        assert '/param_target' in capsys.readouterr().out.split()
+        assert main.main(['node', 'info', 'param_target']) == 0
+        info = capsys.readouterr().out.splitlines()
+        assert info[0] == '/param_target'
+        assert '    /param_target/set_parameters: rcl_interfaces/srv/SetParameters' in info
+        assert main.main(['node', 'info', '/param_targt', '--timeout', '0.5']) == 1
+        assert 'did you mean: /param_target' in capsys.readouterr().err
     finally:
         cli.close()
         target.destroy_node()

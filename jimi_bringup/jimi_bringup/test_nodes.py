@@ -1,9 +1,10 @@
 """Tiny nodes that exercise the launcher: ``heartbeat`` and ``relay`` (not robot software).
 
 - ``heartbeat`` publishes std_msgs/String on ``heartbeat`` every ``period`` s with the text
-  ``<node fqn> <count> <pid>``; ``exit_after`` > 0 s makes it exit with ``exit_code`` (a node
-  that dies by itself); the extra argument ``--ignore-sigint`` (before ``--ros-args``) makes it
-  ignore SIGINT, so the launcher has to escalate to SIGTERM.
+  ``<node fqn> <count> <pid> <send time>`` (CLOCK_MONOTONIC ns, shared by the processes of
+  one machine: a receiver computes the latency); ``exit_after`` > 0 s makes it exit with
+  ``exit_code`` (a node that dies by itself); the extra argument ``--ignore-sigint`` (before
+  ``--ros-args``) makes it ignore SIGINT, so the launcher has to escalate to SIGTERM.
 - ``relay`` republishes every String from ``input`` on ``output`` as
   ``<relay fqn> <pid> <received text>``: two nodes composed in one container exchange
   messages, and the PIDs in the text show they share one process.
@@ -14,6 +15,7 @@ Both classes follow the composition plugin contract (``Class(**kwargs)`` -> ``No
 import os
 import signal
 import sys
+import time
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -33,7 +35,7 @@ class _ExitRequestError(Exception):
 
 
 class Heartbeat(Node):
-    """Publishes ``<fqn> <count> <pid>`` on ``heartbeat`` every ``period`` seconds."""
+    """Publishes ``<fqn> <count> <pid> <monotonic ns>`` on ``heartbeat`` every ``period`` s."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('heartbeat', **kwargs)
@@ -75,9 +77,8 @@ class Heartbeat(Node):
 
     def _tick(self) -> None:
         self.count += 1
-        self.pub.publish(
-            String(data=f'{self.get_fully_qualified_name()} {self.count} {os.getpid()}')
-        )
+        fqn = self.get_fully_qualified_name()
+        self.pub.publish(String(data=f'{fqn} {self.count} {os.getpid()} {time.monotonic_ns()}'))
         if self.exit_after > 0.0:
             elapsed = (self.get_clock().now() - self.start).nanoseconds * 1e-9  # s
             if elapsed >= self.exit_after:

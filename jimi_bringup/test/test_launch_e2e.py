@@ -64,7 +64,10 @@ class Launch:
         return int(found[restart])
 
     def finish(self, timeout: float = TIMEOUT) -> int:
-        code = self.proc.wait(timeout=timeout)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'launcher still running; output:\n{self.text()}') from None
         self._reader.join(timeout=5.0)
         return code
 
@@ -204,6 +207,7 @@ def test_required_node_killed_reports_shuts_down_and_exits_nonzero(
     watcher = Watcher(['/heartbeat'])
     try:
         watcher.wait('/heartbeat', lambda d: d.startswith('/vital '))
+        watcher.wait('/heartbeat', lambda d: d.startswith('/bystander '))  # up, handlers set
     finally:
         watcher.close()
     os.kill(vital, signal.SIGKILL)
@@ -229,12 +233,12 @@ def test_respawnable_node_killed_comes_back(
         launch = Launch(ros_env, str(write(tmp_path, RESPAWN)))
         launches.append(launch)
         first = launch.pid_of('phoenix')
-        watcher.wait('/heartbeat', lambda d: d.endswith(f' {first}'))
+        watcher.wait('/heartbeat', lambda d: d.split()[2] == str(first))
         os.kill(first, signal.SIGKILL)
         second = launch.pid_of('phoenix', restart=1)
         assert second != first
         # The new process publishes again (its pid is in the message text).
-        watcher.wait('/heartbeat', lambda d: d.endswith(f' {second}'))
+        watcher.wait('/heartbeat', lambda d: d.split()[2] == str(second))
         launch.wait_for(r"respawning 'phoenix' in 0\.5 s")
         launch.proc.send_signal(signal.SIGTERM)
         assert launch.finish() == 0
@@ -266,7 +270,7 @@ def test_composed_nodes_share_one_process_and_exchange_messages(
     try:
         launch = Launch(ros_env, str(write(tmp_path, COMPOSED)), f'compose:={compose}')
         launches.append(launch)
-        # '/echo <relay pid> /beat <count> <heartbeat pid>'
+        # '/echo <relay pid> /beat <count> <heartbeat pid> <send time>'
         relayed = watcher.wait('/output').split()
         assert relayed[0] == '/echo' and relayed[2] == '/beat'
         relay_pid, beat_pid = int(relayed[1]), int(relayed[4])
@@ -328,4 +332,6 @@ def test_container_whose_plugin_fails_is_reported_and_stops_the_launch(
     text = launch.text()
     assert 'period' in text  # the node's own error, printed by the container
     assert re.search(r"required process 'box' died \(code 1\)", text)
-    assert re.search(r"process 'bystander' \(pid \d+\) exited with code 0", text)
+    # The bystander may still be starting (importing) when the shutdown comes: a clean stop is
+    # its exit on the SIGINT, by its handler (code 0) or before rclpy installed one (SIGINT).
+    assert re.search(r"process 'bystander' \(pid \d+\) exited with (code 0|signal SIGINT)", text)

@@ -50,6 +50,7 @@ import yaml
 
 from jimi_bringup.launching.errors import DescriptionError
 from jimi_bringup.launching.substitutions import has_substitution
+from jimi_bringup.launching.yaml_io import load_yaml
 
 Scalar = str | bool | int | float
 
@@ -496,7 +497,7 @@ def load_description(path: Path) -> Description:
     except OSError as exc:
         raise DescriptionError(f'cannot read launch description {path}: {exc.strerror}') from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         raise DescriptionError(f'{path}: not valid YAML: {exc}') from None
     return parse_description(data, path)

@@ -90,8 +90,7 @@ class ProcessManager:
             _Managed(spec=s, index=i, colour=_COLOURS[i % len(_COLOURS)])
             for i, s in enumerate(processes)
         ]
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
+        self._lock = threading.Lock()  # output lines; never taken in a signal handler
         self._shutdown_reason: str | None = None
         self._escalate = False
         self._exit_code = 0
@@ -129,20 +128,19 @@ class ProcessManager:
         }
 
     def request_shutdown(self, reason: str) -> None:
-        """Ask for an ordered shutdown (thread- and signal-handler-safe); again: escalate."""
+        """Ask for an ordered shutdown (from any thread); asked again: escalate.
+
+        Only plain attribute stores: it runs inside signal handlers too, where taking a lock
+        (an Event.set, a log line) can deadlock with the interrupted main thread holding it.
+        The main loop polls these flags every ``poll_period`` s.
+        """
         if self._shutdown_reason is not None:
             self._escalate = True
         else:
             self._shutdown_reason = reason
-        self._wake.set()
 
     def _on_signal(self, signum: int, _frame: object) -> None:
-        name = signal.Signals(signum).name
-        if self._shutdown_reason is not None:
-            self._escalate = True
-        else:
-            self._shutdown_reason = f'{name} received'
-        self._wake.set()
+        self.request_shutdown(f'{signal.Signals(signum).name} received')
 
     def _start(self, m: _Managed) -> None:
         env = dict(self.base_env)
@@ -272,8 +270,7 @@ class ProcessManager:
                 ):
                     self.log('every process has ended')
                     return self._exit_code
-                self._wake.wait(self.poll_period)
-                self._wake.clear()
+                time.sleep(self.poll_period)
             self._shutdown()
             return self._exit_code
         finally:

@@ -40,6 +40,7 @@ from jimi_bringup.launching.substitutions import (
     parse_bool,
     substitute,
 )
+from jimi_bringup.launching.yaml_io import load_yaml
 
 _NAME_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 _NS_TOKEN_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
@@ -117,7 +118,7 @@ def format_param_value(value: Any, in_list: bool = False) -> str:
     if isinstance(value, str):
         if not in_list and value:
             try:
-                if yaml.safe_load(value) == value:
+                if load_yaml(value) == value:
                     return value
             except yaml.YAMLError:
                 pass
@@ -209,6 +210,7 @@ class _Resolver:
         self.files: list[Path] = []
         self._fqns: dict[str, str] = {}
         self._labels: dict[str, str] = {}
+        self._checked_files: dict[Path, Path] = {}  # parameter files already validated
 
     # -- values ---------------------------------------------------------------------------
     def text(self, value: Scalar, ctx: Context, where: str) -> str:
@@ -268,8 +270,10 @@ class _Resolver:
             path = ctx.current_file.parent / path
         if not path.is_file():
             raise ResolutionError(f'{where}: parameter file {str(path)!r} does not exist')
+        if path in self._checked_files:
+            return self._checked_files[path]
         try:
-            data = yaml.safe_load(path.read_text(encoding='utf-8'))
+            data = load_yaml(path.read_text(encoding='utf-8'))
         except (OSError, yaml.YAMLError) as exc:
             raise ResolutionError(
                 f'{where}: parameter file {path} is not readable YAML: {exc}'
@@ -283,7 +287,8 @@ class _Resolver:
                 f'{where}: {path} is not a ROS 2 parameter file (expected '
                 '`<node name or /**>: {ros__parameters: {...}}` at the top level)'
             )
-        return path.resolve()
+        self._checked_files[path] = path.resolve()
+        return self._checked_files[path]
 
     def inline_params(
         self, mapping: dict[str, Any], ctx: Context, where: str, prefix: str = ''
@@ -297,7 +302,7 @@ class _Resolver:
             elif isinstance(value, str) and has_substitution(value):
                 text = substitute(value, ctx, w)
                 try:
-                    out.append((name, yaml.safe_load(text) if text else ''))
+                    out.append((name, load_yaml(text) if text else ''))
                 except yaml.YAMLError:
                     out.append((name, text))
             elif isinstance(value, list):

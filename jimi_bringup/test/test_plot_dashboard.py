@@ -328,6 +328,14 @@ def test_simulator_energies_and_contact_events_are_drawn(tmp_path: Path) -> None
     assert energy.trace('E (sim, + motors)').offset == energy.trace('V (sim)').offset == -40.0
     assert dash.panel('joint_power').trace('P_k (sim)').y.tolist() == [-1.0] * len(sim_t.x)
     assert dash.stats['sim.energy_balance_drift_J'] == pytest.approx(1e-6 * sim_t.x[-1])
+    # Ours against the simulator's: both on the same 200 Hz grid, so no interpolation error.
+    ours = energy.trace('T').y + energy.trace('V').y
+    assert np.array_equal(energy.trace('T').x, sim_t.x)
+    expected = np.max(np.abs(ours - 60.0))  # the synthetic simulator says T + V = 60 J
+    assert dash.stats['sim.link_energy_mismatch_J'] == pytest.approx(expected)
+    springs = energy.trace('V_ke').y + energy.trace('V_he').y
+    expected = np.nanmax(np.abs(springs - 2.0))
+    assert dash.stats['sim.spring_energy_mismatch_J'] == pytest.approx(expected)
     sigma = dash.panel('sigma')
     np.testing.assert_allclose(sigma.trace('touchdown').x, [0.25, 0.75], atol=1e-9)
     np.testing.assert_allclose(sigma.trace('liftoff').x, [0.5, 1.0], atol=1e-9)

@@ -454,7 +454,32 @@ class _Builder:
             ok = total[np.isfinite(total)]
             self.stats['energy.E_min_J'] = float(ok.min()) if ok.size else math.nan
             self.stats['energy.E_max_J'] = float(ok.max()) if ok.size else math.nan
+        self._compare_with_sim(energy)
         return [defl, energy, joint, rotor]
+
+    def _compare_with_sim(self, energy: Panel) -> None:
+        """Largest |ours - simulator's| of T + V and of V_ke + V_he, at the simulator's times.
+
+        Ours come from the --robot description and the recorded states, the simulator's from
+        its own model: a mismatch means a different robot description or a modelling bug.
+        """
+        sim = self.get(TOPIC_SIM_ENERGY)
+        labels = energy.labels()
+        if sim is None or not {'T', 'V'} <= set(labels):
+            return
+        t_sim, c = self.t(sim), sim.columns
+        t = energy.trace('T').x
+        pairs: list[tuple[str, tuple[str, ...], tuple[str, ...]]] = [
+            ('sim.link_energy_mismatch_J', ('T', 'V'), ('kinetic', 'potential')),
+            ('sim.spring_energy_mismatch_J', ('V_ke', 'V_he'), ('spring',)),
+        ]
+        for stat, ours, theirs in pairs:
+            if not (set(ours) <= set(labels) and set(theirs) <= set(c)):
+                continue
+            mine = _resample(t, np.sum([energy.trace(k).y for k in ours], axis=0), t_sim)
+            diff = np.abs(mine - np.sum([c[k] for k in theirs], axis=0))
+            diff = diff[np.isfinite(diff)]
+            self.stats[stat] = float(diff.max()) if diff.size else math.nan
 
     def _sim_energy(self, energy: Panel, joint: Panel) -> None:
         """The simulator's own energies and joint powers, beside ours, when the bag has them."""

@@ -67,6 +67,14 @@ _FLIGHT, _STICK, _SLIP, _SOFT, _SOFT_FREE = (
 )
 
 
+def lcs_w(ls: float, cs: float, ws: float, lt: float, ct: float, wt: float) -> float:
+    """Vertical centripetal foot acceleration (Jdot v)_z [m/s^2].
+
+    l_s cos(th_s) w_s^2 + l_t cos(th_t) w_t^2 with link lengths [m], rates [rad/s].
+    """
+    return ls * cs * ws * ws + lt * ct * wt * wt
+
+
 class _Push:
     """A scheduled push on the torso CoM: impulse (duration 0) [N s] or force [N]."""
 
@@ -142,7 +150,29 @@ class Simulator:
         self._cap = cfg.supply.capacitance
         self._r_bleed = cfg.supply.bleed_resistance
         self._tau = np.zeros(5)
+        self._joint_tau = (0.0, 0.0)
+        self._duty_input = cfg.hyposea_input == 'duty'
+        self._dry_v = cfg.dry_friction_velocity
+        # per-actuator constants as plain floats for the hot path
+        self._ac = [
+            (
+                a.G_er,
+                a.G_je,
+                a.K_e * 2.0 * a.r,
+                2.0 * a.r,
+                a.l_p,
+                a.b_e,
+                a.dry_friction,
+                a.R_m,
+                a.K_T,
+                a.L_m,
+                a.b_r,
+                a.I_r,
+            )
+            for a in self._acts
+        ]
         self._J = np.zeros((2, 5))
+        self._J[0, 0] = self._J[1, 1] = 1.0
         self._Jt = self._J.T
         self._u = [0.0, 0.0]
         self._initial_states = load_initial_states(cfg.initial_states_file)
@@ -272,81 +302,82 @@ class Simulator:
 
     # ------------------------------------------------------------------ dynamics
     def _deriv(self, x: FloatArray, mode: ContactMode) -> tuple[FloatArray, float, float]:
-        """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N]."""
+        """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N].
+
+        Hot path: scalars are Python floats (numpy scalars are ~5x slower), Pinocchio gets
+        the arrays; the foot Jacobian (thesis_velocity_map rows 3-4) is written out.
+        """
+        xl = x.tolist()
         q = x[IQ]
         v = x[IV]
-        xd = np.empty(NX)
-        tau = self._tau
-        tau[:] = 0.0
-        wh, wk = v[3], v[4]
+        v0, v1, v2, v3, v4 = xl[5:10]
         bjh, bjk = self._bj
         p_in = 0.0
-        p_diss = bjh * wh * wh + bjk * wk * wk
+        p_diss = bjh * v3 * v3 + bjk * v4 * v4
+        act = [0.0] * 7
         if self._hyposea:
-            vbus = x[IBUS]
-            duty = self.config.hyposea_input == 'duty'
+            vbus = xl[IBUS]
             i_bus = 0.0
+            torques = [0.0, 0.0]
             for k in (0, 1):
-                a = self._acts[k]
+                G_er, G_je, K_e2r, r2, l_p, b_e, dry, R_m, K_T, L_m, b_r, I_r = self._ac[k]
                 base = IACT[k]
-                i_m, th_r, w_r = x[base], x[base + 1], x[base + 2]
+                i_m, th_r, w_r = xl[base], xl[base + 1], xl[base + 2]
                 cmd = self._u[k]
-                v_a = cmd * vbus if duty else cmd
-                v_a = max(-vbus, min(vbus, v_a))
-                wj = v[3 + k]
-                th_e = th_r / a.G_er - a.G_je * q[3 + k]
-                thd_e = w_r / a.G_er - a.G_je * wj
-                tau_e = (
-                    a.K_e
-                    * 2.0
-                    * a.r
-                    * math.sin(th_e)
-                    * (2.0 * a.r * (1.0 - math.cos(th_e)) + a.l_p)
-                    + a.b_e * thd_e
-                )
-                fr = a.dry_friction * math.tanh(w_r / self.config.dry_friction_velocity)
-                xd[base] = (v_a - a.R_m * i_m - a.K_T * w_r) / a.L_m
-                xd[base + 1] = w_r
-                xd[base + 2] = (a.K_T * i_m - a.b_r * w_r - fr - tau_e / a.G_er) / a.I_r
-                tau[3 + k] = a.G_je * tau_e - self._bj[k] * wj
+                v_a = cmd * vbus if self._duty_input else cmd
+                v_a = -vbus if v_a < -vbus else (vbus if v_a > vbus else v_a)
+                wj = xl[8 + k]
+                th_e = th_r / G_er - G_je * xl[3 + k]
+                thd_e = w_r / G_er - G_je * wj
+                tau_e = K_e2r * math.sin(th_e) * (r2 * (1.0 - math.cos(th_e)) + l_p) + b_e * thd_e
+                fr = dry * math.tanh(w_r / self._dry_v) if dry else 0.0
+                act[3 * k] = (v_a - R_m * i_m - K_T * w_r) / L_m
+                act[3 * k + 1] = w_r
+                act[3 * k + 2] = (K_T * i_m - b_r * w_r - fr - tau_e / G_er) / I_r
+                torques[k] = G_je * tau_e - self._bj[k] * wj
                 p_in += v_a * i_m
-                p_diss += a.R_m * i_m * i_m + a.b_r * w_r * w_r + fr * w_r + a.b_e * thd_e * thd_e
+                p_diss += R_m * i_m * i_m + b_r * w_r * w_r + fr * w_r + b_e * thd_e * thd_e
                 if vbus > 0.0:
                     i_bus += v_a / vbus * i_m
-            if self._regen:
-                xd[IBUS] = 0.0
-            else:
+            if not self._regen:
                 dv = -vbus / self._r_bleed if vbus > self._v_nominal else 0.0
                 if vbus > self._v_nominal or i_bus < 0.0:
                     dv -= i_bus
-                xd[IBUS] = dv / self._cap
+                act[6] = dv / self._cap
+            th, tk = torques
         else:
             uh, uk = self._u
-            tau[3] = uh - bjh * wh
-            tau[4] = uk - bjk * wk
-            p_in = uh * wh + uk * wk
-            xd[10:17] = 0.0
-        # pushes (a force on the torso CoM, world frame)
+            th, tk = uh - bjh * v3, uk - bjk * v4
+            p_in = uh * v3 + uk * v4
+        t0 = t1 = t2 = 0.0
         p_ext = 0.0
         fx_push, fz_push = self._push_force
-        if fx_push != 0.0 or fz_push != 0.0:
-            sb, cb = math.sin(q[2]), math.cos(q[2])
+        if fx_push != 0.0 or fz_push != 0.0:  # a force on the torso CoM, world frame
+            sb, cb = math.sin(xl[2]), math.cos(xl[2])
             ab = self._ab
-            tau[0] += fx_push
-            tau[1] += fz_push
-            tau[2] += -ab * cb * fx_push - ab * sb * fz_push
-            p_ext = fx_push * (v[0] - ab * cb * v[2]) + fz_push * (v[1] - ab * sb * v[2])
+            t0, t1 = fx_push, fz_push
+            t2 = -ab * cb * fx_push - ab * sb * fz_push
+            p_ext = fx_push * (v0 - ab * cb * v2) + fz_push * (v1 - ab * sb * v2)
         lx = lz = 0.0
         p_contact = 0.0
         model, data = self._model, self._data
+        tau = self._tau
         if mode == _FLIGHT or mode == _SOFT_FREE:
-            acc = pin.aba(model, data, q, v, tau)
+            tau[0], tau[1], tau[2], tau[3], tau[4] = t0, t1, t2, th, tk
+            acc = pin.aba(model, data, q, v, tau).tolist()
         else:
-            xf, zf, ss, cs, st, ct = self._foot(q)
-            self._fill_jacobian(ss, cs, st, ct)
-            J = self._J
-            vfx = float(J[0] @ v)
-            vfz = float(J[1] @ v)
+            ls, lt = self._ls, self._lt
+            tt = xl[2] + xl[3]
+            ts = tt + xl[4]
+            ss, cs, st, ct = math.sin(ts), math.cos(ts), math.sin(tt), math.cos(tt)
+            xf = xl[0] + ls * ss + lt * st
+            zf = xl[1] - ls * cs - lt * ct
+            jxs, jzs = ls * cs, ls * ss  # foot Jacobian: columns knee, and body = hip
+            jx2, jz2 = jxs + lt * ct, jzs + lt * st
+            wt = v2 + v3  # thigh angular rate [rad/s]
+            ws = wt + v4  # shank angular rate [rad/s]
+            vfx = v0 + jx2 * wt + jxs * v4
+            vfz = v1 + jz2 * wt + jzs * v4
             if mode == _SOFT:
                 ax, az = self._anchor
                 lz = self._kgp * (az - zf) - self._kgd * vfz
@@ -354,42 +385,44 @@ class Simulator:
                 # Coulomb-limited tangential force: continuous at unloading (no chatter)
                 limit = self._mu * max(lz, 0.0)
                 lx = max(-limit, min(limit, lx))
-                tau += J[0] * lx + J[1] * lz
-                acc = pin.aba(model, data, q, v, tau)
+                g2 = jx2 * lx + jz2 * lz
+                tau[0], tau[1], tau[2] = t0 + lx, t1 + lz, t2 + g2
+                tau[3], tau[4] = th + g2, tk + jxs * lx + jzs * lz
+                acc = pin.aba(model, data, q, v, tau).tolist()
             else:
-                acc0 = pin.aba(model, data, q, v, tau)
+                tau[0], tau[1], tau[2], tau[3], tau[4] = t0, t1, t2, th, tk
+                a0 = pin.aba(model, data, q, v, tau).tolist()
                 Minv = pin.computeMinverse(model, data, q)
-                wh_t = v[2] + v[3]  # thigh angular rate [rad/s]
-                ws = wh_t + v[4]  # shank angular rate [rad/s]
-                ls, lt = self._ls, self._lt
-                # Jdot v: centripetal acceleration of the foot
-                jdx = -ls * ss * ws * ws - lt * st * wh_t * wh_t
-                jdz = ls * cs * ws * ws + lt * ct * wh_t * wh_t
+                J = self._J
+                J[0, 2] = J[0, 3] = jx2
+                J[0, 4] = jxs
+                J[1, 2] = J[1, 3] = jz2
+                J[1, 4] = jzs
+                m = (Minv @ self._Jt).tolist()  # M^-1 J^T (5x2)
+                # Jdot v: centripetal acceleration of the foot; Baumgarte terms on the drift
                 om = self._omega_b
                 ax, az = self._anchor
-                MJt = Minv @ self._Jt
+                ja_z = a0[1] + jz2 * (a0[2] + a0[3]) + jzs * a0[4]
+                bz = ja_z + lcs_w(ls, cs, ws, lt, ct, wt) + 2.0 * om * vfz + om * om * (zf - az)
+                A11 = m[1][1] + jz2 * (m[2][1] + m[3][1]) + jzs * m[4][1]
+                A10 = m[1][0] + jz2 * (m[2][0] + m[3][0]) + jzs * m[4][0]
                 if mode == _STICK:
-                    bx = float(J[0] @ acc0) + jdx + 2.0 * om * vfx + om * om * (xf - ax)
-                    bz = float(J[1] @ acc0) + jdz + 2.0 * om * vfz + om * om * (zf - az)
-                    A = J @ MJt
-                    a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
-                    det = a00 * a11 - a01 * a10
-                    lx = -(a11 * bx - a01 * bz) / det
-                    lz = -(-a10 * bx + a00 * bz) / det
+                    ja_x = a0[0] + jx2 * (a0[2] + a0[3]) + jxs * a0[4]
+                    jdx = -ls * ss * ws * ws - lt * st * wt * wt
+                    bx = ja_x + jdx + 2.0 * om * vfx + om * om * (xf - ax)
+                    A00 = m[0][0] + jx2 * (m[2][0] + m[3][0]) + jxs * m[4][0]
+                    A01 = m[0][1] + jx2 * (m[2][1] + m[3][1]) + jxs * m[4][1]
+                    det = A00 * A11 - A01 * A10
+                    lx = -(A11 * bx - A01 * bz) / det
+                    lz = -(-A10 * bx + A00 * bz) / det
                 else:  # SLIP: F = lz [-mu s, 1]
                     dxs = -self._slip_mu * self._slip_dir
-                    bz = float(J[1] @ acc0) + jdz + 2.0 * om * vfz + om * om * (zf - az)
-                    col = MJt[:, 0] * dxs + MJt[:, 1]
-                    lz = -bz / float(J[1] @ col)
+                    lz = -bz / (A10 * dxs + A11)
                     lx = dxs * lz
-                acc = acc0 + MJt[:, 0] * lx + MJt[:, 1] * lz
+                acc = [a0[i] + m[i][0] * lx + m[i][1] * lz for i in range(5)]
             p_contact = lx * vfx + lz * vfz
-        xd[IQ] = v
-        xd[IV] = acc
-        xd[IW_IN] = p_in
-        xd[IW_DISS] = p_diss
-        xd[IW_CONTACT] = p_contact
-        xd[IW_EXT] = p_ext
+        xd = np.array([v0, v1, v2, v3, v4, *acc, *act, p_in, p_diss, p_contact, p_ext])
+        self._joint_tau = (th, tk)
         return xd, lx, lz
 
     def _rk4(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
@@ -932,14 +965,14 @@ class Simulator:
             dissipation=float(xd[IW_DISS]),
             contact=float(xd[IW_CONTACT]),
             external=float(xd[IW_EXT]),
-            joint_hip=float(self._tau[3] * v[3]),
-            joint_knee=float(self._tau[4] * v[4]),
+            joint_hip=float(self._joint_tau[0] * v[3]),
+            joint_knee=float(self._joint_tau[1] * v[4]),
         )
 
     def joint_torques(self) -> tuple[float, float]:
         """Torques acting on the hip and knee joints now, incl. joint friction [N m]."""
         self._deriv(self._x, self._mode)
-        return float(self._tau[3]), float(self._tau[4])
+        return float(self._joint_tau[0]), float(self._joint_tau[1])
 
     def actuator_truth(self, name: str) -> ActuatorTruth:
         """Exact state of the HypoSEA `name` (ideal mode: joint values, zero electrics)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -13,8 +14,11 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 
+from jimi_bringup.bag.recorder import BagRecorder
 from jimi_bringup.cli.main import main
+from jimi_bringup.plotting.bagread import read_series
 from jimi_bringup.plotting.csvio import read_csv
+from jimi_bringup.plotting.dashboard import dashboard_data
 from jimi_msgs.msg import RobotState
 
 PERIOD = 0.02  # publish period [s]
@@ -98,3 +102,22 @@ def test_live_needs_an_output_without_a_window(
     assert 'needs -o FILE.png' in capsys.readouterr().err
     assert main(['plot']) != 0
     assert 'nothing to plot' in capsys.readouterr().err
+
+
+@pytest.mark.e2e
+def test_a_bag_recorded_from_live_traffic_plots(publisher: list[int], tmp_path: Path) -> None:
+    """The recorder's MCAP (embedded definitions, sensor QoS) reads back into every panel."""
+    recorder = BagRecorder(tmp_path / 'bag', ['robot_state'])
+    recorder.start()
+    deadline = time.monotonic() + 30.0
+    while recorder.summary.written < 20 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    recorder.stop()
+    (knee,) = read_series(tmp_path / 'bag', ['robot_state/knee_angle'])
+    assert len(knee) >= 20
+    index = np.round(knee.values / 0.01)
+    np.testing.assert_allclose(knee.t, (index - index[0]) * STAMP_STEP_NS * 1e-9, atol=1e-9)
+    dash = dashboard_data(tmp_path / 'bag')
+    assert dash.time_source['robot_state'] == 'header'
+    np.testing.assert_array_equal(dash.panel('joint_angles').trace('theta_k').y, knee.values)
+    assert 'actuators/knee/state' in dash.summary()['empty_panels']['rotor_angles']

@@ -198,3 +198,13 @@ def test_live_buffer_counts_what_it_cannot_plot() -> None:
     assert a.t[0] == pytest.approx((2 * 10**8 - 700) * 1e-9)  # t0 = earliest buffered sample
     with pytest.raises(ValueError, match='capacity'):
         LiveBuffer(['a'], capacity=0)
+
+
+def test_progress_bar_reports_messages_read(
+    bag: tuple[Path, Signals], capsys: pytest.CaptureFixture[str]
+) -> None:
+    read_series(bag[0], ['robot_state/knee_angle'], progress=True)
+    err = capsys.readouterr().err
+    assert 'reading bag' in err and '/100 [' in err  # total: robot_state's 100 messages
+    read_series(bag[0], ['robot_state/knee_angle'], progress=False)
+    assert capsys.readouterr().err == ''

@@ -4,6 +4,7 @@ The long runs are marked slow (they also run in CI); `python -m jimi_control.sce
 prints the same figures (docs/CONTROL.md).
 """
 
+import importlib.util
 import math
 
 import numpy as np
@@ -84,3 +85,28 @@ def test_apex_record_matches_ballistics():
     run(plant, ctrl, duration=4.0, events=events)
     assert seen['apex'] == pytest.approx(seen['vz'] ** 2 / (2 * robot.gravity), abs=3e-3)
     assert math.isfinite(seen['apex'])
+
+
+needs_jimi_sim = pytest.mark.skipif(
+    importlib.util.find_spec('jimi_sim') is None, reason='jimi_sim is not installed'
+)
+
+
+@needs_jimi_sim
+def test_hops_in_jimi_sim_with_ideal_actuators():
+    """The suite's simulator (RK4, root-found impacts, its own cone check) from its 'drop'."""
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot, scenarios._offline_gains())
+    res = run(make_plant('jimi_sim', robot), ctrl, duration=6.0)
+    assert not res.fallen, res.reason
+    assert len(res.hops) >= 10
+    assert res.cone_violations_steady == 0
+
+
+@needs_jimi_sim
+@pytest.mark.slow
+def test_100_hops_in_jimi_sim():
+    out = scenarios.hop_in_place('jimi_sim', 'design', hops=100)
+    assert not out['fallen'], out['reason']
+    assert out['hops'] >= 100
+    assert out['cone_violations_after_hop_10'] == 0

@@ -492,3 +492,50 @@ class BoardFleet:
     def __exit__(self, *exc: object) -> None:
         for board in self.boards:
             board.stop()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run emulated boards in their own process (tests, bench): `--board ID:PORT` per board.
+
+    After `--duration` seconds the boards go silent, and their counters are written as JSON
+    to `--json-out` (or stdout).
+    """
+    import argparse
+    import json
+    import sys
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument('--board', action='append', required=True, help='ID:PORT')
+    parser.add_argument('--host', default='127.0.0.1', help='bind address')
+    parser.add_argument('--duration', type=float, default=10.0, help='[s]')
+    parser.add_argument('--json-out', default='', help='counters file ("" = stdout)')
+    args = parser.parse_args(argv)
+    boards = []
+    for spec in args.board:
+        board_id, _, port = spec.partition(':')
+        boards.append(EmulatedBoard(int(board_id), bind=(args.host, int(port))))
+    with BoardFleet(boards):
+        time.sleep(args.duration)
+        for board in boards:
+            board.faults.silent = True
+        time.sleep(0.3)
+        report = {
+            str(b.board_id): {
+                'status_sent': b.counters.status_sent,
+                'status_generated': b.counters.status_generated,
+                'deadline_skips': b.counters.deadline_skips,
+                'sessions_opened': b.counters.sessions_opened,
+                'commands_received': len(b.received(proto.Command)),
+            }
+            for b in boards
+        }
+    text = json.dumps(report)
+    if args.json_out:
+        with open(args.json_out, 'w') as out:
+            out.write(text)
+    else:
+        sys.stdout.write(text + '\n')
+
+
+if __name__ == '__main__':
+    main()

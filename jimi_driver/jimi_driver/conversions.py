@@ -37,10 +37,19 @@ def from_time(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def actuator_state(sample: BoardSample) -> ActuatorState:
-    """ActuatorState of one status sample (header.frame_id empty: joint-space quantities)."""
-    msg = ActuatorState()
-    msg.header.stamp = to_time(sample.stamp)
+def set_stamp(stamp: Time, seconds: float) -> None:
+    """Write float seconds into an existing builtin_interfaces/Time (no allocation)."""
+    if not math.isfinite(seconds) or seconds <= 0.0:
+        stamp.sec, stamp.nanosec = 0, 0
+        return
+    sec = int(seconds)
+    nanosec = min(round((seconds - sec) * 1e9), 999_999_999)
+    stamp.sec, stamp.nanosec = sec, nanosec
+
+
+def fill_actuator_state(msg: ActuatorState, sample: BoardSample) -> ActuatorState:
+    """Write one status sample into `msg` (reused at 1 kHz: a new message costs ~30 us)."""
+    set_stamp(msg.header.stamp, sample.stamp)
     msg.name = sample.name
     msg.board_id = sample.board_id
     msg.sequence = sample.sequence
@@ -61,19 +70,28 @@ def actuator_state(sample: BoardSample) -> ActuatorState:
     return msg
 
 
-def joint_state(samples: Sequence[BoardSample]) -> JointState:
+def actuator_state(sample: BoardSample) -> ActuatorState:
+    """A new ActuatorState of one status sample (header.frame_id empty: joint space)."""
+    return fill_actuator_state(ActuatorState(), sample)
+
+
+def fill_joint_state(msg: JointState, samples: Sequence[BoardSample]) -> JointState:
     """JointState of the latest sample of every board; stamp = the oldest sample's stamp.
 
     position theta_j [rad], velocity [rad/s] (NaN until two samples), effort
     G_je tau_ee [N m] (4.19; NaN when uncalibrated).
     """
-    msg = JointState()
-    msg.header.stamp = to_time(min(s.stamp for s in samples))
+    set_stamp(msg.header.stamp, min(s.stamp for s in samples))
     msg.name = [s.name for s in samples]
     msg.position = [s.joint_angle for s in samples]
     msg.velocity = [s.joint_velocity for s in samples]
     msg.effort = [s.joint_torque for s in samples]
     return msg
+
+
+def joint_state(samples: Sequence[BoardSample]) -> JointState:
+    """A new JointState (see fill_joint_state)."""
+    return fill_joint_state(JointState(), samples)
 
 
 def command_request(msg: ActuatorCommand, received: float) -> CommandRequest:

@@ -19,12 +19,12 @@ from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
+import os
 import random
 import socket
 import threading
 import time
 
-from jimi_description.hyposea import spring_torque
 from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import BoardConfig, Calibration
@@ -53,6 +53,7 @@ class DriverSettings:
     heartbeat_period: float = 0.1  # [s]
     configure_timeout: float = 3.0  # [s] to discover and open every session
     retry_period: float = 0.2  # [s] between DISCOVER / SESSION_START retries
+    realtime_priority: int = 0  # SCHED_FIFO priority of the I/O thread (1..99), 0 = normal
 
     def __post_init__(self) -> None:
         """Validate every value; the message names the parameter, value and range."""
@@ -66,6 +67,7 @@ class DriverSettings:
             'heartbeat_period': (self.heartbeat_period, 1e-3, 10.0),
             'configure_timeout': (self.configure_timeout, 0.05, 120.0),
             'retry_period': (self.retry_period, 1e-3, 10.0),
+            'realtime_priority': (self.realtime_priority, 0, 99),
         }
         for name, (value, low, high) in ranges.items():
             if not low <= value <= high:
@@ -217,6 +219,10 @@ class DriverCore:
         self._rng = random.Random()
         self._last_heartbeat = 0.0
         self._last_retry = 0.0
+        self.io_thread_policy = 'normal'  # scheduling of the I/O thread (diagnostics)
+        # Optional pull of the latest command of a board, called by the I/O thread right before
+        # each decision: (name, node time [s]) -> a new CommandRequest or None.
+        self.command_source: Callable[[str, float], CommandRequest | None] | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -488,6 +494,13 @@ class DriverCore:
     # -- receiving ---------------------------------------------------------------------------
 
     def _run(self) -> None:
+        priority = self.settings.realtime_priority
+        if priority > 0:
+            try:  # this thread only: the 1 kHz path must not wait behind the rest of the host
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+                self.io_thread_policy = f'SCHED_FIFO {priority}'
+            except (PermissionError, OSError) as exc:
+                self.io_thread_policy = f'normal (SCHED_FIFO {priority} refused: {exc.strerror})'
         while not self._stop.is_set():
             self._receive_once()
             self._housekeeping(time.monotonic())
@@ -637,9 +650,10 @@ class DriverCore:
         link.last_status = received
         link.rate.tick(received)
         link.silent = False
-        sample, rotor_raw, hypo_raw = self._convert(link, st, received)
+        node_now = self.clock()  # one node-clock read per packet (stamp and command age)
+        sample, rotor_raw, hypo_raw = self._convert(link, st, received, node_now)
         with self._lock:
-            self._command(link, sample, rotor_raw, hypo_raw)
+            self._command(link, sample, rotor_raw, hypo_raw, node_now)
         link.last = sample
         if self.publishing and self.on_sample is not None:
             self.on_sample(sample)
@@ -647,7 +661,7 @@ class DriverCore:
             link.latency.add(time.monotonic() - received)
 
     def _convert(
-        self, link: BoardLink, st: proto.Status, received: float
+        self, link: BoardLink, st: proto.Status, received: float, node_now: float
     ) -> tuple[BoardSample, float, float]:
         """The SI sample, and the raw rotor / hypocycloid angles [rad] (directions applied)."""
         cfg, act = link.config, link.actuator
@@ -666,7 +680,12 @@ class DriverCore:
         if cal is not None:
             theta_e = hypo_raw - cal.spring_zero
             theta_r = rotor_raw + act.G_er * act.G_je * cal.joint_offset
-            tau_e = float(spring_torque(theta_e, act))
+            # (4.4) in scalar math: jimi_description.hyposea.spring_torque on a float costs
+            # ~5 us of numpy overhead at 2 kHz; test_driver_core checks both agree.
+            two_r = 2.0 * act.r
+            tau_e = (
+                act.K_e * two_r * math.sin(theta_e) * (two_r * (1.0 - math.cos(theta_e)) + act.l_p)
+            )
         else:
             theta_e = hypo_raw
             theta_r = rotor_raw
@@ -677,7 +696,7 @@ class DriverCore:
         if last is not None and board_time > last.board_time:
             velocity = (theta_j - last.joint_angle) / (board_time - last.board_time)
         host_sample = link.clock.host_time(board_time, received)
-        stamp = self.clock() - (time.monotonic() - host_sample)
+        stamp = node_now - (time.monotonic() - host_sample)  # board sampling on the node clock
         rotor_velocity = cfg.rotor_direction * st.rotor_velocity
         sample = BoardSample(
             name=cfg.name,
@@ -705,7 +724,12 @@ class DriverCore:
         return sample, rotor_raw, hypo_raw
 
     def _command(
-        self, link: BoardLink, sample: BoardSample, rotor_raw: float, hypo_raw: float
+        self,
+        link: BoardLink,
+        sample: BoardSample,
+        rotor_raw: float,
+        hypo_raw: float,
+        node_now: float,
     ) -> None:
         """Decide and send this period's command (called with the lock held)."""
         cfg = link.config
@@ -724,8 +748,13 @@ class DriverCore:
                 return
         if routine is not None and routine.phase is Phase.FAILED:
             link.routine_done.set()
+        if self.command_source is not None:
+            pulled = self.command_source(cfg.name, node_now)
+            if pulled is not None:
+                link.command = pulled
+                link.commands_received += 1
         decision = link.safety.decide(
-            self.clock(),
+            node_now,
             link.command,
             Feedback(sample.joint_angle, sample.bus_voltage, sample.motor_current),
         )
@@ -805,6 +834,7 @@ class DriverCore:
             address = f'{link.address[0]}:{link.address[1]}' if link.address else ''
             out.append(BoardReport(name, link.config.board_id, address, level, message, values))
         values = {f'unknown sender {k}': str(v) for k, v in sorted(self.unknown_senders.items())}
+        values['io_thread'] = self.io_thread_policy
         values.update({f'decode error {k}': str(v) for k, v in sorted(self.decode_errors.items())})
         total = sum(self.unknown_senders.values()) + sum(self.decode_errors.values())
         address = '' if self._sock is None else f'{self.address[0]}:{self.address[1]}'

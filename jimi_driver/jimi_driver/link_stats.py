@@ -33,7 +33,10 @@ class Arrival(enum.Enum):
     @property
     def publish(self) -> bool:
         """The sample is new and must be published."""
-        return self in (Arrival.FIRST, Arrival.NEXT, Arrival.AFTER_GAP, Arrival.RESTART)
+        return self in _PUBLISHED
+
+
+_PUBLISHED = frozenset((Arrival.FIRST, Arrival.NEXT, Arrival.AFTER_GAP, Arrival.RESTART))
 
 
 @dataclass

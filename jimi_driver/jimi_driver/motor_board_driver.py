@@ -8,14 +8,16 @@ estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate).
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
@@ -26,6 +28,7 @@ from jimi_driver.board_config import load_boards, load_calibrations, save_calibr
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.errors import DriverError
 from jimi_driver.node_params import DRIVER_PARAMS, declare
+from jimi_driver.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 from jimi_msgs.srv import Calibrate  # type: ignore[attr-defined]
 
@@ -46,6 +49,10 @@ class MotorBoardDriver(LifecycleNode):
         self._subs: list[Any] = []
         self._srvs: list[Any] = []
         self._timer: Any = None
+        self._io_node: Any = None
+        self._state_msgs = {n: ActuatorState() for n in ('hip', 'knee')}
+        self._joint_msg = JointState()
+        self._cmd_subs: dict[str, Any] = {}
         self._fresh: dict[str, BoardSample] = {}
         if self.p['autostart'] and self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
             self.trigger_activate()
@@ -70,6 +77,7 @@ class MotorBoardDriver(LifecycleNode):
                 limit_policy=p['limit_policy'],
                 silence_timeout=p['silence_timeout'],
                 configure_timeout=p['configure_timeout'],
+                realtime_priority=p['realtime_priority'],
             )
             core = DriverCore(
                 boards,
@@ -84,6 +92,7 @@ class MotorBoardDriver(LifecycleNode):
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
         self.core = core
+        self._state_msgs = {n: ActuatorState() for n in boards}
         self._state_pubs = {
             n: self.create_publisher(
                 ActuatorState, f'actuators/{n}/state', qos_profile_sensor_data
@@ -96,12 +105,22 @@ class MotorBoardDriver(LifecycleNode):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         safety = MutuallyExclusiveCallbackGroup()
         self._pubs = [*self._state_pubs.values(), self._joints_pub, self._diag_pub]
-        self._subs = [
-            self.create_subscription(
-                ActuatorCommand, f'actuators/{n}/command', self._command_cb(n), COMMAND_QOS
+        # Commands are taken by the I/O thread right before each decision (latest wins), from
+        # a helper node no executor spins: no executor wake-up per 1 kHz command.
+        self._io_node = rclpy.create_node(
+            f'{self.get_name()}_io',
+            namespace=self.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+        )
+        self._cmd_subs = {
+            n: self._io_node.create_subscription(
+                ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
             )
             for n in boards
-        ]
+        }
+        core.command_source = self._take_command
+        self._subs = []
         self._subs.append(
             self.create_subscription(Bool, 'estop', self._on_estop, LATCHED, callback_group=safety)
         )
@@ -145,6 +164,9 @@ class MotorBoardDriver(LifecycleNode):
         for srv in self._srvs:
             self.destroy_service(srv)
         self._pubs, self._subs, self._srvs = [], [], []
+        if self._io_node is not None:
+            self._io_node.destroy_node()
+            self._io_node = None
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: State) -> TransitionCallbackReturn:
@@ -153,19 +175,23 @@ class MotorBoardDriver(LifecycleNode):
 
     # -- callbacks ---------------------------------------------------------------------------
 
-    def _on_sample(self, sample: BoardSample) -> None:  # I/O thread
-        self._state_pubs[sample.name].publish(conv.actuator_state(sample))
+    def _on_sample(self, sample: BoardSample) -> None:  # I/O thread; messages are reused
+        msg = self._state_msgs[sample.name]
+        self._state_pubs[sample.name].publish(conv.fill_actuator_state(msg, sample))
         self._fresh[sample.name] = sample
         if len(self._fresh) == len(self._state_pubs):
-            self._joints_pub.publish(conv.joint_state([self._fresh[n] for n in self._state_pubs]))
+            self._joints_pub.publish(
+                conv.fill_joint_state(self._joint_msg, [self._fresh[n] for n in self._state_pubs])
+            )
             self._fresh = {}
 
-    def _command_cb(self, name: str) -> Any:
-        def callback(msg: ActuatorCommand) -> None:
-            if self.core is not None:
-                self.core.set_command(name, conv.command_request(msg, self.now()))
-
-        return callback
+    def _take_command(self, name: str, now: float) -> CommandRequest | None:  # I/O thread
+        sub = self._cmd_subs[name]
+        latest = None
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
+                latest = taken[0]
+        return None if latest is None else conv.command_request(latest, now)
 
     def _on_estop(self, msg: Bool) -> None:
         if self.core is not None:
@@ -179,20 +205,32 @@ class MotorBoardDriver(LifecycleNode):
             response.success, response.message = self.core.arm(bool(request.data))
         return response
 
-    def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
+    async def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
+        """Run the routine without blocking the executor (e-stop stays live meanwhile)."""
         core = self.core
         if core is None:
             response.success, response.message = False, 'not configured'
             return response
+        done: Future = Future()
         try:
             names = core.start_calibration(list(request.actuators))
-            results = core.wait_calibration(names, self.p['calibration_timeout'])
-            if request.write_file:
-                path = save_calibrations(self.p['calibration_file'], results)
-                response.calibration_file = str(path)
         except DriverError as exc:
             response.success, response.message = False, str(exc)
             return response
+
+        def wait() -> None:  # helper thread: the routine itself runs in the I/O thread
+            try:
+                done.set_result(core.wait_calibration(names, self.p['calibration_timeout']))
+            except DriverError as exc:
+                done.set_result(exc)
+
+        threading.Thread(target=wait, daemon=True).start()
+        results = await done
+        if isinstance(results, DriverError):
+            response.success, response.message = False, str(results)
+            return response
+        if request.write_file:
+            response.calibration_file = str(save_calibrations(self.p['calibration_file'], results))
         response.success, response.message = True, f'calibrated {names}'
         response.spring_zero_offsets = [results[n].spring_zero for n in names]
         response.joint_offsets = [results[n].joint_offset for n in names]
@@ -206,13 +244,11 @@ class MotorBoardDriver(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the driver (MultiThreadedExecutor: e-stop stays live during ~/calibrate)."""
+    """Run the driver (single-threaded executor: the UDP path has its own I/O thread)."""
     rclpy.init(args=args)
     node = MotorBoardDriver()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
     try:
-        executor.spin()
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

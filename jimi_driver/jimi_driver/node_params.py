@@ -52,6 +52,12 @@ DRIVER_PARAMS: dict[str, Spec] = {
     ),
     'calibration_timeout': (30.0, 'max duration of ~/calibrate [s]', (0.1, 600.0), False),
     'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
+    'realtime_priority': (
+        0,
+        'SCHED_FIFO priority of the UDP I/O thread, 1..99 (0 = normal scheduling)',
+        (0, 99),
+        True,
+    ),
     'autostart': (True, 'configure and activate at start (outputs stay disarmed)', None, True),
 }
 

@@ -32,6 +32,18 @@ from jimi_driver.protocol import Fault, Mode
 MODE_JOINT_TORQUE = 4
 """jimi_msgs/ActuatorCommand.MODE_JOINT_TORQUE: not a board mode (the torque loop is upstream)."""
 
+# Plain ints on the 1 kHz path (IntFlag arithmetic costs microseconds per operation).
+_ESTOP = int(Fault.ESTOP)
+_DISARMED = int(Fault.DISARMED)
+_OVERVOLTAGE = int(Fault.OVERVOLTAGE)
+_OVERCURRENT = int(Fault.OVERCURRENT)
+_JOINT_LIMIT = int(Fault.JOINT_LIMIT)
+_TIMEOUT = int(Fault.COMMAND_TIMEOUT)
+_LIMIT = int(Fault.LIMIT)
+_DISABLED = int(Mode.DISABLED)
+_BOARD_MODES = {int(Mode.DUTY): 'duty', int(Mode.VOLTAGE): 'voltage', int(Mode.CURRENT): 'current'}
+_UNITS = {int(Mode.DUTY): '', int(Mode.VOLTAGE): ' V', int(Mode.CURRENT): ' A'}
+
 
 @dataclass(frozen=True)
 class SafetyLimits:
@@ -158,12 +170,12 @@ class SafetyLayer:
 
     # -- the decision ------------------------------------------------------------------------
 
-    def _safe(self, faults: int, reason: str) -> Decision:
-        key = reason.split(':', 1)[0]
+    def _safe(self, faults: int, reason: str, key: str) -> Decision:
+        """The safe output; `key` (the reason's first word) counts the trip."""
         self.trips[key] = self.trips.get(key, 0) + 1
         lim = self.limits
         return Decision(
-            Mode.DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, faults, reason
+            _DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, faults, reason
         )
 
     def _latch(self, bit: int, reason: str) -> None:
@@ -178,76 +190,78 @@ class SafetyLayer:
         self.last_bus_voltage = fb.bus_voltage
         if fb.bus_voltage > lim.overvoltage:
             self._latch(
-                Fault.OVERVOLTAGE,
+                _OVERVOLTAGE,
                 f'overvoltage: bus {fb.bus_voltage:.2f} V > {lim.overvoltage:.2f} V',
             )
         if abs(fb.motor_current) > lim.max_current * lim.overcurrent_factor:
             self._latch(
-                Fault.OVERCURRENT,
+                _OVERCURRENT,
                 f'overcurrent: |i_m| {abs(fb.motor_current):.2f} A > '
                 f'{lim.max_current * lim.overcurrent_factor:.2f} A',
             )
         if abs(fb.joint_angle) > lim.wiring_limit:
             self._latch(
-                Fault.JOINT_LIMIT,
+                _JOINT_LIMIT,
                 f'wiring guard: |theta_j| {abs(fb.joint_angle):.3f} rad > '
                 f'{lim.wiring_limit:.3f} rad',
             )
         if self.estop:
-            return self._safe(Fault.ESTOP | self.latched, 'estop: e-stop active')
+            return self._safe(_ESTOP | self.latched, 'estop: e-stop active', 'estop')
         if not self.armed:
             if self.latched:
-                return self._safe(Fault.DISARMED | self.latched, self.latched_reason)
-            return self._safe(Fault.DISARMED, 'disarmed: not armed')
+                key = self.latched_reason.split(':', 1)[0]
+                return self._safe(_DISARMED | self.latched, self.latched_reason, key)
+            return self._safe(_DISARMED, 'disarmed: not armed', 'disarmed')
         if command is None:
-            return self._safe(Fault.COMMAND_TIMEOUT, 'timeout: no command received')
+            return self._safe(_TIMEOUT, 'timeout: no command received', 'timeout')
         age = now - command.received
         if age > lim.command_timeout:
             return self._safe(
-                Fault.COMMAND_TIMEOUT,
+                _TIMEOUT,
                 f'timeout: command is {age * 1e3:.1f} ms old > {lim.command_timeout * 1e3:.1f} ms',
+                'timeout',
             )
-        if command.mode == Mode.DISABLED:
-            return Decision(
-                Mode.DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, 0, ''
-            )
-        if command.mode not in (Mode.DUTY, Mode.VOLTAGE, Mode.CURRENT):
+        mode = command.mode
+        if mode == _DISABLED:
+            return Decision(_DISABLED, 0.0, lim.max_current, lim.max_duty, lim.max_voltage, 0, '')
+        if mode not in _BOARD_MODES:
             return self._safe(
-                Fault.LIMIT, f'mode: {command.mode} is not a board mode (DUTY, VOLTAGE, CURRENT)'
+                _LIMIT, f'mode: {mode} is not a board mode (DUTY, VOLTAGE, CURRENT)', 'mode'
             )
         if not math.isfinite(command.setpoint):
-            return self._safe(Fault.LIMIT, f'setpoint: {command.setpoint} is not finite')
+            return self._safe(_LIMIT, f'setpoint: {command.setpoint} is not finite', 'setpoint')
         direction = math.copysign(1.0, command.setpoint) * lim.rotor_direction
         if command.setpoint != 0.0 and (
             (fb.joint_angle > lim.joint_max and direction > 0)
             or (fb.joint_angle < lim.joint_min and direction < 0)
         ):
             return self._safe(
-                Fault.JOINT_LIMIT,
+                _JOINT_LIMIT,
                 f'joint range: theta_j {fb.joint_angle:.3f} rad outside '
                 f'[{lim.joint_min:.3f}, {lim.joint_max:.3f}] and the command drives outwards',
+                'joint range',
             )
         max_current = _tighter(lim.max_current, command.max_current)
         max_duty = _tighter(lim.max_duty, command.max_duty)
         max_voltage = _tighter(lim.max_voltage, command.max_voltage)
-        bound = {Mode.DUTY: max_duty, Mode.VOLTAGE: max_voltage, Mode.CURRENT: max_current}[
-            Mode(command.mode)
-        ]
+        if mode == Mode.DUTY:
+            bound = max_duty
+        elif mode == Mode.VOLTAGE:
+            bound = max_voltage
+        else:
+            bound = max_current
         setpoint = command.setpoint
         faults = 0
         reason = ''
         if abs(setpoint) > bound:
-            unit = {Mode.DUTY: '', Mode.VOLTAGE: ' V', Mode.CURRENT: ' A'}[Mode(command.mode)]
-            reason = (
-                f'limit: |{Mode(command.mode).name.lower()}| {abs(setpoint):.3f}{unit} > '
-                f'{bound:.3f}{unit}'
-            )
+            unit = _UNITS[mode]
+            reason = f'limit: |{_BOARD_MODES[mode]}| {abs(setpoint):.3f}{unit} > {bound:.3f}{unit}'
             if not lim.clamp:
-                return self._safe(Fault.LIMIT, reason)
+                return self._safe(_LIMIT, reason, 'limit')
             setpoint = math.copysign(bound, setpoint)
-            faults = Fault.LIMIT
+            faults = _LIMIT
             self.trips['limit'] = self.trips.get('limit', 0) + 1
-        return Decision(command.mode, setpoint, max_current, max_duty, max_voltage, faults, reason)
+        return Decision(mode, setpoint, max_current, max_duty, max_voltage, faults, reason)
 
 
 def _tighter(own: float, requested: float) -> float:

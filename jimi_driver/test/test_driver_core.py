@@ -416,3 +416,26 @@ def test_a_calibration_from_before_a_board_reboot_is_discarded():
         assert not r.core.links['knee'].safety.armed  # all or nothing
     finally:
         r.stop()
+
+
+def test_the_drivers_scalar_spring_law_is_jimi_description_4_4():
+    # The driver evaluates (4.4) in scalar math on its 2 kHz path; it must be the shared law.
+    from jimi_description.hyposea import spring_torque as shared
+    from jimi_driver.board_config import Calibration as Cal
+
+    r = Rig(calibrations={'hip': Cal(1, 0.0, 0.0, 0.0, 0.0)}).start()
+    try:
+        for theta in (-1.5, -0.3, 0.0, 0.2, 1.1):
+            r.physics['hip'].hypo_zero = theta  # the encoder reads theta: deflection = theta
+            assert wait_for(
+                lambda t=theta: (
+                    bool(r.samples['hip'])
+                    and abs(r.samples['hip'][-1].spring_deflection - t) < 1e-3
+                )
+            )
+            sample = r.samples['hip'][-1]
+            expected = float(shared(sample.spring_deflection, ROBOT.actuators['hip']))
+            assert sample.spring_torque == pytest.approx(expected, rel=1e-12, abs=1e-12)
+            assert sample.joint_torque == pytest.approx(1.0 * expected)  # G_je = 1 (4.19)
+    finally:
+        r.stop()

@@ -1,0 +1,110 @@
+"""60 s soak: two emulated boards at 1 kHz -> motor_board_driver process -> topics.
+
+Processes: the boards (jimi_driver.board_emulator_core main), the driver
+(jimi_driver.motor_board_driver main), and this test as the subscriber. Asserted: zero loss on
+the loopback link, every status the boards sent published once, the subscriber saw them, and
+the rate is the boards' rate.
+"""
+
+import json
+from pathlib import Path
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+import yaml
+
+from jimi_msgs.msg import ActuatorState  # type: ignore[attr-defined]
+
+CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+DURATION = 60.0  # [s]
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(('127.0.0.1', 0))
+        return int(sock.getsockname()[1])
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path: Path):
+    ports = {'hip': free_udp_port(), 'knee': free_udp_port()}
+    raw = yaml.safe_load(CONFIG.read_text())
+    for name, port in ports.items():
+        raw['boards'][name]['port'] = port
+    boards_file = tmp_path / 'boards.yaml'
+    boards_file.write_text(yaml.safe_dump(raw))
+    counters_file = tmp_path / 'boards.json'
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    probe = rclpy.create_node('soak_probe', context=context)
+    counts = {'hip': 0, 'knee': 0}
+    last: dict[str, DiagnosticArray] = {}
+
+    def on_state(msg: ActuatorState) -> None:
+        counts[msg.name] += 1
+
+    for name in counts:
+        probe.create_subscription(
+            ActuatorState, f'actuators/{name}/state', on_state, qos_profile_sensor_data
+        )
+    probe.create_subscription(
+        DiagnosticArray, 'diagnostics', lambda m: last.__setitem__('diag', m), 10
+    )
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+
+    driver = subprocess.Popen(
+        [sys.executable, '-m', 'jimi_driver.motor_board_driver', '--ros-args',
+         '-p', f'boards_file:={boards_file}', '-p', 'host_address:=127.0.0.1',
+         '-p', 'host_port:=0', '-p', 'configure_timeout:=20.0',
+         '-p', 'diagnostics_period:=0.5', '-p', f'calibration_file:={tmp_path / "cal.yaml"}'],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    boards = subprocess.Popen(
+        [sys.executable, '-m', 'jimi_driver.board_emulator_core',
+         '--board', f'1:{ports["hip"]}', '--board', f'2:{ports["knee"]}',
+         '--duration', str(DURATION), '--json-out', str(counters_file)],
+        env=ros_env,
+    )  # fmt: skip
+    try:
+        assert boards.wait(timeout=DURATION + 60) == 0
+        time.sleep(1.5)  # last diagnostics after the boards went silent
+        sent = json.loads(counters_file.read_text())
+        diag = last['diag']
+    finally:
+        driver.terminate()
+        try:
+            output, _ = driver.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            driver.kill()
+            output, _ = driver.communicate()
+        executor.shutdown(timeout_sec=2.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+    for name, board_id in (('hip', '1'), ('knee', '2')):
+        status = next(s for s in diag.status if s.name.endswith(f': {name}'))
+        values = {kv.key: kv.value for kv in status.values}
+        board_sent = sent[board_id]['status_sent']
+        assert board_sent > 0.8 * 1000 * DURATION, (name, sent[board_id])  # ~1 kHz for 60 s
+        print(name, values, sent[board_id])
+        assert int(values['lost']) == 0 and int(values['sequence_gaps']) == 0, values
+        assert int(values['received']) == board_sent, (values, sent[board_id])
+        published = int(values['published'])
+        # published = received minus the few that arrived before activation (configure)
+        assert board_sent - 50 < published <= board_sent
+        # best-effort DDS to a Python subscriber on a shared 2-core machine: nearly all
+        assert counts[name] >= 0.99 * published, (name, counts[name], published)
+        assert sent[board_id]['commands_received'] >= 0.99 * board_sent  # one answer each
+    assert 'sessions open' in output

@@ -29,6 +29,7 @@ import numpy as np
 
 from jimi_bringup.plotting.bagread import Table, TimeSource, common_start_ns, open_bag
 from jimi_bringup.plotting.physics import (
+    ActuatorPowers,
     FloatArray,
     acceleration_diamond,
     actuator_powers,
@@ -40,7 +41,7 @@ from jimi_bringup.plotting.physics import (
 from jimi_bringup.plotting.series import Extractor, Series, field_extractor
 from jimi_description.hyposea import spring_torque
 from jimi_description.model import build_model
-from jimi_description.params import ACTUATOR_NAMES, RobotParams, load_robot
+from jimi_description.params import ACTUATOR_NAMES, HypoSeaParams, RobotParams, load_robot
 
 ACTUATORS = ('knee', 'hip')  # thesis order of the legends: knee first
 SHORT = {'knee': 'k', 'hip': 'h'}
@@ -250,7 +251,7 @@ class _Builder:
         for n in ACTUATORS:
             if self.act[n] is not None:
                 self.sources[n] = state_topic(n)
-        self.powers = {n: self._powers(n) for n in ACTUATORS}
+        self.powers: dict[str, ActuatorPowers | None] = {n: self._powers(n) for n in ACTUATORS}
 
     def get(self, topic: str) -> Table | None:
         table = self.tables.get(f'{self.ns}/{topic}')
@@ -259,7 +260,7 @@ class _Builder:
     def t(self, table: Table) -> FloatArray:
         return table.t(self.t0)
 
-    def params(self, name: str) -> Any:
+    def params(self, name: str) -> HypoSeaParams:
         if name not in self.robot.actuators:
             raise ValueError(
                 f'robot {self.robot.name!r} describes no actuator {name!r} '
@@ -282,7 +283,7 @@ class _Builder:
         self._tau[name] = tau
         return tau
 
-    def _powers(self, name: str) -> Any:
+    def _powers(self, name: str) -> ActuatorPowers | None:
         table = self.act[name]
         if table is None:
             return None
@@ -382,7 +383,7 @@ class _Builder:
         com = Panel('com_torque', 1, 3, 'CoM torque dL_c/dt', TIME_LABEL, 'N m')
         for name in ACTUATORS:
             a, pw = self.act[name], self.powers[name]
-            if a is None:
+            if a is None or pw is None:
                 angle.missing.append(state_topic(name))
                 vel.missing.append(state_topic(name))
                 continue
@@ -417,7 +418,7 @@ class _Builder:
         springs: dict[str, tuple[FloatArray, FloatArray]] = {}
         for name in ACTUATORS:
             a, pw = self.act[name], self.powers[name]
-            if a is None:
+            if a is None or pw is None:
                 for p in (defl, energy, joint, rotor):
                     p.missing.append(state_topic(name))
                 continue
@@ -522,7 +523,7 @@ class _Builder:
             vd = velocity_diamond(p, self.voltage(name))
             ad = acceleration_diamond(p, self.voltage(name))
             a, pw = self.act[name], self.powers[name]
-            if a is None:
+            if a is None or pw is None:
                 for panel in (pos, vel, acc, defl):
                     panel.missing.append(state_topic(name))
             else:

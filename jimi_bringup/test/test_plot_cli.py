@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.typesys import get_types_from_msg
 
+from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.cli.main import main
 from jimi_bringup.plotting.csvio import read_csv
 from jimi_bringup.plotting.synthetic import Signals, write_synthetic_bag
@@ -102,3 +104,19 @@ def test_errors_are_clear_and_non_zero(
     err = capsys.readouterr().err
     assert err.startswith('jimi plot: error: ') and message in err
     assert 'Traceback' not in err
+
+
+def test_dashboard_warns_when_the_simulator_disagrees_on_energies(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    store = workspace_typestore()
+    source = Path(__file__).resolve().parents[2] / 'jimi_msgs' / 'msg'
+    for name in ('SimEnergy', 'ContactEvent'):  # until jimi_msgs is rebuilt with them
+        if f'jimi_msgs/msg/{name}' not in store.fielddefs:
+            text = (source / f'{name}.msg').read_text()
+            store.register(get_types_from_msg(text, f'jimi_msgs/msg/{name}'))
+    path = tmp_path / 'bag'
+    # The synthetic simulator claims T + V = 60 J: far from the design robot's energies.
+    write_synthetic_bag(path, duration=0.2, sim_truth=True, store=store)
+    assert main(['plot', '--bag', str(path), '--dashboard', '-o', str(tmp_path / 'd.png')]) == 0
+    assert 'warning: link energies differ from the simulator' in capsys.readouterr().err

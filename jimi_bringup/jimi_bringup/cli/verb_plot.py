@@ -24,6 +24,8 @@ from jimi_bringup.plotting.series import Selector, check_field, message_stamp_ns
 
 # rosbags, matplotlib and pinocchio are imported when used: `jimi --help` imports every verb.
 TIME_SOURCES = ('header', 'log')  # plotting.bagread.TIME_SOURCES
+MISMATCH_WARN_J = 1.0
+"""Warn when our T + V and the simulator's differ by more than this [J] (wrong --robot)."""
 
 HELP = 'Plot topic fields of a bag or live, or the Fig 3.8 dashboard of a bag (--dashboard).'
 
@@ -129,6 +131,13 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
         print(f'  empty panel {key}: no data: {", ".join(missing)}')
     if summary['missing_topics']:
         print(f'  missing topics: {", ".join(summary["missing_topics"])}')
+    mismatch = summary['stats'].get('sim.link_energy_mismatch_J')
+    if mismatch is not None and mismatch > MISMATCH_WARN_J:
+        print(
+            f"  warning: link energies differ from the simulator's by up to {mismatch:.2f} J: "
+            f"is --robot {args.robot} the simulated robot (see the simulator's robot parameter)?",
+            file=sys.stderr,
+        )
     bad = {t: n for t, n in summary['undecodable'].items() if n}
     if bad:
         print(f'  undecodable messages (skipped): {bad}', file=sys.stderr)

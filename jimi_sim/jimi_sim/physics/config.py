@@ -154,7 +154,7 @@ class SimConfig:
     seed: int = 0  # seed of every random draw (sensor noise, loss, jitter)
     baumgarte_frequency: float = 10.0  # stance drift stabilization natural frequency [Hz]
     event_time_tolerance: float = 1.0e-14  # root-finding tolerance on event times [s]
-    max_events_per_step: int = 8  # more events in one step = an event storm (error)
+    max_events_per_step: int = 8  # beyond: the step ends without events (a ZENO event)
     dry_friction_velocity: float = 1.0e-2  # tanh smoothing of rotor Coulomb friction [rad/s]
     initial_states_file: str = ''  # YAML of named initial states ('' = the shipped one)
 

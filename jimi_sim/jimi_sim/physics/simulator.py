@@ -53,6 +53,8 @@ from jimi_sim.physics.types import (
 )
 
 NX = 21
+CONE_TOLERANCE = 1.0e-6  # relative: a stick force this close to the cone edge still sticks
+SLIP_STOP_VELOCITY = 1.0e-9  # [m/s] sliding stops once the foot moves back faster than this
 SOFT_CLEARANCE = 1.0e-3  # [m] soft contact ends when the foot is this far above its anchor
 IQ, IV = slice(0, 5), slice(5, 10)
 IACT = (10, 13)  # first index of each actuator block (hip, knee)
@@ -195,6 +197,8 @@ class Simulator:
         self._glam: tuple[FloatArray | None, float, float] = (None, 0.0, 0.0)
         self._push_force = (0.0, 0.0)
         self._just_left = False
+        self._lift_offset = 0.0
+        self.zeno_steps = 0  # steps cut short by an event storm (reported as ZENO events)
         self._mode_before = _FLIGHT
         self.reset('standing' if 'standing' in self._initial_states else None)
 
@@ -450,7 +454,9 @@ class Simulator:
         """
         if mode == _FLIGHT:
             xf, zf, *_ = self._foot(x)
-            return zf - self.config.terrain.height(xf), EventKind.TOUCHDOWN
+            # _lift_offset <= 0: the (Baumgarte-sized, ~1e-9 m) penetration the foot left the
+            # ground with, so that leaving does not immediately count as a new touch-down
+            return zf - self.config.terrain.height(xf) - self._lift_offset, EventKind.TOUCHDOWN
         if mode == _SOFT:  # loaded until the spring-damper force (3.31) reaches zero
             xf, zf, ss, cs, st, ct = self._foot(x)
             self._fill_jacobian(ss, cs, st, ct)
@@ -479,7 +485,7 @@ class Simulator:
         # SLIP: the foot keeps sliding in the slip direction
         _, _, ss, cs, st, ct = self._foot(x)
         self._fill_jacobian(ss, cs, st, ct)
-        along = self._slip_dir * float(self._J[0] @ x[IV])
+        along = self._slip_dir * float(self._J[0] @ x[IV]) + SLIP_STOP_VELOCITY
         if along < value:
             value, kind = along, EventKind.SLIP_STOP
         return value, kind
@@ -569,7 +575,9 @@ class Simulator:
         elif (
             leaving != 'slip'
             and lz > 0.0
-            and (not self.config.friction_slip or abs(lx) <= self._mu * lz)
+            and (
+                not self.config.friction_slip or abs(lx) <= self._mu * lz * (1.0 + CONE_TOLERANCE)
+            )
         ):
             return _STICK
         v = x[IV]
@@ -582,6 +590,7 @@ class Simulator:
             az_free = float(self._J[1] @ xd[IV]) + jdz
             if az_free >= 0.0 or float(self._J[1] @ v) > 0.0:
                 self._events.append(ContactEvent(EventKind.LIFTOFF, t, xf, zf))
+                self._lift_offset = min(0.0, zf - self.config.terrain.height(xf))
                 return _FLIGHT
         self._slip_dir = -1.0 if lx > 0.0 else 1.0
         self._slip_mu = self._mu
@@ -612,6 +621,7 @@ class Simulator:
         """Apply the event `kind` at state x (modified in place); return the new mode."""
         xf, zf, *_ = self._foot(x)
         if kind == EventKind.TOUCHDOWN:
+            self._lift_offset = 0.0
             h = self.config.terrain.height(xf)
             if abs(zf - h) > 1e-6:  # the guard jumped: the foot hit the side of a box
                 self._events.append(
@@ -631,6 +641,7 @@ class Simulator:
         if kind == EventKind.LIFTOFF:
             if self._mode_before == _SOFT_FREE:
                 self._events.append(ContactEvent(EventKind.LIFTOFF, t, xf, zf))
+                self._lift_offset = min(0.0, zf - self.config.terrain.height(xf))
                 return _FLIGHT
             return self._resolve_contact(x, t, 'liftoff')
         if kind == EventKind.SLIP_START:
@@ -734,12 +745,24 @@ class Simulator:
             self._just_left = mode == _FLIGHT
             remaining -= s
             events += 1
-            if events > self.config.max_events_per_step:
-                raise SimStateError(
-                    f'event storm: more than {self.config.max_events_per_step} contact events '
-                    f'in the step at t = {t0:.6f} s (last {kind.name})'
-                )
             if remaining <= 0.0:
+                break
+            if events >= self.config.max_events_per_step:
+                # Zeno / grazing chatter (e.g. stick-slip at the cone edge, a touch-down with
+                # zero normal velocity): finish this step in the current mode without event
+                # detection, report it, and let the next step resolve the contact afresh.
+                x = self._integrate(x, remaining, mode)
+                self.zeno_steps += 1
+                xf, zf, *_ = self._foot(x)
+                self._events.append(
+                    ContactEvent(
+                        EventKind.ZENO,
+                        t0 + dt,
+                        xf,
+                        zf,
+                        detail=f'{events} events, last {kind.name}',
+                    )
+                )
                 break
         if not self._regen and x[IBUS] < self._v_nominal:
             x[IBUS] = self._v_nominal
@@ -839,6 +862,7 @@ class Simulator:
         self._in_violation = False
         self._overvoltage = False
         self._just_left = False
+        self._lift_offset = 0.0
         self._u = [0.0, 0.0]
         xf, zf = self.foot_position()
         if state.contact == 'stance':

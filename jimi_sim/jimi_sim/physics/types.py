@@ -34,6 +34,7 @@ class EventKind(IntEnum):
     BUS_OVERVOLTAGE = 8  # bus voltage above an actuator's max_voltage (regeneration, 4.6.4)
     SOFT_UNLOAD = 9  # internal: the soft-ground force reached zero (not recorded)
     SOFT_RELOAD = 10  # internal: the soft-ground force became positive again (not recorded)
+    ZENO = 11  # event storm in one step (grazing / stick-slip chatter): finished without events
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,8 @@ centroidal_controller:
     friction_scale: 0.7
     # below this F_zd the QP cone narrows (mu F_zd / ramp): light contact at touch-down and lift-off carries little horizontal force [N] (0 .. 1000)
     cone_ramp_force: 60.0
+    # 1: after the lift-off condition keep the stance law at F_zd = 0 until the foot is seen to leave (series-elastic actuators); 0: swing at once [-] (0 .. 1)
+    unload_until_liftoff: 0.0
     # rising CoM and F_zd below this -> lift-off requested [N] (0 .. 500)
     liftoff_force: 30.0
     # QP weight on vertical GRF tracking [1/N^2] (1e-06 .. 1e+06)

@@ -186,6 +186,7 @@ class CentroidalController:
         self._liftoff_request = False
         self._placement_bias = 0.0  # integral term of the foot placement [m]
         self._tau_previous = np.zeros(2)  # last commanded torques [N m]
+        self._unloading = False  # stance law at F_zd = 0 until the foot leaves
         self.status.apex_height_target = self.apex_target
         self.status.rocket_rise = self.rocket_rise
 
@@ -348,6 +349,7 @@ class CentroidalController:
 
     def _on_touchdown(self, t: float, snap: Snapshot) -> None:
         st = self.status
+        self._unloading = False
         st.last_touchdown = t
         if self._prev_td is not None and t > self._prev_td[0]:
             st.forward_speed = (snap.com[0] - self._prev_td[1]) / (t - self._prev_td[0])
@@ -359,6 +361,7 @@ class CentroidalController:
 
     def _on_liftoff(self, t: float, snap: Snapshot) -> None:
         st = self.status
+        self._unloading = False
         st.last_liftoff = t
         st.hop_count += 1
         self._lo = (t, snap.leg_angle, snap.leg_length, float(snap.com[1]))
@@ -375,6 +378,12 @@ class CentroidalController:
         st.sigma = min(ts / g.stance_time, 1.0)
         liftoff = ts > g.min_phase_time and snap.com_vel[1] > 0.0 and fz_d <= g.liftoff_force
         liftoff = liftoff or snap.leg_length > g.leg_length_max
+        if g.unload_until_liftoff >= 0.5 and (liftoff or self._unloading):
+            # Unload the foot with the stance law and let the contact evidence end the stance:
+            # a series-elastic actuator cannot jump to the swing torques.
+            self._unloading = True
+            liftoff = False
+            fz_d = 0.0
         fz_d = max(fz_d, 0.0)
         mu = g.friction_scale * self.mu
         if g.cone_ramp_force > 0.0:

@@ -106,6 +106,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'below this F_zd the QP cone narrows (mu F_zd / ramp): light '
         'contact at touch-down and lift-off carries little horizontal force',
     ),
+    'unload_until_liftoff': ParameterSpec(
+        0.0,
+        0.0,
+        1.0,
+        '-',
+        '1: after the lift-off condition keep the stance law at F_zd = 0 '
+        'until the foot is seen to leave (series-elastic actuators); 0: swing at once',
+    ),
     'liftoff_force': ParameterSpec(
         30.0, 0.0, 500.0, 'N', 'rising CoM and F_zd below this -> lift-off requested'
     ),
@@ -187,6 +195,7 @@ class ControlGains:
     friction_scale: float
     cone_ramp_force: float
     liftoff_force: float
+    unload_until_liftoff: float
     w_grf: float
     w_com_torque: float
     w_reg: float

@@ -138,3 +138,34 @@ def test_failed_qp_falls_back_to_the_thesis_solve_and_is_counted():
         assert np.all(np.isfinite(tau))
     assert status.qp_failures >= 4
     assert status.qp_status == 4  # QP_LATE
+
+
+@pytest.mark.parametrize('unload', [0.0, 1.0])
+def test_lift_off_swings_at_once_or_unloads_until_the_foot_leaves(unload):
+    robot = load_robot('design')
+    gains = ControlGains.from_dict({'unload_until_liftoff': unload, 'qp_time_limit': 0.1})
+    ctrl = CentroidalController(robot, gains)
+    ctrl.arm(True)
+    q = thesis_to_model(-0.3, 0.3, 0.0, 0.0, 0.0, robot)
+    v = np.zeros(5)
+    st = EstimatedState(stamp=0.0, q=q, v=v, contact=2, grf=np.array([0.0, 100.0]))
+    ctrl.step(0.0, st)  # touch-down here: y_cTD = this CoM height
+    # 0.1 s later the CoM is 5 cm higher and rising fast: F_zd < liftoff_force
+    q_up = q.copy()
+    q_up[1] += 0.05
+    v_up = np.zeros(5)
+    v_up[1] = 1.0
+    phases = []
+    for k in range(1, 4):
+        t = 0.1 + k * 1e-3
+        _, status = ctrl.step(t, EstimatedState(t, q_up, v_up, 2, np.array([0.0, 20.0])))
+        phases.append(status.phase)
+    if unload == 0.0:
+        assert phases[-1] == Phase.FLIGHT
+    else:
+        assert phases == [Phase.STANCE] * 3
+        assert status.desired_grf_z == pytest.approx(0.0, abs=0.5)
+        for k in range(4, 9):  # the foot is reported off the ground: lift-off after debounce
+            t = 0.1 + k * 1e-3
+            _, status = ctrl.step(t, EstimatedState(t, q_up, v_up, 1, np.array([0.0, 0.0])))
+        assert status.phase == Phase.FLIGHT

@@ -29,7 +29,6 @@ from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, Unscen
 import numpy as np
 from numpy.typing import NDArray
 
-from jimi_description.hyposea import spring_stiffness
 from jimi_description.params import HypoSeaParams
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
 from jimi_estimator.finite_diff import BackwardDifferentiator
@@ -37,6 +36,7 @@ from jimi_estimator.phs import HypoSeaModel, PowerFlows
 
 FloatArray = NDArray[np.float64]
 NS = 6
+_EYE = np.eye(NS)
 FILTER_KINDS = ('ekf', 'ukf')
 
 
@@ -227,23 +227,38 @@ class HypoSeaFilter:
 
     def _jac(self, s: FloatArray) -> FloatArray:
         J = self._A6.copy()
-        J[:, 3] += self._spring_col * float(spring_stiffness(s[3], self.params))
+        th = float(s[3])
+        sin_t = math.sin(th)
+        Kt = (
+            2.0 * self._Kr2 * self._Kr * sin_t * sin_t
+            + (self._Kr2 * self._Kr + self._Kr2 * self.params.l_p) * math.cos(th)
+            - self._Kr2 * self._Kr
+        )  # spring stiffness (4.10)
+        J[:, 3] += self._spring_col * Kt
         return J
 
     def propagate(
         self, s: FloatArray, u: FloatArray, dt: float, jacobian: bool = False
     ) -> tuple[FloatArray, FloatArray]:
-        """RK4 over dt [s] in sub-steps <= max_substep with v_a held; F = ds'/ds if asked."""
+        """RK4 over dt [s] in sub-steps <= max_substep; F = ds'/ds if asked.
+
+        u = [v_start, v_end]: the voltage held from the last sample (v_start) over the first
+        sub-step; over a gap of lost packets the unknown duties in between are interpolated
+        linearly towards the new sample's voltage v_end.
+        """
         n = max(1, math.ceil(dt / self.config.max_substep - 1e-9))
         h = dt / n
-        v = float(u[0])
-        F = np.eye(NS)
+        v_start = float(u[0])
+        v_end = float(u[1]) if len(u) > 1 else v_start
+        F = _EYE
         x = np.asarray(s, dtype=float).reshape(NS)
-        for _ in range(n):
+        for j in range(n):
+            v = v_start if j == 0 else v_start + (v_end - v_start) * j / n
             if jacobian:
                 Jh = self._jac(x) * h
                 Jh2 = Jh @ Jh
-                F = (np.eye(NS) + Jh + Jh2 / 2.0 + Jh2 @ Jh / 6.0 + Jh2 @ Jh2 / 24.0) @ F
+                step = _EYE + Jh + Jh2 @ (0.5 * _EYE + Jh / 6.0 + Jh2 / 24.0)
+                F = step if n == 1 else step @ F
             k1 = self._f(x, v)
             k2 = self._f(x + 0.5 * h * k1, v)
             k3 = self._f(x + 0.5 * h * k2, v)
@@ -324,7 +339,7 @@ class HypoSeaFilter:
         self.validate(m)
         # The duty reported with sample k-1 was applied over [t_k-1, t_k) (PWM hold).
         v_held = m.voltage if self._v_prev is None else self._v_prev
-        u = np.array([v_held, 0.0])
+        u = np.array([v_held, m.voltage])  # [held over the interval, newest] [V]
         if self._t is None or m.t - self._t > self.config.max_gap:
             if self._t is not None:
                 self.counters.long_gaps += 1
@@ -362,7 +377,7 @@ class HypoSeaFilter:
             ekf.Q = Q
             ekf.x = ekf.x.reshape(NS)
             ekf.predict()
-            ekf.P = self._repair(ekf.P)
+            ekf.P = 0.5 * (ekf.P + ekf.P.T)  # checked for definiteness after the update
             prior = (np.array(ekf.x, dtype=float), np.array(ekf.P), np.array(ekf.F))
             ekf.dim_z = z.size
             ekf.update(z, HJacobian=lambda _x: H, Hx=lambda x: H @ x, R=R)
@@ -386,28 +401,56 @@ class HypoSeaFilter:
             ukf.P = self._repair(ukf.P)
 
     def _estimate(self, m: Measurement) -> Estimate:
+        # Scalar arithmetic on purpose: this runs at 1 kHz per actuator (bench/estimator_steps).
         s, P = self.state, self.covariance
         p = self.params
-        x = s[:4]
-        psi = self.model.efforts(x)
-        Kt = float(spring_stiffness(x[3], p))
-        # psi = D x (+ tau_ee nonlinearity): linearized effort covariance.
-        D = np.zeros((5, NS))  # d[psi, tau_ext] / ds (linearized at the estimate)
-        D[:3, :3] = np.diag(self._inv)
-        D[3, 3] = Kt
-        D[4, 5] = 1.0
-        cov = D @ P @ D.T
-        Pxx = P[:4, :4]
-        psi_var = np.diag(cov)[:4].copy()
-        g = np.zeros(NS)
-        g[3] = p.G_je * Kt
-        g[1] = p.G_je * p.b_e / (p.G_er * p.I_r)
-        g[2] = -(p.G_je**2) * p.b_e / p.I_j
-        tau_j = float(self.model.joint_torque(psi))
-        rates = self._energy_rate.push(m.t, self.model.energies(x))
+        phi, h_r, h_j, th = float(s[0]), float(s[1]), float(s[2]), float(s[3])
+        i_m, w_r, w_j = phi / p.L_m, h_r / p.I_r, h_j / p.I_j
+        sin_t, cos_t = math.sin(th), math.cos(th)
+        stretch = self._Kr * (1.0 - cos_t)
+        tau_ee = self._Kr2 * sin_t * (stretch + p.l_p)
+        Kt = (
+            2.0 * self._Kr2 * self._Kr * sin_t * sin_t
+            + (self._Kr2 * self._Kr + self._Kr2 * p.l_p) * cos_t
+            - self._Kr2 * self._Kr
+        )  # (4.10) with K_e 2r = Kr2, 2r = Kr
+        psi = np.array([i_m, w_r, w_j, tau_ee])
+        scale = np.array([1.0 / p.L_m, 1.0 / p.I_r, 1.0 / p.I_j, Kt])
+        psi_var = np.diag(P)[:4] * scale * scale
+        w_e = w_r / p.G_er - p.G_je * w_j
+        tau_j = p.G_je * (tau_ee + p.b_e * w_e)
+        g1 = p.G_je * p.b_e / (p.G_er * p.I_r)
+        g2 = -(p.G_je**2) * p.b_e / p.I_j
+        g3 = p.G_je * Kt
+        jt_var = (
+            g1 * g1 * P[1, 1]
+            + g2 * g2 * P[2, 2]
+            + g3 * g3 * P[3, 3]
+            + 2.0 * (g1 * g2 * P[1, 2] + g1 * g3 * P[1, 3] + g2 * g3 * P[2, 3])
+        )
+        energies = (
+            0.5 * phi * i_m,
+            0.5 * h_r * w_r,
+            0.5 * h_j * w_j,
+            0.5 * p.K_e * ((stretch + p.l_p) ** 2 - p.l_p**2),
+        )
+        rates = self._energy_rate.push(m.t, energies)
         power = None
         if rates is not None:
-            power = self.model.power_flows(psi, np.array([m.voltage, s[5]]), rates)
+            tau_ext = float(s[5])
+            power = PowerFlows(
+                electrical=m.voltage * i_m,
+                resistance=p.R_m * i_m * i_m,
+                inductance=float(rates[0]),
+                electromechanical=p.K_T * i_m * w_r,
+                rotor_kinetic=float(rates[1]),
+                rotor_friction=p.b_r * w_r * w_r,
+                spring=float(rates[3]),
+                differential_friction=p.b_e * w_e * w_e,
+                joint_kinetic=float(rates[2]),
+                joint_friction=p.b_j * w_j * w_j,
+                external=tau_ext * w_j,
+            )
             unmodelled = float(power.unmodelled)
             if self._last_unmodelled is not None and self._t_prev_power is not None:
                 self.energy_unmodelled += (
@@ -419,15 +462,15 @@ class HypoSeaFilter:
             self._t_prev_power = None
         return Estimate(
             t=m.t,
-            x=x.copy(),
-            P=Pxx.copy(),
+            x=s[:4].copy(),
+            P=P[:4, :4].copy(),
             psi=psi,
             psi_var=psi_var,
             theta_r=float(s[4]),
             tau_ext=float(s[5]),
             tau_ext_var=float(P[5, 5]),
             joint_torque=tau_j,
-            joint_torque_var=float(g @ P @ g),
+            joint_torque_var=float(jt_var),
             power=power,
             energy_unmodelled=self.energy_unmodelled,
         )

@@ -14,7 +14,6 @@ change (they are antisymmetric: order 2 is [-1/2, 1, 0, -1, 1/2]).
 
 from __future__ import annotations
 
-from collections import deque
 from fractions import Fraction
 
 import numpy as np
@@ -169,6 +168,7 @@ class BackwardDifferentiator:
 
     Stamps come from the data, so a lost packet gives an irregular stencil; the weights are
     re-solved only when the stamp spacing pattern changes (the common 1 kHz case is cached).
+    A fixed ring buffer keeps the per-sample cost low (it runs at 1 kHz per actuator).
     """
 
     def __init__(self, m: int = 1, order: int = 4):
@@ -176,32 +176,41 @@ class BackwardDifferentiator:
         backward_coefficients(m, order)  # validates m and order
         self.m = m
         self.size = m + order
-        self._t: deque[float] = deque(maxlen=self.size)
-        self._y: deque[FloatArray] = deque(maxlen=self.size)
-        self._cache_key: tuple[float, ...] | None = None
-        self._cache_w: FloatArray = np.zeros(self.size)
+        self._t = np.zeros(self.size)
+        self._y: FloatArray | None = None
+        self._count = 0
+        self._cache: dict[tuple[int, ...], FloatArray] = {}
 
     def reset(self) -> None:
         """Forget the history (after a long gap)."""
-        self._t.clear()
-        self._y.clear()
+        self._count = 0
 
     @property
     def ready(self) -> bool:
         """True once the stencil is full."""
-        return len(self._t) == self.size
+        return self._count >= self.size
 
     def push(self, t: float, y: ArrayLike) -> FloatArray | None:
         """Add a sample (t [s] strictly increasing); return the derivative at t once ready."""
-        if self._t and t <= self._t[-1]:
+        value = np.asarray(y, dtype=float)
+        if self._count and t <= self._t[-1]:
             raise MeasurementError(f'stamp {t!r} does not follow {self._t[-1]!r}') from None
-        self._t.append(float(t))
-        self._y.append(np.asarray(y, dtype=float))
-        if not self.ready:
+        if self._y is None or self._y.shape[1:] != value.shape:
+            self._y = np.zeros((self.size, *value.shape))
+            self._count = 0
+        self._t[:-1] = self._t[1:]
+        self._t[-1] = t
+        self._y[:-1] = self._y[1:]
+        self._y[-1] = value
+        self._count += 1
+        if self._count < self.size:
             return None
-        times = np.fromiter(self._t, dtype=float, count=self.size)
-        key = tuple(np.round((times - times[-1]) * 1e7))  # 0.1 us resolution
-        if key != self._cache_key:
-            self._cache_w = fornberg_weights(times[-1], times, self.m)
-            self._cache_key = key
-        return np.tensordot(self._cache_w, np.asarray(self._y), axes=1)
+        offsets = self._t - t
+        key = tuple(np.round(offsets * 1e7).astype(int).tolist())  # 0.1 us resolution
+        w = self._cache.get(key)
+        if w is None:
+            w = fornberg_weights(0.0, offsets, self.m)
+            if len(self._cache) < 1024:
+                self._cache[key] = w
+        out: FloatArray = w @ self._y
+        return out

@@ -34,7 +34,12 @@ def rts_smooth(steps: list[StepRecord]) -> tuple[FloatArray, FloatArray]:
         nxt = steps[k + 1]
         if not np.all(np.isfinite(nxt.F)):
             continue  # re-initialization boundary: keep the filtered estimate
-        C = np.linalg.solve(nxt.P_prior.T, (steps[k].P_post @ nxt.F.T).T).T
+        # C = P_post F^T P_prior^-1, solved in units scaled to unit variance (the states
+        # span 1e-4 .. 1e2: unscaled, P_prior has a condition number ~1e12)
+        s = np.sqrt(np.diag(nxt.P_prior))
+        Pn = nxt.P_prior / np.outer(s, s)
+        B = (steps[k].P_post @ nxt.F.T) / s
+        C = np.linalg.solve(Pn, B.T).T / s
         xs[k] = steps[k].x_post + C @ (xs[k + 1] - nxt.x_prior)
         Ps[k] = steps[k].P_post + C @ (Ps[k + 1] - nxt.P_prior) @ C.T
         Ps[k] = 0.5 * (Ps[k] + Ps[k].T)

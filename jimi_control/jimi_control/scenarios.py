@@ -209,13 +209,28 @@ def make_plant(
 # ------------------------------------------------------------------ scenarios
 
 
-def _offline_gains() -> ControlGains:
+SEA_GAINS = {
+    'torque_limit': 75.0,  # stall torque at 0.95 x 42 V: 0.95 V / R_m K_T G_er [N m]
+    'K_lP': 150.0,  # softer swing: the series spring cannot follow 300 / 30
+    'K_lD': 20.0,
+    'K_thlP': 150.0,
+    'K_thlD': 20.0,
+    'friction_scale': 0.5,  # margin for the torque tracking error
+}
+"""Overrides used with HypoSEA actuators (plant jimi_sim_hyposea)."""
+
+
+def _offline_gains(plant: str = 'harness') -> ControlGains:
     """Defaults, but no real-time deadline on the QP: offline runs are then deterministic.
 
     (On a loaded machine a 0.8 ms deadline makes some solves 'late' at random, and the
     fallback torque changes the trajectory; bench/control_steps.py measures the timing.)
+    With HypoSEA actuators the SEA_GAINS overrides apply.
     """
-    return ControlGains.defaults().with_updates({'qp_time_limit': 0.1})
+    updates: dict[str, float] = {'qp_time_limit': 0.1}
+    if plant == 'jimi_sim_hyposea':
+        updates.update(SEA_GAINS)
+    return ControlGains.defaults().with_updates(updates)
 
 
 def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
@@ -239,7 +254,7 @@ def hop_in_place(plant: str, robot_name: str, hops: int = 100, model_scale: floa
     """>= `hops` consecutive hops in place; the model may be scaled (model-error study)."""
     robot = load_robot(robot_name)
     model = robot.with_scaled_inertia(model_scale) if model_scale != 1.0 else None
-    ctrl = CentroidalController(robot, _offline_gains(), model=model)
+    ctrl = CentroidalController(robot, _offline_gains(plant), model=model)
     res = run(make_plant(plant, robot), ctrl, duration=0.55 * (hops + 3))
     out = _summary(res)
     out['drift_x'] = res.final_x
@@ -250,7 +265,7 @@ def hop_in_place(plant: str, robot_name: str, hops: int = 100, model_scale: floa
 def apex(plant: str, robot_name: str, target: float):
     """Apex command `target` [m]: mean of 20 hops after 10 settling hops."""
     robot = load_robot(robot_name)
-    ctrl = CentroidalController(robot, _offline_gains())
+    ctrl = CentroidalController(robot, _offline_gains(plant))
     ctrl.set_apex_target(target)
     res = run(make_plant(plant, robot), ctrl, duration=0.62 * 32)
     out = _summary(res, skip=10)
@@ -264,7 +279,7 @@ def apex(plant: str, robot_name: str, target: float):
 def speed(plant: str, robot_name: str, target: float):
     """Forward speed `target` [m/s], ramped over 1.5-6.5 s: mean CoM speed over 8-18 s."""
     robot = load_robot(robot_name)
-    ctrl = CentroidalController(robot, _offline_gains())
+    ctrl = CentroidalController(robot, _offline_gains(plant))
 
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:
         c.set_speed_target(target * min(max(t - 1.5, 0.0) / 5.0, 1.0))
@@ -280,7 +295,7 @@ def speed(plant: str, robot_name: str, target: float):
 def push(plant: str, robot_name: str, impulse: float = 5.0):
     """A horizontal impulse [N s] on the torso mid-stance; hops until the hop speed recovers."""
     robot = load_robot(robot_name)
-    ctrl = CentroidalController(robot, _offline_gains())
+    ctrl = CentroidalController(robot, _offline_gains(plant))
     state = {'done': False, 'hop': 0}
 
     def events(t: float, p: Plant, c: CentroidalController) -> None:
@@ -307,7 +322,7 @@ def push(plant: str, robot_name: str, impulse: float = 5.0):
 def step_up(plant: str, robot_name: str, height: float = 0.10):
     """Hop forward at 0.5 m/s onto a `height` [m] step at x = 1 m."""
     robot = load_robot(robot_name)
-    ctrl = CentroidalController(robot, _offline_gains())
+    ctrl = CentroidalController(robot, _offline_gains(plant))
     ctrl.set_apex_target(0.15)
 
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:

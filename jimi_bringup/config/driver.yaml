@@ -1,16 +1,24 @@
 # Parameters of the hardware-facing nodes of `jimi launch robot` (source:=sim_udp or hardware).
 # ROS 2 parameter file: `/**/<node name>:` matches the node in any namespace; meaning, unit and
-# [default] beside each key. The launch passes `boards_file` inline: jimi_driver's boards.yaml
-# for hardware, boards_sim.yaml (the emulators on loopback) for sim_udp. Keys a node does not
-# declare are ignored by rclpy, so keep these in step with the nodes' ParameterDescriptors.
+# [default] beside each key; the names are jimi_driver/node_params.py's DRIVER_PARAMS and
+# VICON_PARAMS. The launch passes inline `boards_file` (jimi_driver's boards.yaml for hardware,
+# boards_sim.yaml, the emulated boards on loopback, for sim_udp), `robot_description`
+# (robot:=) and `use_sim_time`.
 /**/motor_board_driver:
   ros__parameters:
-    autostart: true            # lifecycle node: configure + activate by itself at start [true]
-    command_timeout: 0.05      # no ActuatorCommand for this long -> safe (zero) output [s] [0.05]
-    discovery_timeout: 2.0     # give up discovering boards after [s] [2.0]
+    autostart: true            # lifecycle node: configure + activate at start, outputs disarmed [true]
+    host_address: 0.0.0.0      # IPv4 the driver binds [0.0.0.0]
+    host_port: 47000           # UDP port the driver binds, 0 = any [47000]
+    command_timeout: 0.05      # command older than this -> zero duty [s] [0.05]
+    silence_timeout: 0.05      # no STATUS for this long -> FAULT_COMMS [s] [0.05]
+    configure_timeout: 3.0     # time to discover and open all sessions [s] [3.0]
+    overvoltage_threshold: 50.0  # bus over-voltage trip (regeneration, 4.6.4) [V] [50.0]
+    diagnostics_period: 1.0    # diagnostics publishing period [s] [1.0]
 /**/vicon_bridge:
   ros__parameters:
-    address: 0.0.0.0           # local address the Vicon UDP stream arrives on [0.0.0.0]
-    port: 51001                # UDP port of the stream [51001]
-    backboard_tilt: 0.267      # tilt of the planarizing backboard, pi/2 - acos(37/140) (7.2) [rad] [0.267]
-    stale_timeout: 0.05        # a body unseen this long is reported missing [s] [0.05]
+    source: tracker_udp        # tracker_udp | simulator | datastream [tracker_udp]
+    address: 0.0.0.0           # UDP bind address (tracker_udp) or Vicon host (datastream) [0.0.0.0]
+    port: 51001                # UDP port of the Tracker stream [51001]
+    backboard_tilt: 0.26746322824390045  # pi/2 - acos(37/140), thesis 7.2 [rad] [0.26746322824390045]
+    stale_timeout: 0.05        # no pose for this long -> stale on diagnostics [s] [0.05]
+    diagnostics_period: 1.0    # diagnostics publishing period [s] [1.0]

@@ -1,15 +1,20 @@
 # Parameters of the estimators of `jimi launch robot` (identical for every source:=).
 # ROS 2 parameter file: `/**/<node name>:` matches the node in any namespace; meaning, unit and
-# [default] beside each key. `params:=FILE` (e.g. from `jimi sysid`) is passed after this file
-# and overrides it. Keys a node does not declare are ignored by rclpy, so keep these in step
-# with the nodes' ParameterDescriptors.
+# [default] beside each key; the names are those the jimi_estimator nodes declare. The launch
+# passes inline `robot` (robot:=), `params_file` (params:=, a `jimi sysid` actuator YAML) and
+# `use_sim_time`; `overrides:=FILE` comes after this file.
 /**/hyposea_estimator:
   ros__parameters:
     filter: ekf                # ekf | ukf: the HypoSEA observer of chapter 6 [ekf]
-    robot: as_built            # robot description giving the actuator parameters [as_built]
-    rate_hz: 1000.0            # estimate publication rate (one per ActuatorState) [Hz] [1000.0]
+    track_resistance: true     # track R_m online (forgetting, chapter 6 item 5) [true]
+    current_std: 0.05          # motor current sensor noise [A] [0.05]
+    tau_ext_rate_std: 1000.0   # random walk of the external torque [N m/sqrt(s)] [1000.0]
+    max_gap: 0.05              # a longer gap between samples re-initializes the filter [s] [0.05]
+    tracker_time_constant: 10.0  # forgetting time constant of R_m tracking [s] [10.0]
 /**/robot_state_estimator:
   ros__parameters:
-    robot: as_built            # robot description: link masses, lengths [as_built]
-    rate_hz: 1000.0            # RobotState publication rate [Hz] [1000.0]
-    vicon_timeout: 0.05        # Vicon older than this: state from joints + last body [s] [0.05]
+    joint_source: joint_states # joint angles from joint_states [joint_states]
+    rate: 500.0                # robot_state publication rate [Hz] [500.0]
+    pose_timeout: 0.03         # a body pose older than this is stale [s] [0.03]
+    joints_timeout: 0.02       # joint angles older than this are stale [s] [0.02]
+    switch_time_constant: 0.1  # decay of the body-switch offset [s] [0.1]

@@ -5,13 +5,19 @@
 # class (`plugin:`), which takes **kwargs for rclpy.node.Node (the container passes cli_args).
 description: JIMI estimators and controllers (HypoSEA observers, robot state, centroidal + torque control)
 arguments:
+  robot:
+    default: design
+    description: jimi_description robot (design, as_built or a robot YAML path)
   params:
+    default: ''
+    description: "`jimi sysid` actuator YAML for the HypoSEA estimator ('' = robot:='s)"
+  overrides:
     default: ''
     description: extra ROS 2 parameter file passed after the shipped ones ('' = none)
   use_sim_time:
-    default: 'true'
+    default: 'false'
     choices: ['true', 'false']
-    description: nodes take time from /clock
+    description: nodes take time from /clock (true with source:=sim)
   compose:
     default: 'false'
     choices: ['true', 'false']
@@ -26,12 +32,14 @@ actions:
             package: jimi_estimator
             executable: hyposea_estimator
             name: hyposea_estimator
-            plugin: jimi_estimator.hyposea_estimator_node:HyposeaEstimatorNode
+            plugin: jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/estimator.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot: $(var robot)
+                params_file: $(file $(var params))
         - node:
             package: jimi_estimator
             executable: robot_state_estimator
@@ -40,8 +48,9 @@ actions:
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/estimator.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot: $(var robot)
         - node:
             package: jimi_control
             executable: centroidal_controller
@@ -50,15 +59,17 @@ actions:
             required: true             # a dead controller means a falling robot: stop all
             parameters:
               - $(find-pkg-share jimi_bringup)/config/controller.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot: $(var robot)
         - node:
             package: jimi_control
             executable: hyposea_torque_controller
             name: hyposea_torque_controller
-            plugin: jimi_control.hyposea_torque_controller_node:HyposeaTorqueControllerNode
+            plugin: jimi_control.hyposea_torque_controller_node:HypoSeaTorqueControllerNode
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/controller.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot: $(var robot)

@@ -2,13 +2,14 @@
 # `jimi launch robot --show-args` lists the arguments; `--dry-run` prints every process and its
 # command line without starting anything. Topic names follow CONTRIBUTING.md's topic graph.
 #
-#   source:=sim_udp   simulator (physics only, lockstep with the emulators) + board_emulator +
-#                     vicon_emulator on loopback UDP, behind the real motor_board_driver and
-#                     vicon_bridge (protocol-level swap).
-#   source:=sim       simulator publishing the driver's and the bridge's topics itself
-#                     (topic-level swap): no driver, no bridge, no UDP.
-#   source:=hardware  motor_board_driver + vicon_bridge against the addresses configured in
-#                     jimi_driver/config/boards.yaml and config/driver.yaml.
+#   source:=sim_udp   board_emulator (one real-time simulation behind emulated motor boards on
+#                     loopback UDP, streaming the Vicon Tracker frames of the same simulation)
+#                     + the real motor_board_driver and vicon_bridge (protocol-level swap).
+#                     Wall-clock time: there is no /clock.
+#   source:=sim       simulator publishing /clock and the driver's and the bridge's topics
+#                     itself (topic-level swap): no driver, no bridge, no UDP. Sim time.
+#   source:=hardware  motor_board_driver + vicon_bridge against the boards of
+#                     jimi_driver/config/boards.yaml and the stream of config/driver.yaml.
 # Estimators and controllers (estimation_control.yaml) are identical for the three sources.
 description: JIMI robot graph (simulated over UDP, simulated topics, or hardware)
 arguments:
@@ -16,18 +17,28 @@ arguments:
     default: sim_udp
     choices: [sim_udp, sim, hardware]
     description: where sensor data comes from and commands go (see the header of robot.yaml)
+  robot:
+    default: $(select $(eq $(var source) hardware) as_built design)
+    description: >-
+      jimi_description robot for every node (design = Table 3.1, as_built = chapter 8, or a
+      robot YAML path); default design in simulation, as_built on hardware
   params:
     default: ''
     description: >-
-      extra ROS 2 parameter file (e.g. written by `jimi sysid`), passed to every node after
-      the shipped config/*.yaml, so its values win; '' = none
+      `jimi sysid` actuator YAML: the HypoSEA estimator uses the identified parameters
+      ('' = those of robot:=)
+  overrides:
+    default: ''
+    description: >-
+      extra ROS 2 parameter file passed to every node after the shipped config/*.yaml, so its
+      values win ('' = none)
   namespace:
     default: ''
     description: namespace of the whole robot graph ('' = the root)
   use_sim_time:
-    default: $(ne $(var source) hardware)
+    default: $(eq $(var source) sim)
     choices: ['true', 'false']
-    description: nodes take time from /clock (default true in simulation, false on hardware)
+    description: nodes take time from /clock (default true for source:=sim, the only /clock)
   compose:
     default: 'false'
     choices: ['true', 'false']
@@ -67,7 +78,7 @@ actions:
       actions:
         # --- simulation -------------------------------------------------------------------
         - node:
-            if: $(in $(var source) sim sim_udp)
+            if: $(eq $(var source) sim)
             package: jimi_sim
             executable: simulator
             name: simulator
@@ -75,30 +86,22 @@ actions:
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/simulator.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: false              # the simulator is the clock
-                interface: $(select $(eq $(var source) sim) topics udp)
+                robot: $(var robot)
         - node:
             if: $(eq $(var source) sim_udp)
             package: jimi_sim
             executable: board_emulator
             name: board_emulator
+            plugin: jimi_sim.board_emulator_node:BoardEmulatorNode
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/simulator.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot: $(var robot)
                 boards_file: $(var boards_file)
-        - node:
-            if: $(eq $(var source) sim_udp)
-            package: jimi_sim
-            executable: vicon_emulator
-            name: vicon_emulator
-            required: true
-            parameters:
-              - $(find-pkg-share jimi_bringup)/config/simulator.yaml
-              - $(var params)
-              - use_sim_time: $(var use_sim_time)
         # --- driver and Vicon bridge (real for sim_udp and hardware) ------------------------
         - node:
             unless: $(eq $(var source) sim)
@@ -109,8 +112,9 @@ actions:
             sigint_timeout: 3.0
             parameters:
               - $(find-pkg-share jimi_bringup)/config/driver.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                robot_description: $(var robot)
                 boards_file: $(var boards_file)
         - node:
             unless: $(eq $(var source) sim)
@@ -121,7 +125,7 @@ actions:
             respawn_delay: 1.0
             parameters:
               - $(find-pkg-share jimi_bringup)/config/driver.yaml
-              - $(var params)
+              - $(var overrides)
               - use_sim_time: $(var use_sim_time)
         # --- estimation and control: the same for every source -----------------------------
         - include:

@@ -527,3 +527,11 @@ def test_container_spec_and_plugin_loading_errors() -> None:
         parse_spec('{')
     with pytest.raises(ResolutionError, match=r'nodes\[0\]: needs plugin, name, ros_args'):
         parse_spec('{"nodes": [{"plugin": "a:b"}]}')
+
+
+def test_file_substitution_checks_existence(tmp_path: Path) -> None:
+    present = params_file(tmp_path)
+    assert sub('$(file $(var f))', f=str(present)) == str(present.resolve())
+    assert sub('$(file $(var f))', f='') == ''
+    with pytest.raises(SubstitutionError, match=r"file '/no/such' does not exist"):
+        sub('$(file /no/such)')

@@ -11,7 +11,7 @@ import yaml
 
 from jimi_bringup.cli import verb_launch
 from jimi_bringup.launching.description import load_description
-from jimi_bringup.launching.errors import ArgumentError, ResolutionError
+from jimi_bringup.launching.errors import ArgumentError, ResolutionError, SubstitutionError
 from jimi_bringup.launching.packages import find_launch_file
 from jimi_bringup.launching.resolve import LaunchPlan, ProcessSpec, resolve
 
@@ -19,17 +19,16 @@ BRINGUP = Path(__file__).resolve().parents[1]
 CORE = ['hyposea_estimator', 'robot_state_estimator', 'centroidal_controller',
         'hyposea_torque_controller']  # fmt: skip
 SENSORS = {
-    'sim_udp': ['simulator', 'board_emulator', 'vicon_emulator', 'motor_board_driver',
-                'vicon_bridge'],
+    'sim_udp': ['board_emulator', 'motor_board_driver', 'vicon_bridge'],
     'sim': ['simulator'],
     'hardware': ['motor_board_driver', 'vicon_bridge'],
-}  # fmt: skip
+}
 
 
-def plan_for(**arguments: str) -> LaunchPlan:
+def plan_for(check_installed: bool = False, **arguments: str) -> LaunchPlan:
     path = find_launch_file('robot')
     assert path is not None and path.parent == BRINGUP / 'launch'
-    return resolve(load_description(path), arguments, check_installed=False)
+    return resolve(load_description(path), arguments, check_installed=check_installed)
 
 
 def by_label(plan: LaunchPlan) -> dict[str, ProcessSpec]:
@@ -52,52 +51,68 @@ def test_each_source_starts_its_sensor_side_then_the_same_core(source: str) -> N
     assert [p.label for p in plan.processes] == SENSORS[source] + CORE
     assert all(p.kind == 'node' for p in plan.processes)
     procs = by_label(plan)
-    sim_time = 'false' if source == 'hardware' else 'true'
+    # Only the topic-level simulator publishes /clock: sim time for source:=sim only.
+    sim_time = 'true' if source == 'sim' else 'false'
+    robot = 'as_built' if source == 'hardware' else 'design'
     for name in CORE + [n for n in SENSORS[source] if n != 'simulator']:
         assert params(procs[name])['use_sim_time'] == sim_time, name
+    for name in CORE:
+        assert params(procs[name])['robot'] == robot
     if 'simulator' in procs:
-        # The simulator is the clock; it publishes the driver's topics only under source:=sim.
-        assert params(procs['simulator']) == {
-            'use_sim_time': 'false',
-            'interface': 'topics' if source == 'sim' else 'udp',
-        }
+        assert params(procs['simulator']) == {'use_sim_time': 'false', 'robot': 'design'}
     if 'motor_board_driver' in procs:
-        boards = params(procs['motor_board_driver'])['boards_file']
+        driver = params(procs['motor_board_driver'])
+        assert driver['robot_description'] == robot
+        boards = driver['boards_file']
         assert boards.endswith('boards.yaml' if source == 'hardware' else 'boards_sim.yaml')
         assert Path(boards).is_file()
+    if 'board_emulator' in procs:
+        assert params(procs['board_emulator'])['boards_file'] == driver['boards_file']
 
 
 def test_core_is_identical_for_every_source() -> None:
     cores = {}
     for source in SENSORS:
-        procs = by_label(plan_for(source=source, use_sim_time='true'))
+        procs = by_label(plan_for(source=source, use_sim_time='true', robot='design'))
         cores[source] = [procs[name].cmd for name in CORE]
     assert cores['sim_udp'] == cores['sim'] == cores['hardware']
 
 
 def test_required_and_respawn_policy() -> None:
     procs = by_label(plan_for(source='sim_udp'))
-    assert all(procs[n].required for n in ['simulator', 'motor_board_driver', *CORE])
+    assert all(procs[n].required for n in ['board_emulator', 'motor_board_driver', *CORE])
+    assert by_label(plan_for(source='sim'))['simulator'].required
     assert procs['vicon_bridge'].respawn and not procs['vicon_bridge'].required
 
 
 def test_compose_runs_the_core_in_one_container() -> None:
     plan = plan_for(source='sim', compose='true')
     assert [p.label for p in plan.processes] == ['simulator', 'jimi_core']
+    # The plugin modules exist (the node packages are in the workspace).
+    checked = plan_for(check_installed=True, source='sim', compose='true')
+    assert not [p for p in checked.problems if '.plugin' in p]
     core = by_label(plan)['jimi_core']
     assert core.kind == 'container' and core.required
     assert [n.name for n in core.nodes] == CORE
     assert all(n.plugin is not None and ':' in n.plugin for n in core.nodes)
 
 
-def test_params_override_file_follows_the_shipped_file_for_every_node(tmp_path: Path) -> None:
-    override = tmp_path / 'identified.yaml'
-    override.write_text('/**/hyposea_estimator:\n  ros__parameters:\n    filter: ukf\n')
-    plan = plan_for(source='sim_udp', params=str(override))
+def test_overrides_file_follows_the_shipped_file_for_every_node(tmp_path: Path) -> None:
+    override = tmp_path / 'tuned.yaml'
+    override.write_text('/**/centroidal_controller:\n  ros__parameters:\n    K_cP: 60.0\n')
+    plan = plan_for(source='sim_udp', overrides=str(override))
     for proc in plan.processes:
         files = param_files(proc)
         assert len(files) == 2 and files[1] == str(override.resolve()), proc.label
         assert Path(files[0]).parent == BRINGUP / 'config'
+
+
+def test_params_is_the_identified_actuator_file_of_the_estimator(tmp_path: Path) -> None:
+    identified = tmp_path / 'identified.yaml'
+    identified.write_text('actuators: {}\n')
+    procs = by_label(plan_for(source='sim', params=str(identified)))
+    assert params(procs['hyposea_estimator'])['params_file'] == str(identified.resolve())
+    assert params(by_label(plan_for(source='sim'))['hyposea_estimator'])['params_file'] == "''"
 
 
 def test_record_starts_the_recorder_first_and_namespace_moves_the_graph() -> None:
@@ -120,9 +135,10 @@ def test_foxglove_option_adds_the_bridge_last() -> None:
     bridge = plan.processes[-1]
     assert bridge.label == 'foxglove_bridge'
     assert params(bridge) == {'port': '9000', 'use_sim_time': 'true'}
+    assert plan_for(source='hardware', foxglove='true').processes[-1].label == 'foxglove_bridge'
 
 
-def test_bad_source_and_missing_params_file_are_refused() -> None:
+def test_bad_source_and_missing_files_are_refused() -> None:
     with pytest.raises(
         ArgumentError,
         match=r"source:='typo' is not allowed; choices: "
@@ -130,7 +146,9 @@ def test_bad_source_and_missing_params_file_are_refused() -> None:
     ):
         plan_for(source='typo')
     with pytest.raises(ResolutionError, match=r"parameter file '/nonexistent/p.yaml' does not"):
-        plan_for(params='/nonexistent/p.yaml')
+        plan_for(overrides='/nonexistent/p.yaml')
+    with pytest.raises(SubstitutionError, match=r"file '/nonexistent/id.yaml' does not exist"):
+        plan_for(params='/nonexistent/id.yaml')
 
 
 def cli(*argv: str) -> int:

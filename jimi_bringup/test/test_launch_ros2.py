@@ -64,7 +64,7 @@ def test_plan_to_actions_keeps_parameters_order_and_policies() -> None:
     driver = next(a for a in actions if a.label == 'motor_board_driver')
     assert driver.kind == 'node' and driver.required and driver.package == 'jimi_driver'
     assert driver.parameters[0] == str(BRINGUP / 'config' / 'driver.yaml')
-    assert driver.parameters[-1]['use_sim_time'] is True
+    assert driver.parameters[-1]['use_sim_time'] is False  # board_emulator: wall clock
     assert driver.parameters[-1]['boards_file'].endswith('boards_sim.yaml')
     bridge = next(a for a in actions if a.label == 'vicon_bridge')
     assert bridge.respawn and bridge.respawn_delay == 1.0

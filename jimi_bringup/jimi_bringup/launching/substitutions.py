@@ -14,6 +14,8 @@ Functions:
 - ``$(not X)``, ``$(and X Y ...)``, ``$(or X Y ...)``: boolean logic on ``true``/``false``.
 - ``$(in X A B ...)``: ``true`` when X equals one of A, B, ...
 - ``$(select COND THEN [ELSE])``: THEN when COND is true, else ELSE (default ``''``).
+- ``$(file PATH)``: PATH made absolute (from the working directory); an error when it does
+  not exist; ``''`` stays ``''`` (no file).
 - ``$(now [FORMAT])``: the local time of resolution, ``strftime`` FORMAT (``%Y%m%d-%H%M%S``).
 """
 
@@ -141,6 +143,17 @@ def _fn_select(ctx: Context, args: list[str], where: str) -> str:
     return args[1] if chosen else (args[2] if len(args) == 3 else '')
 
 
+def _fn_file(ctx: Context, args: list[str], where: str) -> str:
+    if len(args) != 1:
+        raise SubstitutionError(f'{where}: $(file PATH) takes one argument, got {args!r}')
+    if not args[0]:
+        return ''
+    path = Path(os.path.expanduser(args[0])).resolve()
+    if not path.is_file():
+        raise SubstitutionError(f'{where}: file {args[0]!r} does not exist ({path})')
+    return str(path)
+
+
 def _fn_now(ctx: Context, args: list[str], where: str) -> str:
     if len(args) > 1:
         raise SubstitutionError(f'{where}: $(now [FORMAT]) takes at most one argument')
@@ -160,6 +173,7 @@ FUNCTIONS: dict[str, Callable[[Context, list[str], str], str]] = {
     'in': _fn_in,
     'select': _fn_select,
     'now': _fn_now,
+    'file': _fn_file,
 }
 
 

@@ -207,3 +207,80 @@ def test_every_config_key_has_its_meaning_unit_and_default_beside_it(path: Path)
         default = re.search(r'\[([^\]]*)\]\s*(\(.*\))?\s*$', comment)
         assert default is not None, f'{path.name}: {m.group(1)}: no [default] in {comment!r}'
         assert yaml.safe_load(value) == yaml.safe_load(default.group(1)), m.group(1)
+
+
+def declared_parameters(node_name: str) -> dict[str, object]:
+    """Name -> default of what the real node declares (its parameter table, or the node)."""
+    if node_name in ('simulator', 'board_emulator'):
+        from jimi_sim.settings import PARAMETERS
+
+        table = dict(PARAMETERS)
+        if node_name == 'board_emulator':
+            from jimi_sim.board_emulator_node import EMULATOR_PARAMETERS
+
+            table.update(EMULATOR_PARAMETERS)
+        return {k: v[0] for k, v in table.items()}
+    if node_name in ('motor_board_driver', 'vicon_bridge'):
+        from jimi_driver.node_params import DRIVER_PARAMS, VICON_PARAMS
+
+        table = DRIVER_PARAMS if node_name == 'motor_board_driver' else VICON_PARAMS
+        return {k: v[0] for k, v in table.items()}
+    import importlib
+
+    import rclpy
+    from rclpy.context import Context
+
+    plugin = {
+        'hyposea_estimator': 'jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode',
+        'robot_state_estimator': 'jimi_estimator.robot_state_estimator_node:'
+        'RobotStateEstimatorNode',
+        'centroidal_controller': 'jimi_control.centroidal_controller_node:'
+        'CentroidalControllerNode',
+        'hyposea_torque_controller': 'jimi_control.hyposea_torque_controller_node:'
+        'HypoSeaTorqueControllerNode',
+    }[node_name]
+    module, cls = plugin.split(':')
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = getattr(importlib.import_module(module), cls)(context=context)
+        values = {name: p.value for name, p in node._parameters.items()}
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return values
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=lambda p: p.name)
+def test_config_keys_are_declared_by_the_nodes_with_the_same_type(
+    path: Path, ros_domain_id: int
+) -> None:
+    for key, section in yaml.safe_load(path.read_text()).items():
+        node_name = key[4:]
+        try:
+            declared = declared_parameters(node_name)
+        except ImportError as exc:
+            pytest.skip(f'{node_name} not importable yet: {exc}')
+        for name, value in section['ros__parameters'].items():
+            assert name in declared, f'{path.name}: {node_name} declares no {name!r}'
+            default = declared[name]
+            # rclpy refuses an int for a double parameter (and the reverse) at start-up.
+            assert type(value) is type(default), (
+                f'{path.name}: {node_name}.{name} = {value!r} ({type(value).__name__}) but the '
+                f'node declares {default!r} ({type(default).__name__})'
+            )
+
+
+def test_inline_parameters_of_robot_yaml_are_declared_by_the_nodes(ros_domain_id: int) -> None:
+    inline: dict[str, set[str]] = {}
+    for source in SENSORS:
+        for proc in plan_for(source=source).processes:
+            (node,) = proc.nodes
+            inline.setdefault(node.name, set()).update(k for k, _ in node.inline_params)
+    for node_name, names in inline.items():
+        try:
+            declared = declared_parameters(node_name)
+        except ImportError as exc:
+            pytest.skip(f'{node_name} not importable yet: {exc}')
+        missing = names - set(declared) - {'use_sim_time'}  # rclpy declares use_sim_time
+        assert not missing, f'robot.yaml passes {node_name} undeclared {sorted(missing)}'

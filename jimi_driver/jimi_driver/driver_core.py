@@ -127,6 +127,7 @@ class BoardLink:
     commands_sent: int = 0
     safe_outputs: int = 0
     published: int = 0
+    unpublished: int = 0  # accepted while the node was not active
     last_status: float = -math.inf  # monotonic [s]
     silent: bool = True
     silences: int = 0
@@ -659,6 +660,8 @@ class DriverCore:
             self.on_sample(sample)
             link.published += 1
             link.latency.add(time.monotonic() - received)
+        else:
+            link.unpublished += 1  # node not active (yet): counted, commands still sent
 
     def _convert(
         self, link: BoardLink, st: proto.Status, received: float, node_now: float
@@ -808,6 +811,7 @@ class DriverCore:
                 'rate_hz': f'{link.rate.rate(now):.1f}',
                 'received': str(seq.accepted + seq.duplicates + seq.reordered),
                 'published': str(link.published),
+                'received_while_inactive': str(link.unpublished),
                 'lost': str(seq.lost),
                 'loss_percent': f'{100.0 * seq.loss_fraction:.4f}',
                 'sequence_gaps': str(seq.gaps),

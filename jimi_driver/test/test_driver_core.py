@@ -112,7 +112,8 @@ def test_two_boards_stream_and_every_status_is_published(rig: Rig):
         # every status that left the board was accepted; the few that arrived while the other
         # session was still opening (before activate) are accepted but not published
         assert link.seq.accepted == board.counters.status_sent
-        assert link.published == len(rig.samples[name]) > board.counters.status_sent - 50
+        assert link.published == len(rig.samples[name])
+        assert link.published + link.unpublished == board.counters.status_sent
         assert link.seq.lost == 0 and not link.drops
         sequences = [s.sequence for s in rig.samples[name]]
         assert sequences == list(range(sequences[0], sequences[0] + len(sequences)))

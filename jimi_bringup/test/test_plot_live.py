@@ -121,3 +121,28 @@ def test_a_bag_recorded_from_live_traffic_plots(publisher: list[int], tmp_path: 
     assert dash.time_source['robot_state'] == 'header'
     np.testing.assert_array_equal(dash.panel('joint_angles').trace('theta_k').y, knee.values)
     assert 'actuators/knee/state' in dash.summary()['empty_panels']['rotor_angles']
+
+
+def test_live_window_loop_updates_and_then_writes(
+    publisher: list[int], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The window path (pyplot loop), run on the Agg backend as if a display existed."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    from jimi_bringup.cli import verb_plot
+
+    matplotlib.use('Agg', force=True)
+    monkeypatch.setattr(verb_plot, '_window_possible', lambda: True)
+    csv = tmp_path / 'w.csv'
+    code = main(
+        ['plot', 'robot_state/knee_angle', '--duration', '2', '--csv', str(csv),
+         '--timeout', '20']
+    )  # fmt: skip
+    assert code == 0
+    fig = plt.gcf()
+    (line,) = fig.axes[0].get_lines()
+    assert line.get_label() == 'robot_state/knee_angle' and len(line.get_xdata()) > 0
+    (knee,) = read_csv(csv)
+    assert len(knee) >= len(line.get_xdata())  # the CSV holds at least what was drawn
+    plt.close('all')

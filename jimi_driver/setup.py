@@ -22,6 +22,10 @@ setup(
     description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'motor_board_driver = jimi_driver.motor_board_driver:main',
+            'vicon_bridge = jimi_driver.vicon_bridge:main',
+            'emulated_boards = jimi_driver.board_emulator_core:main',
+        ],
     },
 )

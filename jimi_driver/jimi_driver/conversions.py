@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 import math
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -17,7 +18,7 @@ from sensor_msgs.msg import JointState
 
 from jimi_driver.driver_core import BoardReport, BoardSample
 from jimi_driver.safety import CommandRequest
-from jimi_driver.vicon_core import BodyPose
+from jimi_driver.vicon_core import BodyPose, ViconReport
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 
 
@@ -150,3 +151,29 @@ def pose_stamped(pose: BodyPose, frame_id: str) -> PoseStamped:
     q = msg.pose.orientation
     q.x, q.y, q.z, q.w = (float(v) for v in pose.quaternion_xyzw)
     return msg
+
+
+def vicon_diagnostics(
+    prefix: str, reports: Iterable[ViconReport], stamp: float
+) -> DiagnosticArray:
+    """DiagnosticArray of the Vicon bridge (one status per body + the stream)."""
+    msg = DiagnosticArray()
+    msg.header.stamp = to_time(stamp)
+    msg.status = [
+        diagnostic_status(prefix, r.name, 'vicon', r.level, r.message, r.values) for r in reports
+    ]
+    return msg
+
+
+def tf_message(pose: PoseStamped, child_frame_id: str) -> Any:
+    """tf2_msgs/TFMessage with one transform header.frame_id -> child (needs tf2_msgs)."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    transform = TransformStamped()
+    transform.header = pose.header
+    transform.child_frame_id = child_frame_id
+    t = transform.transform.translation
+    t.x, t.y, t.z = pose.pose.position.x, pose.pose.position.y, pose.pose.position.z
+    transform.transform.rotation = pose.pose.orientation
+    return TFMessage(transforms=[transform])

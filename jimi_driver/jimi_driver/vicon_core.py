@@ -34,7 +34,7 @@ from jimi_driver.link_stats import RateMeter
 from jimi_driver.vicon_stream import DEFAULT_PORT, ViconItem, decode_frame
 
 BACKBOARD_TILT = math.pi / 2.0 - math.acos(37.0 / 140.0)
-"""theta_B of thesis 7.2 [rad] (~0.2676, 15.3 deg)."""
+"""theta_B of thesis 7.2 [rad] (0.26746, 15.3 deg)."""
 
 FloatArray = NDArray[np.float64]
 

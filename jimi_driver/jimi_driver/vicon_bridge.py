@@ -1,0 +1,121 @@
+"""vicon_bridge: Vicon poses -> vicon/<body>/pose (PoseStamped, frame `world`), docs/driver.md.
+
+A reader thread takes frames from the configured source (Tracker UDP stream, DataStream SDK,
+or the simulator's Tracker stream), maps them into the robot's sagittal frame with the
+backboard tilt (7.2) and publishes the visible configured bodies, stamped with capture time.
+Occluded bodies are not published; stale/occluded/unknown counts go to `diagnostics`.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+from jimi_driver import conversions as conv
+from jimi_driver.errors import DriverError
+from jimi_driver.node_params import VICON_PARAMS, declare
+from jimi_driver.vicon_core import (
+    BodyPose,
+    PoseSource,
+    ViconBridgeCore,
+    ViconToWorld,
+    make_source,
+    parse_bodies,
+)
+
+
+class ViconBridge(Node):
+    """Parameters, publishers and the reader thread around `ViconBridgeCore`."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('vicon_bridge', **kwargs)
+        p = declare(self, VICON_PARAMS)
+        names = [n for n in p['vicon_names'] if n]
+        bodies = parse_bodies(list(p['bodies']), names)
+        self.core = ViconBridgeCore(
+            bodies,
+            ViconToWorld(p['backboard_tilt'], p['yaw'], tuple(p['origin'])),
+            latency=p['latency'],
+            stale_timeout=p['stale_timeout'],
+        )
+        self.frame_id = p['frame_id']
+        self.source: PoseSource = make_source(p['source'], p['address'], p['port'])
+        self.source.open()  # SourceUnavailableError names what is missing
+        self.pubs = {
+            b: self.create_publisher(PoseStamped, f'vicon/{b}/pose', qos_profile_sensor_data)
+            for b in bodies
+        }
+        self.tf_pub = self._make_tf_publisher() if p['publish_tf'] else None
+        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read_loop, name='vicon-reader', daemon=True)
+        self._thread.start()
+        self.get_logger().info(f'{p["source"]} source open; publishing {list(bodies)}')
+
+    def now(self) -> float:
+        """Node clock [s]."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _make_tf_publisher(self) -> Any:
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            raise DriverError(
+                'publish_tf is true but tf2_msgs is not installed; set publish_tf:=false'
+            ) from None
+        return self.create_publisher(TFMessage, '/tf', 100)
+
+    def _read_loop(self) -> None:
+        while not self._stop.is_set():
+            frame = self.source.read(timeout=0.1)
+            if frame is None:
+                continue
+            for pose in self.core.process(frame, self.now()):
+                self._publish(pose)
+
+    def _publish(self, pose: BodyPose) -> None:
+        msg = conv.pose_stamped(pose, self.frame_id)
+        self.pubs[pose.body].publish(msg)
+        if self.tf_pub is not None:
+            self.tf_pub.publish(conv.tf_message(msg, f'vicon/{pose.body}'))
+
+    def _publish_diagnostics(self) -> None:
+        reports = self.core.reports(self.now(), self.source.decode_errors)
+        self.diag_pub.publish(conv.vicon_diagnostics(self.get_name(), reports, self.now()))
+
+    def destroy_node(self) -> None:
+        """Stop the reader thread and close the source."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.source.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the bridge."""
+    rclpy.init(args=args)
+    try:
+        node = ViconBridge()
+    except (DriverError, ValueError) as exc:
+        print(f'vicon_bridge: {exc}')
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

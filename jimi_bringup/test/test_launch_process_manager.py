@@ -2,6 +2,7 @@
 
 import io
 import os
+from pathlib import Path
 import re
 import sys
 import threading
@@ -219,3 +220,44 @@ def test_unstartable_executable_is_reported() -> None:
 @pytest.mark.parametrize(('code', 'text'), [(0, 'code 0'), (3, 'code 3'), (-9, 'signal SIGKILL')])
 def test_describe_returncode(code: int, text: str) -> None:
     assert describe_returncode(code) == text
+
+
+class BrokenAfter(io.StringIO):
+    """An output that breaks (like `jimi launch ... | head`) after a few lines."""
+
+    def __init__(self, lines: int) -> None:
+        super().__init__()
+        self.left = lines
+
+    def write(self, text: str) -> int:
+        if self.left <= 0:
+            raise BrokenPipeError(32, 'Broken pipe')
+        self.left -= 1
+        return super().write(text)
+
+
+def test_a_broken_output_is_drained_so_nodes_never_block() -> None:
+    # 200k lines (~2 MB) overflow a 64 kB pipe many times: without draining the child blocks.
+    chatty = spec('chatty', "import sys\nfor i in range(200000): print(i)\nprint('end')")
+    out = BrokenAfter(5)
+    manager = ProcessManager([chatty], stream=out, log_stream=io.StringIO(), poll_period=0.02)
+    result: list[int] = []
+    thread = threading.Thread(target=lambda: result.append(manager.run()), daemon=True)
+    thread.start()
+    thread.join(120.0)
+    assert not thread.is_alive() and result == [0]
+    assert out.getvalue().count('[chatty] ') == 5
+
+
+def test_plan_helper_validates_like_the_cli(tmp_path: Path) -> None:
+    from jimi_bringup.launching import LaunchError, plan
+
+    with pytest.raises(LaunchError, match='no launch description'):
+        plan('no_such_description')
+    desc = tmp_path / 'x.yaml'
+    desc.write_text('actions:\n  - node: {package: jimi_bringup, executable: not_installed}\n')
+    with pytest.raises(LaunchError, match="'not_installed' of package 'jimi_bringup' not found"):
+        plan(str(desc))
+    desc.write_text('actions:\n  - node: {package: jimi_bringup, executable: heartbeat}\n')
+    (proc,) = plan(str(desc)).processes
+    assert Path(proc.cmd[0]).name == 'heartbeat'

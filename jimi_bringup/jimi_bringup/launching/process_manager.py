@@ -94,6 +94,7 @@ class ProcessManager:
         self._shutdown_reason: str | None = None
         self._escalate = False
         self._exit_code = 0
+        self._output_broken = False  # node output can no longer be written: drain, drop
 
     # -- output ---------------------------------------------------------------------------
     def _prefix(self, label: str, colour: str, stream: TextIO) -> str:
@@ -103,19 +104,27 @@ class ProcessManager:
         return f'[{label}] '
 
     def log(self, message: str) -> None:
-        """A launcher message, ``[launch] message``."""
+        """A launcher message, ``[launch] message`` (dropped once the stream is gone)."""
         prefix = self._prefix(LAUNCH_LABEL, '1', self.log_stream)
         with self._lock:
-            self.log_stream.write(f'{prefix}{message}\n')
-            self.log_stream.flush()
+            try:
+                self.log_stream.write(f'{prefix}{message}\n')
+                self.log_stream.flush()
+            except (BrokenPipeError, ValueError):
+                pass  # nobody reads the launcher's messages any more; keep managing
 
     def _pump(self, m: _Managed, pipe: IO[bytes]) -> None:
         prefix = self._prefix(m.spec.label, m.colour, self.stream)
         for raw in iter(pipe.readline, b''):
+            if self._output_broken:
+                continue  # keep draining: a full pipe would block the node
             line = raw.decode('utf-8', errors='replace').rstrip('\r\n')
             with self._lock:
-                self.stream.write(f'{prefix}{line}\n')
-                self.stream.flush()
+                try:
+                    self.stream.write(f'{prefix}{line}\n')
+                    self.stream.flush()
+                except (BrokenPipeError, ValueError):  # reader gone (| head), stream closed
+                    self._output_broken = True
         pipe.close()
 
     # -- lifecycle ------------------------------------------------------------------------
@@ -268,10 +277,11 @@ class ProcessManager:
                 if self._shutdown_reason is None and all(
                     m.state == 'exited' for m in self._managed
                 ):
-                    self.log('every process has ended')
+                    self.log(f'every process has ended, exit code {self._exit_code}')
                     return self._exit_code
                 time.sleep(self.poll_period)
             self._shutdown()
+            self.log(f'done, exit code {self._exit_code}')
             return self._exit_code
         finally:
             if any(m.state == 'running' for m in self._managed):

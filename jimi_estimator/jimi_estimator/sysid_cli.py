@@ -47,7 +47,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def power_balance(record: ActuatorRecord, params: HypoSeaParams) -> dict[str, float]:
-    """Mean electrical and unmodelled power [W] of the EKF over the record."""
+    """Mean electrical and unmodelled power [W] of the EKF (default tuning) over the record.
+
+    The filter estimates tau_ext as a random walk; its error correlates with the joint
+    velocity's, which biases tau_ext thetadot_j: see docs/ESTIMATION.md (power balance).
+    """
     f = HypoSeaFilter(params, FilterConfig(kind='ekf'))
     electrical, unmodelled = [], []
     for k in range(len(record)):

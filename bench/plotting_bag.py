@@ -5,7 +5,8 @@ estimates 250 Hz, controller 500 Hz).
     python bench/plotting_bag.py [--seconds 20] [--repeat 3] [--json]
 
 Figures: wall time per step (median and max over the repeats), messages per second of the
-series read, and the ratio bag duration / dashboard time (> 1 = faster than real time).
+series read, the speed-up of ``max_rate=250`` Hz decimation on the dashboard data, and the
+ratio bag duration / dashboard time (> 1 = faster than real time).
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def main() -> int:
             bag, duration=args.seconds, state_rate=500.0, actuator_rate=1000.0,
             control_rate=500.0,
         )  # fmt: skip
-        names = ('read_3_series', 'csv_3_series', 'dashboard_data', 'render_png')
+        names = ('read_3_series', 'csv_3_series', 'dashboard_data', 'dashboard_data_250hz')
+        names += ('render_png',)
         steps: dict[str, list[float]] = {name: [] for name in names}
         messages = 0
         for _ in range(args.repeat):
@@ -64,6 +66,8 @@ def main() -> int:
             dt, dash = timed(dashboard_data, bag, progress=False)
             steps['dashboard_data'].append(dt)
             messages = sum(dash.messages.values())
+            dt, _ = timed(dashboard_data, bag, progress=False, max_rate=250.0)
+            steps['dashboard_data_250hz'].append(dt)
             dt, _ = timed(render_dashboard, dash, Path(tmp) / 'dash.png')
             steps['render_png'].append(dt)
         read_msgs = sum(dash.messages[t] for t in ('robot_state', 'actuators/knee/state'))
@@ -80,6 +84,9 @@ def main() -> int:
     dash_median = float(np.median(steps['dashboard_data']))
     result['series_read_msgs_per_s'] = read_msgs / read_median
     result['dashboard_msgs_per_s'] = messages / dash_median
+    result['speedup_max_rate_250hz'] = dash_median / float(
+        np.median(steps['dashboard_data_250hz'])
+    )
     result['realtime_ratio_dashboard'] = args.seconds / (
         dash_median + float(np.median(steps['render_png']))
     )

@@ -366,3 +366,25 @@ def test_commanded_torques_fall_back_to_the_controller_status(
     np.testing.assert_allclose(cmd.y, sig.command('knee', cmd.x), atol=1e-9)
     assert 'joint_torque_command' not in dash.panel('joint_torques').missing
     assert 'tau_kn (cmd)' in dash.panel('position_torque').labels()
+
+
+def test_max_rate_decimates_but_keeps_every_contact_event(tmp_path: Path) -> None:
+    store = workspace_typestore()
+    source = Path(__file__).resolve().parents[2] / 'jimi_msgs' / 'msg'
+    for name in ('SimEnergy', 'ContactEvent'):
+        if f'jimi_msgs/msg/{name}' not in store.fielddefs:
+            text = (source / f'{name}.msg').read_text()
+            store.register(get_types_from_msg(text, f'jimi_msgs/msg/{name}'))
+    path = tmp_path / 'bag'
+    sig = write_synthetic_bag(path, duration=1.2, sim_truth=True, store=store)
+    dash = dashboard_data(path, max_rate=50.0)
+    knee = dash.panel('joint_angles').trace('theta_k')
+    assert len(knee.x) == 60  # 200 Hz -> 50 Hz over 1.2 s
+    np.testing.assert_allclose(np.diff(knee.x), 0.02, atol=1e-9)
+    np.testing.assert_allclose(knee.y, sig.joint('knee', knee.x)[0], atol=1e-12)
+    assert dash.decimated['robot_state'] == 240 - 60
+    assert dash.decimated['actuators/knee/state'] == 480 - 60
+    assert dash.decimated['simulator/ground_truth/contact_events'] == 0
+    assert len(dash.panel('sigma').trace('touchdown').x) == 2
+    with pytest.raises(ValueError, match=r'max_rate = 0\.0 Hz'):
+        dashboard_data(path, max_rate=0.0)

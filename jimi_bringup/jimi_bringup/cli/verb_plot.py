@@ -53,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--supply-voltage', type=_positive, help='diamonds: supply V [V]')
     parser.add_argument('--time', choices=TIME_SOURCES, default='header', help='time stamps')
     parser.add_argument('--summary-json', help='dashboard: write its summary as JSON here')
+    parser.add_argument(
+        '--max-rate', type=_positive, help='dashboard: read at most N msgs/s per topic [Hz]'
+    )
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     parser.add_argument('--headless', action='store_true', help='live: no window, write -o')
     parser.add_argument('--duration', type=_positive, help='live: seconds to record')
@@ -113,6 +116,7 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
             time_source=args.time,
             supply_voltage=args.supply_voltage,
             progress=progress,
+            max_rate=args.max_rate,
         )
     except ValueError as exc:  # a robot description that lacks an actuator, bad parameters
         raise PlotError(str(exc)) from None

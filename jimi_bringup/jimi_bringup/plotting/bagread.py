@@ -58,6 +58,7 @@ class Table:
     columns: dict[str, FloatArray]
     time_source: TimeSource
     undecodable: int = 0  # messages that could not be deserialized (skipped, counted)
+    decimated: int = 0  # messages skipped on purpose by ``max_rate`` (not read)
 
     def __len__(self) -> int:
         return int(self.stamps_ns.size)
@@ -106,13 +107,22 @@ class Bag:
         *,
         time_source: TimeSource = 'header',
         progress: bool | None = None,
+        max_rate: float | None = None,
+        keep_all: Sequence[str] = (),
     ) -> dict[str, Table]:
         """Read ``{topic: {column: extractor}}`` in one pass over the bag.
 
         Topics absent from the bag are left out of the result (the caller reports them).
+        ``max_rate`` [Hz]: read at most one message per 1 / max_rate s of receive time per
+        topic (the others are skipped before deserialization and counted in
+        ``Table.decimated``), except for the topics of ``keep_all`` (sparse events).
         """
         if time_source not in TIME_SOURCES:
             raise ValueError(f'time_source {time_source!r} is not one of {TIME_SOURCES}')
+        if max_rate is not None and not max_rate > 0.0:
+            raise ValueError(f'max_rate = {max_rate} Hz: must be > 0')
+        gap_ns = 0 if max_rate is None else int(1e9 / max_rate)
+        exempt = {absolute_topic(t) for t in keep_all}
         wanted = {absolute_topic(t): cols for t, cols in requests.items()}
         conns = [c for c in self.reader.connections if c.topic in wanted]
         if not conns:
@@ -122,6 +132,8 @@ class Bag:
         header_ns: dict[str, list[int]] = {t: [] for t in wanted}
         log_ns: dict[str, list[int]] = {t: [] for t in wanted}
         bad: dict[str, int] = dict.fromkeys(wanted, 0)
+        skipped: dict[str, int] = dict.fromkeys(wanted, 0)
+        next_ns: dict[str, int] = dict.fromkeys(wanted, -(2**62))
         show = (
             (sys.stderr.isatty() and total > PROGRESS_MIN_MESSAGES)
             if progress is None
@@ -134,6 +146,11 @@ class Bag:
         try:
             for conn, stamp, raw in self.reader.messages(connections=conns):
                 bar.update()
+                if gap_ns and conn.topic not in exempt:
+                    if stamp < next_ns[conn.topic]:
+                        skipped[conn.topic] += 1
+                        continue
+                    next_ns[conn.topic] = stamp + gap_ns
                 try:
                     msg = self._store_for(conn.msgtype).deserialize_cdr(raw, conn.msgtype)
                 except (SerdeError, ValueError, IndexError, KeyError, AssertionError):
@@ -164,6 +181,7 @@ class Bag:
                 },
                 time_source='header' if use_header else 'log',
                 undecodable=bad[topic],
+                decimated=skipped[topic],
             )
         return tables
 

@@ -144,6 +144,7 @@ class Dashboard:
     missing: list[str]  # absent topics, sorted
     messages: dict[str, int]  # messages read per topic
     undecodable: dict[str, int]  # messages that could not be deserialized, per topic
+    decimated: dict[str, int]  # messages skipped on purpose (``max_rate``), per topic
     time_source: dict[str, str]  # per topic: 'header' or 'log'
     stats: dict[str, float]  # diamond fractions, energy figures (see ``summary``)
 
@@ -178,6 +179,7 @@ class Dashboard:
             'sources': self.sources,
             'messages': self.messages,
             'undecodable': self.undecodable,
+            'decimated': self.decimated,
             'time_source': self.time_source,
             'stats': {k: (None if math.isnan(v) else v) for k, v in self.stats.items()},
         }
@@ -596,6 +598,7 @@ def dashboard_data(
     time_source: TimeSource = 'header',
     supply_voltage: float | None = None,
     progress: bool | None = None,
+    max_rate: float | None = None,
 ) -> Dashboard:
     """Read the bag and compute the data of every panel.
 
@@ -603,7 +606,9 @@ def dashboard_data(
     (masses for the energies, HypoSEA parameters for powers, diamonds and the spring curve).
     ``namespace``: prefix of the robot's topics in the bag ('' = root, None = detect it from
     the topics, see ``_namespace``). ``supply_voltage`` [V]:
-    the diamonds' V (default: each actuator's ``supply_voltage``).
+    the diamonds' V (default: each actuator's ``supply_voltage``). ``max_rate`` [Hz]: read at
+    most that many messages per second of each topic (faster on long bags; contact events
+    are always read whole); the panels then hold the decimated data.
     """
     params = robot if isinstance(robot, RobotParams) else load_robot(robot)
     if supply_voltage is not None and not supply_voltage > 0.0:
@@ -616,7 +621,13 @@ def dashboard_data(
             if topic in present:  # read the fields this version of the message has
                 have = set(opened.numeric_fields(topic))
                 present[topic] = {k: e for k, e in present[topic].items() if k in have}
-        tables = opened.read(present, time_source=time_source, progress=progress)
+        tables = opened.read(
+            present,
+            time_source=time_source,
+            progress=progress,
+            max_rate=max_rate,
+            keep_all=[f'{ns}/{TOPIC_SIM_EVENTS}'],
+        )
     builder = _Builder(tables, params, ns, supply_voltage)
     panels = (
         builder.column_motion()
@@ -637,6 +648,7 @@ def dashboard_data(
         missing=absent,
         messages={t.lstrip('/'): len(tab) for t, tab in tables.items()},
         undecodable={t.lstrip('/'): tab.undecodable for t, tab in tables.items()},
+        decimated={t.lstrip('/'): tab.decimated for t, tab in tables.items()},
         time_source={t.lstrip('/'): tab.time_source for t, tab in tables.items()},
         stats=builder.stats,
     )

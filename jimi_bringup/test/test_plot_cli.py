@@ -67,6 +67,10 @@ def test_series_to_png_and_csv(bag: tuple[Path, Signals], tmp_path: Path) -> Non
     assert (knee.name, sigma.name) == ('robot_state/knee_angle', 'controller/status/sigma')
     np.testing.assert_allclose(knee.values, sig.joint('knee', knee.t)[0], atol=1e-12)
     assert len(sigma) == 40
+    assert main(['plot', '--bag', str(bag[0]), 'robot_state/knee_angle', '--csv', str(csv),
+                 '--max-rate', '50']) == 0  # fmt: skip
+    (knee,) = read_csv(csv)
+    assert len(knee) == 20  # 0.4 s at 50 Hz
 
 
 def test_list_shows_numeric_fields(

@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--time', choices=TIME_SOURCES, default='header', help='time stamps')
     parser.add_argument('--summary-json', help='dashboard: write its summary as JSON here')
     parser.add_argument(
-        '--max-rate', type=_positive, help='dashboard: read at most N msgs/s per topic [Hz]'
+        '--max-rate', type=_positive, help='bag: read at most N msgs/s per topic [Hz]'
     )
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     parser.add_argument('--headless', action='store_true', help='live: no window, write -o')
@@ -79,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
         return _dashboard(args, progress)
     if not args.output and not args.csv:
         raise PlotError('nothing to write: give -o FILE.png and/or --csv FILE.csv')
-    series = read_series(args.bag, args.series, time_source=args.time, progress=progress)
+    series = read_series(
+        args.bag, args.series, time_source=args.time, progress=progress, max_rate=args.max_rate
+    )
     if args.csv:
         rows = write_csv(series, args.csv)
         print(f'wrote {args.csv} ({rows} rows, {len(series)} series)')

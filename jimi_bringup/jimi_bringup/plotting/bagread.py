@@ -247,18 +247,19 @@ def read_series(
     *,
     time_source: TimeSource = 'header',
     progress: bool | None = None,
+    max_rate: float | None = None,
 ) -> list[Series]:
     """The series named by ``texts`` (``topic/field``) from the bag at ``path``, in order.
 
     Times are relative to the earliest sample of the selected topics. NothingToPlotError if
-    every selected series is empty.
+    every selected series is empty. ``max_rate`` [Hz]: see ``Bag.read``.
     """
     with open_bag(path) as bag:
         selectors = resolve_selectors(bag, texts)
         requests: dict[str, dict[str, Extractor]] = {}
         for sel in selectors:
             requests.setdefault(sel.topic, {})[sel.field] = field_extractor(sel.field)
-        tables = bag.read(requests, time_source=time_source, progress=progress)
+        tables = bag.read(requests, time_source=time_source, progress=progress, max_rate=max_rate)
     t0 = common_start_ns(tables)
     series = [
         Series(sel.name, tables[sel.topic].t(t0), tables[sel.topic].columns[sel.field])

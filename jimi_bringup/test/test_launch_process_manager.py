@@ -261,3 +261,15 @@ def test_plan_helper_validates_like_the_cli(tmp_path: Path) -> None:
     desc.write_text('actions:\n  - node: {package: jimi_bringup, executable: heartbeat}\n')
     (proc,) = plan(str(desc)).processes
     assert Path(proc.cmd[0]).name == 'heartbeat'
+
+
+def test_second_shutdown_request_skips_the_waits() -> None:
+    run = Run([spec('stubborn', IGNORE_SIGINT, sigint_timeout=60.0)])
+    run.wait_for(r'\[stubborn\] ready')
+    start = time.monotonic()
+    run.manager.request_shutdown('first Ctrl-C')
+    time.sleep(0.5)
+    run.manager.request_shutdown('second Ctrl-C')
+    assert run.join() == 0
+    assert time.monotonic() - start < 30.0  # not the 60 s SIGINT timeout
+    assert "'stubborn' still running after SIGINT: sending SIGTERM" in run.text()

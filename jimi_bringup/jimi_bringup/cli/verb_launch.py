@@ -9,6 +9,7 @@ Exit codes: 0 clean, 1 a required node died or a process failed, 2 a bad descrip
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from typing import TextIO
@@ -17,7 +18,12 @@ from jimi_bringup.launching.description import Description, load_description
 from jimi_bringup.launching.errors import LaunchError
 from jimi_bringup.launching.packages import available_launch_files, find_launch_file
 from jimi_bringup.launching.process_manager import ProcessManager
-from jimi_bringup.launching.resolve import LaunchPlan, parse_cli_arguments, resolve
+from jimi_bringup.launching.resolve import (
+    LaunchPlan,
+    bind_arguments,
+    parse_cli_arguments,
+    resolve,
+)
 
 HELP = 'Launch a set of nodes from a YAML description (like ros2 launch).'
 EXIT_BAD_INPUT = 2
@@ -48,12 +54,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def format_arguments(desc: Description) -> str:
-    """The ``--show-args`` text: one block per argument."""
+    """The ``--show-args`` text: one block per argument (computed defaults also resolved)."""
     lines = [f'Arguments of {desc.path}' + (f' ({desc.description})' if desc.description else '')]
     if not desc.arguments:
         lines.append('  (none)')
+    try:
+        resolved = bind_arguments(desc, {}, os.environ)
+    except LaunchError:
+        resolved = {}  # a required argument without default: show the expressions only
     for decl in desc.arguments.values():
         default = '(required)' if decl.default is None else repr(decl.default)
+        value = resolved.get(decl.name)
+        if value is not None and value != decl.default:
+            default += f'  (= {value!r} with the other defaults)'
         lines.append(f'  {decl.name}:={default}')
         if decl.description:
             lines.append(f'      {decl.description}')

@@ -29,6 +29,8 @@ from jimi_bringup.launching.resolve import ProcessSpec
 _COLOURS = ('36', '32', '33', '35', '34', '96', '92', '93', '95', '94', '91')
 _RESET = '\033[0m'
 LAUNCH_LABEL = 'launch'
+ESCALATED_GRACE = 0.5  # s a process still gets per signal after a second Ctrl-C
+KILL_WAIT = 5.0  # s to wait for a SIGKILLed process to be reaped
 
 
 @dataclass
@@ -212,14 +214,14 @@ class ProcessManager:
         self._after_exit(m, code)
 
     def _wait(self, m: _Managed, timeout: float) -> bool:
-        """Wait up to ``timeout`` s for ``m`` to exit (cut short by an escalation)."""
+        """Wait up to ``timeout`` s for ``m`` to exit; an escalation cuts it to 0.5 s."""
         assert m.popen is not None
         deadline = self.clock() + timeout
         while self.clock() < deadline:
             if m.popen.poll() is not None:
                 return True
             if self._escalate:
-                return False
+                deadline = min(deadline, self.clock() + ESCALATED_GRACE)
             time.sleep(min(self.poll_period, 0.02))
         return m.popen.poll() is not None
 
@@ -232,20 +234,26 @@ class ProcessManager:
 
     def _stop(self, m: _Managed) -> None:
         """SIGINT, then SIGTERM, then SIGKILL, each after ``sigint_timeout`` s."""
-        timeout = m.spec.sigint_timeout
-        steps = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
-        for step, sig in enumerate(steps):
-            assert m.popen is not None
+        assert m.popen is not None
+        for step, sig in enumerate((signal.SIGINT, signal.SIGTERM)):
             if m.popen.poll() is not None:
                 break
             if step > 0:
-                self.log(
-                    f'{m.spec.label!r} still running after {steps[step - 1].name}: sending '
-                    f'{sig.name}'
-                )
+                self.log(f'{m.spec.label!r} still running after SIGINT: sending {sig.name}')
             self._signal(m, sig)
-            if self._wait(m, timeout if sig != signal.SIGKILL else 5.0):
+            if self._wait(m, m.spec.sigint_timeout):
                 break
+        if m.popen.poll() is None:
+            self.log(f'{m.spec.label!r} still running after SIGTERM: sending SIGKILL')
+            self._signal(m, signal.SIGKILL)
+            try:
+                m.popen.wait(timeout=KILL_WAIT)
+            except subprocess.TimeoutExpired:
+                # Unkillable (uninterruptible sleep): say so, and leave it rather than hang.
+                self.log(f'{m.spec.label!r} (pid {m.popen.pid}) survived SIGKILL: abandoned')
+                m.state = 'exited'
+                self._exit_code = 1
+                return
         self._reap(m)
 
     def _shutdown(self) -> None:

@@ -132,3 +132,27 @@ def test_bad_parameters_are_refused_with_name_and_range():
         HypoSeaModel(replace(V2, R_m=-1.0))
     with pytest.raises(EstimatorParameterError, match=r'unknown parameter'):
         with_parameters(V2, {'R_x': 1.0})
+
+
+def test_power_flows_posterior_expectation_adds_covariances():
+    """With a [psi, tau_ext] covariance the bilinear flows are E[a b] = a b + cov(a, b)."""
+    m = HypoSeaModel(V2)
+    psi = np.array([3.0, 100.0, 2.0, 20.0])
+    u = np.array([24.0, 5.0])
+    rates = np.zeros(4)
+    rng = np.random.default_rng(4)
+    L = rng.normal(size=(5, 5))
+    cov = L @ L.T * 0.01
+    plain = m.power_flows(psi, u, rates)
+    post = m.power_flows(psi, u, rates, cov)
+    assert post.resistance - plain.resistance == pytest.approx(V2.R_m * cov[0, 0])
+    assert post.electromechanical - plain.electromechanical == pytest.approx(V2.K_T * cov[0, 1])
+    assert post.external - plain.external == pytest.approx(cov[4, 2])
+    c = m.c_e
+    assert post.differential_friction - plain.differential_friction == pytest.approx(
+        V2.b_e * c @ cov[:4, :4] @ c
+    )
+    # Monte Carlo: the expectation of the sampled flows matches
+    samples = rng.multivariate_normal(np.append(psi, u[1]), cov, size=200000)
+    mc = np.mean(V2.R_m * samples[:, 0] ** 2)
+    assert post.resistance == pytest.approx(mc, rel=2e-3)

@@ -10,9 +10,10 @@ Cases (all dt = 1 ms, sensors off, passive: zero motor duty / torque):
 4. mujoco: MuJoCo (PyPI `mujoco`) stepping the same planar model (MJCF built here from the
    same RobotParams: slide x, slide z, hinge pitch, hip, knee, point-like foot sphere, joint
    damping b_j; RK4 at 1 ms; soft contact, ideal torque motors), same drop.
-Reported: real-time factor RTF = simulated s / wall s (median of the repeats), per-step time
-median / p99 [us], and the ratio full / mujoco. The thesis' own simulator managed "several
-hundred dynamics timesteps per second" (3.5) at dt = 2 ms, i.e. an RTF of about 0.5-1.
+Reported: real-time factor RTF = simulated s / wall s (median of the repeats), the RTF implied
+by the median step time (dt / p50: what one uncontended core gives, robust to other load),
+per-step time median / p99 [us], and the ratios full / mujoco. The thesis' own simulator
+managed "several hundred dynamics timesteps per second" (3.5) at dt = 2 ms: an RTF of ~0.5-1.
 """
 
 from __future__ import annotations
@@ -129,6 +130,7 @@ def main() -> None:
     }
     result: dict = {'machine': machine(), 'dt_s': DT, 'sim_seconds': args.seconds}
     rtf: dict[str, float] = {}
+    p50: dict[str, float] = {}
     for name, run in cases.items():
         factors, steps = [], []
         for _ in range(args.repeats):
@@ -136,8 +138,12 @@ def main() -> None:
             factors.append(factor)
             steps.extend(times)
         rtf[name] = statistics.median(factors)
-        result[name] = {'rtf_median': rtf[name], **summarize(steps)}
+        stats = summarize(steps)
+        # dt / median step time: the factor one uncontended core gives (robust to the load)
+        p50[name] = DT / (stats['p50_us'] * 1e-6)
+        result[name] = {'rtf_median': rtf[name], 'rtf_from_p50': p50[name], **stats}
     result['ratio_full_over_mujoco'] = rtf['full_hyposea_rigid'] / rtf['mujoco']
+    result['ratio_full_over_mujoco_p50'] = p50['full_hyposea_rigid'] / p50['mujoco']
     result['target_rtf'] = 50.0
     result['meets_target'] = bool(rtf['full_hyposea_rigid'] >= 50.0)
     result['thesis_rtf_estimate'] = 'several hundred steps/s at dt 2 ms: ~0.5-1'

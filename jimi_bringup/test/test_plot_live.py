@@ -64,7 +64,8 @@ def test_live_headless_plot_records_the_published_values(
     monkeypatch.delenv('DISPLAY', raising=False)  # no display: headless even without the flag
     png, csv = tmp_path / 'live.png', tmp_path / 'live.csv'
     code = main(
-        ['plot', 'robot_state/knee_angle', 'robot_state/contact', '-o', str(png),
+        ['plot', 'robot_state/knee_angle', 'robot_state/contact', '/robot_state/contact',
+         '-o', str(png),
          '--csv', str(csv), '--duration', '3', '--timeout', '20']
     )  # fmt: skip
     assert code == 0

@@ -77,6 +77,11 @@ def test_read_series_values_and_times(bag: tuple[Path, Signals]) -> None:
     assert set(sec.values) == {1000.0}  # start_ns = 1000 s
 
 
+def test_a_series_named_twice_is_read_once(bag: tuple[Path, Signals]) -> None:
+    series = read_series(bag[0], ['robot_state/knee_angle', '/robot_state/knee_angle'])
+    assert [s.name for s in series] == ['robot_state/knee_angle']
+
+
 def test_log_time_source_uses_receive_times(tmp_path: Path) -> None:
     path = tmp_path / 'bag'
     write_synthetic_bag(path, duration=0.2, topics=['robot_state'])

@@ -60,6 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--headless', action='store_true', help='live: no window, write -o')
     parser.add_argument('--duration', type=_positive, help='live: seconds to record')
     parser.add_argument('--timeout', type=_positive, default=5.0, help='live: topic wait [s]')
+    parser.add_argument(
+        '--use-sim-time', action='store_true', help='live: stamp header-less samples with /clock'
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -169,7 +172,7 @@ def _live_selectors(node: Any, texts: list[str], timeout: float) -> list[tuple[S
 
     store = workspace_typestore()
     deadline = time.monotonic() + timeout
-    resolved = []
+    resolved: list[tuple[Selector, Any]] = []
     for text in texts:
         while True:
             try:
@@ -182,11 +185,14 @@ def _live_selectors(node: Any, texts: list[str], timeout: float) -> list[tuple[S
         type_name = wait_for_topic(node, selector.topic, max(0.1, deadline - time.monotonic()))
         ensure_type(store, type_name)
         check_field(selector, type_name, store.fielddefs)
-        resolved.append((selector, conv.resolve_type(type_name)))
+        if all(selector != sel for sel, _ in resolved):  # a series named twice is drawn once
+            resolved.append((selector, conv.resolve_type(type_name)))
     return resolved
 
 
 def _live(args: argparse.Namespace) -> int:
+    from rclpy.parameter import Parameter
+
     from jimi_bringup.cli.graph import cli_node, qos_for
     from jimi_bringup.plotting.live import LiveBuffer
 
@@ -200,6 +206,8 @@ def _live(args: argparse.Namespace) -> int:
         )
     duration = args.duration if args.duration is not None else (10.0 if headless else None)
     with cli_node('jimi_plot') as node:
+        if args.use_sim_time:
+            node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         resolved = _live_selectors(node, args.series, args.timeout)
         buffer = LiveBuffer([sel.name for sel, _ in resolved])
         clock = node.get_clock()

@@ -237,7 +237,8 @@ def resolve_selectors(bag: Bag, texts: Sequence[str]) -> list[Selector]:
         if msgtype not in defs:
             raise UnknownSeriesError(f'{selector.topic}: type {msgtype} is not known to the bag')
         check_field(selector, msgtype, defs)
-        selectors.append(selector)
+        if selector not in selectors:  # a series named twice is read (and drawn) once
+            selectors.append(selector)
     return selectors
 
 

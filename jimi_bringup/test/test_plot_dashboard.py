@@ -127,6 +127,9 @@ def test_torque_panel_has_measured_commanded_estimated_and_grf(
     np.testing.assert_allclose(cmd.y, sig.command('knee', cmd.x), atol=1e-9)
     est = panel.trace('tau_h (est)')
     np.testing.assert_allclose(est.y, spring_torque_44(sig.theta_e('hip', est.x), 'hip') + 1.0)
+    # the observers' power flows are drawn beside ours
+    assert set(dash.panel('joint_power').trace('P_k (est)').y) == {-4.0}
+    assert set(dash.panel('rotor_spring_power').trace('P_he (est)').y) == {3.0}
 
 
 def test_rotor_motion_sigma_and_com_torque(dash: Dashboard, bag: tuple[Path, Signals]) -> None:

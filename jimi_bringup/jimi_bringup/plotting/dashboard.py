@@ -67,7 +67,10 @@ _STATUS_FIELDS = ('sigma', 'phase', 'knee_torque', 'hip_torque')
 _SIM_ENERGY_FIELDS = (
     'kinetic', 'potential', 'spring', 'total', 'balance', 'power_joint_hip', 'power_joint_knee',
 )  # fmt: skip
-_OPTIONAL_FIELDS = (TOPIC_SIM_ENERGY, TOPIC_SIM_EVENTS)
+_ESTIMATE_FIELDS = ('joint_torque', 'power_external', 'power_spring')
+_OPTIONAL_FIELDS = (
+    TOPIC_SIM_ENERGY, TOPIC_SIM_EVENTS, 'actuators/knee/estimate', 'actuators/hip/estimate',
+)  # fmt: skip
 """Topics of the simulator whose fields are read only where the bag's type has them."""
 TOUCHDOWN, LIFTOFF = 1, 2  # jimi_msgs/ContactEvent kinds
 
@@ -221,7 +224,7 @@ def _requests(ns: str) -> dict[str, dict[str, Extractor]]:
     }
     for name in ACTUATORS:
         req[f'{ns}/{state_topic(name)}'] = cols(_ACTUATOR_FIELDS_ALL)
-        req[f'{ns}/{estimate_topic(name)}'] = cols(('joint_torque',))
+        req[f'{ns}/{estimate_topic(name)}'] = cols(_ESTIMATE_FIELDS)
     return req
 
 
@@ -375,7 +378,9 @@ class _Builder:
                 torques.missing.append(estimate_topic(name))
             else:
                 label = f'tau_{SHORT[name]} (est)'
-                torques.traces.append(Trace(label, self.t(est), est.columns['joint_torque']))
+                if 'joint_torque' in est.columns:
+                    y = est.columns['joint_torque']
+                    torques.traces.append(Trace(label, self.t(est), y))
         return [angles, rates, torques, momenta]
 
     def column_rotor(self) -> list[Panel]:
@@ -432,6 +437,15 @@ class _Builder:
             joint.traces.append(Trace(f'P_{k}v', t, pw.viscous))
             rotor.traces.append(Trace(f'P_{k}r', t, pw.rotor))
             rotor.traces.append(Trace(f'P_{k}e', t, pw.spring))
+        for name in ACTUATORS:  # the HypoSEA observers' power flows (6.4), beside ours
+            est = self.get(estimate_topic(name))
+            if est is None:
+                continue
+            k, t = SHORT[name], self.t(est)
+            if 'power_external' in est.columns:
+                joint.traces.append(Trace(f'P_{k} (est)', t, est.columns['power_external']))
+            if 'power_spring' in est.columns:
+                rotor.traces.append(Trace(f'P_{k}e (est)', t, est.columns['power_spring']))
         self._sim_energy(energy, joint)
         if self.state is None:
             energy.missing.append(TOPIC_STATE)

@@ -238,6 +238,7 @@ def write_synthetic_bag(
                 add(
                     f'actuators/{name}/estimate', 'jimi_msgs/msg/HypoSeaEstimate', t,
                     name=name, joint_torque=p.G_je * tau_e[i] + 1.0,
+                    power_spring=3.0, power_external=-4.0,
                 )  # fmt: skip
     tc = times(control_rate)
     for t in tc:

@@ -116,6 +116,9 @@ actions:
               - use_sim_time: $(var use_sim_time)
                 robot_description: $(var robot)
                 boards_file: $(var boards_file)
+                # The emulated boards start with the driver (and take seconds to build their
+                # model on a loaded machine): give discovery longer than on hardware.
+                configure_timeout: $(select $(eq $(var source) sim_udp) 30.0 3.0)
         - node:
             unless: $(eq $(var source) sim)
             package: jimi_driver

@@ -63,6 +63,8 @@ def test_each_source_starts_its_sensor_side_then_the_same_core(source: str) -> N
     if 'motor_board_driver' in procs:
         driver = params(procs['motor_board_driver'])
         assert driver['robot_description'] == robot
+        # Emulated boards need seconds to come up beside the driver; real ones are on already.
+        assert driver['configure_timeout'] == ('30.0' if source == 'sim_udp' else '3.0')
         boards = driver['boards_file']
         assert boards.endswith('boards.yaml' if source == 'hardware' else 'boards_sim.yaml')
         assert Path(boards).is_file()

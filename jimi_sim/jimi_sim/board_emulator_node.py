@@ -22,7 +22,7 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from jimi_description.params import load_robot
 from jimi_driver.board_config import default_path, load_boards
 from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
-from jimi_msgs.msg import RobotState
+from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
 from jimi_sim.node_params import declare

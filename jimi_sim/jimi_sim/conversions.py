@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from jimi_driver.safety import CommandRequest
 from jimi_driver.vicon_core import quaternion_xyzw
-from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy
+from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
 from jimi_sim.physics.board import BoardOutput
 from jimi_sim.physics.sensors import StatusReading, ViconReading
 from jimi_sim.physics.types import ContactEvent as CoreEvent

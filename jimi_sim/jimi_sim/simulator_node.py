@@ -28,8 +28,8 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from jimi_description.params import ACTUATOR_NAMES, load_robot
-from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy
-from jimi_msgs.srv import Push, Reset, Step
+from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
+from jimi_msgs.srv import Push, Reset, Step  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
 from jimi_sim.node_params import declare

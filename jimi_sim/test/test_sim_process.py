@@ -1,0 +1,67 @@
+"""End to end: the installed `simulator` executable as a process, seen from another process."""
+
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+
+pytest.importorskip('jimi_msgs.msg')
+from rosgraph_msgs.msg import Clock
+
+from jimi_msgs.msg import RobotState, SimEnergy
+
+EXE = (
+    Path(__file__).resolve().parents[2] / 'install' / 'jimi_sim' / 'lib' / 'jimi_sim' / 'simulator'
+)
+RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not EXE.exists(), reason='workspace not built (make setup)')
+def test_simulator_process_publishes_clock_truth_and_energy_and_stops_on_sigint(ros_env):
+    args = [
+        '-p',
+        'real_time_factor:=5.0',
+        '-p',
+        'ground_truth_state:=true',
+        '-p',
+        'initial_state:=drop',
+    ]
+    proc = subprocess.Popen(
+        [str(EXE), '--ros-args', *args], env=ros_env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('sim_e2e_client', context=context)
+    clocks, states, energies = [], [], []
+    node.create_subscription(Clock, '/clock', clocks.append, RELIABLE)
+    node.create_subscription(RobotState, 'robot_state', states.append, qos_profile_sensor_data)
+    node.create_subscription(SimEnergy, 'simulator/ground_truth/energy', energies.append, RELIABLE)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and not (len(clocks) > 50 and states and energies):
+            executor.spin_once(timeout_sec=0.1)
+            assert proc.poll() is None, proc.stdout.read() if proc.stdout else ''
+        assert len(clocks) > 50 and states and energies
+        assert states[-1].status_flags & RobotState.STATUS_GROUND_TRUTH
+        assert energies[-1].total > 0.0
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            rc = proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            rc = proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert rc == 0, proc.stdout.read() if proc.stdout else ''

@@ -4,6 +4,7 @@ machine does not fail it), and Ctrl-C stops the whole graph.
 """
 
 from collections.abc import Iterator
+import itertools
 import os
 import signal
 import statistics
@@ -44,11 +45,17 @@ SIM_TOPICS = {
 }
 
 
-@pytest.fixture
-def robot_installed() -> None:
+# source:=sim_udp: the driver and the bridge publish the same topics (wall-clock time, no
+# /clock); the board emulator publishes its ground truth.
+UDP_TOPICS = {t: ty for t, ty in SIM_TOPICS.items() if t != '/clock'} | {
+    '/board_emulator/ground_truth/robot_state': 'jimi_msgs/msg/RobotState',
+}
+
+
+def skip_unless_installed(source: str) -> None:
     path = find_launch_file('robot')
     assert path is not None
-    plan = resolve(load_description(path), {'source': 'sim'})
+    plan = resolve(load_description(path), {'source': source})
     if plan.problems:
         pytest.skip('robot nodes not installed yet: ' + '; '.join(plan.problems))
 
@@ -88,32 +95,38 @@ def graph(ros_env: dict[str, str]) -> Iterator[Graph]:
     g.close()
 
 
-@pytest.mark.usefixtures('robot_installed')
-def test_robot_sim_brings_up_the_whole_topic_graph(ros_env: dict[str, str], graph: Graph) -> None:
+@pytest.mark.parametrize('source', ['sim', 'sim_udp'])
+def test_robot_brings_up_the_whole_topic_graph(
+    ros_env: dict[str, str], graph: Graph, source: str
+) -> None:
     from test_launch_e2e import Launch
 
-    launch = Launch(ros_env, 'robot', 'source:=sim')
+    skip_unless_installed(source)
+    expected = SIM_TOPICS if source == 'sim' else UDP_TOPICS
+    first = 'simulator' if source == 'sim' else 'board_emulator'
+    launch = Launch(ros_env, 'robot', f'source:={source}')
     try:
-        pids = [launch.pid_of(n) for n in ('simulator', 'centroidal_controller')]
+        pids = [launch.pid_of(n) for n in (first, 'centroidal_controller')]
         deadline = time.monotonic() + TIMEOUT
-        missing: dict[str, str] = dict(SIM_TOPICS)
+        missing: dict[str, str] = dict(expected)
         while missing and time.monotonic() < deadline:
             topics = graph.topics()
-            missing = {t: ty for t, ty in SIM_TOPICS.items() if ty not in topics.get(t, [])}
+            missing = {t: ty for t, ty in expected.items() if ty not in topics.get(t, [])}
             time.sleep(0.5)
         assert not missing, f'topics never appeared: {missing}\n{launch.text()}'
         while len(graph.stamps) < 300 and time.monotonic() < deadline:
             time.sleep(0.2)
         assert len(graph.stamps) >= 300, launch.text()
-        # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time: the
-        # median stamp interval is robust to messages the loaded machine drops.
-        intervals = [b - a for a, b in zip(graph.stamps, graph.stamps[1:], strict=False)]
-        assert statistics.median(intervals) == pytest.approx(1e-3, rel=0.1)
+        if source == 'sim':
+            # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time: the
+            # median stamp interval is robust to messages the loaded machine drops.
+            intervals = [b - a for a, b in itertools.pairwise(graph.stamps)]
+            assert statistics.median(intervals) == pytest.approx(1e-3, rel=0.1)
         launch.proc.send_signal(signal.SIGINT)
         assert launch.finish(timeout=TIMEOUT) == 0
     finally:
         launch.kill_all()
-    assert "process 'simulator'" in launch.text()
+    assert f"process '{first}'" in launch.text()
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)

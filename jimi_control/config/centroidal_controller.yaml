@@ -57,6 +57,8 @@ centroidal_controller:
     cone_ramp_force: 60.0
     # 1: after the lift-off condition keep the stance law at F_zd = 0 until the foot is seen to leave (series-elastic actuators); 0: swing at once [-] (0 .. 1)
     unload_until_liftoff: 0.0
+    # F_zd is at least this until lift-off is requested (a definite contact right after touch-down, where the rocket (5.8) starts at 0) [N] (0 .. 200)
+    min_stance_force: 20.0
     # rising CoM and F_zd below this -> lift-off requested [N] (0 .. 500)
     liftoff_force: 30.0
     # QP weight on vertical GRF tracking [1/N^2] (1e-06 .. 1e+06)
@@ -72,7 +74,7 @@ centroidal_controller:
     # joint torque limit; 0 = from the HypoSEA capabilities [N m] (0 .. 500)
     torque_limit: 0.0
     # consecutive contact samples to declare touch-down [samples] (1 .. 50)
-    touchdown_debounce: 2.0
+    touchdown_debounce: 1.0
     # consecutive no-contact samples to declare lift-off [samples] (1 .. 50)
     liftoff_debounce: 3.0
     # minimum dwell in a phase (anti-chatter) [s] (0 .. 0.5)

@@ -378,6 +378,8 @@ class CentroidalController:
         st.sigma = min(ts / g.stance_time, 1.0)
         liftoff = ts > g.min_phase_time and snap.com_vel[1] > 0.0 and fz_d <= g.liftoff_force
         liftoff = liftoff or snap.leg_length > g.leg_length_max
+        if not liftoff:
+            fz_d = max(fz_d, g.min_stance_force)
         if g.unload_until_liftoff >= 0.5 and (liftoff or self._unloading):
             # Unload the foot with the stance law and let the contact evidence end the stance:
             # a series-elastic actuator cannot jump to the swing torques.
@@ -464,11 +466,17 @@ class CentroidalController:
         st.desired_grf_x = st.desired_grf_z = st.desired_com_torque = 0.0
         st.qp_status = int(QPStatus.NOT_RUN)
         foot_z, foot_zdot = float(snap.foot[1]), float(snap.foot_vel[1])
-        if foot_zdot < 0.0 and foot_z < -foot_zdot / g.rate and tf > g.min_phase_time:
-            # Touch-down is due within this control period: hold the torques that keep a pinned
-            # foot unloaded (the stance law at F_zd = 0), not the swing torques, so the rest of
-            # the period after the impact does not push the foot sideways.
-            tau, _ = analytic_stance_torques(snap, np.zeros(2), self.torque_limit)
+        if foot_zdot < 0.0 and foot_z < -2.0 * foot_zdot / g.rate and tf > g.min_phase_time:
+            # Touch-down is due within two control periods: hold the torques that load the
+            # pinned foot lightly and vertically just after the impact (the stance solve (5.1)
+            # at the post-impact velocity of the impact map (3.43)), not the swing torques, so
+            # the rest of the period after a mid-period impact does not push the foot sideways.
+            J, M = snap.J_foot, snap.M
+            Minv_Jt = np.linalg.solve(M, J.T)
+            v_plus = snap.v - Minv_Jt @ np.linalg.solve(J @ Minv_Jt, J @ snap.v)
+            after = self.dyn.snapshot(snap.q, v_plus)
+            light = np.array([0.0, g.cone_ramp_force])
+            tau, _ = analytic_stance_torques(after, light, self.torque_limit)
             if np.all(np.isfinite(tau)):
                 return tau
         return flight_torques(snap, acc, self.torque_limit)

@@ -114,6 +114,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
         '1: after the lift-off condition keep the stance law at F_zd = 0 '
         'until the foot is seen to leave (series-elastic actuators); 0: swing at once',
     ),
+    'min_stance_force': ParameterSpec(
+        20.0,
+        0.0,
+        200.0,
+        'N',
+        'F_zd is at least this until lift-off is requested (a definite '
+        'contact right after touch-down, where the rocket (5.8) starts at 0)',
+    ),
     'liftoff_force': ParameterSpec(
         30.0, 0.0, 500.0, 'N', 'rising CoM and F_zd below this -> lift-off requested'
     ),
@@ -131,7 +139,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
     ),
     # --- phase machine ---
     'touchdown_debounce': ParameterSpec(
-        2.0, 1.0, 50.0, 'samples', 'consecutive contact samples to declare touch-down'
+        1.0, 1.0, 50.0, 'samples', 'consecutive contact samples to declare touch-down'
     ),
     'liftoff_debounce': ParameterSpec(
         3.0, 1.0, 50.0, 'samples', 'consecutive no-contact samples to declare lift-off'
@@ -195,6 +203,7 @@ class ControlGains:
     friction_scale: float
     cone_ramp_force: float
     liftoff_force: float
+    min_stance_force: float
     unload_until_liftoff: float
     w_grf: float
     w_com_torque: float

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 import math
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -21,7 +22,7 @@ from jimi_sim.physics.board import BoardOutput
 from jimi_sim.physics.sensors import StatusReading, ViconReading
 from jimi_sim.physics.types import ContactEvent as CoreEvent
 from jimi_sim.physics.types import Energies, Powers, RobotStateData
-from jimi_sim.runner import SimRunner
+from jimi_sim.runner import SimRunner, StepOutput
 
 BOARD_IDS = {'hip': 1, 'knee': 2}
 """Board id reported per actuator (the same as the emulated boards)."""
@@ -183,3 +184,27 @@ def diagnostics(runner: SimRunner, faults: int, last_fault: str) -> DiagnosticAr
     msg = DiagnosticArray(status=[st])
     msg.header.stamp = to_time(r.sim.t)
     return msg
+
+
+def step_messages(
+    out: StepOutput, runner: SimRunner, truth_due: bool, energy_due: bool
+) -> list[tuple[str, Any]]:
+    """The messages of one step, keyed by topic.
+
+    Keys: 'clock', 'state/<name>', 'joint_states', 'pose/<body>', 'event', 'truth', 'energy';
+    occluded Vicon bodies are not published (the bridge sees no pose, as with Tracker).
+    """
+    armed = all(b.safety.armed for b in runner.boards.values())
+    msgs: list[tuple[str, Any]] = [('clock', clock(out.t))]
+    for name, reading in out.status.items():
+        msgs.append((f'state/{name}', actuator_state(reading, out.board.get(name), armed)))
+    if out.status and len(out.status) == len(runner.boards):
+        msgs.append(('joint_states', joint_state(out.status)))
+    msgs += [(f'pose/{p.body}', pose(p)) for p in out.vicon if not p.occluded]
+    msgs += [('event', contact_event(e)) for e in out.events]
+    sim = runner.sim
+    if truth_due:
+        msgs.append(('truth', robot_state(sim.robot_state(), out.t)))
+    if energy_due:
+        msgs.append(('energy', energy(sim.energies(), sim.powers(), out.t)))
+    return msgs

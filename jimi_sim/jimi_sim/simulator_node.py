@@ -59,16 +59,21 @@ class SimulatorNode(Node):
         )
         self.runner.paused = bool(p['start_paused'])
         pub = self.create_publisher
-        self.pub_clock = pub(ClockMsg, '/clock', RELIABLE)
-        names = ACTUATOR_NAMES
-        self.pub_state = {n: pub(ActuatorState, f'actuators/{n}/state', SENSOR) for n in names}
-        self.pub_joints = pub(JointState, 'joint_states', SENSOR)
-        self.pub_pose = {b: pub(PoseStamped, f'vicon/{b}/pose', SENSOR) for b in VICON_BODIES}
-        self.pub_truth = pub(RobotState, '~/ground_truth/robot_state', RELIABLE)
-        self.pub_energy = pub(SimEnergy, '~/ground_truth/energy', RELIABLE)
-        self.pub_events = pub(ContactEvent, '~/ground_truth/contact_events', RELIABLE)
-        self.pub_rs = pub(RobotState, 'robot_state', SENSOR) if p['ground_truth_state'] else None
-        self.pub_diag = pub(DiagnosticArray, 'diagnostics', RELIABLE)
+        truth = pub(RobotState, '~/ground_truth/robot_state', RELIABLE)
+        self.topics: dict[str, list[Any]] = {
+            'clock': [pub(ClockMsg, '/clock', RELIABLE)],
+            'joint_states': [pub(JointState, 'joint_states', SENSOR)],
+            'truth': [truth, pub(RobotState, 'robot_state', SENSOR)]
+            if p['ground_truth_state']
+            else [truth],
+            'energy': [pub(SimEnergy, '~/ground_truth/energy', RELIABLE)],
+            'event': [pub(ContactEvent, '~/ground_truth/contact_events', RELIABLE)],
+            'diagnostics': [pub(DiagnosticArray, 'diagnostics', RELIABLE)],
+        }
+        for n in ACTUATOR_NAMES:
+            self.topics[f'state/{n}'] = [pub(ActuatorState, f'actuators/{n}/state', SENSOR)]
+        for b in VICON_BODIES:
+            self.topics[f'pose/{b}'] = [pub(PoseStamped, f'vicon/{b}/pose', SENSOR)]
         for n in ACTUATOR_NAMES:
             callback = partial(self._on_command, n)
             self.create_subscription(ActuatorCommand, f'actuators/{n}/command', callback, COMMAND)
@@ -124,24 +129,11 @@ class SimulatorNode(Node):
 
     def _publish(self, out: StepOutput) -> None:
         r = self.runner
-        self.pub_clock.publish(cv.clock(out.t))
-        armed = all(b.safety.armed for b in r.boards.values())
-        for name, reading in out.status.items():
-            self.pub_state[name].publish(cv.actuator_state(reading, out.board.get(name), armed))
-        if len(out.status) == len(ACTUATOR_NAMES):
-            self.pub_joints.publish(cv.joint_state(out.status))
-        for pose in out.vicon:
-            if not pose.occluded:
-                self.pub_pose[pose.body].publish(cv.pose(pose))
-        for event in out.events:
-            self.pub_events.publish(cv.contact_event(event))
-        if r.counters.steps % self.truth_every == 0:
-            msg = cv.robot_state(r.sim.robot_state(), out.t)
-            self.pub_truth.publish(msg)
-            if self.pub_rs is not None:
-                self.pub_rs.publish(msg)
-        if r.counters.steps % self.energy_every == 0:
-            self.pub_energy.publish(cv.energy(r.sim.energies(), r.sim.powers(), out.t))
+        truth = r.counters.steps % self.truth_every == 0
+        energy = r.counters.steps % self.energy_every == 0
+        for key, msg in cv.step_messages(out, r, truth, energy):
+            for publisher in self.topics.get(key, ()):
+                publisher.publish(msg)
 
     def _on_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
         try:
@@ -150,7 +142,7 @@ class SimulatorNode(Node):
             res.success, res.message = False, str(exc)
             return res
         self._restart_pacing()
-        self.pub_clock.publish(cv.clock(0.0))
+        self.topics['clock'][0].publish(cv.clock(0.0))
         res.success, res.message = (
             True,
             f'reset to {req.initial_state or self.runner.initial_state}',
@@ -185,7 +177,8 @@ class SimulatorNode(Node):
         return res
 
     def _on_diagnostics(self) -> None:
-        self.pub_diag.publish(cv.diagnostics(self.runner, self.faults, self.last_fault))
+        msg = cv.diagnostics(self.runner, self.faults, self.last_fault)
+        self.topics['diagnostics'][0].publish(msg)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -98,7 +98,7 @@ class CentroidalControllerNode(Node):
         if not updates:
             return SetParametersResult(successful=True)
         try:
-            self.core.set_gains(self.core.gains.with_updates(updates))
+            self.core.request_gains(self.core.latest_gains.with_updates(updates))
         except ControlError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)

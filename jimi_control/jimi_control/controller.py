@@ -163,6 +163,7 @@ class CentroidalController:
         self.mu = robot.ground.friction
         self._hyposea_limits = hyposea_torque_limits(robot)
         self.gains = gains if gains is not None else ControlGains.defaults()
+        self._pending_gains: ControlGains | None = None
         self._apply_gains(self.gains)
         self.qp = StanceQP(self.gains.qp_time_limit)
         self.phase = PhaseMachine(
@@ -198,8 +199,25 @@ class CentroidalController:
         else:
             self.torque_limit = self._hyposea_limits.copy()
 
+    def request_gains(self, gains: ControlGains) -> None:
+        """Queue a validated gain set; the next `step` swaps it in before it computes anything.
+
+        For callers on another thread (the node's parameter callback): the queue is a single
+        reference assignment and the swap happens on the control thread, so a step never sees
+        half of an update.
+        """
+        if not isinstance(gains, ControlGains):
+            raise ControlParameterError(f'expected ControlGains, got {type(gains).__name__}')
+        self._pending_gains = gains
+
+    @property
+    def latest_gains(self) -> ControlGains:
+        """The gains the next step will use (a queued set, else the current one)."""
+        pending = self._pending_gains
+        return pending if pending is not None else self.gains
+
     def set_gains(self, gains: ControlGains) -> None:
-        """Swap in a new validated gain set (one assignment: atomic for the loop)."""
+        """Swap in a new validated gain set now (same thread as `step`)."""
         if not isinstance(gains, ControlGains):
             raise ControlParameterError(f'expected ControlGains, got {type(gains).__name__}')
         old = self.gains
@@ -243,6 +261,9 @@ class CentroidalController:
     # ---------------------------------------------------------------- main step
     def step(self, t: float, state: EstimatedState | None) -> tuple[FloatArray, ControlStatus]:
         """One control step at node time t [s]; returns (tau [hip, knee] [N m], status)."""
+        pending, self._pending_gains = self._pending_gains, None
+        if pending is not None:
+            self.set_gains(pending)
         st = self.status
         st.stamp = t
         st.apex_height_target = self.apex_target

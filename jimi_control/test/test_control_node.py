@@ -80,8 +80,10 @@ def test_controller_node_arms_and_publishes_torques_and_status(context):
     # re-tuning: a valid value is taken, an out-of-range one refused with its range
     ok = ctrl.set_parameters([Parameter('K_R', value=4000.0)])[0]
     bad = ctrl.set_parameters([Parameter('K_R', value=-5.0)])[0]
-    assert ok.successful and ctrl.core.gains.K_R == 4000.0
-    assert not bad.successful and ctrl.core.gains.K_R == 4000.0
+    assert ok.successful and not bad.successful
+    assert ctrl.core.latest_gains.K_R == 4000.0
+    # the control thread swaps the queued set in at its next step
+    assert _spin_until(ex, lambda: ctrl.core.gains.K_R == 4000.0)
     ex.shutdown()
     ctrl.destroy_node()
     peer.destroy_node()

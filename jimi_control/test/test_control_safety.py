@@ -108,6 +108,13 @@ def test_non_finite_state_is_a_counted_fault(ctrl):
     assert np.all(tau == 0.0)
 
 
+def test_requested_gains_are_swapped_in_by_the_next_step(ctrl):
+    ctrl.request_gains(ctrl.gains.with_updates({'K_cP': 70.0}))
+    assert ctrl.gains.K_cP == 50.0 and ctrl.latest_gains.K_cP == 70.0
+    ctrl.step(0.0, _state(0.0))
+    assert ctrl.gains.K_cP == 70.0
+
+
 def test_retune_swaps_gains_and_refuses_bad_values(ctrl):
     ctrl.set_gains(ctrl.gains.with_updates({'K_R': 4200.0, 'h_R': 0.05}))
     assert ctrl.gains.K_R == 4200.0 and ctrl.rocket_rise == 0.05

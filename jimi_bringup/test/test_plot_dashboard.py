@@ -7,6 +7,7 @@ out, the motor lines of 3.6), never taken from the code under test.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -237,6 +238,8 @@ def test_diamonds_have_the_motor_line_vertices(dash: Dashboard) -> None:
     pts = dash.panel('velocity_torque').trace('tau_k')
     inside = np.abs(pts.x) / no_load + np.abs(pts.y) / stall <= 1.0
     assert dash.stats['knee.velocity_diamond_inside'] == pytest.approx(inside.mean())
+    assert dash.stats['knee.bus_voltage_max_V'] == p.supply_voltage  # the synthetic bus
+    assert dash.stats['knee.bus_over_limit_samples'] == 0.0
     assert 0.0 < inside.mean() < 1.0  # the synthetic rotor is fast enough to leave it
 
 
@@ -339,6 +342,8 @@ def test_simulator_energies_and_contact_events_are_drawn(tmp_path: Path) -> None
     springs = energy.trace('V_ke').y + energy.trace('V_he').y
     expected = np.nanmax(np.abs(springs - 2.0))
     assert dash.stats['sim.spring_energy_mismatch_J'] == pytest.approx(expected)
+    assert dash.stats['sim.events.touchdown'] == dash.stats['sim.events.liftoff'] == 2.0
+    assert dash.stats['sim.events.friction_violation'] == dash.stats['sim.events.other'] == 0.0
     sigma = dash.panel('sigma')
     np.testing.assert_allclose(sigma.trace('touchdown').x, [0.25, 0.75], atol=1e-9)
     np.testing.assert_allclose(sigma.trace('liftoff').x, [0.5, 1.0], atol=1e-9)
@@ -391,3 +396,13 @@ def test_max_rate_decimates_but_keeps_every_contact_event(tmp_path: Path) -> Non
     assert len(dash.panel('sigma').trace('touchdown').x) == 2
     with pytest.raises(ValueError, match=r'max_rate = 0\.0 Hz'):
         dashboard_data(path, max_rate=0.0)
+
+
+def test_bus_voltage_above_the_board_limit_is_counted(bag: tuple[Path, Signals]) -> None:
+    knee = replace(ROBOT.actuators['knee'], max_voltage=40.0)  # the synthetic bus is at 42 V
+    robot = replace(ROBOT, actuators={**ROBOT.actuators, 'knee': knee})
+    dash = dashboard_data(bag[0], robot)
+    assert dash.stats['knee.bus_over_limit_samples'] == len(
+        dash.panel('rotor_angles').trace('theta_kr').x
+    )
+    assert dash.stats['hip.bus_over_limit_samples'] == 0.0

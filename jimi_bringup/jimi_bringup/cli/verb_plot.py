@@ -140,6 +140,15 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
         print(f'  empty panel {key}: no data: {", ".join(missing)}')
     if summary['missing_topics']:
         print(f'  missing topics: {", ".join(summary["missing_topics"])}')
+    for name in ('knee', 'hip'):
+        over = summary['stats'].get(f'{name}.bus_over_limit_samples')
+        if over:
+            peak = summary['stats'][f'{name}.bus_voltage_max_V']
+            print(
+                f'  warning: {name} bus above its board limit in {over:.0f} samples '
+                f'(peak {peak:.1f} V; regeneration, thesis 4.6.4)',
+                file=sys.stderr,
+            )
     mismatch = summary['stats'].get('sim.link_energy_mismatch_J')
     if mismatch is not None and mismatch > MISMATCH_WARN_J:
         print(

@@ -73,6 +73,11 @@ _OPTIONAL_FIELDS = (
 )  # fmt: skip
 """Topics of the simulator whose fields are read only where the bag's type has them."""
 TOUCHDOWN, LIFTOFF = 1, 2  # jimi_msgs/ContactEvent kinds
+EVENT_NAMES = {
+    1: 'touchdown', 2: 'liftoff', 3: 'friction_violation', 4: 'slip_start', 5: 'slip_stop',
+    6: 'wall_collision', 7: 'push', 8: 'bus_overvoltage',
+}  # fmt: skip
+"""jimi_msgs/ContactEvent kind -> name of its count in the summary stats (``sim.events.*``)."""
 
 
 def state_topic(name: str) -> str:
@@ -293,6 +298,11 @@ class _Builder:
         if table is None:
             return None
         c = table.columns
+        bus = c['bus_voltage'][np.isfinite(c['bus_voltage'])]
+        if bus.size:  # regeneration can raise the bus (4.6.4): report its peak [V]
+            self.stats[f'{name}.bus_voltage_max_V'] = float(bus.max())
+            limit = self.params(name).max_voltage
+            self.stats[f'{name}.bus_over_limit_samples'] = float(np.count_nonzero(bus > limit))
         return actuator_powers(
             self.t(table),
             c['rotor_angle'],
@@ -410,6 +420,10 @@ class _Builder:
             for label, code, level in (('touchdown', TOUCHDOWN, np.pi), ('liftoff', LIFTOFF, 0.0)):
                 at = t[kind == code]
                 sigma.traces.append(Trace(label, at, np.full(at.shape, level), 'points'))
+            for code, name in EVENT_NAMES.items():
+                self.stats[f'sim.events.{name}'] = float(np.count_nonzero(kind == code))
+            known = np.isin(kind, list(EVENT_NAMES))
+            self.stats['sim.events.other'] = float(np.count_nonzero(~known))
         if self.state is None:
             com.missing.append(TOPIC_STATE)
         else:

@@ -2,7 +2,8 @@
 
 The Python counterpart of ROS composition (``rclcpp_components``): the launcher starts
 ``python -m jimi_bringup.launching.container SPEC_JSON`` with SPEC_JSON =
-``{"name": ..., "nodes": [{"plugin": "pkg.module:Class", "name": ..., "ros_args": [...]}]}``.
+``{"name": ..., "threads": N, "nodes": [{"plugin": "pkg.module:Class", "name": ...,
+"ros_args": [...]}]}`` (N executor threads; 0 or absent: rclpy's default, the CPU count).
 
 Plugin contract: ``Class(**kwargs)`` forwards its keyword arguments to ``rclpy.node.Node``
 (``super().__init__('default_name', **kwargs)``). The container passes ``cli_args`` (the node's
@@ -66,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
     rclpy.init()
-    executor = MultiThreadedExecutor()
+    executor = MultiThreadedExecutor(num_threads=int(spec.get('threads', 0)) or None)
     nodes: list[Any] = []
     try:
         for entry, cls in zip(spec['nodes'], classes, strict=True):

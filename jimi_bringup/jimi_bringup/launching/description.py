@@ -30,6 +30,7 @@ A description file (``jimi_bringup/launch/*.yaml``)::
       - group: {namespace: ns, if: ..., actions: [...]}
       - include: {file: $(dirname)/other.yaml, arguments: {source: sim}}
       - container: {name: robot_container, compose: $(var compose), nodes: [{node: ...}]}
+                                     # threads: executor threads (0 = one per node, at least 2)
       - process:                     # a plain (non-ROS-argument) process, e.g. a bag recorder
           name: recorder             # required: the output prefix
           package: jimi_bringup      # with executable: found like a node's; else cmd[0] on PATH
@@ -93,6 +94,7 @@ _CONTAINER_KEYS = (
     'name',
     'namespace',
     'compose',
+    'threads',
     'nodes',
     'respawn',
     'respawn_delay',
@@ -172,6 +174,7 @@ class ContainerDecl:
     name: str
     namespace: str
     compose: Scalar
+    threads: Scalar
     nodes: tuple[NodeDecl, ...]
     respawn: Scalar
     respawn_delay: Scalar
@@ -397,6 +400,7 @@ def _actions(raw: Any, where: str) -> tuple[Action, ...]:
                     name=_scalar_str(m['name'], f'{w}.name'),
                     namespace=_opt_str(m, 'namespace', w) or '',
                     compose=_opt_scalar(m, 'compose', True, w),
+                    threads=_opt_scalar(m, 'threads', 0, w),
                     nodes=tuple(nodes),
                     respawn=_opt_scalar(m, 'respawn', False, w),
                     respawn_delay=_opt_scalar(m, 'respawn_delay', 1.0, w),

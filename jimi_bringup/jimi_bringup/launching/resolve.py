@@ -473,7 +473,13 @@ class _Resolver:
         env: list[tuple[str, str]] = []
         for _, spec in members:
             env += list(spec.env)
-        spec_json = json.dumps({'name': name, 'nodes': entries}, separators=(',', ':'))
+        threads = self.integer(decl.threads, ctx, f'{w}.threads')
+        if threads < 0:
+            raise ResolutionError(f'{w}.threads: {threads} is negative (0 = one per node)')
+        spec_json = json.dumps(
+            {'name': name, 'threads': threads or max(2, len(entries)), 'nodes': entries},
+            separators=(',', ':'),
+        )
         self.add_process(
             ProcessSpec(
                 label=name,

@@ -65,3 +65,58 @@ def test_simulator_process_publishes_clock_truth_and_energy_and_stops_on_sigint(
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert rc == 0, proc.stdout.read() if proc.stdout else ''
+
+
+BOARD_EMULATOR = EXE.parent / 'board_emulator'
+DRIVER = EXE.parents[3] / 'jimi_driver' / 'lib' / 'jimi_driver' / 'motor_board_driver'
+BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not DRIVER.exists(), reason='jimi_driver not built')
+def test_the_real_driver_reads_the_emulated_boards(ros_env):
+    """Protocol-level swap: motor_board_driver, unchanged, streams the simulated HypoSEAs."""
+    emulator = subprocess.Popen(
+        [str(BOARD_EMULATOR), '--ros-args', '-p', 'vicon:=false'], env=ros_env,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    time.sleep(2.0)
+    driver = subprocess.Popen(
+        [str(DRIVER), '--ros-args', '-p', f'boards_file:={BOARDS_SIM}'], env=ros_env,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    from jimi_msgs.msg import ActuatorState
+
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('sim_swap_client', context=context)
+    states: dict[str, list] = {'hip': [], 'knee': []}
+    for name, box in states.items():
+        node.create_subscription(
+            ActuatorState, f'actuators/{name}/state', box.append, qos_profile_sensor_data
+        )
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and min(len(b) for b in states.values()) < 200:
+            executor.spin_once(timeout_sec=0.1)
+            assert emulator.poll() is None, emulator.stdout.read() if emulator.stdout else ''
+        assert min(len(b) for b in states.values()) >= 200
+        knee = states['knee'][-1]
+        assert knee.board_id == 2 and knee.bus_voltage == pytest.approx(42.0, abs=0.5)
+        sequences = [s.sequence for s in states['knee']]
+        assert sequences == sorted(sequences)
+    finally:
+        for proc in (driver, emulator):
+            proc.send_signal(signal.SIGINT)
+        for proc in (driver, emulator):
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert emulator.returncode == 0, emulator.stdout.read() if emulator.stdout else ''

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.typesys import get_types_from_msg
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.plotting.dashboard import Dashboard, dashboard_data
@@ -406,3 +407,23 @@ def test_bus_voltage_above_the_board_limit_is_counted(bag: tuple[Path, Signals])
         dash.panel('rotor_angles').trace('theta_kr').x
     )
     assert dash.stats['hip.bus_over_limit_samples'] == 0.0
+
+
+def test_a_bag_of_another_message_version_is_refused_clearly(tmp_path: Path) -> None:
+    store = get_typestore(Stores.ROS2_JAZZY)
+    old = 'std_msgs/Header header\nfloat64 knee_angle\n'  # an "older" RobotState
+    store.register(get_types_from_msg(old, 'jimi_msgs/msg/RobotState'))
+    path = tmp_path / 'bag'
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conn = writer.add_connection('/robot_state', 'jimi_msgs/msg/RobotState', typestore=store)
+    msg = store.types['jimi_msgs/msg/RobotState'](
+        header=store.types['std_msgs/msg/Header'](
+            stamp=store.types['builtin_interfaces/msg/Time'](sec=1, nanosec=0), frame_id=''
+        ),
+        knee_angle=0.5,
+    )
+    writer.write(conn, 1, store.serialize_cdr(msg, 'jimi_msgs/msg/RobotState'))
+    writer.close()
+    with pytest.raises(ValueError, match=r"/robot_state .* lacks the field\(s\) \['foot_x'"):
+        dashboard_data(path)

@@ -645,10 +645,18 @@ def dashboard_data(
         ns = _namespace(namespace, opened.topics)
         requests = _requests(ns)
         present = {t: r for t, r in requests.items() if t in opened.topics}
-        for topic in (f'{ns}/{t}' for t in _OPTIONAL_FIELDS):
-            if topic in present:  # read the fields this version of the message has
-                have = set(opened.numeric_fields(topic))
+        optional = {f'{ns}/{t}' for t in _OPTIONAL_FIELDS}
+        for topic in list(present):
+            if topic == f'{ns}/{TOPIC_COMMAND}':
+                continue  # columns by joint name, not fields
+            have = set(opened.numeric_fields(topic))
+            if topic in optional:  # read the fields this version of the message has
                 present[topic] = {k: e for k, e in present[topic].items() if k in have}
+            elif lacking := sorted(set(present[topic]) - have):
+                raise ValueError(
+                    f'{topic} ({opened.topics[topic].msgtype}) in {bag} lacks the field(s) '
+                    f'{lacking}: recorded with another version of jimi_msgs?'
+                )
         tables = opened.read(
             present,
             time_source=time_source,

@@ -120,3 +120,65 @@ def test_the_real_driver_reads_the_emulated_boards(ros_env):
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert emulator.returncode == 0, emulator.stdout.read() if emulator.stdout else ''
+
+
+VICON_EMULATOR = EXE.parent / 'vicon_emulator'
+BRIDGE = DRIVER.parent / 'vicon_bridge'
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not BRIDGE.exists(), reason='jimi_driver not built')
+def test_the_real_vicon_bridge_reads_the_emulated_stream_back_into_the_plane(ros_env):
+    """Tilted-backboard Vicon frames (7.2) from vicon_emulator come out of vicon_bridge in the
+    robot's x-z plane: y = 0 and a pure pitch, at the simulated 500 Hz."""
+    port = _free_udp_port()
+    bridge = subprocess.Popen(
+        [str(BRIDGE), '--ros-args', '-p', f'port:={port}', '-p', 'address:=127.0.0.1'],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    emulator = subprocess.Popen(
+        [str(VICON_EMULATOR), '--ros-args', '-p', f'vicon_port:={port}',
+         '-p', 'initial_state:=standing', '-p', 'vicon_position_noise_std:=0.0',
+         '-p', 'vicon_angle_noise_std:=0.0'],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    from geometry_msgs.msg import PoseStamped
+
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('sim_vicon_client', context=context)
+    poses: list = []
+    node.create_subscription(PoseStamped, 'vicon/body/pose', poses.append, qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and len(poses) < 100:
+            executor.spin_once(timeout_sec=0.1)
+            assert emulator.poll() is None, emulator.stdout.read() if emulator.stdout else ''
+        assert len(poses) >= 100
+        p = poses[-1].pose
+        assert abs(p.position.y) < 1e-6  # back in the robot's plane
+        assert abs(p.orientation.x) < 1e-6 and abs(p.orientation.z) < 1e-6  # pitch only
+        assert 0.5 < p.position.z < 1.5  # the torso CoM of a standing robot
+    finally:
+        for proc in (emulator, bridge):
+            proc.send_signal(signal.SIGINT)
+        for proc in (emulator, bridge):
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert emulator.returncode == 0, emulator.stdout.read() if emulator.stdout else ''

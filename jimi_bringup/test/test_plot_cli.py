@@ -40,7 +40,9 @@ def test_dashboard_writes_png_and_summary(
     data = json.loads(summary.read_text())
     assert data['panels'] == 16 and data['empty_panels'] == {} and data['missing_topics'] == []
     assert data['messages']['actuators/knee/state'] == 160
-    assert f'wrote {png}: 16 panels' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f'wrote {png}: 16 panels' in out
+    assert 'samples inside the motor diamonds: knee ' in out
 
 
 def test_dashboard_of_a_partial_bag_reports_the_empty_panels(

@@ -140,6 +140,15 @@ def _dashboard(args: argparse.Namespace, progress: bool | None) -> int:
         print(f'  empty panel {key}: no data: {", ".join(missing)}')
     if summary['missing_topics']:
         print(f'  missing topics: {", ".join(summary["missing_topics"])}')
+    stats = summary['stats']
+    shares = [
+        f'{name} {stats[f"{name}.{kind}_diamond_inside"]:.0%} ({kind[:3]})'
+        for name in ('knee', 'hip')
+        for kind in ('velocity', 'acceleration')
+        if stats.get(f'{name}.{kind}_diamond_inside') is not None
+    ]
+    if shares:
+        print(f'  samples inside the motor diamonds: {", ".join(shares)}')
     for name in ('knee', 'hip'):
         over = summary['stats'].get(f'{name}.bus_over_limit_samples')
         if over:

@@ -99,3 +99,36 @@ def test_current_mode_tracks_the_current_until_the_back_emf_saturates_the_duty(r
     # ... while the rotor speeds up; once K_T w nears the bus voltage the duty saturates at 1
     # and the current falls (the voltage limit of a real board, not a simulator artefact).
     assert max(duties) == pytest.approx(1.0) and min(currents[15:]) < 3.0
+
+
+@pytest.mark.parametrize(('substeps', 'tolerance'), [(1, 3e-3), (4, 2e-5)])
+def test_a_knee_torque_pulse_makes_the_robot_hop_and_the_battery_pays_for_it(
+    robot, substeps, tolerance
+):
+    """Full chain: torque loop -> motor voltage -> RL motor -> rotor -> spring -> leg -> ground.
+    The robot leaves the ground, flies ballistically and lands; the electrical work drawn
+    equals the mechanical + stored energy gained plus everything dissipated. At 1 ms the
+    RL circuit (L/R = 1.04 ms) at full voltage costs RK4 ~0.2 % of the books; 4 sub-steps
+    cut that ~250x (4th order)."""
+    r = SimRunner(robot, SimConfig(actuators='hyposea', substeps=substeps), 'standing')
+    e0 = r.sim.energies()
+    peak_grf = 0.0
+    flight_pcz = []
+    for k in range(600):
+        torque = -30.0 if k < 250 else 0.0  # [N m]: extend the knee for 0.25 s
+        r.command('knee', CommandRequest(mode=4, setpoint=torque, received=r.sim.t))
+        r.command('hip', CommandRequest(mode=4, setpoint=0.0, received=r.sim.t))
+        r.step()
+        peak_grf = max(peak_grf, r.sim.grf[1])
+        if not r.sim.in_contact:
+            flight_pcz.append((r.sim.t, r.sim.robot_state().p_cz))
+    kinds = [e.kind.name for e in r.sim.events]
+    assert 'LIFTOFF' in kinds and 'TOUCHDOWN' in kinds[kinds.index('LIFTOFF') :]
+    assert peak_grf > robot.total_mass * robot.gravity  # it pushed off
+    (t0, p0), (t1, p1) = flight_pcz[1], flight_pcz[-2]
+    assert (p1 - p0) / (t1 - t0) == pytest.approx(-robot.total_mass * robot.gravity, rel=1e-6)
+    e1 = r.sim.energies()
+    assert e1.work_in > 5.0  # joules from the battery
+    gained = e1.total - e0.total
+    spent = e1.dissipated + e1.impact_loss - e1.contact_work
+    assert e1.work_in == pytest.approx(gained + spent, rel=tolerance)

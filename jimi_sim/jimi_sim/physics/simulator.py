@@ -53,6 +53,8 @@ from jimi_sim.physics.types import (
 )
 
 NX = 21
+LIFT_MARGIN_FRACTION = 0.05  # of the weight: exact lift-off guard below (see _guard)
+HINT_CONE_RATIO = 0.8  # |F_x| / (mu F_z) above which the cone is checked exactly
 CONE_TOLERANCE = 1.0e-6  # relative: a stick force this close to the cone edge still sticks
 SLIP_STOP_VELOCITY = 1.0e-9  # [m/s] sliding stops once the foot moves back faster than this
 SOFT_CLEARANCE = 1.0e-3  # [m] soft contact ends when the foot is this far above its anchor
@@ -194,7 +196,11 @@ class Simulator:
         self._in_violation = False
         self._overvoltage = False
         self._lam = (0.0, 0.0)
-        self._glam: tuple[FloatArray | None, float, float] = (None, 0.0, 0.0)
+        self._glam: tuple[FloatArray | None, float, float, bool] = (None, 0.0, 0.0, False)
+        self._hint: tuple[FloatArray | None, float, float] = (None, 0.0, 0.0)
+        # Below this vertical GRF [N] the lift-off guard is evaluated exactly at the step end;
+        # above it the GRF of RK4's last stage (O(h^2) away) cannot be near zero.
+        self._lift_margin = LIFT_MARGIN_FRACTION * self._mass * self._g
         self._push_force = (0.0, 0.0)
         self._just_left = False
         self._lift_offset = 0.0
@@ -434,8 +440,10 @@ class Simulator:
         k1 = self._deriv(x, mode)[0]
         k2 = self._deriv(x + (0.5 * h) * k1, mode)[0]
         k3 = self._deriv(x + (0.5 * h) * k2, mode)[0]
-        k4 = self._deriv(x + h * k3, mode)[0]
-        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        k4, lx4, lz4 = self._deriv(x + h * k3, mode)
+        out = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        self._hint = (out, lx4, lz4)  # the GRF at x + h k3, an O(h^2) neighbour of `out`
+        return out
 
     def _integrate(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
         """RK4 over h with config.substeps sub-steps."""
@@ -473,8 +481,15 @@ class Simulator:
             if reload < clear:
                 return reload, EventKind.SOFT_RELOAD
             return clear, EventKind.LIFTOFF
-        _, lx, lz = self._deriv(x, mode)
-        self._glam = (x, lx, lz)
+        hint, lx, lz = self._hint
+        approx = (
+            hint is x
+            and lz > self._lift_margin
+            and (not self.config.friction_slip or abs(lx) < HINT_CONE_RATIO * self._mu * lz)
+        )
+        if not approx:  # near a guard: the exact force at x
+            _, lx, lz = self._deriv(x, mode)
+        self._glam = (x, lx, lz, approx)
         value, kind = lz, EventKind.LIFTOFF
         if mode == _STICK:
             if self.config.friction_slip:
@@ -781,8 +796,10 @@ class Simulator:
         if self._mode == _FLIGHT or self._mode == _SOFT_FREE:
             self._in_violation = False
             return
-        cached, lx, lz = self._glam
-        if cached is not self._x:
+        cached, lx, lz, approx = self._glam
+        if cached is not self._x or (
+            approx and (lz <= 0.0 or abs(lx) >= HINT_CONE_RATIO * self._mu * lz)
+        ):
             _, lx, lz = self._deriv(self._x, self._mode)
         self._lam = (lx, lz)
         if self._mode == _SLIP or lz <= 0.0:

@@ -6,6 +6,8 @@ machine does not fail it), and Ctrl-C stops the whole graph.
 from collections.abc import Iterator
 import itertools
 import os
+from pathlib import Path
+import re
 import signal
 import statistics
 import threading
@@ -52,6 +54,25 @@ UDP_TOPICS = {t: ty for t, ty in SIM_TOPICS.items() if t != '/clock'} | {
 }
 
 
+def check_bag(bag: Path, output: str) -> None:
+    """The bag of record:=true holds every contract topic and as many messages as the recorder
+    says it wrote, read back by both rosbags and mcap."""
+    from mcap.reader import make_reader
+    from rosbags.rosbag2 import Reader
+
+    written = re.findall(r'\[recorder\]\s+total: (\d+) written', output)
+    assert written, output
+    with Reader(bag) as reader:
+        by_rosbags = sum(1 for _ in reader.messages())
+        topics = {c.topic: c.msgtype for c in reader.connections}
+    (mcap_file,) = bag.glob('*.mcap')
+    with mcap_file.open('rb') as f:
+        by_mcap = sum(1 for _ in make_reader(f).iter_messages())
+    assert by_rosbags == by_mcap == int(written[-1])
+    missing = {t for t, ty in SIM_TOPICS.items() if topics.get(t) != ty}
+    assert not missing, f'not in the bag: {missing}'
+
+
 def skip_unless_installed(source: str) -> None:
     path = find_launch_file('robot')
     assert path is not None
@@ -79,6 +100,10 @@ class Graph:
     def _on_joints(self, msg: JointState) -> None:
         self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
+    def recorded(self, topic: str) -> bool:
+        infos = self.node.get_subscriptions_info_by_topic(topic)
+        return any(i.node_name == 'jimi_bag_recorder' for i in infos)
+
     def topics(self) -> dict[str, list[str]]:
         return dict(self.node.get_topic_names_and_types())
 
@@ -97,14 +122,16 @@ def graph(ros_env: dict[str, str]) -> Iterator[Graph]:
 
 @pytest.mark.parametrize('source', ['sim', 'sim_udp'])
 def test_robot_brings_up_the_whole_topic_graph(
-    ros_env: dict[str, str], graph: Graph, source: str
+    ros_env: dict[str, str], graph: Graph, source: str, tmp_path: Path
 ) -> None:
     from test_launch_e2e import Launch
 
     skip_unless_installed(source)
     expected = SIM_TOPICS if source == 'sim' else UDP_TOPICS
     first = 'simulator' if source == 'sim' else 'board_emulator'
-    launch = Launch(ros_env, 'robot', f'source:={source}')
+    bag = tmp_path / 'bag'
+    record = ['record:=true', f'bag:={bag}'] if source == 'sim' else []
+    launch = Launch(ros_env, 'robot', f'source:={source}', *record)
     try:
         pids = [launch.pid_of(n) for n in (first, 'centroidal_controller')]
         deadline = time.monotonic() + TIMEOUT
@@ -116,6 +143,12 @@ def test_robot_brings_up_the_whole_topic_graph(
         assert not missing, f'topics never appeared: {missing}\n{launch.text()}'
         while len(graph.stamps) < 300 and time.monotonic() < deadline:
             time.sleep(0.2)
+        if record:  # the recorder subscribes to topics as it discovers them (0.25 s re-scan)
+            unrecorded = set(expected)
+            while unrecorded and time.monotonic() < deadline:
+                unrecorded = {t for t in unrecorded if not graph.recorded(t)}
+                time.sleep(0.2)
+            assert not unrecorded, f'recorder never subscribed to {unrecorded}'
         assert len(graph.stamps) >= 300, launch.text()
         if source == 'sim':
             # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time: the
@@ -127,6 +160,8 @@ def test_robot_brings_up_the_whole_topic_graph(
     finally:
         launch.kill_all()
     assert f"process '{first}'" in launch.text()
+    if record:
+        check_bag(bag, launch.text())
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)

@@ -73,6 +73,7 @@ actions:
       cmd: [bag, record, --profile, $(var record_profile), -o, $(var bag),
             '$(select $(var use_sim_time) --use-sim-time)']
       sigint_timeout: 10.0
+      required: true             # record:=true asked for the data: no recorder, no run
   - group:
       namespace: $(var namespace)
       actions:

@@ -120,7 +120,7 @@ def test_params_is_the_identified_actuator_file_of_the_estimator(tmp_path: Path)
 def test_record_starts_the_recorder_first_and_namespace_moves_the_graph() -> None:
     plan = plan_for(source='sim', record='true', bag='runs/x', namespace='jimi')
     recorder = plan.processes[0]
-    assert recorder.label == 'recorder' and recorder.kind == 'process'
+    assert recorder.label == 'recorder' and recorder.kind == 'process' and recorder.required
     assert list(recorder.cmd[1:]) == [
         'bag', 'record', '--profile', 'all', '-o', 'runs/x', '--use-sim-time'
     ]  # fmt: skip

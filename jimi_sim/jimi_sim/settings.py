@@ -20,6 +20,7 @@ from jimi_sim.physics.config import (
     check_choice,
     check_range,
 )
+from jimi_sim.physics.sensors import VICON_BODIES
 
 Spec = tuple[Any, str, tuple[float, float] | None, bool]
 """(default, description with unit, (low, high) or None, read_only)."""
@@ -58,6 +59,12 @@ PARAMETERS: dict[str, Spec] = {
     'vicon_loss': (0.0, 'Vicon frame loss probability [-]', (0.0, 1.0), True),
     'vicon_position_noise_std': (2e-4, 'Vicon position noise [m]', (0.0, 0.1), True),
     'vicon_angle_noise_std': (2e-3, 'Vicon angle noise [rad]', (0.0, 0.5), True),
+    'vicon_occlusions': (
+        [''],
+        "occlusion windows 'body:t_start:t_end' [s] ([''] = none)",
+        None,
+        True,
+    ),
     'backboard_tilt': (
         BACKBOARD_TILT,
         'robot plane tilt in the Vicon frame [rad] (7.2)',
@@ -99,6 +106,26 @@ def terrain(flat: list[float]) -> TerrainConfig:
     return TerrainConfig(boxes)
 
 
+def occlusions(entries: list[str]) -> dict[str, tuple[tuple[float, float], ...]]:
+    """Occlusion windows from ['body:t_start:t_end', ...] [s] ('' entries ignored)."""
+    windows: dict[str, list[tuple[float, float]]] = {}
+    for entry in entries:
+        if not entry:
+            continue
+        parts = entry.split(':')
+        try:
+            if len(parts) != 3 or parts[0] not in VICON_BODIES:
+                raise ValueError
+            t0, t1 = float(parts[1]), float(parts[2])
+        except ValueError:
+            raise SimConfigError(
+                f"vicon_occlusions entry {entry!r}: expected 'body:t_start:t_end' with body "
+                f'in {list(VICON_BODIES)} and times [s]'
+            ) from None
+        windows.setdefault(parts[0], []).append((t0, t1))
+    return {body: tuple(w) for body, w in windows.items()}
+
+
 def sim_config(v: dict[str, Any]) -> SimConfig:
     """The validated SimConfig of the node's parameter values (names as in PARAMETERS)."""
     for name, (_, _, bounds, _) in PARAMETERS.items():
@@ -123,6 +150,7 @@ def sim_config(v: dict[str, Any]) -> SimConfig:
         vicon_position_noise_std=float(v['vicon_position_noise_std']),
         vicon_angle_noise_std=float(v['vicon_angle_noise_std']),
         backboard_tilt=float(v['backboard_tilt']),
+        occlusions=occlusions(list(v['vicon_occlusions'])),
     )
     config = SimConfig(
         dt=float(v['dt']),

@@ -97,3 +97,16 @@ def test_command_and_pose_conversions():
     np.testing.assert_allclose((q.x, q.y, q.z, q.w), quaternion_xyzw(reading.rotation))
     p = pose.pose.position
     np.testing.assert_allclose((p.x, p.y, p.z), reading.position)
+
+
+def test_occlusion_windows_parse_and_bad_ones_are_refused():
+    values = defaults()
+    values['vicon_occlusions'] = ['thigh:0.5:1.0', 'thigh:2:3', 'body:0:0.1']
+    windows = sim_config(values).sensors.occlusions
+    assert windows == {'thigh': ((0.5, 1.0), (2.0, 3.0)), 'body': ((0.0, 0.1),)}
+    values['vicon_occlusions'] = ['foot:0:1']
+    with pytest.raises(SimConfigError, match=r"vicon_occlusions entry 'foot:0:1'"):
+        sim_config(values)
+    values['vicon_occlusions'] = ['thigh:1.0:0.5']
+    with pytest.raises(SimConfigError, match=r'sensors\.occlusions\[thigh\] end'):
+        sim_config(values)

@@ -155,6 +155,8 @@ class Simulator:
         self._r_bleed = cfg.supply.bleed_resistance
         self._tau = np.zeros(5)
         self._joint_tau = (0.0, 0.0)
+        # (state array, input, mode, torques): joint_torques() once per state (boards, sensors)
+        self._torque_cache: tuple[Any, ...] = (None, 0.0, 0.0, None, (0.0, 0.0))
         self._duty_input = cfg.hyposea_input == 'duty'
         self._dry_v = cfg.dry_friction_velocity
         # per-actuator constants as plain floats for the hot path
@@ -726,6 +728,7 @@ class Simulator:
                 self._mode = _FLIGHT
                 self._events.append(ContactEvent(EventKind.LIFTOFF, self._t, xf, zf, 0, 0))
         x[IV] = v1
+        self._torque_cache = (None, 0.0, 0.0, None, (0.0, 0.0))  # x changed in place
         self._events.append(
             ContactEvent(EventKind.PUSH, self._t, xf, zf, px, pz, detail='impulse')
         )
@@ -1012,8 +1015,14 @@ class Simulator:
 
     def joint_torques(self) -> tuple[float, float]:
         """Torques acting on the hip and knee joints now, incl. joint friction [N m]."""
+        key = (self._x, self._u[0], self._u[1], self._mode)
+        cached = self._torque_cache
+        if cached[0] is key[0] and cached[1:4] == key[1:4]:
+            return cached[4]
         self._deriv(self._x, self._mode)
-        return float(self._joint_tau[0]), float(self._joint_tau[1])
+        torques = (float(self._joint_tau[0]), float(self._joint_tau[1]))
+        self._torque_cache = (*key, torques)
+        return torques
 
     def actuator_truth(self, name: str) -> ActuatorTruth:
         """Exact state of the HypoSEA `name` (ideal mode: joint values, zero electrics)."""

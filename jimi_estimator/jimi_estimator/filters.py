@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 
 from jimi_description.params import HypoSeaParams
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
-from jimi_estimator.finite_diff import BackwardDifferentiator
 from jimi_estimator.phs import HypoSeaModel, PowerFlows
 
 FloatArray = NDArray[np.float64]
@@ -54,7 +53,6 @@ class FilterConfig:
     max_gap: float = 0.05  # a longer gap between samples re-initializes [s]
     max_substep: float = 1e-3  # RK4 sub-step of the prediction [s]
     reinit_inflation: float = 10.0  # std multiplier of the initial covariance on re-init [-]
-    power_fd_order: int = 2  # accuracy order of the backward differences of the energies
     load_inertia: float = 0.0  # joint-side link inertia added to I_j [kg m^2] (Table 6.1)
 
     def __post_init__(self) -> None:
@@ -70,7 +68,6 @@ class FilterConfig:
         check_range('max_gap', self.max_gap, 1e-4, 10.0)
         check_range('max_substep', self.max_substep, 1e-5, 1e-2)
         check_range('reinit_inflation', self.reinit_inflation, 1.0, 1e6)
-        check_range('power_fd_order', self.power_fd_order, 1, 4)
         check_range('load_inertia', self.load_inertia, 0.0, 100.0)
 
 
@@ -174,9 +171,8 @@ class HypoSeaFilter:
         )
         self._t: float | None = None
         self._v_prev: float | None = None
-        self._energy_rate = BackwardDifferentiator(1, c.power_fd_order)
+        self._prev_sample: tuple[float, ...] | None = None  # for the interval power flows
         self.energy_unmodelled = 0.0
-        self._last_unmodelled: float | None = None
         if c.kind == 'ekf':
             self._ekf: _Ekf | None = _Ekf(self)
             self._ukf: UnscentedKalmanFilter | None = None
@@ -352,15 +348,14 @@ class HypoSeaFilter:
             self._set(s0, P0)
             if self.on_step is not None:  # a restart: the smoother must not cross it
                 self.on_step(StepRecord(m.t, s0, P0, np.full((NS, NS), np.nan), s0, P0))
-            self._energy_rate.reset()
-            self._last_unmodelled = None
+            self._prev_sample = None
         else:
             dt = m.t - self._t
             self._predict_update(m, u, dt)
         self._t = m.t
         self._v_prev = m.voltage
         self.counters.fused += 1
-        return self._estimate(m)
+        return self._estimate(m, v_held)
 
     def _predict_update(self, m: Measurement, u: FloatArray, dt: float) -> None:
         z = np.array([m.current, m.rotor_angle, m.deflection])
@@ -400,7 +395,7 @@ class HypoSeaFilter:
             ukf.update(z, R=R, hx=lambda x: H @ x)
             ukf.P = self._repair(ukf.P)
 
-    def _estimate(self, m: Measurement) -> Estimate:
+    def _estimate(self, m: Measurement, v_held: float) -> Estimate:
         # Scalar arithmetic on purpose: this runs at 1 kHz per actuator (bench/estimator_steps).
         s, P = self.state, self.covariance
         p = self.params
@@ -434,32 +429,33 @@ class HypoSeaFilter:
             0.5 * h_j * w_j,
             0.5 * p.K_e * ((stretch + p.l_p) ** 2 - p.l_p**2),
         )
-        rates = self._energy_rate.push(m.t, energies)
+        tau_ext = float(s[5])
+        # Power flows as averages over the interval since the previous fused sample: the
+        # voltage held over it times the trapezoid of the current, trapezoids of the
+        # dissipations, energy differences for the storages. Instantaneous products of
+        # sampled values are biased with a 1 ms PWM hold against a 1 ms electrical time
+        # constant (measured: -6 % of the electrical power on exact jimi_sim data).
+        now = (m.t, i_m, w_r, w_j, w_e, tau_ext, *energies)
+        prev = self._prev_sample
+        self._prev_sample = now
         power = None
-        if rates is not None:
-            tau_ext = float(s[5])
+        if prev is not None:
+            dt = m.t - prev[0]
+            i0, wr0, wj0, we0, te0 = prev[1:6]
             power = PowerFlows(
-                electrical=m.voltage * i_m,
-                resistance=p.R_m * i_m * i_m,
-                inductance=float(rates[0]),
-                electromechanical=p.K_T * i_m * w_r,
-                rotor_kinetic=float(rates[1]),
-                rotor_friction=p.b_r * w_r * w_r,
-                spring=float(rates[3]),
-                differential_friction=p.b_e * w_e * w_e,
-                joint_kinetic=float(rates[2]),
-                joint_friction=p.b_j * w_j * w_j,
-                external=tau_ext * w_j,
+                electrical=v_held * 0.5 * (i0 + i_m),
+                resistance=p.R_m * 0.5 * (i0 * i0 + i_m * i_m),
+                inductance=(energies[0] - prev[6]) / dt,
+                electromechanical=p.K_T * 0.5 * (i0 * wr0 + i_m * w_r),
+                rotor_kinetic=(energies[1] - prev[7]) / dt,
+                rotor_friction=p.b_r * 0.5 * (wr0 * wr0 + w_r * w_r),
+                spring=(energies[3] - prev[9]) / dt,
+                differential_friction=p.b_e * 0.5 * (we0 * we0 + w_e * w_e),
+                joint_kinetic=(energies[2] - prev[8]) / dt,
+                joint_friction=p.b_j * 0.5 * (wj0 * wj0 + w_j * w_j),
+                external=0.5 * (te0 * wj0 + tau_ext * w_j),
             )
-            unmodelled = float(power.unmodelled)
-            if self._last_unmodelled is not None and self._t_prev_power is not None:
-                self.energy_unmodelled += (
-                    0.5 * (unmodelled + self._last_unmodelled) * (m.t - self._t_prev_power)
-                )
-            self._last_unmodelled = unmodelled
-            self._t_prev_power = m.t
-        else:
-            self._t_prev_power = None
+            self.energy_unmodelled += float(power.unmodelled) * dt
         return Estimate(
             t=m.t,
             x=s[:4].copy(),
@@ -474,5 +470,3 @@ class HypoSeaFilter:
             power=power,
             energy_unmodelled=self.energy_unmodelled,
         )
-
-    _t_prev_power: float | None = None

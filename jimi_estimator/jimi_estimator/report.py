@@ -95,6 +95,11 @@ def write_report(
                 f'mean electrical {b["electrical"]:.3f} W, '
                 f'mean unmodelled {b["unmodelled"]:.3f} W '
                 f'({100.0 * b["unmodelled"] / b["electrical"]:+.2f} %).',
+                '',
+                'The same over the RTS-smoothed states (offline; far less sensitive to the',
+                'tau_ext random-walk tuning, see docs/ESTIMATION.md): mean electrical '
+                f'{b["rts_electrical"]:.3f} W, mean unmodelled {b["rts_unmodelled"]:.3f} W '
+                f'({100.0 * b["rts_unmodelled"] / b["rts_electrical"]:+.2f} %).',
             ]
         fig, axes = plt.subplots(len(EQUATIONS), 2, figsize=(10, 7))
         for row, e in enumerate(EQUATIONS):

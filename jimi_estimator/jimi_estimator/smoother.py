@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from jimi_estimator.errors import check_range
 from jimi_estimator.filters import StepRecord
+from jimi_estimator.phs import HypoSeaModel, PowerFlows
 
 FloatArray = NDArray[np.float64]
 
@@ -61,3 +62,41 @@ class FixedLagSmoother:
             return None
         xs, Ps = rts_smooth(list(self._window))
         return self._window[0].t, xs[0], Ps[0]
+
+
+def trajectory_power_flows(
+    model: HypoSeaModel, t: FloatArray, states: FloatArray, voltage: FloatArray
+) -> PowerFlows:
+    """Power flows [W] along an estimated trajectory (offline), one per sample interval.
+
+    Interval k is [t_k, t_k+1); voltage[k] is the v_a applied over it (PWM hold). As in the
+    online filter: the voltage times the trapezoid of the current, trapezoids of the
+    dissipations and of tau_ext thetadot_j, energy differences for the storages.
+    states: (n, 6) filter states [Phi_m, h_r, h_j, theta_e, theta_r, tau_ext].
+    """
+    x = np.asarray(states, dtype=float)
+    t = np.asarray(t, dtype=float)
+    p = model.p
+    psi = model.efforts(x[:, :4])
+    energies = model.energies(x[:, :4])
+    dt = np.diff(t)
+    i, w_r, w_j = psi[:, 0], psi[:, 1], psi[:, 2]
+    w_e = w_r / p.G_er - p.G_je * w_j
+
+    def trap(a: FloatArray) -> FloatArray:
+        return 0.5 * (a[1:] + a[:-1])
+
+    rate = np.diff(energies, axis=0) / dt[:, None]
+    return PowerFlows(
+        electrical=np.asarray(voltage, dtype=float)[:-1] * trap(i),
+        resistance=p.R_m * trap(i * i),
+        inductance=rate[:, 0],
+        electromechanical=p.K_T * trap(i * w_r),
+        rotor_kinetic=rate[:, 1],
+        rotor_friction=p.b_r * trap(w_r * w_r),
+        spring=rate[:, 3],
+        differential_friction=p.b_e * trap(w_e * w_e),
+        joint_kinetic=rate[:, 2],
+        joint_friction=p.b_j * trap(w_j * w_j),
+        external=trap(x[:, 5] * w_j),
+    )

@@ -20,8 +20,9 @@ from jimi_description.errors import DescriptionError
 from jimi_description.params import HypoSeaParams, load_robot
 from jimi_estimator.bag_io import ActuatorRecord, read_actuator_states
 from jimi_estimator.errors import EstimatorError
-from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
+from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement, StepRecord
 from jimi_estimator.report import actuator_yaml, write_report
+from jimi_estimator.smoother import rts_smooth, trajectory_power_flows
 from jimi_estimator.sysid import BenchLoad, SysIdResult, identify
 
 HELP = 'Identify HypoSEA parameters from a bag: writes an actuator YAML and a report.'
@@ -53,6 +54,8 @@ def power_balance(record: ActuatorRecord, params: HypoSeaParams) -> dict[str, fl
     velocity's, which biases tau_ext thetadot_j: see docs/ESTIMATION.md (power balance).
     """
     f = HypoSeaFilter(params, FilterConfig(kind='ekf'))
+    steps: list[StepRecord] = []
+    f.on_step = steps.append
     electrical, unmodelled = [], []
     for k in range(len(record)):
         est = f.step(
@@ -67,7 +70,16 @@ def power_balance(record: ActuatorRecord, params: HypoSeaParams) -> dict[str, fl
         if est.power is not None:
             electrical.append(float(est.power.electrical))
             unmodelled.append(float(est.power.unmodelled))
-    return {'electrical': float(np.mean(electrical)), 'unmodelled': float(np.mean(unmodelled))}
+    xs, _ = rts_smooth(steps)
+    t = np.array([s.t for s in steps])
+    voltage = np.interp(t, record.t, record.applied_voltage)
+    smoothed = trajectory_power_flows(f.model, t, xs, voltage)
+    return {
+        'electrical': float(np.mean(electrical)),
+        'unmodelled': float(np.mean(unmodelled)),
+        'rts_electrical': float(np.mean(smoothed.electrical)),
+        'rts_unmodelled': float(np.mean(smoothed.unmodelled)),
+    }
 
 
 def run(args: argparse.Namespace) -> int:

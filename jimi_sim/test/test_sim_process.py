@@ -168,7 +168,8 @@ def test_the_real_vicon_bridge_reads_the_emulated_stream_back_into_the_plane(ros
         p = poses[-1].pose
         assert abs(p.position.y) < 1e-6  # back in the robot's plane
         assert abs(p.orientation.x) < 1e-6 and abs(p.orientation.z) < 1e-6  # pitch only
-        assert 0.5 < p.position.z < 1.5  # the torso CoM of a standing robot
+        # the passive robot (motors shorted) sags and may fall: its torso stays above ground
+        assert -0.05 < p.position.z < 1.5
     finally:
         for proc in (emulator, bridge):
             proc.send_signal(signal.SIGINT)

@@ -24,7 +24,7 @@ from jimi_sim.physics.board import MODE_JOINT_TORQUE, BoardFirmware, BoardOutput
 from jimi_sim.physics.config import SimConfig
 from jimi_sim.physics.sensors import SensorSuite, StatusReading, ViconReading
 from jimi_sim.physics.simulator import Simulator
-from jimi_sim.physics.types import ContactEvent
+from jimi_sim.physics.types import ActuatorTruth, ContactEvent
 
 VALID_MODES = (0, 1, 2, 3, MODE_JOINT_TORQUE)
 
@@ -83,6 +83,8 @@ class SimRunner:
         }
         self.hyposea = config.actuators == 'hyposea'
         self.counters = RunnerCounters()
+        self._truth_key: tuple[int, int] = (-1, -1)
+        self._truth_cache: dict[str, ActuatorTruth] = {}
         self.paused = False
         self._event_index = 0
         self.initial_state = initial_state
@@ -150,10 +152,19 @@ class SimRunner:
         v = out.duty * p.supply_voltage
         return gear * p.K_T * (v - p.K_T * w_r) / p.R_m
 
+    def _truths(self) -> dict[str, ActuatorTruth]:
+        """actuator_truth of every actuator, once per simulator state."""
+        key = (self.counters.resets, self.sim.steps)
+        if self._truth_key != key:
+            self._truth_cache = {n: self.sim.actuator_truth(n) for n in self.boards}
+            self._truth_key = key
+        return self._truth_cache
+
     def step(self) -> StepOutput:
         """Boards decide on the current measurements, physics advances one dt, sensors read."""
         sim = self.sim
-        outs = {n: b.update(sim.t, sim.actuator_truth(n)) for n, b in self.boards.items()}
+        truths = self._truths()
+        outs = {n: b.update(sim.t, truths[n]) for n, b in self.boards.items()}
         if self.hyposea:
             sim.step({n: o.duty for n, o in outs.items()})
         else:
@@ -162,8 +173,9 @@ class SimRunner:
         result = StepOutput(t=sim.t, board=outs)
         if self.sensors.status_due():
             result.status_due = True
+            truths = self._truths()
             for name in self.boards:
-                reading = self.sensors.status(name)
+                reading = self.sensors.status(name, truths[name])
                 if reading is not None:
                     result.status[name] = reading
         result.vicon = self.sensors.vicon()

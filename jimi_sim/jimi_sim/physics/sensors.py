@@ -27,7 +27,7 @@ import pinocchio as pin
 from jimi_description.params import ACTUATOR_NAMES
 from jimi_sim.physics.config import SensorConfig
 from jimi_sim.physics.simulator import Simulator
-from jimi_sim.physics.types import FloatArray
+from jimi_sim.physics.types import ActuatorTruth, FloatArray
 
 VICON_BODIES = ('body', 'thigh', 'shank')
 _LINK_FRAMES = {'body': 'body_com', 'thigh': 'thigh_com', 'shank': 'shank_com'}
@@ -118,12 +118,15 @@ class SensorSuite:
         count = math.floor(angle * counts / _TWO_PI)
         return count, count * _TWO_PI / counts
 
-    def status(self, name: str) -> StatusReading | None:
-        """A status sample of actuator `name` now, or None if this packet is lost."""
+    def status(self, name: str, truth: ActuatorTruth | None = None) -> StatusReading | None:
+        """A status sample of actuator `name` now, or None if this packet is lost.
+
+        truth: the simulator's actuator_truth(name) at this instant, if the caller has it.
+        """
         from jimi_description.hyposea import spring_torque
 
         cfg = self.config
-        truth = self.sim.actuator_truth(name)
+        truth = truth if truth is not None else self.sim.actuator_truth(name)
         self._sequence[name] += 1
         seq = self._sequence[name]
         if cfg.enabled and cfg.status_loss > 0.0 and self._rng.random() < cfg.status_loss:

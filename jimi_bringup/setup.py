@@ -34,6 +34,7 @@ setup(
             'heartbeat = jimi_bringup.test_nodes:heartbeat_main',
             'relay = jimi_bringup.test_nodes:relay_main',
             'foxglove_bridge = jimi_bringup.launching.foxglove_bridge:main',
+            'arm_robot = jimi_bringup.launching.arm_robot:main',
         ],
     },
 )

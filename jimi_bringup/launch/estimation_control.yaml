@@ -18,6 +18,10 @@ arguments:
     default: 'false'
     choices: ['true', 'false']
     description: nodes take time from /clock (true with source:=sim)
+  state_estimator:
+    default: 'true'
+    choices: ['true', 'false']
+    description: start robot_state_estimator (false when the simulator publishes robot_state)
   compose:
     default: 'false'
     choices: ['true', 'false']
@@ -45,6 +49,7 @@ actions:
             executable: robot_state_estimator
             name: robot_state_estimator
             plugin: jimi_estimator.robot_state_estimator_node:RobotStateEstimatorNode
+            if: $(var state_estimator)
             required: true
             parameters:
               - $(find-pkg-share jimi_bringup)/config/estimator.yaml

@@ -56,6 +56,18 @@ arguments:
   bag:
     default: runs/robot/$(now)
     description: bag folder when record:=true (must not exist yet)
+  ground_truth:
+    default: 'false'
+    choices: ['true', 'false']
+    description: >-
+      source:=sim only: the simulator publishes robot_state (its ground truth) and
+      robot_state_estimator is not started (control without estimation errors)
+  arm:
+    default: 'false'
+    choices: ['true', 'false']
+    description: >-
+      arm the centroidal controller once it is up (it starts disarmed; never armed by
+      default, on hardware arm it by hand: jimi service call /centroidal_controller/arm ...)
   foxglove:
     default: 'false'
     choices: ['true', 'false']
@@ -90,6 +102,8 @@ actions:
               - $(var overrides)
               - use_sim_time: false              # the simulator is the clock
                 robot: $(var robot)
+                ground_truth_state: $(var ground_truth)
+                start_paused: $(var arm)         # arm_robot un-pauses it once armed
         - node:
             if: $(eq $(var source) sim_udp)
             package: jimi_sim
@@ -134,6 +148,8 @@ actions:
         # --- estimation and control: the same for every source -----------------------------
         - include:
             file: $(dirname)/estimation_control.yaml
+            arguments:
+              state_estimator: $(not $(and $(eq $(var source) sim) $(var ground_truth)))
   # Live view (optional): a Foxglove WebSocket server bridging a few topics.
   - node:
       if: $(var foxglove)
@@ -144,3 +160,15 @@ actions:
       parameters:
         - port: $(var foxglove_port)
           use_sim_time: $(var use_sim_time)
+  # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm;
+  # under source:=sim the simulator waits paused until then (the robot does not fall while the
+  # other nodes start) and is un-paused right after.
+  - node:
+      if: $(var arm)
+      package: jimi_bringup
+      executable: arm_robot
+      name: arm_robot
+      namespace: $(var namespace)
+      parameters:
+        - unpause_simulator: $(eq $(var source) sim)
+          timeout: 60.0

@@ -59,7 +59,12 @@ def test_each_source_starts_its_sensor_side_then_the_same_core(source: str) -> N
     for name in CORE:
         assert params(procs[name])['robot'] == robot
     if 'simulator' in procs:
-        assert params(procs['simulator']) == {'use_sim_time': 'false', 'robot': 'design'}
+        assert params(procs['simulator']) == {
+            'use_sim_time': 'false',  # the simulator is the clock
+            'robot': 'design',
+            'ground_truth_state': 'false',
+            'start_paused': 'false',
+        }
     if 'motor_board_driver' in procs:
         driver = params(procs['motor_board_driver'])
         assert driver['robot_description'] == robot
@@ -286,3 +291,23 @@ def test_inline_parameters_of_robot_yaml_are_declared_by_the_nodes(ros_domain_id
             pytest.skip(f'{node_name} not importable yet: {exc}')
         missing = names - set(declared) - {'use_sim_time'}  # rclpy declares use_sim_time
         assert not missing, f'robot.yaml passes {node_name} undeclared {sorted(missing)}'
+
+
+def test_ground_truth_replaces_the_state_estimator_under_sim_only() -> None:
+    procs = by_label(plan_for(source='sim', ground_truth='true'))
+    assert 'robot_state_estimator' not in procs
+    assert params(procs['simulator'])['ground_truth_state'] == 'true'
+    # Without the topic-level simulator nobody else would publish robot_state: no effect.
+    assert 'robot_state_estimator' in by_label(plan_for(source='sim_udp', ground_truth='true'))
+
+
+@pytest.mark.parametrize('source', ['sim', 'sim_udp'])
+def test_arm_starts_arm_robot_last_and_pauses_the_simulator_until_then(source: str) -> None:
+    plan = plan_for(source=source, arm='true', namespace='jimi')
+    last = plan.processes[-1]
+    assert last.label == 'jimi/arm_robot' and not last.required and not last.respawn
+    assert last.nodes[0].namespace == '/jimi'  # its relative service names follow the graph
+    assert params(last)['unpause_simulator'] == ('true' if source == 'sim' else 'false')
+    if source == 'sim':
+        assert params(by_label(plan)['jimi/simulator'])['start_paused'] == 'true'
+    assert params(by_label(plan_for(source='sim'))['simulator'])['start_paused'] == 'false'

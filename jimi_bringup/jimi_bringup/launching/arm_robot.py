@@ -1,0 +1,80 @@
+"""``arm_robot``: a one-shot node that arms the controller, then un-pauses the simulator.
+
+Started last by ``jimi launch robot arm:=true``. Service names are relative, so they resolve in
+the node's namespace (``namespace:=`` of robot.yaml): ``centroidal_controller/arm``
+(std_srvs/SetBool true), then, with ``unpause_simulator``, ``simulator/pause`` (false). Waits
+up to ``timeout`` s (node clock is not used: this is about processes coming up) for each
+service; exits 0 when both calls succeeded, else 1 with the reason (never silently).
+"""
+
+import sys
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.node import Node
+from std_srvs.srv import SetBool
+
+
+def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
+    """Call SetBool ``name`` with ``value``; None on success, else the reason."""
+    client = node.create_client(SetBool, name)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout):
+            return f'service {client.srv_name} not available within {timeout:g} s'
+        future = client.call_async(SetBool.Request(data=value))
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        if not future.done() or future.result() is None:
+            return f'{client.srv_name}: no reply within {timeout:g} s'
+        reply = future.result()
+        assert reply is not None
+        if not reply.success:
+            return f'{client.srv_name} refused: {reply.message}'
+        node.get_logger().info(f'{client.srv_name}({value}): {reply.message}')
+        return None
+    finally:
+        node.destroy_client(client)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``arm_robot`` executable (exit code 0 = armed and running)."""
+    rclpy.init(args=args)
+    node = rclpy.create_node('arm_robot')
+    try:
+        timeout = float(
+            node.declare_parameter(
+                'timeout',
+                60.0,
+                ParameterDescriptor(
+                    description='wait for each service and reply, s',
+                    read_only=True,
+                    floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)],
+                ),
+            ).value
+        )
+        unpause = bool(
+            node.declare_parameter(
+                'unpause_simulator',
+                False,
+                ParameterDescriptor(
+                    description='also un-pause the simulator after arming', read_only=True
+                ),
+            ).value
+        )
+        steps = [('centroidal_controller/arm', True)]
+        if unpause:
+            steps.append(('simulator/pause', False))
+        for name, value in steps:
+            problem = call(node, name, value, timeout)
+            if problem is not None:
+                node.get_logger().error(problem)
+                return 1
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,86 @@
+"""`arm_robot` (robot.yaml arm:=true): arms the controller, then un-pauses the simulator."""
+
+from collections.abc import Iterator
+import subprocess
+import sys
+import threading
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import SetBool
+
+pytestmark = pytest.mark.e2e
+
+
+class FakeServices:
+    """centroidal_controller/arm and simulator/pause in /jimi, recording the requests."""
+
+    def __init__(self, arm_ok: bool = True) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('fake', namespace='/jimi', context=self.context)
+        self.calls: list[tuple[str, bool]] = []
+        self.arm_ok = arm_ok
+        self.node.create_service(SetBool, 'centroidal_controller/arm', self._arm)
+        self.node.create_service(SetBool, 'simulator/pause', self._pause)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _arm(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.calls.append(('arm', req.data))
+        res.success, res.message = self.arm_ok, 'armed' if self.arm_ok else 'fallen'
+        return res
+
+    def _pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.calls.append(('pause', req.data))
+        res.success, res.message = True, 'running'
+        return res
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def services(ros_env: dict[str, str], request: pytest.FixtureRequest) -> Iterator[FakeServices]:
+    fake = FakeServices(arm_ok=getattr(request, 'param', True))
+    yield fake
+    fake.close()
+
+
+def arm_robot(env: dict[str, str], *params: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, '-m', 'jimi_bringup.launching.arm_robot', '--ros-args',
+           '-r', '__ns:=/jimi', *[a for p in params for a in ('-p', p)]]  # fmt: skip
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+
+
+def test_arms_then_unpauses(ros_env: dict[str, str], services: FakeServices) -> None:
+    result = arm_robot(ros_env, 'unpause_simulator:=true', 'timeout:=60.0')
+    assert result.returncode == 0, result.stderr
+    assert services.calls == [('arm', True), ('pause', False)]  # in this order
+
+
+def test_without_unpause_only_arms(ros_env: dict[str, str], services: FakeServices) -> None:
+    assert arm_robot(ros_env, 'timeout:=60.0').returncode == 0
+    assert services.calls == [('arm', True)]
+
+
+@pytest.mark.parametrize('services', [False], indirect=True)
+def test_refused_arming_exits_1_and_leaves_the_simulator_paused(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    result = arm_robot(ros_env, 'unpause_simulator:=true', 'timeout:=60.0')
+    assert result.returncode == 1
+    assert 'refused: fallen' in result.stderr
+    assert services.calls == [('arm', True)]
+
+
+def test_missing_service_times_out_with_the_reason(ros_env: dict[str, str]) -> None:
+    result = arm_robot(ros_env, 'timeout:=1.0')
+    assert result.returncode == 1
+    assert 'not available within 1 s' in result.stderr

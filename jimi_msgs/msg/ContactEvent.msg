@@ -12,6 +12,7 @@ uint8 WALL_COLLISION = 6       # the foot ran into the side of a terrain box
 uint8 PUSH = 7
 uint8 BUS_OVERVOLTAGE = 8      # regeneration raised the bus above the board limit (4.6.4)
 uint8 ZENO = 11                # event storm in one step (grazing, stick-slip chatter): ran on
+uint8 FALL = 12                # knee, hip or head below the terrain (only the foot has contact)
 uint8 kind
 string kind_name            # 'TOUCHDOWN', ...
 

@@ -53,7 +53,9 @@ def test_simulator_process_publishes_clock_truth_and_energy_and_stops_on_sigint(
             assert proc.poll() is None, proc.stdout.read() if proc.stdout else ''
         assert len(clocks) > 50 and states and energies
         assert states[-1].status_flags & RobotState.STATUS_GROUND_TRUTH
-        assert energies[-1].total > 0.0
+        e = energies[-1]  # (a passive robot may fall: only the foot collides, so no sign check)
+        parts = e.kinetic + e.potential + e.spring + e.inductor + e.rotor_kinetic
+        assert e.total == pytest.approx(parts, abs=1e-9)
     finally:
         proc.send_signal(signal.SIGINT)
         try:

@@ -139,3 +139,7 @@ def test_a_collapsing_passive_robot_runs_on_and_keeps_its_energy_books(robot, fr
     assert lost > 10.0
     assert e1.balance - e0.balance == pytest.approx(0.0, abs=2e-3 * lost)
     assert sim.zeno_steps == sum(e.kind == EventKind.ZENO for e in sim.events)
+    # Only the foot collides (as in the thesis): the collapsed robot's hip or knee ends up
+    # below the floor, which is reported once as a fall.
+    falls = [e for e in sim.events if e.kind == EventKind.FALL]
+    assert sim.fallen and len(falls) == 1 and 'below ground' in falls[0].detail

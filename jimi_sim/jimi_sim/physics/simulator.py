@@ -207,6 +207,7 @@ class Simulator:
         self._just_left = False
         self._lift_offset = 0.0
         self.zeno_steps = 0  # steps cut short by an event storm (reported as ZENO events)
+        self.fallen = False  # a knee, hip or head went below the terrain (FALL event)
         self._mode_before = _FLIGHT
         self.reset('standing' if 'standing' in self._initial_states else None)
 
@@ -793,6 +794,7 @@ class Simulator:
         self._just_left = False
         self._check_stance_forces()
         self._check_bus()
+        self._check_fall()
 
     def _check_stance_forces(self) -> None:
         """Friction-cone check on the stance force at the end of the step (3.4.7)."""
@@ -830,6 +832,33 @@ class Simulator:
             self._in_violation = True
         else:
             self._in_violation = False
+
+    def _check_fall(self) -> None:
+        """Only the foot touches the ground in this model (as in the thesis): a knee, hip or
+        head below the terrain means the robot has fallen. Reported once (FALL), `fallen`.
+        """
+        if self.fallen:
+            return
+        q = self._x
+        tt = q[2] + q[3]
+        hip_x, hip_z = q[0], q[1]
+        knee_x = hip_x + self._lt * math.sin(tt)
+        knee_z = hip_z - self._lt * math.cos(tt)
+        head_x = hip_x - self.robot.body.length * math.sin(q[2])
+        head_z = hip_z + self.robot.body.length * math.cos(q[2])
+        height = self.config.terrain.height
+        for name, x, z in (
+            ('knee', knee_x, knee_z),
+            ('hip', hip_x, hip_z),
+            ('head', head_x, head_z),
+        ):
+            if z < height(x):
+                self.fallen = True
+                xf, zf = self.foot_position()
+                self._events.append(
+                    ContactEvent(EventKind.FALL, self._t, xf, zf, detail=f'{name} below ground')
+                )
+                return
 
     def _check_bus(self) -> None:
         vbus = self._x[IBUS]
@@ -883,6 +912,8 @@ class Simulator:
         self._overvoltage = False
         self._just_left = False
         self._lift_offset = 0.0
+        self.zeno_steps = 0
+        self.fallen = False
         self._u = [0.0, 0.0]
         xf, zf = self.foot_position()
         if state.contact == 'stance':

@@ -35,6 +35,7 @@ class EventKind(IntEnum):
     SOFT_UNLOAD = 9  # internal: the soft-ground force reached zero (not recorded)
     SOFT_RELOAD = 10  # internal: the soft-ground force became positive again (not recorded)
     ZENO = 11  # event storm in one step (grazing / stick-slip chatter): finished without events
+    FALL = 12  # a joint (knee, hip) or the head went below the terrain: the robot has fallen
 
 
 @dataclass(frozen=True)

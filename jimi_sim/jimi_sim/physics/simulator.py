@@ -834,8 +834,9 @@ class Simulator:
             self._in_violation = False
 
     def _check_fall(self) -> None:
-        """Only the foot touches the ground in this model (as in the thesis): a knee, hip or
-        head below the terrain means the robot has fallen. Reported once (FALL), `fallen`.
+        """Report a fall once (FALL event, `fallen`): a knee, hip or head below the terrain.
+
+        Only the foot touches the ground in this model (as in the thesis).
         """
         if self.fallen:
             return

@@ -8,11 +8,12 @@ group; a step whose wall time exceeds the period is counted as an overrun.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -31,6 +32,7 @@ from jimi_control.controller import CentroidalController, EstimatedState
 from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
+from jimi_control.ros_helpers import diagnostics, float_descriptor, int_descriptor
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,
@@ -57,20 +59,25 @@ class CentroidalControllerNode(Node):
                 read_only=True,
             ),
         ).value
-        values = {}
-        for name, spec in PARAMETERS.items():
-            desc = ParameterDescriptor(
-                description=f'{spec.description} [{spec.unit}]',
-                read_only=spec.read_only,
-                floating_point_range=[
-                    FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)
-                ],
-            )
-            values[name] = self.declare_parameter(name, spec.default, desc).value
+        values = {
+            name: self.declare_parameter(
+                name,
+                spec.default,
+                float_descriptor(
+                    f'{spec.description} [{spec.unit}]', spec.low, spec.high, spec.read_only
+                ),
+            ).value
+            for name, spec in PARAMETERS.items()
+        }
+        text = 'publish controller/status every N control steps (1 = every step)'
+        self.status_every = self.declare_parameter(
+            'status_every', 10, int_descriptor(text, 1, 1000, True)
+        ).value
         self.robot = load_robot(robot_name)
         self.core = CentroidalController(self.robot, ControlGains.from_dict(values))
         self.state: EstimatedState | None = None
         self.rejected_states = 0
+        self.rejected_commands = 0  # cmd_vel / apex_height refused
         self.step_count = 0
         self.step_times: deque[float] = deque(maxlen=10000)  # wall time per step [s]
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -111,16 +118,17 @@ class CentroidalControllerNode(Node):
             self.get_logger().warn(f'robot_state rejected: {exc}', throttle_duration_sec=1.0)
 
     def _on_cmd_vel(self, msg: Twist) -> None:
-        try:
-            self.core.set_speed_target(msg.linear.x)
-        except ControlError as exc:
-            self.get_logger().warn(f'cmd_vel rejected: {exc}')
+        self._command('cmd_vel', self.core.set_speed_target, msg.linear.x)
 
     def _on_apex(self, msg: Float64) -> None:
+        self._command('apex_height', self.core.set_apex_target, msg.data)
+
+    def _command(self, topic: str, setter: Callable[[float], None], value: float) -> None:
         try:
-            self.core.set_apex_target(msg.data)
+            setter(value)
         except ControlError as exc:
-            self.get_logger().warn(f'apex_height rejected: {exc}')
+            self.rejected_commands += 1
+            self.get_logger().warn(f'{topic} rejected: {exc}', throttle_duration_sec=1.0)
 
     def _on_estop(self, msg: Bool) -> None:
         self.core.set_estop(bool(msg.data))
@@ -134,7 +142,8 @@ class CentroidalControllerNode(Node):
         t = self._now()
         tau, status = self.core.step(t, self.state)
         self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
-        self.status_pub.publish(fill_status(ControllerStatus(), status))
+        if self.step_count % self.status_every == 0:
+            self.status_pub.publish(fill_status(ControllerStatus(), status))
         elapsed = time.perf_counter() - start
         self.step_count += 1
         self.step_times.append(elapsed)
@@ -152,21 +161,15 @@ class CentroidalControllerNode(Node):
             'hop_count': st.hop_count,
             'qp_failures': st.qp_failures,
             'step_overruns': st.step_overruns,
+            'steps': self.step_count,
             'friction_cone_clips': st.friction_cone_violations,
             'rejected_states': self.rejected_states + st.bad_states,
+            'rejected_commands': self.rejected_commands,
             'rocket_rise_m': f'{st.rocket_rise:.4f}',
             'qp_solve_time_s': f'{st.qp_solve_time:.6f}',
         }
-        diag = DiagnosticStatus(
-            level=level,
-            name=f'{self.get_name()}: controller',
-            message=st.safety_reason or 'armed',
-            hardware_id='jimi',
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
-        )
-        msg = DiagnosticArray(status=[diag])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(msg)
+        message = st.safety_reason or 'armed'
+        self.diag_pub.publish(diagnostics(self, [(level, 'controller', message, 'jimi', values)]))
 
 
 def main(args: list[str] | None = None) -> None:

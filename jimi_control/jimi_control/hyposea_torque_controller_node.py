@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -23,6 +23,7 @@ from jimi_control.conversions import (
 )
 from jimi_control.errors import ControlError
 from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
+from jimi_control.ros_helpers import diagnostics, float_descriptor
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
@@ -51,14 +52,12 @@ class HypoSeaTorqueControllerNode(Node):
         robot_name = self.declare_parameter('robot', 'design', ro).value
         names = self.declare_parameter('actuators', ['hip', 'knee'], ro).value
         output = self.declare_parameter('output', 'voltage', ro).value
-        values = {}
-        for name, (default, low, high, text) in GAINS.items():
-            desc = ParameterDescriptor(
-                description=text,
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
-            )
-            values[name] = self.declare_parameter(name, default, desc).value
+        values = {
+            name: self.declare_parameter(
+                name, default, float_descriptor(text, low, high, True)
+            ).value
+            for name, (default, low, high, text) in GAINS.items()
+        }
         robot = load_robot(robot_name)
         gains = TorqueGains(output=output, **values)
         self.loops = {n: HypoSeaTorqueController(robot.actuators[n], gains) for n in names}
@@ -126,7 +125,7 @@ class HypoSeaTorqueControllerNode(Node):
         self.pubs[name].publish(out)
 
     def _diagnostics(self) -> None:
-        statuses = []
+        entries = []
         for n, loop in self.loops.items():
             reason = self.disabled_reason.get(n, 'no actuator state yet')
             values = {
@@ -135,18 +134,9 @@ class HypoSeaTorqueControllerNode(Node):
                 'rejected_torque_commands': self.rejected,
                 'disabled_reason': reason,
             }
-            statuses.append(
-                DiagnosticStatus(
-                    level=DiagnosticStatus.WARN if reason else DiagnosticStatus.OK,
-                    name=f'{self.get_name()}: {n}',
-                    message=reason or 'running',
-                    hardware_id=n,
-                    values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
-                )
-            )
-        msg = DiagnosticArray(status=statuses)
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(msg)
+            level = DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
+            entries.append((level, n, reason or 'running', n, values))
+        self.diag_pub.publish(diagnostics(self, entries))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -497,8 +497,8 @@ class BoardFleet:
 def main(argv: list[str] | None = None) -> None:
     """Run emulated boards in their own process (tests, bench): `--board ID:PORT` per board.
 
-    After `--duration` seconds the boards go silent, and their counters are written as JSON
-    to `--json-out` (or stdout).
+    After `--duration` seconds (counted from the moment every board has a session) the boards
+    go silent, and their counters are written as JSON to `--json-out` (or stdout).
     """
     import argparse
     import json
@@ -509,12 +509,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument('--host', default='127.0.0.1', help='bind address')
     parser.add_argument('--duration', type=float, default=10.0, help='[s]')
     parser.add_argument('--json-out', default='', help='counters file ("" = stdout)')
+    parser.add_argument('--session-wait', type=float, default=120.0, help='[s] for a host')
     args = parser.parse_args(argv)
     boards = []
     for spec in args.board:
         board_id, _, port = spec.partition(':')
         boards.append(EmulatedBoard(int(board_id), bind=(args.host, int(port))))
     with BoardFleet(boards):
+        end = time.monotonic() + args.session_wait
+        while time.monotonic() < end and not all(b.session_open for b in boards):
+            time.sleep(0.01)
         time.sleep(args.duration)
         for board in boards:
             board.faults.silent = True
@@ -525,6 +529,7 @@ def main(argv: list[str] | None = None) -> None:
                 'status_generated': b.counters.status_generated,
                 'deadline_skips': b.counters.deadline_skips,
                 'sessions_opened': b.counters.sessions_opened,
+                'sessions_timed_out': b.counters.sessions_timed_out,
                 'commands_received': len(b.received(proto.Command)),
             }
             for b in boards

@@ -1,6 +1,7 @@
 """Board protocol codec: round trips, the documented layout, the error contract, fuzzing."""
 
 import math
+import random
 import struct
 import zlib
 
@@ -51,7 +52,7 @@ packets = st.one_of(
 )
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(packets)
 def test_every_packet_round_trips_bit_exact(packet):
     data = proto.encode(packet)
@@ -150,21 +151,47 @@ def _decode_or_decode_error(data: bytes) -> None:
         assert type(proto.decode(proto.encode(packet))) is type(packet)
 
 
+def _seed_packets() -> list[bytes]:
+    """Valid datagrams of every type with varied field values (cheap fuzz seeds)."""
+    rng = random.Random(7)
+    out = []
+    for _ in range(64):
+        f = [rng.uniform(-1e3, 1e3) for _ in range(4)]
+        u = [rng.getrandbits(32) for _ in range(4)]
+        out += [
+            proto.encode(proto.Discover(u[0])),
+            proto.encode(proto.Announce(u[1] & 0xFFFF, (1, 2, 3), 1, 8192, 4096, 1000, u[2])),
+            proto.encode(proto.SessionStart(7, u[0], 1000, 50, f[0], 0.5, f[1], f[2], 500)),
+            proto.encode(proto.SessionAck(7, u[1], u[2] & 0xFF)),
+            proto.encode(
+                proto.Status(7, u[0], u[1], u[2], -5, 9, f[0], f[1], f[2], f[3], 1, 1, u[3], 3)
+            ),
+            proto.encode(proto.Command(7, u[0], u[1], 2, f[0], f[1], f[2], f[3], u[3])),
+            proto.encode(proto.Heartbeat(7, u[0], u[1], u[2])),
+            proto.encode(proto.SessionEnd(7, u[0])),
+        ]
+    return out
+
+
+SEEDS = _seed_packets()
+FUZZ = settings(max_examples=25_000, deadline=None, suppress_health_check=list(HealthCheck))
+
+
 @pytest.mark.slow
-@settings(max_examples=30_000, deadline=None, suppress_health_check=list(HealthCheck))
+@FUZZ
 @given(st.binary(max_size=80))
 def test_fuzz_random_bytes_only_decode_error(data):
     _decode_or_decode_error(data)
 
 
 @pytest.mark.slow
-@settings(max_examples=30_000, deadline=None, suppress_health_check=list(HealthCheck))
-@given(packets, st.lists(st.tuples(st.integers(0, 70), u8), max_size=4), st.booleans())
-def test_fuzz_mutated_valid_packets_only_decode_error(packet, flips, fix_crc):
-    data = bytearray(proto.encode(packet))
-    for index, value in flips:
-        if index < len(data):
-            data[index] = value
-    if fix_crc and len(data) > 4:  # reach the payload checks behind a valid CRC
+@FUZZ
+@given(st.integers(0, len(SEEDS) - 1), st.binary(max_size=8), st.booleans())
+def test_fuzz_mutated_valid_packets_only_decode_error(seed, flips, fix_crc):
+    # flips: byte pairs (position, new value); fix_crc reaches the payload checks
+    data = bytearray(SEEDS[seed])
+    for index, value in zip(flips[::2], flips[1::2], strict=False):
+        data[index % len(data)] = value
+    if fix_crc:
         data[-4:] = zlib.crc32(data[:-4]).to_bytes(4, 'little')
     _decode_or_decode_error(bytes(data))

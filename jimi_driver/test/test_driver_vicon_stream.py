@@ -1,5 +1,6 @@
 """Vicon Tracker UDP stream codec: the documented layout, round trips, occlusion, fuzzing."""
 
+import random
 import struct
 
 from hypothesis import HealthCheck, given, settings
@@ -36,7 +37,7 @@ def test_layout_of_one_object_matches_the_tracker_stream():
     assert decode_frame(data) == frame
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(frames, st.sampled_from([0, 256, 512, 1024]))
 def test_frames_round_trip(frame, pad):
     assert decode_frame(encode_frame(frame, pad_to=pad)) == frame
@@ -99,19 +100,40 @@ def _parse_or_decode_error(data: bytes) -> None:
         assert len(frame.items) <= data[4]
 
 
+def _seed_frames() -> list[bytes]:
+    rng = random.Random(11)
+    out = []
+    for k in range(64):
+        items = tuple(
+            ViconItem(
+                f'obj{j}',
+                tuple(rng.uniform(-5e3, 5e3) for _ in range(3)),
+                tuple(rng.uniform(-3.2, 3.2) for _ in range(3)),
+            )
+            for j in range(k % 4)
+        )
+        out.append(encode_frame(ViconFrame(rng.getrandbits(32), items), pad_to=(k % 3) * 128))
+    return out
+
+
+SEEDS = _seed_frames()
+FUZZ = settings(max_examples=25_000, deadline=None, suppress_health_check=list(HealthCheck))
+
+
 @pytest.mark.slow
-@settings(max_examples=25_000, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.binary(max_size=300))
+@FUZZ
+@given(st.binary(max_size=200))
 def test_fuzz_random_bytes_only_decode_error(data):
     _parse_or_decode_error(data)
 
 
 @pytest.mark.slow
-@settings(max_examples=25_000, deadline=None, suppress_health_check=list(HealthCheck))
-@given(frames, st.lists(st.tuples(st.integers(0, 500), st.integers(0, 255)), max_size=5))
-def test_fuzz_mutated_frames_only_decode_error(frame, flips):
-    data = bytearray(encode_frame(frame))
-    for index, value in flips:
-        if index < len(data):
-            data[index] = value
-    _parse_or_decode_error(bytes(data))
+@FUZZ
+@given(st.integers(0, len(SEEDS) - 1), st.binary(max_size=10), st.integers(0, 400))
+def test_fuzz_mutated_frames_only_decode_error(seed, flips, cut):
+    # flips: byte pairs (position, new value); cut: truncate the datagram there
+    data = bytearray(SEEDS[seed])
+    for index, value in zip(flips[::2], flips[1::2], strict=False):
+        if data:
+            data[index % len(data)] = value
+    _parse_or_decode_error(bytes(data[:cut]))

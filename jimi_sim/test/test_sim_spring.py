@@ -65,3 +65,28 @@ def test_stored_energy_is_the_integral_of_the_torque(sim):
     assert (torques[1] - torques[0]) / (thetas[1] - thetas[0]) == pytest.approx(
         2 * p.K_e * p.l_p * p.r, rel=1e-3
     )
+
+
+def test_hyposea_v1_gearing_scales_joint_torque_and_angle_by_g_je():
+    """v1 (G_je = 10/7, Table 4.1): tau_j = G_je tau_ee (4.19), theta_j = (theta_r / G_er -
+    theta_e) / G_je (4.31); its spring is the v1 one (K_e 10.09 N/mm)."""
+    robot = load_robot('design_v1')
+    p = robot.actuators['knee']
+    assert p.version == 'v1' and p.G_je == pytest.approx(10 / 7) and p.K_e == 10090.0
+    s = Simulator(robot, SimConfig(actuators='hyposea', joint_friction=False))
+    s.reset('standing')
+    _set_deflection(s, 'knee', 0.8)
+    truth = s.actuator_truth('knee')
+    expected = p.K_e * 2 * p.r * math.sin(0.8) * (2 * p.r * (1 - math.cos(0.8)) + p.l_p)
+    assert truth.spring_torque == pytest.approx(expected, rel=1e-12)
+    assert truth.joint_torque == pytest.approx(10 / 7 * expected, rel=1e-9)
+    expected_angle = (truth.rotor_angle / p.G_er - truth.spring_deflection) / p.G_je
+    assert truth.joint_angle == pytest.approx(expected_angle, abs=1e-12)
+    # The joint sees the spring through G_je both ways (torque and deflection rate): with a
+    # wrong factor on either side the energy books would not close.
+    e0 = s.energies()
+    for _ in range(300):
+        s.step({'hip': 0.0, 'knee': 0.0})
+    e1 = s.energies()
+    assert abs(e1.spring - e0.spring) > 1.0  # the spring really worked
+    assert e1.balance - e0.balance == pytest.approx(0.0, abs=1e-4 * (1 + e1.dissipated))

@@ -49,11 +49,22 @@ def main() -> None:
     parser.add_argument('--warmup', type=float, default=4.0, help='[s]')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--no-commands', action='store_true', help='do not publish commands')
-    parser.add_argument('--rt', type=int, default=0, help='driver realtime_priority (0 = off)')
+    parser.add_argument(
+        '--rt',
+        type=int,
+        default=0,
+        help='driver realtime_priority; the emulated boards and this probe run at rt - 5 / - 10',
+    )
     args = parser.parse_args()
 
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 200)))
+
+    def realtime(priority: int) -> None:
+        if args.rt > 0:  # emulated hardware and the probe must not be the bottleneck
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+
+    realtime(max(1, args.rt - 10))  # this process: inherited by the probe's threads
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.update(env)
     from diagnostic_msgs.msg import DiagnosticArray
@@ -84,7 +95,7 @@ def main() -> None:
         [sys.executable, '-m', 'jimi_driver.board_emulator_core',
          '--board', f'1:{ports["hip"]}', '--board', f'2:{ports["knee"]}',
          '--duration', str(args.warmup + args.duration + 30.0), '--json-out', str(tmp / 'b.json')],
-        env=env,
+        env=env, preexec_fn=lambda: realtime(max(1, args.rt - 5)),
     )  # fmt: skip
     context = rclpy.context.Context()
     rclpy.init(context=context)
@@ -167,6 +178,7 @@ def main() -> None:
         'commands_published_hz_per_board': (cmd1 - cmd0) / window / 2,
         'driver_cpu_cores': (cpu1 - cpu0) / window,
         'load_average_1min': os.getloadavg()[0],
+        'realtime_priority': float(args.rt),
     }
     if report is not None:
         for status in report.status:

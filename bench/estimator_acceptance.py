@@ -13,8 +13,10 @@ The data is from the estimator's own independent truth simulation (simulate.py),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
+import sys
 import tempfile
 import time
 
@@ -50,20 +52,21 @@ def main() -> int:
     if not bag.exists():
         make_dataset(bag, duration=60.0, seed=3, scenario='bench')
     c0 = time.perf_counter()
-    code = sysid_cli.main(
-        [
-            str(bag),
-            '-o',
-            str(folder / 'params.yaml'),
-            '--report',
-            str(folder / 'report.md'),
-            '--no-progress',
-            '--load-inertia',
-            '0.05',
-            '--load-mgl',
-            '2.0',
-        ]
-    )
+    with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
+        code = sysid_cli.main(
+            [
+                str(bag),
+                '-o',
+                str(folder / 'params.yaml'),
+                '--report',
+                str(folder / 'report.md'),
+                '--no-progress',
+                '--load-inertia',
+                '0.05',
+                '--load-mgl',
+                '2.0',
+            ]
+        )
     sysid_s = time.perf_counter() - c0
     if code != 0:
         return code

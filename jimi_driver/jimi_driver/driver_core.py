@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 import math
 import os
 import random
@@ -74,6 +74,19 @@ class DriverSettings:
                 raise ConfigError(f'{name} = {value} is out of range: allowed [{low:g}, {high:g}]')
         if self.limit_policy not in ('zero', 'clamp'):
             raise ConfigError(f"limit_policy = {self.limit_policy!r}: allowed 'zero', 'clamp'")
+
+
+_PARAMETER_NAMES = {'overvoltage': 'overvoltage_threshold'}
+
+
+def settings_from_parameters(values: dict[str, object]) -> DriverSettings:
+    """DriverSettings from the node's parameter values (names as in node_params.py)."""
+    kwargs = {
+        f.name: values[_PARAMETER_NAMES.get(f.name, f.name)]
+        for f in fields(DriverSettings)
+        if _PARAMETER_NAMES.get(f.name, f.name) in values
+    }
+    return DriverSettings(**kwargs)  # type: ignore[arg-type]
 
 
 @dataclass(slots=True)
@@ -377,6 +390,13 @@ class DriverCore:
                     self.calibration_settings,
                 )
             return targets
+
+    def calibrate(
+        self, names: list[str], timeout: float
+    ) -> tuple[list[str], dict[str, Calibration]]:
+        """Run the routine on the named boards ([] = all) and wait; (names, calibrations)."""
+        started = self.start_calibration(names)
+        return started, self.wait_calibration(started, timeout)
 
     def wait_calibration(self, names: list[str], timeout: float) -> dict[str, Calibration]:
         """Block until the routines finish; install and return the calibrations.

@@ -13,7 +13,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -25,7 +24,7 @@ from std_srvs.srv import SetBool
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
 from jimi_driver.board_config import load_boards, load_calibrations, save_calibrations
-from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
+from jimi_driver.driver_core import BoardSample, DriverCore, settings_from_parameters
 from jimi_driver.errors import DriverError
 from jimi_driver.node_params import DRIVER_PARAMS, declare
 from jimi_driver.safety import CommandRequest
@@ -36,6 +35,7 @@ LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
 COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+SENSOR = qos_profile_sensor_data
 
 
 class MotorBoardDriver(LifecycleNode):
@@ -45,14 +45,8 @@ class MotorBoardDriver(LifecycleNode):
         super().__init__('motor_board_driver', **kwargs)
         self.p = declare(self, DRIVER_PARAMS)
         self.core: DriverCore | None = None
-        self._pubs: list[Any] = []
-        self._subs: list[Any] = []
-        self._srvs: list[Any] = []
-        self._timer: Any = None
+        self._entities: list[tuple[Any, Any]] = []  # (destroy function, entity)
         self._io_node: Any = None
-        self._state_msgs = {n: ActuatorState() for n in ('hip', 'knee')}
-        self._joint_msg = JointState()
-        self._cmd_subs: dict[str, Any] = {}
         self._fresh: dict[str, BoardSample] = {}
         if self.p['autostart'] and self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
             self.trigger_activate()
@@ -66,23 +60,10 @@ class MotorBoardDriver(LifecycleNode):
         p = self.p
         try:
             boards = load_boards(p['boards_file'])
-            settings = DriverSettings(
-                host_address=p['host_address'],
-                host_port=p['host_port'],
-                discovery_address=p['discovery_address'],
-                command_timeout=p['command_timeout'],
-                overvoltage=p['overvoltage_threshold'],
-                overvoltage_hysteresis=p['overvoltage_hysteresis'],
-                allow_uncalibrated=p['allow_uncalibrated'],
-                limit_policy=p['limit_policy'],
-                silence_timeout=p['silence_timeout'],
-                configure_timeout=p['configure_timeout'],
-                realtime_priority=p['realtime_priority'],
-            )
             core = DriverCore(
                 boards,
                 load_robot(p['robot_description']),
-                settings,
+                settings_from_parameters(p),
                 load_calibrations(p['calibration_file']),
                 clock=self.now,
                 on_sample=self._on_sample,
@@ -91,28 +72,19 @@ class MotorBoardDriver(LifecycleNode):
         except (DriverError, ValueError) as exc:
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
-        self.core = core
         self._state_msgs = {n: ActuatorState() for n in boards}
+        self._joint_msg = JointState()
         self._state_pubs = {
-            n: self.create_publisher(
-                ActuatorState, f'actuators/{n}/state', qos_profile_sensor_data
-            )
-            for n in boards
+            n: self.create_publisher(ActuatorState, f'actuators/{n}/state', SENSOR) for n in boards
         }
-        self._joints_pub = self.create_publisher(
-            JointState, 'joint_states', qos_profile_sensor_data
-        )
+        self._joints_pub = self.create_publisher(JointState, 'joint_states', SENSOR)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        safety = MutuallyExclusiveCallbackGroup()
-        self._pubs = [*self._state_pubs.values(), self._joints_pub, self._diag_pub]
         # Commands are taken by the I/O thread right before each decision (latest wins), from
         # a helper node no executor spins: no executor wake-up per 1 kHz command.
         self._io_node = rclpy.create_node(
-            f'{self.get_name()}_io',
-            namespace=self.get_namespace(),
-            context=self.context,
+            f'{self.get_name()}_io', namespace=self.get_namespace(), context=self.context,
             start_parameter_services=False,
-        )
+        )  # fmt: skip
         self._cmd_subs = {
             n: self._io_node.create_subscription(
                 ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
@@ -120,20 +92,19 @@ class MotorBoardDriver(LifecycleNode):
             for n in boards
         }
         core.command_source = self._take_command
-        self._subs = []
-        self._subs.append(
-            self.create_subscription(Bool, 'estop', self._on_estop, LATCHED, callback_group=safety)
-        )
-        self._srvs = [
-            self.create_service(SetBool, '~/arm', self._on_arm, callback_group=safety),
-            self.create_service(
-                Calibrate,
-                '~/calibrate',
-                self._on_calibrate,
-                callback_group=MutuallyExclusiveCallbackGroup(),
-            ),
-        ]
-        self._timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self._entities = [
+            *((self.destroy_publisher, pub) for pub in self._state_pubs.values()),
+            (self.destroy_publisher, self._joints_pub),
+            (self.destroy_publisher, self._diag_pub),
+            (self.destroy_subscription,
+             self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)),
+            (self.destroy_service, self.create_service(SetBool, '~/arm', self._on_arm)),
+            (self.destroy_service,
+             self.create_service(Calibrate, '~/calibrate', self._on_calibrate)),
+            (self.destroy_timer,
+             self.create_timer(p['diagnostics_period'], self._publish_diagnostics)),
+        ]  # fmt: skip
+        self.core = core
         self.get_logger().info(f'sessions open with {list(boards)} from {core.address}')
         return TransitionCallbackReturn.SUCCESS
 
@@ -154,16 +125,9 @@ class MotorBoardDriver(LifecycleNode):
         if self.core is not None:
             self.core.close()
             self.core = None
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
-        for pub in self._pubs:
-            self.destroy_publisher(pub)
-        for sub in self._subs:
-            self.destroy_subscription(sub)
-        for srv in self._srvs:
-            self.destroy_service(srv)
-        self._pubs, self._subs, self._srvs = [], [], []
+        for destroy, entity in self._entities:
+            destroy(entity)
+        self._entities = []
         if self._io_node is not None:
             self._io_node.destroy_node()
             self._io_node = None
@@ -176,13 +140,12 @@ class MotorBoardDriver(LifecycleNode):
     # -- callbacks ---------------------------------------------------------------------------
 
     def _on_sample(self, sample: BoardSample) -> None:  # I/O thread; messages are reused
-        msg = self._state_msgs[sample.name]
-        self._state_pubs[sample.name].publish(conv.fill_actuator_state(msg, sample))
+        msg = conv.fill_actuator_state(self._state_msgs[sample.name], sample)
+        self._state_pubs[sample.name].publish(msg)
         self._fresh[sample.name] = sample
         if len(self._fresh) == len(self._state_pubs):
-            self._joints_pub.publish(
-                conv.fill_joint_state(self._joint_msg, [self._fresh[n] for n in self._state_pubs])
-            )
+            ordered = [self._fresh[n] for n in self._state_pubs]
+            self._joints_pub.publish(conv.fill_joint_state(self._joint_msg, ordered))
             self._fresh = {}
 
     def _take_command(self, name: str, now: float) -> CommandRequest | None:  # I/O thread
@@ -199,36 +162,32 @@ class MotorBoardDriver(LifecycleNode):
             self.get_logger().warn(f'e-stop {"ACTIVE" if msg.data else "released"}')
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        if self.core is None:
-            response.success, response.message = False, 'not configured'
-        else:
-            response.success, response.message = self.core.arm(bool(request.data))
+        response.success, response.message = (
+            self.core.arm(bool(request.data)) if self.core else (False, 'not configured')
+        )
         return response
 
     async def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
-        """Run the routine without blocking the executor (e-stop stays live meanwhile)."""
-        core = self.core
+        """Run the routine in a helper thread: the executor (and e-stop) stays live."""
+        core, done = self.core, Future()
         if core is None:
             response.success, response.message = False, 'not configured'
             return response
-        done: Future = Future()
-        try:
-            names = core.start_calibration(list(request.actuators))
-        except DriverError as exc:
-            response.success, response.message = False, str(exc)
-            return response
 
-        def wait() -> None:  # helper thread: the routine itself runs in the I/O thread
+        def run() -> None:
             try:
-                done.set_result(core.wait_calibration(names, self.p['calibration_timeout']))
+                done.set_result(
+                    core.calibrate(list(request.actuators), self.p['calibration_timeout'])
+                )
             except DriverError as exc:
                 done.set_result(exc)
 
-        threading.Thread(target=wait, daemon=True).start()
-        results = await done
-        if isinstance(results, DriverError):
-            response.success, response.message = False, str(results)
+        threading.Thread(target=run, daemon=True).start()
+        outcome = await done
+        if isinstance(outcome, DriverError):
+            response.success, response.message = False, str(outcome)
             return response
+        names, results = outcome
         if request.write_file:
             response.calibration_file = str(save_calibrations(self.p['calibration_file'], results))
         response.success, response.message = True, f'calibrated {names}'
@@ -244,7 +203,7 @@ class MotorBoardDriver(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the driver (single-threaded executor: the UDP path has its own I/O thread)."""
+    """Run the driver (single-threaded executor; the UDP path has its own I/O thread)."""
     rclpy.init(args=args)
     node = MotorBoardDriver()
     try:

@@ -187,10 +187,12 @@ class EmulatedBoard:
         counts_per_rev: int = 8192,
         hardware: HardwareLimits | None = None,
         status_log: int = 0,
+        received_log: int = 200_000,
     ) -> None:
         """Bind the socket now; `start()` runs the board. `clock` [s] is the board clock.
 
-        `status_log` > 0 keeps the last that many STATUS packets generated (`status_log()`).
+        `status_log` > 0 keeps the last that many STATUS packets generated (`status_log()`);
+        `received()` keeps the last `received_log` packets received (bounded for long runs).
         """
         if not 0 <= board_id < 0xFFFF:
             raise ValueError(f'board_id = {board_id} out of range: allowed [0, 65534]')
@@ -207,7 +209,7 @@ class EmulatedBoard:
         self._rng = random.Random(self.faults.seed)
         self._held: bytes | None = None
         self._session: _Session | None = None
-        self._received: list[Received] = []
+        self._received: deque[Received] = deque(maxlen=max(received_log, 1))
         self._status_log: deque[proto.Status] = deque(maxlen=max(status_log, 1))
         self._log_status = status_log > 0
         self._lock = threading.Lock()

@@ -440,3 +440,25 @@ def test_the_drivers_scalar_spring_law_is_jimi_description_4_4():
             assert sample.joint_torque == pytest.approx(1.0 * expected)  # G_je = 1 (4.19)
     finally:
         r.stop()
+
+
+def test_boards_without_address_are_discovered_and_foreign_announces_counted():
+    r = Rig(settings={'discovery_address': '127.0.0.1'})
+    r.core.links['hip'].config = dataclasses.replace(r.configs['hip'], address='')
+    r.core.links['knee'].config = dataclasses.replace(r.configs['knee'], address='')
+    try:
+        r.start()
+        for name, board in r.boards.items():
+            link = r.core.links[name]
+            assert link.announce is not None and link.announce.board_id == board.board_id
+            assert link.address == board.address
+            assert board.received(proto.Discover)  # found by discovery, not configuration
+        # a board nobody configured announces itself: counted, no session
+        stray = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        stray.bind(('127.0.0.1', 0))
+        announce = proto.Announce(77, (1, 0, 0), 1, 8192, 8192, 1000, 1)
+        stray.sendto(proto.encode(announce), r.core.address)
+        stray.close()
+        assert wait_for(lambda: r.core.unknown_senders['announce of unknown board 77'] == 1)
+    finally:
+        r.stop()

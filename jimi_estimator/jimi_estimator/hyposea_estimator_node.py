@@ -9,7 +9,6 @@ track_resistance the stator resistance is tracked online (online_id) and fed to 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -17,13 +16,12 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-import yaml
 
-from jimi_description.params import load_robot
 from jimi_estimator.conversions import fill_estimate, measurement_from_state
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter
 from jimi_estimator.online_id import ElectricalTracker
+from jimi_estimator.params_io import load_actuators
 from jimi_estimator.phs import with_parameters
 from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
 
@@ -71,12 +69,7 @@ class HypoSeaEstimatorNode(Node):
             max_gap=values['max_gap'],
             load_inertia=values['load_inertia'],
         )
-        actuators = dict(load_robot(robot).actuators)
-        if params_file:
-            identified = yaml.safe_load(open(params_file).read()).get('actuators', {})
-            for name, section in identified.items():
-                if name in actuators:
-                    actuators[name] = replace(actuators[name], **section)
+        actuators = load_actuators(str(robot), str(params_file))
         self.kind = 0 if config.kind == 'ekf' else 1
         self.filters: dict[str, HypoSeaFilter] = {}
         self.trackers: dict[str, ElectricalTracker] = {}

@@ -118,3 +118,20 @@ def test_config_errors_name_parameter_value_and_range():
         FilterConfig(kind='kf')
     with pytest.raises(EstimatorParameterError, match=r'max_gap = 0.0 is out of range'):
         FilterConfig(max_gap=0.0)
+
+
+@pytest.mark.parametrize('kind', ['ekf', 'ukf'])
+def test_reported_rotor_velocity_is_fused(hop, kind):
+    rng = np.random.default_rng(2)
+
+    def mutate(k, m):
+        w = hop.x[k, 1] / P.I_r + rng.normal(0, 0.1)
+        return Measurement(m.t, m.current, m.rotor_angle, m.deflection, m.voltage, w)
+
+    _, with_w = run(hop, kind, mutate)
+    _, without = run(hop, kind)
+    ks = np.array([k for k in with_w if k > 300 and k in without])
+    truth = hop.x[ks, 1] / P.I_r
+    e_with = rms(np.array([with_w[k].psi[1] for k in ks]) - truth)
+    e_without = rms(np.array([without[k].psi[1] for k in ks]) - truth)
+    assert e_with < 0.6 * e_without  # a 0.1 rad/s velocity report adds information

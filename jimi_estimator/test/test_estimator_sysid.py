@@ -128,3 +128,22 @@ def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
             p_un.append(e.power.unmodelled)
     assert np.sqrt(np.mean(np.square(err))) < 1.0
     assert abs(np.mean(p_un)) < 0.02 * abs(np.mean(p_el))
+
+
+def test_identified_yaml_merges_over_the_description_and_is_validated(tmp_path):
+    from jimi_estimator.errors import EstimatorParameterError
+    from jimi_estimator.params_io import load_actuators
+
+    good = tmp_path / 'p.yaml'
+    good.write_text('actuators:\n  knee:\n    R_m: 3.1\n    K_e: 41000.0\n')
+    acts = load_actuators('as_built', good)
+    assert acts['knee'].R_m == 3.1 and acts['knee'].K_e == 41000.0
+    assert acts['hip'].R_m == PRIOR.R_m  # untouched
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('actuators:\n  knee:\n    R_m: -1.0\n')
+    with pytest.raises(EstimatorParameterError, match=r'R_m = -1.0 is out of range'):
+        load_actuators('as_built', bad)
+    empty = tmp_path / 'e.yaml'
+    empty.write_text('x: 1\n')
+    with pytest.raises(EstimatorParameterError, match='no "actuators:" mapping'):
+        load_actuators('as_built', empty)

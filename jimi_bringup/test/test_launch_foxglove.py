@@ -68,9 +68,10 @@ def test_bridge_forwards_throttled_json(ros_env: dict[str, str], tmp_path: Path)
         messages = [(c.topic, m.log_time, json.loads(m.data)) for _, c, m in
                     make_reader(f).iter_messages()]  # fmt: skip
     assert messages, launch.text()
-    assert {topic for topic, _, _ in messages} == {'/heartbeat'}
-    assert all(data['data'].startswith('/hb ') for _, _, data in messages)
-    stamps = [t for _, t, _ in messages]
+    beats = [(t, data) for topic, t, data in messages if topic == '/heartbeat']
+    assert {topic for topic, _, _ in messages} == {'/heartbeat', '/robot_description'}
+    assert beats and all(data['data'].startswith('/hb ') for _, data in beats)
+    stamps = [t for t, _ in beats]
     # 50 Hz in, at most 5 Hz out: consecutive forwarded messages >= 0.2 s apart (node clock).
     assert all(b - a >= 0.2e9 - 1e6 for a, b in itertools.pairwise(stamps))
 
@@ -101,3 +102,58 @@ def test_bridge_without_the_sdk_says_so_and_exits_2(
     assert result.returncode == 2
     assert 'foxglove-sdk is not installed' in result.stdout
     assert 'foxglove:=false' in result.stdout
+
+
+@pytest.mark.e2e
+def test_bridge_sends_the_urdf_and_tf_for_the_3d_view(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    pytest.importorskip('foxglove')
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.qos import qos_profile_sensor_data
+    from test_launch_e2e import Launch
+
+    from jimi_msgs.msg import RobotState
+
+    mcap_path = tmp_path / 'view.mcap'
+    desc = tmp_path / 'view.yaml'
+    desc.write_text(
+        textwrap.dedent(f"""
+        actions:
+          - node:
+              package: jimi_bringup
+              executable: foxglove_bridge
+              parameters: [{{port: 0, topics: [robot_state], mcap_path: '{mcap_path}'}}]
+        """)
+    )
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('state_source', context=context)
+    pub = node.create_publisher(RobotState, 'robot_state', qos_profile_sensor_data)
+    launch = Launch(ros_env, str(desc))
+    try:
+        launch.wait_for(r"started 'foxglove_bridge'")
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and 'forwarding /robot_state' not in launch.text():
+            pub.publish(RobotState(theta_shank=0.3, theta_thigh=-0.3, foot_z=0.1))
+            time.sleep(0.05)
+        for _ in range(40):  # 2 s more of states
+            pub.publish(RobotState(theta_shank=0.3, theta_thigh=-0.3, foot_z=0.1))
+            time.sleep(0.05)
+        launch.proc.send_signal(signal.SIGINT)
+        assert launch.finish() == 0
+    finally:
+        launch.kill_all()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    with mcap_path.open('rb') as f:
+        by_topic: dict[str, list[tuple[str, bytes]]] = {}
+        for schema, channel, message in make_reader(f).iter_messages():
+            by_topic.setdefault(channel.topic, []).append((schema.name, message.data))
+    assert by_topic.get('/robot_state'), launch.text()
+    tf = by_topic['/tf']
+    assert len(tf) == len(by_topic['/robot_state'])  # one set of frames per forwarded state
+    assert {name for name, _ in tf} == {'foxglove.FrameTransforms'}
+    urdf = json.loads(by_topic['/robot_description'][0][1])['data']
+    assert urdf.startswith('<?xml') and '<joint name="knee" type="revolute">' in urdf

@@ -4,8 +4,11 @@ Subscribes to ``topics`` (relative names resolve in the node's namespace; a topi
 when its publisher appears) and forwards each message as JSON to a foxglove-sdk WebSocket
 server on ``host``:``port``, at most ``max_rate_hz`` per topic (a browser cannot take 1 kHz
 JSON; the throttle drops, and counts, the rest). Open Foxglove and connect to
-``ws://host:port``. ``mcap_path`` also writes what is forwarded to an MCAP file. Counts of
-forwarded, throttled and unconvertible messages go to ``diagnostics`` every second.
+``ws://host:port``. For the 3D panel it also sends the URDF of ``robot``
+(jimi_description/urdf.py) on ``/robot_description`` every second, and the joint frames of
+each forwarded ``robot_state`` on ``/tf`` (foxglove.FrameTransforms): add a URDF layer from
+the topic /robot_description. ``mcap_path`` also writes what is forwarded to an MCAP file.
+Counts of forwarded, throttled and unconvertible messages go to ``diagnostics`` every second.
 
 Needs the ``foxglove-sdk`` package (pinned in requirements/runtime.txt); without it the node
 exits at once with code 2 and says so.
@@ -23,13 +26,25 @@ from rclpy.qos import qos_profile_sensor_data
 
 from jimi_bringup.cli.conversions import message_to_data, resolve_type
 from jimi_bringup.launching.errors import ProcessError
+from jimi_bringup.launching.robot_frames import Frame, robot_frames
 from jimi_bringup.launching.throttle import Throttle
+from jimi_description.params import load_robot
+from jimi_description.urdf import to_urdf
 
 DEFAULT_TOPICS = [
     'joint_states', 'robot_state', 'controller/status', 'joint_torque_command',
     'actuators/hip/state', 'actuators/knee/state', 'actuators/hip/estimate',
     'actuators/knee/estimate', 'vicon/body/pose', 'simulator/ground_truth/robot_state',
 ]  # fmt: skip
+# name: (default, description); every parameter is read-only (structural).
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    'port': (8765, 'TCP port of the WebSocket server, 0 = any free port'),
+    'host': ('127.0.0.1', 'address the server binds (0.0.0.0 = every interface)'),
+    'topics': (DEFAULT_TOPICS, 'topics to forward (relative: in the node namespace)'),
+    'max_rate_hz': (50.0, 'forwarded messages per second per topic, at most [Hz]'),
+    'robot': ('design', 'robot drawn from robot_state: design, as_built or a YAML path'),
+    'mcap_path': ('', "also write what is forwarded to this MCAP file ('' = no)"),
+}
 MISSING_SDK = (
     'foxglove-sdk is not installed: `pip install foxglove-sdk==0.30.3` (the version pinned in '
     'requirements/runtime.txt; `bash scripts/setup.sh` installs it), or launch with '
@@ -38,64 +53,43 @@ MISSING_SDK = (
 
 
 class FoxgloveBridge(Node):
-    """Forwards ROS topics to a Foxglove WebSocket server as JSON."""
+    """Forwards ROS topics to a Foxglove WebSocket server as JSON, plus URDF and /tf."""
 
     def __init__(self, **kwargs: Any) -> None:
         try:
             import foxglove
+            import foxglove.channels
+            import foxglove.messages
         except ImportError:
             raise ProcessError(MISSING_SDK) from None
         super().__init__('foxglove_bridge', **kwargs)
-        ro = {'read_only': True}
-        port = self.declare_parameter(
-            'port',
-            8765,
-            ParameterDescriptor(
-                description='TCP port of the WebSocket server (0 = any free port)',
-                integer_range=[IntegerRange(from_value=0, to_value=65535)],
-                **ro,
-            ),
-        ).value
-        host = self.declare_parameter(
-            'host',
-            '127.0.0.1',
-            ParameterDescriptor(
-                description='address the server binds (0.0.0.0 = every interface)', **ro
-            ),
-        ).value
-        topics = self.declare_parameter(
-            'topics',
-            DEFAULT_TOPICS,
-            ParameterDescriptor(
-                type=ParameterType.PARAMETER_STRING_ARRAY, description='topics to forward', **ro
-            ),
-        ).value
-        rate = self.declare_parameter(
-            'max_rate_hz',
-            50.0,
-            ParameterDescriptor(
-                description='forwarded messages per second per topic, at most [Hz]', **ro
-            ),
-        ).value
-        mcap_path = self.declare_parameter(
-            'mcap_path',
-            '',
-            ParameterDescriptor(
-                description="also write forwarded messages to this MCAP file ('' = no)", **ro
-            ),
-        ).value
-        self.throttle = Throttle(float(rate))  # validates max_rate_hz
+        p: dict[str, Any] = {}
+        for name, (default, text) in PARAMETERS.items():
+            desc = ParameterDescriptor(description=text, read_only=True)
+            if name == 'port':
+                desc.integer_range = [IntegerRange(from_value=0, to_value=65535)]
+            if name == 'topics':
+                desc.type = ParameterType.PARAMETER_STRING_ARRAY
+            p[name] = self.declare_parameter(name, default, desc).value
+        self.throttle = Throttle(float(p['max_rate_hz']))  # validates max_rate_hz
+        self.robot = load_robot(p['robot'])
+        self.urdf = {'data': to_urdf(self.robot)}
         self.fox = foxglove
         self.fox_context = foxglove.Context()
         self.mcap = (
-            foxglove.open_mcap(mcap_path, allow_overwrite=True, context=self.fox_context)
-            if mcap_path else None
+            foxglove.open_mcap(p['mcap_path'], allow_overwrite=True, context=self.fox_context)
+            if p['mcap_path'] else None
         )  # fmt: skip
         self.server = foxglove.start_server(
-            name='jimi', host=host, port=int(port), context=self.fox_context
+            name='jimi', host=p['host'], port=int(p['port']), context=self.fox_context
         )
-        self.get_logger().info(f'Foxglove: connect to ws://{host}:{self.server.port}')
-        self.wanted = {self.resolve_topic_name(t): t for t in topics}
+        self.get_logger().info(f'Foxglove: connect to ws://{p["host"]}:{self.server.port}')
+        self.description = foxglove.Channel(
+            '/robot_description', message_encoding='json', context=self.fox_context
+        )
+        self.tf = foxglove.channels.FrameTransformsChannel('/tf', context=self.fox_context)
+        self.state_topic = self.resolve_topic_name('robot_state')
+        self.wanted = {self.resolve_topic_name(t): t for t in p['topics']}
         self.channels: dict[str, Any] = {}
         self.subs: dict[str, Any] = {}
         self.counts = {'forwarded': 0, 'throttled': 0, 'unconvertible': 0}
@@ -103,6 +97,7 @@ class FoxgloveBridge(Node):
         self.create_timer(1.0, self._scan_and_report)
 
     def _scan_and_report(self) -> None:
+        self.description.log(self.urdf, log_time=self.get_clock().now().nanoseconds)
         types = dict(self.get_topic_names_and_types())
         for topic in self.wanted:
             if topic not in self.subs and types.get(topic):
@@ -133,13 +128,26 @@ class FoxgloveBridge(Node):
             self.counts['throttled'] += 1
             return
         try:
-            data = message_to_data(msg)
-            self.channels[topic].log(data, log_time=now_ns)
+            self.channels[topic].log(message_to_data(msg), log_time=now_ns)
+            if topic == self.state_topic:
+                frames = robot_frames(self.robot, msg.theta_shank, msg.theta_thigh,
+                                      msg.theta_body, msg.foot_x, msg.foot_z)  # fmt: skip
+                self.tf.log(self._transforms(frames), log_time=now_ns)
         except (TypeError, ValueError) as exc:
             self.counts['unconvertible'] += 1
             self.get_logger().warning(f'{topic}: cannot forward: {exc}', throttle_duration_sec=5)
             return
         self.counts['forwarded'] += 1
+
+    def _transforms(self, frames: list[Frame]) -> Any:
+        m = self.fox.messages
+        return m.FrameTransforms(transforms=[
+            m.FrameTransform(
+                parent_frame_id=f.parent, child_frame_id=f.child,
+                translation=m.Vector3(x=f.translation[0], y=f.translation[1], z=f.translation[2]),
+                rotation=m.Quaternion(x=f.rotation[0], y=f.rotation[1], z=f.rotation[2],
+                                      w=f.rotation[3]))
+            for f in frames])  # fmt: skip
 
     def destroy_node(self) -> None:
         """Stop the server and close the MCAP file with the node."""

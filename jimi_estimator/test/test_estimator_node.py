@@ -142,3 +142,60 @@ def test_robot_state_node_builds_state_from_vicon_and_joint_states(context):
     assert abs(s.p_cx) < 0.05 and abs(s.p_cz) < 0.05  # standing still
     node.destroy_node()
     peer.destroy_node()
+
+
+def test_shipped_node_yaml_matches_the_declared_defaults(context):
+    import yaml
+
+    from jimi_estimator.robot_state_estimator_node import RobotStateEstimatorNode
+
+    config = __import__('pathlib').Path(__file__).resolve().parents[1] / 'config'
+    for node_cls, name in (
+        (HypoSeaEstimatorNode, 'hyposea_estimator'),
+        (RobotStateEstimatorNode, 'robot_state_estimator'),
+    ):
+        shipped = yaml.safe_load((config / f'{name}.yaml').read_text())[name]['ros__parameters']
+        node = node_cls(context=context)
+        for key, value in shipped.items():
+            assert node.get_parameter(key).value == value, (name, key)
+            assert node.describe_parameter(key).read_only
+        node.destroy_node()
+
+
+def test_robot_state_node_from_actuator_states_publishes_joint_states(context):
+    from sensor_msgs.msg import JointState
+
+    from jimi_estimator.robot_state_estimator_node import RobotStateEstimatorNode
+
+    node = RobotStateEstimatorNode(
+        context=context, parameter_overrides=[Parameter('joint_source', value='actuators')]
+    )
+    peer = rclpy.create_node('peer3', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    joints = []
+    peer.create_subscription(JointState, 'joint_states', joints.append, qos_profile_sensor_data)
+    pubs = {
+        n: peer.create_publisher(ActuatorState, f'actuators/{n}/state', qos_profile_sensor_data)
+        for n in ('hip', 'knee')
+    }
+
+    def publish():
+        for n, angle in (('hip', -0.4), ('knee', 0.8)):
+            msg = ActuatorState()
+            msg.header.stamp = node.get_clock().now().to_msg()
+            msg.name = n
+            msg.joint_angle = angle
+            pubs[n].publish(msg)
+
+    peer.create_timer(0.002, publish)
+    assert _spin_until(ex, lambda: len(joints) > 5)
+    assert list(joints[-1].name) == ['hip', 'knee']
+    assert list(joints[-1].position) == pytest.approx([-0.4, 0.8])
+    with pytest.raises(EstimatorParameterError, match="joint_source = 'x'"):
+        RobotStateEstimatorNode(
+            context=context, parameter_overrides=[Parameter('joint_source', value='x')]
+        )
+    node.destroy_node()
+    peer.destroy_node()

@@ -160,6 +160,7 @@ actions:
       parameters:
         - port: $(var foxglove_port)
           use_sim_time: $(var use_sim_time)
+          robot: $(var robot)
   # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm;
   # under source:=sim the simulator waits paused until then (the robot does not fall while the
   # other nodes start) and is un-paused right after.

@@ -141,7 +141,10 @@ def test_foxglove_option_adds_the_bridge_last() -> None:
     plan = plan_for(source='sim', foxglove='true', foxglove_port='9000')
     bridge = plan.processes[-1]
     assert bridge.label == 'foxglove_bridge'
-    assert params(bridge) == {'port': '9000', 'use_sim_time': 'true'}
+    assert params(bridge) == {'port': '9000', 'use_sim_time': 'true', 'robot': 'design'}
+    from jimi_bringup.launching.foxglove_bridge import PARAMETERS
+
+    assert set(params(bridge)) - {'use_sim_time'} <= set(PARAMETERS)
     assert plan_for(source='hardware', foxglove='true').processes[-1].label == 'foxglove_bridge'
 
 

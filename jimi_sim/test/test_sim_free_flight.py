@@ -61,3 +61,17 @@ def test_internal_torques_do_not_change_the_momenta_but_do_work(robot):
     assert s1.l_c == pytest.approx(s0.l_c, abs=1e-8)
     assert e1.work_in != pytest.approx(0.0, abs=1e-3)
     assert e1.total - e0.total == pytest.approx(e1.work_in, abs=1e-7)
+
+
+def test_a_tilted_plane_scales_gravity_by_cos_tilt(robot):
+    """The backboard leans by theta_B (7.2): gravity in the robot's plane is g cos(theta_B)."""
+    tilt = 0.267
+    sim = Simulator(robot, SimConfig(joint_friction=False, plane_tilt=tilt))
+    sim.reset(_spinning_state(robot, 4))
+    s0 = sim.robot_state()
+    for _ in range(200):
+        sim.step({'hip': 0.0, 'knee': 0.0})
+    slope = (sim.robot_state().p_cz - s0.p_cz) / sim.t
+    assert slope == pytest.approx(-robot.total_mass * robot.gravity * np.cos(tilt), rel=1e-9)
+    again = sim.with_config(plane_tilt=tilt)  # not applied twice
+    assert again.robot.gravity == pytest.approx(robot.gravity * np.cos(tilt))

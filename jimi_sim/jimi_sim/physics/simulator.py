@@ -118,9 +118,10 @@ class Simulator:
         self.config = config if config is not None else SimConfig()
         self.config.validate()
         cfg = self.config
+        self.source_robot = robot  # as given (with_config starts from it again)
         if cfg.plane_tilt > 0.0:  # the robot hops on a plane leaning by theta_B (7.2)
             robot = replace(robot, gravity=robot.gravity * math.cos(cfg.plane_tilt))
-        self.robot = robot
+        self.robot = robot  # as simulated (gravity in the plane)
         self._hyposea = cfg.actuators == 'hyposea'
         if self._hyposea:
             missing = [n for n in ACTUATOR_NAMES if n not in robot.actuators]
@@ -1139,4 +1140,4 @@ class Simulator:
 
     def with_config(self, **changes: Any) -> Simulator:
         """A new simulator of the same robot with some settings changed."""
-        return Simulator(self.robot, replace(self.config, **changes))
+        return Simulator(self.source_robot, replace(self.config, **changes))

@@ -95,8 +95,10 @@ def joint_state(samples: Sequence[BoardSample]) -> JointState:
     return fill_joint_state(JointState(), samples)
 
 
-def command_request(msg: ActuatorCommand, received: float) -> CommandRequest:
-    """CommandRequest from an ActuatorCommand received at node-clock time `received` [s]."""
+def command_request(
+    msg: ActuatorCommand, received: float, received_wall: float = math.nan
+) -> CommandRequest:
+    """CommandRequest from an ActuatorCommand received at node time / monotonic time [s]."""
     return CommandRequest(
         mode=int(msg.mode),
         setpoint=float(msg.setpoint),
@@ -104,6 +106,7 @@ def command_request(msg: ActuatorCommand, received: float) -> CommandRequest:
         max_duty=float(msg.max_duty),
         max_voltage=float(msg.max_voltage),
         received=received,
+        received_wall=received_wall,
     )
 
 

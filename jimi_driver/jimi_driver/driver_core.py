@@ -780,6 +780,7 @@ class DriverCore:
             node_now,
             link.command,
             Feedback(sample.joint_angle, sample.bus_voltage, sample.motor_current),
+            time.monotonic(),
         )
         board_faults = sample.fault_flags
         if decision.faults or board_faults:

@@ -9,6 +9,7 @@ estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate).
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -154,7 +155,7 @@ class MotorBoardDriver(LifecycleNode):
         with sub.handle:
             while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
                 latest = taken[0]
-        return None if latest is None else conv.command_request(latest, now)
+        return None if latest is None else conv.command_request(latest, now, time.monotonic())
 
     def _on_estop(self, msg: Bool) -> None:
         if self.core is not None:

@@ -94,6 +94,7 @@ class CommandRequest:
     max_duty: float = 0.0  # [0, 1], 0 = board default
     max_voltage: float = 0.0  # [V], 0 = board default
     received: float = 0.0  # node clock at receipt [s]
+    received_wall: float = math.nan  # time.monotonic() at receipt [s]; NaN = not known
 
 
 @dataclass(frozen=True)
@@ -184,8 +185,19 @@ class SafetyLayer:
         self.latched |= bit
         self.armed = False
 
-    def decide(self, now: float, command: CommandRequest | None, fb: Feedback) -> Decision:
-        """The output for this status period (see the module docstring for the order)."""
+    def decide(
+        self,
+        now: float,
+        command: CommandRequest | None,
+        fb: Feedback,
+        now_wall: float = math.nan,
+    ) -> Decision:
+        """The output for this status period (see the module docstring for the order).
+
+        A command is stale when it is older than command_timeout on the node clock, or on the
+        wall clock (`now_wall` vs `received_wall`, time.monotonic() [s]) when both are given:
+        with use_sim_time a paused or stalled /clock must not keep a command fresh.
+        """
         lim = self.limits
         self.last_bus_voltage = fb.bus_voltage
         if fb.bus_voltage > lim.overvoltage:
@@ -215,6 +227,14 @@ class SafetyLayer:
         if command is None:
             return self._safe(_TIMEOUT, 'timeout: no command received', 'timeout')
         age = now - command.received
+        wall_age = now_wall - command.received_wall  # NaN unless both are known
+        if wall_age > lim.command_timeout and not age > lim.command_timeout:
+            return self._safe(
+                _TIMEOUT,
+                f'timeout: command is {wall_age * 1e3:.1f} ms old on the wall clock > '
+                f'{lim.command_timeout * 1e3:.1f} ms (node clock stalled?)',
+                'timeout',
+            )
         if age > lim.command_timeout:
             return self._safe(
                 _TIMEOUT,

@@ -231,3 +231,23 @@ def test_bad_parameter_is_refused_with_its_range(ros_domain_id: int, tmp_path: P
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_use_sim_time_stamps_follow_clock(ros_domain_id: int, tmp_path: Path):
+    from rosgraph_msgs.msg import Clock
+
+    rig = NodeRig(tmp_path, {'use_sim_time': True, 'allow_uncalibrated': True})
+    try:
+        clock = rig.probe.create_publisher(Clock, '/clock', 10)
+        sim = Clock()
+        sim.clock.sec = 1000
+
+        def sim_stamped() -> bool:
+            clock.publish(sim)
+            return bool(rig.states) and rig.states[-1].header.stamp.sec >= 999
+
+        assert wait_for(sim_stamped)
+        stamp = rig.states[-1].header.stamp
+        assert 999 <= stamp.sec <= 1000  # sampling time on the sim clock, not wall time
+    finally:
+        rig.close()

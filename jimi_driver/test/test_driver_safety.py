@@ -181,3 +181,13 @@ def test_trips_are_counted_by_reason():
 def test_impossible_limits_are_refused_with_their_range(field, value, match):
     with pytest.raises(ConfigError, match=match):
         SafetyLimits(**{**LIMITS.__dict__, field: value})
+
+
+def test_a_stalled_node_clock_does_not_keep_a_command_fresh():
+    # use_sim_time with a paused /clock: node time stands still, the wall clock does not
+    layer = armed()
+    command = CommandRequest(Mode.DUTY, 0.3, received=5.0, received_wall=100.0)
+    assert not layer.decide(5.0, command, OK, now_wall=100.04).safe
+    stale = layer.decide(5.0, command, OK, now_wall=100.06)
+    assert stale.safe and stale.faults == Fault.COMMAND_TIMEOUT and 'wall clock' in stale.reason
+    assert not layer.decide(5.0, duty(0.3, at=5.0), OK, now_wall=1e9).safe  # wall time unknown

@@ -335,3 +335,22 @@ def test_container_whose_plugin_fails_is_reported_and_stops_the_launch(
     # The bystander may still be starting (importing) when the shutdown comes: a clean stop is
     # its exit on the SIGINT, by its handler (code 0) or before rclpy installed one (SIGINT).
     assert re.search(r"process 'bystander' \(pid \d+\) exited with (code 0|signal SIGINT)", text)
+
+
+def test_sighup_closing_the_terminal_also_stops_everything_cleanly(
+    ros_env: dict[str, str], launches: list[Launch], tmp_path: Path
+) -> None:
+    path = write(tmp_path, 'actions:\n  - node: {package: jimi_bringup, executable: heartbeat}\n')
+    launch = Launch(ros_env, str(path))
+    launches.append(launch)
+    pid = launch.pid_of('heartbeat')
+    watcher = Watcher(['/heartbeat'])
+    try:
+        watcher.wait('/heartbeat')  # up, with its SIGINT handler installed
+    finally:
+        watcher.close()
+    launch.proc.send_signal(signal.SIGHUP)
+    assert launch.finish() == 0
+    assert 'shutting down (SIGHUP received)' in launch.text()
+    assert re.search(r"process 'heartbeat' \(pid \d+\) exited with code 0", launch.text())
+    assert gone(pid)

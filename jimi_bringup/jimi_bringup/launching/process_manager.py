@@ -8,9 +8,10 @@ Behaviour (the contract the tests pin):
 - A process that exits: respawned after ``respawn_delay`` s when respawnable (up to
   ``respawn_max_retries``); else, when required, the launcher reports it, shuts everything down
   and exits 1; else it is reported and the rest keeps running.
-- SIGINT / SIGTERM to the launcher (or ``request_shutdown``): ordered shutdown in reverse start
-  order; each process gets SIGINT, then SIGTERM after ``sigint_timeout`` s, then SIGKILL after
-  as long again. A second signal skips the waits. The exit code is 0 for a requested shutdown,
+- SIGINT / SIGTERM / SIGHUP (terminal closed) to the launcher (or ``request_shutdown``):
+  ordered shutdown in reverse start order; each process gets SIGINT, then SIGTERM after
+  ``sigint_timeout`` s, then SIGKILL after as long again. A second signal cuts each wait to
+  0.5 s. The exit code is 0 for a requested shutdown,
   1 when a required process died or (when everything ended by itself) any process failed.
 """
 
@@ -268,7 +269,7 @@ class ProcessManager:
         """Start everything, supervise, shut down; returns the launcher's exit code."""
         handlers: dict[signal.Signals, Any] = {}
         if threading.current_thread() is threading.main_thread():
-            for signum in (signal.SIGINT, signal.SIGTERM):
+            for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 handlers[signum] = signal.signal(signum, self._on_signal)
         try:
             for m in self._managed:

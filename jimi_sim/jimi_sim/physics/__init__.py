@@ -17,6 +17,7 @@ Stable public API (other packages build on it)::
     sim.robot_state()                     # RobotStateData: the fields of jimi_msgs/RobotState
     sim.actuator_truth('knee')            # ActuatorTruth: i_m, theta_r, theta_e, tau_ee, ...
     sim.push(20.0, 0.0, duration=0.0)     # impulse [N s] (or force [N] over a duration [s])
+    sim.friction_report, sim.fallen, sim.zeno_steps, sim.state()   # reports; a SimState to reset
 
 SimConfig (all SI): dt (1e-3 s), substeps, contact 'rigid' | 'soft', actuators 'ideal' (u = joint
 torques [N m]) | 'hyposea' (u = motor voltage [V] or duty [-1, 1], hyposea_input), friction_slip
@@ -31,7 +32,13 @@ friction-cone check on every stance force and impact impulse (reported as events
 `friction_report`), viscous joint friction b_j; HypoSEA: RL motor with back-EMF, rotor inertia,
 gear ratio G_er / G_je, spring (4.4), viscous b_r / b_e and smoothed dry rotor friction, a bus
 that can or cannot sink regenerated current. Energies and dissipation are integrated with the
-state so `Energies.balance` stays constant.
+state so `Energies.balance` stays constant. Only the point foot collides with the ground (as in
+the thesis): a knee, hip or head below the terrain is reported as a FALL event (`fallen`).
+
+Around the core: physics.sensors.SensorSuite (encoders, current noise, status loss/jitter,
+Vicon latency/noise/occlusion/backboard tilt), physics.board.BoardFirmware (the driver's command
+gate + the board loops), jimi_sim.runner.SimRunner (what the `simulator` node steps) and
+jimi_sim.emulation (the physics behind the UDP board / Vicon emulators).
 """
 
 from jimi_sim.physics.config import (

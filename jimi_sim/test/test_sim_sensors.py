@@ -89,3 +89,26 @@ def test_vicon_frame_tilt_is_undone_by_the_bridge_map(robot):
         np.testing.assert_allclose(position, r.position, atol=1e-12)
         np.testing.assert_allclose(rotation, r.rotation, atol=1e-12)
         assert abs(r.position[1]) < 1e-12  # the robot stays in the world x-z plane
+
+
+def _stream(robot, seed):
+    cfg = SensorConfig(enabled=True, status_loss=0.05, status_jitter_std=2e-5)
+    sim = Simulator(robot, SimConfig(actuators='hyposea', sensors=cfg, seed=seed))
+    sim.reset('drop')
+    suite = SensorSuite(sim, cfg, seed=seed)
+    out = []
+    for _ in range(300):
+        sim.step({'hip': 0.0, 'knee': 0.0})
+        r = suite.status('knee')
+        out.append(None if r is None else (r.stamp - sim.t, r.motor_current, r.sequence))
+        out += [(v.body, v.delivery_time, *v.position) for v in suite.vicon()]
+    return out
+
+
+def test_sensor_streams_are_reproducible_by_seed_and_jitter_has_its_spread(robot):
+    a, b, c = _stream(robot, 11), _stream(robot, 11), _stream(robot, 12)
+    assert a == b  # same seed: the same losses, noise, latencies
+    assert a != c
+    jitter = np.array([s[0] for s in a if s is not None and len(s) == 3])
+    assert jitter.std() == pytest.approx(2e-5, rel=0.2)
+    assert 0 < sum(s is None for s in a) < 40  # ~5 % of 300 lost

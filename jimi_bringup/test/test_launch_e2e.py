@@ -188,6 +188,9 @@ def test_every_node_starts_topics_appear_and_ctrl_c_stops_in_reverse_order(
     assert exits == [('relay', '0'), ('b/two', '0'), ('a/one', '0')]
     assert 'shutting down (SIGINT received) in reverse start order' in launch.text()
     assert all(gone(pid) for pid in pids.values())
+    # ros_env points ROS_LOG_DIR into tmp_path: the launcher's own log is kept there too.
+    (launch_log,) = (tmp_path / 'ros_log' / 'jimi_launch').glob('*-test-*/launch.log')
+    assert "started 'relay'" in launch_log.read_text()
 
 
 REQUIRED = """

@@ -273,3 +273,18 @@ def test_second_shutdown_request_skips_the_waits() -> None:
     assert run.join() == 0
     assert time.monotonic() - start < 30.0  # not the 60 s SIGINT timeout
     assert "'stubborn' still running after SIGINT: sending SIGTERM" in run.text()
+
+
+def test_log_dir_keeps_every_line_per_process(tmp_path: Path) -> None:
+    specs = [spec('ns/alpha', "print('one'); print('two')"), spec('beta', "print('three')")]
+    out = io.StringIO()
+    manager = ProcessManager(
+        specs, stream=out, log_stream=out, colour=True, log_dir=tmp_path / 'logs'
+    )
+    assert manager.run() == 0
+    logs = tmp_path / 'logs'
+    assert (logs / 'ns__alpha.log').read_text() == 'one\ntwo\n'  # no prefix, no colour
+    assert (logs / 'beta.log').read_text() == 'three\n'
+    launch_log = (logs / 'launch.log').read_text()
+    assert "started 'ns/alpha'" in launch_log and 'exit code 0' in launch_log
+    assert '\033[' in out.getvalue() and '\033[' not in launch_log

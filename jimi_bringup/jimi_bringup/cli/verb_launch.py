@@ -9,7 +9,9 @@ Exit codes: 0 clean, 1 a required node died or a process failed, 2 a bad descrip
 from __future__ import annotations
 
 import argparse
+from datetime import datetime
 import os
+from pathlib import Path
 import shlex
 import sys
 from typing import TextIO
@@ -44,6 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--dry-run',
         action='store_true',
         help='validate and print the processes and commands that would start, start nothing',
+    )
+    parser.add_argument(
+        '--log-dir',
+        default=None,
+        metavar='DIR',
+        help="also write each node's output to DIR/<node>.log (default: "
+        "$ROS_LOG_DIR or ~/.ros/log, then jimi_launch/<time>-<description>; '' = no files)",
     )
     parser.add_argument(
         '--color',
@@ -133,4 +142,15 @@ def run(args: argparse.Namespace) -> int:
         print('jimi launch: nothing to launch (every action is disabled)', file=sys.stderr)
         return 0
     colour = {'auto': None, 'always': True, 'never': False}[args.color]
-    return ProcessManager(plan.processes, colour=colour).run()
+    return ProcessManager(plan.processes, colour=colour, log_dir=log_dir(args, path)).run()
+
+
+def log_dir(args: argparse.Namespace, path: Path) -> Path | None:
+    """Where the per-node log files go (None: ``--log-dir ''``), like ros2 launch's."""
+    if args.log_dir is not None:
+        return Path(args.log_dir) if args.log_dir else None
+    root = os.environ.get('ROS_LOG_DIR') or str(
+        Path(os.environ.get('ROS_HOME', Path.home() / '.ros')) / 'log'
+    )
+    stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
+    return Path(root) / 'jimi_launch' / f'{stamp}-{path.stem}-{os.getpid()}'

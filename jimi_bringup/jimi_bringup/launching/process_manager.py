@@ -18,6 +18,7 @@ Behaviour (the contract the tests pin):
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -70,11 +71,13 @@ class ProcessManager:
         base_env: Mapping[str, str] | None = None,
         poll_period: float = 0.05,
         clock: Callable[[], float] = time.monotonic,
+        log_dir: Path | None = None,
     ) -> None:
         """``stream``: node output (stdout); ``log_stream``: launcher messages (stderr).
 
         ``colour``: None = when ``stream`` is a TTY and NO_COLOR is unset. ``poll_period``:
-        s between checks of the children.
+        s between checks of the children. ``log_dir``: also write each process's output to
+        ``<log_dir>/<label>.log`` and the launcher's messages to ``launch.log`` (no colour).
         """
         self.stream = stream if stream is not None else sys.stdout
         self.log_stream = log_stream if log_stream is not None else sys.stderr
@@ -89,6 +92,11 @@ class ProcessManager:
         self.base_env = env
         self.poll_period = poll_period
         self.clock = clock
+        self.log_dir = log_dir
+        self._files: dict[str, IO[str]] = {}
+        self._files_closed = False
+        if log_dir is not None:
+            log_dir.mkdir(parents=True, exist_ok=True)
         self._managed = [
             _Managed(spec=s, index=i, colour=_COLOURS[i % len(_COLOURS)])
             for i, s in enumerate(processes)
@@ -106,10 +114,28 @@ class ProcessManager:
             return f'\033[{colour}m[{label}]{_RESET} '
         return f'[{label}] '
 
+    def _to_file(self, label: str, line: str) -> None:
+        """Append ``line`` to ``<log_dir>/<label>.log`` (caller holds the lock)."""
+        if self.log_dir is None or self._files_closed:
+            return
+        try:
+            if label not in self._files:
+                name = label.replace('/', '__') + '.log'
+                self._files[label] = (self.log_dir / name).open('a', encoding='utf-8')
+            self._files[label].write(line + '\n')
+            self._files[label].flush()
+        except OSError as exc:  # disk full, folder gone: say so once, keep the terminal output
+            self._files_closed = True
+            try:
+                self.log_stream.write(f'[{LAUNCH_LABEL}] log files stopped: {exc}\n')
+            except (BrokenPipeError, ValueError):
+                pass
+
     def log(self, message: str) -> None:
         """A launcher message, ``[launch] message`` (dropped once the stream is gone)."""
         prefix = self._prefix(LAUNCH_LABEL, '1', self.log_stream)
         with self._lock:
+            self._to_file(LAUNCH_LABEL, message)
             try:
                 self.log_stream.write(f'{prefix}{message}\n')
                 self.log_stream.flush()
@@ -118,11 +144,13 @@ class ProcessManager:
 
     def _pump(self, m: _Managed, pipe: IO[bytes]) -> None:
         prefix = self._prefix(m.spec.label, m.colour, self.stream)
-        for raw in iter(pipe.readline, b''):
-            if self._output_broken:
-                continue  # keep draining: a full pipe would block the node
+        for raw in iter(pipe.readline, b''):  # drained even when the output is gone:
+            # a full pipe would block the node
             line = raw.decode('utf-8', errors='replace').rstrip('\r\n')
             with self._lock:
+                self._to_file(m.spec.label, line)
+                if self._output_broken:
+                    continue
                 try:
                     self.stream.write(f'{prefix}{line}\n')
                     self.stream.flush()
@@ -272,6 +300,8 @@ class ProcessManager:
             for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 handlers[signum] = signal.signal(signum, self._on_signal)
         try:
+            if self.log_dir is not None:
+                self.log(f'output also written to {self.log_dir}/<name>.log')
             for m in self._managed:
                 if self._shutdown_reason is not None:
                     break
@@ -302,3 +332,7 @@ class ProcessManager:
                         m.popen.wait(timeout=5.0)
             for signum, handler in handlers.items():
                 signal.signal(signum, handler)
+            with self._lock:
+                self._files_closed = True
+                for f in self._files.values():
+                    f.close()

@@ -3,7 +3,9 @@
 Publishes /clock, actuators/<name>/state, joint_states, vicon/<body>/pose (the driver's and
 bridge's topics and types), ~/ground_truth/{robot_state,energy,contact_events}, diagnostics,
 and with ground_truth_state:=true also robot_state. Subscribes actuators/<name>/command and
-estop. Services ~/reset, ~/pause, ~/step, ~/push, ~/arm. Stamps are sim time.
+estop. Services ~/reset, ~/pause, ~/step, ~/push, ~/arm, and the driver's
+motor_board_driver/arm and motor_board_driver/calibrate (a no-op: simulated encoders are
+exact). Stamps are sim time.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from std_srvs.srv import SetBool
 
 from jimi_description.params import ACTUATOR_NAMES, load_robot
 from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
-from jimi_msgs.srv import Push, Reset, Step  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate, Push, Reset, Step  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
 from jimi_sim.node_params import declare
@@ -83,6 +85,9 @@ class SimulatorNode(Node):
         self.create_service(Step, '~/step', self._on_step)
         self.create_service(Push, '~/push', self._on_push)
         self.create_service(SetBool, '~/arm', self._on_arm)
+        # the driver's own service names too, so its clients work unchanged in the topic swap
+        self.create_service(SetBool, 'motor_board_driver/arm', self._on_arm)
+        self.create_service(Calibrate, 'motor_board_driver/calibrate', self._on_calibrate)
         dt = self.runner.sim.config.dt
         self.truth_every = max(1, round(1.0 / (p['ground_truth_rate'] * dt)))
         self.energy_every = max(1, round(1.0 / (p['energy_rate'] * dt)))
@@ -174,6 +179,15 @@ class SimulatorNode(Node):
 
     def _on_arm(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
         res.success, res.message = self.runner.arm(bool(req.data))
+        return res
+
+    def _on_calibrate(self, req: Calibrate.Request, res: Calibrate.Response) -> Calibrate.Response:
+        names = list(req.actuators) or list(ACTUATOR_NAMES)
+        unknown = [n for n in names if n not in ACTUATOR_NAMES]
+        res.success = not unknown
+        res.message = f'unknown actuators {unknown}' if unknown else 'simulated encoders: exact'
+        res.spring_zero_offsets = [0.0] * len(names) if res.success else []
+        res.joint_offsets = [0.0] * len(names) if res.success else []
         return res
 
     def _on_diagnostics(self) -> None:

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState
-from jimi_msgs.srv import Push, Reset, Step
+from jimi_msgs.srv import Calibrate, Push, Reset, Step
 from jimi_sim.simulator_node import SimulatorNode
 
 RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -116,3 +116,8 @@ def test_commands_pause_step_reset_and_push(running):
     assert not _call(client, Reset, 'simulator/reset', Reset.Request(initial_state='moon')).success
     assert _call(client, Reset, 'simulator/reset', Reset.Request(initial_state='standing')).success
     assert node.runner.sim.t == 0.0 and node.runner.sim.in_contact
+    # the driver's services exist too: its clients work unchanged in the topic swap
+    assert _call(client, SetBool, 'motor_board_driver/arm', SetBool.Request(data=False)).success
+    assert not any(b.safety.armed for b in node.runner.boards.values())
+    cal = _call(client, Calibrate, 'motor_board_driver/calibrate', Calibrate.Request())
+    assert cal.success and list(cal.joint_offsets) == [0.0, 0.0]

@@ -66,6 +66,36 @@ def test_short_bench_run_recovers_the_spring_and_motor_constants():
     assert res.params(PRIOR).R_m == res.estimates['R_m']
 
 
+def test_cli_writes_yaml_report_and_plots_from_a_short_bag(tmp_path, capsys):
+    bag = tmp_path / 'short'
+    make_dataset(bag, duration=8.0, seed=5, scenario='bench')
+    out, report = tmp_path / 'p.yaml', tmp_path / 'r.md'
+    code = sysid_cli.main(
+        [
+            str(bag),
+            '-o',
+            str(out),
+            '--report',
+            str(report),
+            '--actuator',
+            'knee',
+            '--no-progress',
+            '--load-inertia',
+            '0.05',
+            '--load-mgl',
+            '2.0',
+        ]
+    )
+    assert code == 0
+    text = report.read_text()
+    assert '| R_m [ohm] |' in text and 'mean unmodelled' in text and 'RTS-smoothed' in text
+    assert (tmp_path / 'r_knee_residuals.png').stat().st_size > 10_000
+    section = yaml.safe_load(out.read_text())['actuators']['knee']
+    assert set(section) >= {'R_m', 'K_T', 'K_e', 'l_p', 'version', 'G_er'}
+    assert 'identified, +-' in out.read_text()
+    assert 'sysid: wrote' in capsys.readouterr().out
+
+
 def test_cli_reports_a_missing_bag(tmp_path, capsys):
     code = sysid_cli.main(
         [str(tmp_path / 'nope'), '-o', str(tmp_path / 'p.yaml'), '--no-progress']
@@ -83,20 +113,8 @@ def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
     bag = tmp_path / 'bench'
     make_dataset(bag, duration=60.0, seed=3, scenario='bench')
     out = tmp_path / 'params.yaml'
-    report = tmp_path / 'report.md'
     code = sysid_cli.main(
-        [
-            str(bag),
-            '-o',
-            str(out),
-            '--report',
-            str(report),
-            '--no-progress',
-            '--load-inertia',
-            '0.05',
-            '--load-mgl',
-            '2.0',
-        ]
+        [str(bag), '-o', str(out), '--no-progress', '--load-inertia', '0.05', '--load-mgl', '2.0']
     )
     assert code == 0
     raw = yaml.safe_load(out.read_text())
@@ -106,7 +124,6 @@ def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
     for name in ('R_m', 'K_T', 'K_e', 'l_p', 'b_r', 'b_j'):
         assert getattr(ident, name) == pytest.approx(TRUE_DEVIATION[name], rel=0.05), name
     assert ident.I_r == pytest.approx(TRUE_DEVIATION['I_r'], rel=0.10)
-    assert report.exists() and (tmp_path / 'report_knee_residuals.png').exists()
 
     truth = true_params(PRIOR)
     hop = simulate(truth, 60.0, 'hopping', seed=8, noise=SensorNoise(loss=0.05))

@@ -64,6 +64,7 @@ class Probe:
 
     def close(self) -> None:
         self.executor.shutdown()
+        self.thread.join(timeout=10.0)  # no spinning thread left when the context goes
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 

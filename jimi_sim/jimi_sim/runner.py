@@ -19,7 +19,7 @@ import math
 from jimi_description.params import ACTUATOR_NAMES, RobotParams
 from jimi_driver.protocol import Mode
 from jimi_driver.safety import CommandRequest
-from jimi_sim.errors import SimConfigError
+from jimi_sim.errors import SimConfigError, SimError
 from jimi_sim.physics.board import MODE_JOINT_TORQUE, BoardFirmware, BoardOutput
 from jimi_sim.physics.config import SimConfig
 from jimi_sim.physics.sensors import SensorSuite, StatusReading, ViconReading
@@ -128,6 +128,30 @@ class SimRunner:
             board.command = None
         self._event_index = 0
         self.counters.resets += 1
+
+    def try_reset(self, initial_state: str) -> tuple[bool, str]:
+        """The ~/reset service: (success, message); a bad name leaves the simulation as is."""
+        try:
+            self.reset(initial_state)
+        except SimError as exc:
+            return False, str(exc)
+        return True, f'reset to {initial_state or self.initial_state}'
+
+    def try_push(self, fx: float, fz: float, duration: float, delay: float) -> tuple[bool, str]:
+        """The ~/push service: (success, message)."""
+        try:
+            self.push(fx, fz, duration, delay)
+        except SimError as exc:
+            return False, str(exc)
+        return True, 'push scheduled'
+
+    def calibrate(self, names: list[str]) -> tuple[bool, str, list[float]]:
+        """The driver's calibrate service: simulated encoders need no offsets (zeros)."""
+        names = names or list(self.boards)
+        unknown = [n for n in names if n not in self.boards]
+        if unknown:
+            return False, f'unknown actuators {unknown}; allowed {list(self.boards)}', []
+        return True, 'simulated encoders are exact: zero offsets', [0.0] * len(names)
 
     def push(self, fx: float, fz: float, duration: float, delay: float) -> None:
         """Schedule a push on the torso (impulse [N s] if duration is 0, else force [N])."""

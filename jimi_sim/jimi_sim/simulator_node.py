@@ -141,17 +141,10 @@ class SimulatorNode(Node):
                 publisher.publish(msg)
 
     def _on_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
-        try:
-            self.runner.reset(req.initial_state)
-        except SimError as exc:
-            res.success, res.message = False, str(exc)
-            return res
-        self._restart_pacing()
-        self.topics['clock'][0].publish(cv.clock(0.0))
-        res.success, res.message = (
-            True,
-            f'reset to {req.initial_state or self.runner.initial_state}',
-        )
+        res.success, res.message = self.runner.try_reset(req.initial_state)
+        if res.success:
+            self._restart_pacing()
+            self.topics['clock'][0].publish(cv.clock(0.0))
         return res
 
     def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
@@ -161,20 +154,15 @@ class SimulatorNode(Node):
         return res
 
     def _on_step(self, req: Step.Request, res: Step.Response) -> Step.Response:
-        if not self.runner.paused:
-            res.success, res.message = False, 'refused: not paused (call ~/pause true first)'
-        else:
-            done = self.advance(int(req.steps))
-            res.success, res.message = done == req.steps, f'{done} of {req.steps} steps'
+        done = self.advance(int(req.steps)) if self.runner.paused else -1
+        res.success = done == req.steps
+        res.message = f'{done} of {req.steps} steps' if done >= 0 else 'refused: not paused'
         res.sim_time = self.runner.sim.t
         return res
 
     def _on_push(self, req: Push.Request, res: Push.Response) -> Push.Response:
-        try:
-            self.runner.push(req.force_x, req.force_z, req.duration, req.start_delay)
-            res.success, res.message = True, 'push scheduled'
-        except SimError as exc:
-            res.success, res.message = False, str(exc)
+        args = (req.force_x, req.force_z, req.duration, req.start_delay)
+        res.success, res.message = self.runner.try_push(*args)
         return res
 
     def _on_arm(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
@@ -182,12 +170,8 @@ class SimulatorNode(Node):
         return res
 
     def _on_calibrate(self, req: Calibrate.Request, res: Calibrate.Response) -> Calibrate.Response:
-        names = list(req.actuators) or list(ACTUATOR_NAMES)
-        unknown = [n for n in names if n not in ACTUATOR_NAMES]
-        res.success = not unknown
-        res.message = f'unknown actuators {unknown}' if unknown else 'simulated encoders: exact'
-        res.spring_zero_offsets = [0.0] * len(names) if res.success else []
-        res.joint_offsets = [0.0] * len(names) if res.success else []
+        res.success, res.message, offsets = self.runner.calibrate(list(req.actuators))
+        res.spring_zero_offsets = res.joint_offsets = offsets
         return res
 
     def _on_diagnostics(self) -> None:

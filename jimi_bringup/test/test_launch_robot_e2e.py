@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 import re
 import signal
+import socket
 import statistics
 import threading
 import time
@@ -19,12 +20,14 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+import yaml
 
 from jimi_bringup.launching.description import load_description
 from jimi_bringup.launching.packages import find_launch_file
 from jimi_bringup.launching.resolve import resolve
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'boards_sim.yaml'
 TIMEOUT = 90.0  # s
 
 # CONTRIBUTING.md's topic graph, as source:=sim publishes it (no driver: the simulator does).
@@ -52,6 +55,30 @@ SIM_TOPICS = {
 UDP_TOPICS = {t: ty for t, ty in SIM_TOPICS.items() if t != '/clock'} | {
     '/board_emulator/ground_truth/robot_state': 'jimi_msgs/msg/RobotState',
 }
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(('127.0.0.1', 0))
+        return int(sock.getsockname()[1])
+
+
+def private_ports(tmp_path: Path) -> list[str]:
+    """Launch arguments giving this test's sim_udp graph UDP ports of its own (the DDS domain
+    isolates topics, not sockets: another sim_udp run on the machine must not cross-talk)."""
+    boards = yaml.safe_load((BOARDS_SIM).read_text())
+    for entry in boards['boards'].values():
+        entry['port'] = free_udp_port()
+    boards_file = tmp_path / 'boards.yaml'
+    boards_file.write_text(yaml.safe_dump(boards))
+    vicon = free_udp_port()
+    overrides = tmp_path / 'ports.yaml'
+    overrides.write_text(yaml.safe_dump({
+        '/**/board_emulator': {'ros__parameters': {'vicon_port': vicon}},
+        '/**/vicon_bridge': {'ros__parameters': {'port': vicon}},
+        '/**/motor_board_driver': {'ros__parameters': {'host_port': 0}},
+    }))  # fmt: skip
+    return [f'boards_file:={boards_file}', f'overrides:={overrides}']
 
 
 def check_bag(bag: Path, output: str) -> None:
@@ -130,8 +157,8 @@ def test_robot_brings_up_the_whole_topic_graph(
     expected = SIM_TOPICS if source == 'sim' else UDP_TOPICS
     first = 'simulator' if source == 'sim' else 'board_emulator'
     bag = tmp_path / 'bag'
-    record = ['record:=true', f'bag:={bag}'] if source == 'sim' else []
-    launch = Launch(ros_env, 'robot', f'source:={source}', *record)
+    extra = ['record:=true', f'bag:={bag}'] if source == 'sim' else private_ports(tmp_path)
+    launch = Launch(ros_env, 'robot', f'source:={source}', *extra)
     try:
         pids = [launch.pid_of(n) for n in (first, 'centroidal_controller')]
         deadline = time.monotonic() + TIMEOUT
@@ -143,7 +170,9 @@ def test_robot_brings_up_the_whole_topic_graph(
         assert not missing, f'topics never appeared: {missing}\n{launch.text()}'
         while len(graph.stamps) < 300 and time.monotonic() < deadline:
             time.sleep(0.2)
-        if record:  # the recorder subscribes to topics as it discovers them (0.25 s re-scan)
+        if (
+            source == 'sim'
+        ):  # the recorder subscribes to topics as it discovers them (0.25 s re-scan)
             unrecorded = set(expected)
             while unrecorded and time.monotonic() < deadline:
                 unrecorded = {t for t in unrecorded if not graph.recorded(t)}
@@ -160,7 +189,7 @@ def test_robot_brings_up_the_whole_topic_graph(
     finally:
         launch.kill_all()
     assert f"process '{first}'" in launch.text()
-    if record:
+    if source == 'sim':
         check_bag(bag, launch.text())
     for pid in pids:
         with pytest.raises(ProcessLookupError):

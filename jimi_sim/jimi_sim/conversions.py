@@ -154,7 +154,9 @@ def contact_event(e: CoreEvent) -> ContactEvent:
     return msg
 
 
-def diagnostics(runner: SimRunner, faults: int, last_fault: str) -> DiagnosticArray:
+def diagnostics(
+    runner: SimRunner, faults: int, last_fault: str, extra: Mapping[str, Any] | None = None
+) -> DiagnosticArray:
     """One DiagnosticStatus 'simulator' with the runner's counters (level from faults)."""
     r, c = runner, runner.counters
     st = DiagnosticStatus(name='simulator', hardware_id='jimi_sim')
@@ -179,6 +181,9 @@ def diagnostics(runner: SimRunner, faults: int, last_fault: str) -> DiagnosticAr
         'lost_vicon': r.sensors.lost_vicon,
         'bus_voltage': f'{r.sim.bus_voltage:.2f}',
         'armed': all(b.safety.armed for b in r.boards.values()),
+        'fallen': r.sim.fallen,
+        'zeno_steps': r.sim.zeno_steps,
+        **(extra or {}),
     }
     st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     msg = DiagnosticArray(status=[st])

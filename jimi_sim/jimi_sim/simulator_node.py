@@ -92,6 +92,7 @@ class SimulatorNode(Node):
         self.truth_every = max(1, round(1.0 / (p['ground_truth_rate'] * dt)))
         self.energy_every = max(1, round(1.0 / (p['energy_rate'] * dt)))
         self.faults, self.last_fault = 0, ''
+        self._diag_wall, self._diag_sim = time.monotonic(), 0.0  # achieved RTF on diagnostics
         self._restart_pacing()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         group = MutuallyExclusiveCallbackGroup()
@@ -175,7 +176,12 @@ class SimulatorNode(Node):
         return res
 
     def _on_diagnostics(self) -> None:
-        msg = cv.diagnostics(self.runner, self.faults, self.last_fault)
+        now, t = time.monotonic(), self.runner.sim.t
+        wall, sim = now - self._diag_wall, t - self._diag_sim
+        self._diag_wall, self._diag_sim = now, t
+        achieved = sim / wall if wall > 0.0 else 0.0  # negative after a reset: shown as 0
+        extra = {'real_time_factor_achieved': f'{max(achieved, 0.0):.2f}'}
+        msg = cv.diagnostics(self.runner, self.faults, self.last_fault, extra)
         self.topics['diagnostics'][0].publish(msg)
 
 

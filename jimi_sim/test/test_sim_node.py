@@ -12,6 +12,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 
 pytest.importorskip('jimi_msgs.msg')
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -83,7 +84,11 @@ def test_publishes_the_driver_and_bridge_topics_and_ground_truth(running):
     truth = _collect(client, RobotState, 'robot_state', sd)
     clocks = _collect(client, Clock, '/clock', RELIABLE)
     events = _collect(client, ContactEvent, 'simulator/ground_truth/contact_events', RELIABLE)
+    diagnostics = _collect(client, DiagnosticArray, 'diagnostics', RELIABLE)
     assert _wait(lambda: len(states) > 20 and len(poses) > 5 and len(truth) > 20 and events)
+    assert _wait(lambda: len(diagnostics) > 0, timeout=10.0)
+    values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    assert float(values['real_time_factor_achieved']) >= 0.0 and int(values['steps']) > 0
     assert states[-1].name == 'knee' and states[-1].calibrated
     assert list(joints[-1].name) == ['hip', 'knee']
     assert poses[-1].header.frame_id == 'world'

@@ -261,6 +261,10 @@ class RobotStateEstimator:
         if wanted != pose.body:
             return
         base = self._base_from_pose(pose, self.joints_at(pose.t))
+        if self._base[2].t is not None:
+            # atan2 wraps at +-pi; the body angle is continuous (a tumbling robot passes pi)
+            ref = float(self._base[2].predict_to(pose.t)[0])
+            base[2] = ref + math.remainder(float(base[2]) - ref, 2.0 * math.pi)
         if self.source and self.source != pose.body:
             # Re-reference the filters to the new source and keep the old output as a
             # decaying offset, so the published state does not jump.

@@ -150,3 +150,16 @@ def test_stale_pose_is_flagged_and_bad_poses_rejected():
     assert est.rejected == 1
     with pytest.raises(EstimatorParameterError, match='pose_timeout'):
         StateConfig(pose_timeout=-1.0)
+
+
+def test_body_angle_stays_continuous_through_pi():
+    est = RobotStateEstimator(ROBOT)
+    out = None
+    for k in range(400):  # body rotating at 10 rad/s through +pi
+        t = k * 2e-3
+        q = np.array([0.0, 0.8, 2.5 + 10.0 * t, -0.4, 0.8])
+        est.add_joints(t, q[3], q[4])
+        est.add_pose(truth_pose(q, 'body', t))
+        out = est.estimate(t)
+        assert out.q[2] == pytest.approx(q[2], abs=0.05)
+    assert out.q[2] > 2 * np.pi  # more than a full turn, unwrapped

@@ -18,7 +18,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 import yaml
 
@@ -116,9 +116,8 @@ class Graph:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('robot_e2e_probe', context=self.context)
         self.stamps: list[float] = []  # s, header stamps of joint_states
-        self.node.create_subscription(
-            JointState, '/joint_states', self._on_joints, qos_profile_sensor_data
-        )
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.node.create_subscription(JointState, '/joint_states', self._on_joints, qos)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -180,10 +179,13 @@ def test_robot_brings_up_the_whole_topic_graph(
             assert not unrecorded, f'recorder never subscribed to {unrecorded}'
         assert len(graph.stamps) >= 300, launch.text()
         if source == 'sim':
-            # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time: the
-            # median stamp interval is robust to messages the loaded machine drops.
+            # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time.
+            # Only pairs received back to back count (a drop makes a 2 ms gap): the simulated
+            # stamp jitter is ~0.1 ms, so those are the pairs under 1.5 ms.
             intervals = [b - a for a, b in itertools.pairwise(graph.stamps)]
-            assert statistics.median(intervals) == pytest.approx(1e-3, rel=0.1)
+            back_to_back = [d for d in intervals if 0.0 < d < 1.5e-3]
+            assert len(back_to_back) >= 50, intervals[:50]
+            assert statistics.median(back_to_back) == pytest.approx(1e-3, rel=0.1)
         launch.proc.send_signal(signal.SIGINT)
         assert launch.finish(timeout=TIMEOUT) == 0
     finally:

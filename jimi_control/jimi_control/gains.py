@@ -107,12 +107,12 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'contact at touch-down and lift-off carries little horizontal force',
     ),
     'unload_until_liftoff': ParameterSpec(
-        0.0,
+        1.0,
         0.0,
         1.0,
         '-',
         '1: after the lift-off condition keep the stance law at F_zd = 0 '
-        'until the foot is seen to leave (series-elastic actuators); 0: swing at once',
+        'until the foot is seen to leave; 0: swing at once (pushes a light foot sideways)',
     ),
     'min_stance_force': ParameterSpec(
         20.0,

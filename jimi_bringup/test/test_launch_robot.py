@@ -314,3 +314,15 @@ def test_arm_starts_arm_robot_last_and_pauses_the_simulator_until_then(source: s
     if source == 'sim':
         assert params(by_label(plan)['jimi/simulator'])['start_paused'] == 'true'
     assert params(by_label(plan_for(source='sim'))['simulator'])['start_paused'] == 'false'
+
+
+def test_cli_options_may_follow_the_launch_arguments(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert cli('robot', 'source:=hardware', '--dry-run', '--color', 'never') == 0
+    out = capsys.readouterr().out
+    assert '# arguments: source:=hardware' in out and 'motor_board_driver' in out
+    assert cli('robot', '--dry-run', 'source:=sim') == 0
+    assert 'motor_board_driver' not in capsys.readouterr().out
+    assert cli('robot', 'source:=sim', '--color') == 2
+    assert '--color needs a value' in capsys.readouterr().err

@@ -37,7 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         'description', help='launch description: a name in jimi_bringup/launch (robot) or a path'
     )
     parser.add_argument(
-        'launch_arguments', nargs='*', metavar='arg:=value', help='launch arguments'
+        'launch_arguments',
+        nargs=argparse.REMAINDER,
+        metavar='arg:=value',
+        help='launch arguments (the options below may also come after them)',
     )
     parser.add_argument(
         '--show-args', action='store_true', help='list the arguments of the description and exit'
@@ -114,8 +117,34 @@ def _error(message: str, stream: TextIO) -> int:
     return EXIT_BAD_INPUT
 
 
+def split_options(args: argparse.Namespace) -> None:
+    """Take this verb's options out of the ``arg:=value`` list.
+
+    They may follow the launch arguments: argparse's REMAINDER keeps everything after the first.
+    """
+    rest: list[str] = []
+    tokens = iter(args.launch_arguments)
+    for token in tokens:
+        if token in ('--dry-run', '--show-args'):
+            setattr(args, token[2:].replace('-', '_'), True)
+        elif token in ('--color', '--log-dir'):
+            value = next(tokens, None)
+            if value is None:
+                raise LaunchError(f'{token} needs a value')
+            if token == '--color' and value not in ('auto', 'always', 'never'):
+                raise LaunchError(f'--color {value!r}: choose auto, always or never')
+            setattr(args, token[2:].replace('-', '_'), value)
+        else:
+            rest.append(token)
+    args.launch_arguments = rest
+
+
 def run(args: argparse.Namespace) -> int:
     """Validate, then dry-run or launch; returns the exit code."""
+    try:
+        split_options(args)
+    except LaunchError as exc:
+        return _error(str(exc), sys.stderr)
     path = find_launch_file(args.description)
     if path is None:
         names = ', '.join(available_launch_files()) or '(none found)'

@@ -4,7 +4,7 @@ hyposea_torque_controller:
   ros__parameters:
     robot: design          # robot description: design | as_built | path to a YAML
     actuators: [hip, knee] # actuators to run a torque loop for
-    output: voltage        # voltage -> ActuatorCommand MODE_VOLTAGE [V]; duty -> MODE_DUTY [-1, 1]
+    output: voltage        # voltage -> MODE_VOLTAGE [V]; duty -> MODE_DUTY [-1, 1]; joint_torque -> MODE_JOINT_TORQUE [N m] (the board's loop)
     K_P: 20.0              # rotor torque per deflection error (4.26) [N m/rad] (0 .. 1000)
     K_D: 0.3               # rotor torque per deflection rate error (4.26) [N m s/rad] (0 .. 100)
     K_i: 0.0               # voltage per current error, added to (4.28) [V/A] (0 .. 1000)

@@ -30,7 +30,7 @@ from jimi_control.errors import ControlParameterError
 from jimi_description.hyposea import SpringTable
 from jimi_description.params import HypoSeaParams
 
-MODE_DISABLED, MODE_DUTY, MODE_VOLTAGE = 0, 1, 2  # jimi_msgs/ActuatorCommand MODE_*
+MODE_DISABLED, MODE_DUTY, MODE_VOLTAGE, MODE_JOINT_TORQUE = 0, 1, 2, 4  # ActuatorCommand MODE_*
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class TorqueGains:
     K_i: float = 0.0  # voltage per current error [V/A]
     max_current: float = 0.0  # |i_md| [A]; 0 = the actuator's max_current
     max_duty: float = 0.95  # |duty| limit [-]
-    output: str = 'voltage'  # 'voltage' (MODE_VOLTAGE) or 'duty' (MODE_DUTY)
+    output: str = 'voltage'  # 'voltage', 'duty', or 'joint_torque' (the board's own loop)
     rate_filter: float = 2e-3  # time constant of the numerical derivatives [s]
     timeout: float = 0.02  # desired torque or measurement older than this -> disabled [s]
 
@@ -63,9 +63,9 @@ class TorqueGains:
                 raise ControlParameterError(
                     f'{name} = {value!r} is outside the allowed range [{lo}, {hi}]'
                 ) from None
-        if self.output not in ('voltage', 'duty'):
+        if self.output not in ('voltage', 'duty', 'joint_torque'):
             raise ControlParameterError(
-                f'output = {self.output!r}; allowed: voltage, duty'
+                f'output = {self.output!r}; allowed: voltage, duty, joint_torque'
             ) from None
 
 
@@ -175,6 +175,12 @@ class HypoSeaTorqueController:
         if meas.bus_voltage < 1.0:
             self.rejected += 1
             return self.disabled(f'bus voltage {meas.bus_voltage:.2f} V < 1 V')
+        if g.output == 'joint_torque':  # pass-through to a board / simulator torque loop
+            lo, hi = self.torque_range
+            clipped = min(max(tau_jd, lo), hi)
+            if clipped != tau_jd:
+                self.limited += 1
+            return TorqueCommand(MODE_JOINT_TORQUE, clipped, limited=clipped != tau_jd)
         theta_ed = float(self.table.deflection(tau_jd / p.G_je))
         theta_rd = p.G_er * (p.G_je * meas.joint_angle + theta_ed)  # (4.25)
         ed_rate = self._ed_rate.update(t, theta_ed)

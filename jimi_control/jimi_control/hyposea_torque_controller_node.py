@@ -48,7 +48,7 @@ class HypoSeaTorqueControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('hyposea_torque_controller', **kwargs)
-        ro = ParameterDescriptor(read_only=True)
+        ro = ParameterDescriptor(read_only=True)  # output: voltage, duty or joint_torque
         robot_name = self.declare_parameter('robot', 'design', ro).value
         names = self.declare_parameter('actuators', ['hip', 'knee'], ro).value
         output = self.declare_parameter('output', 'voltage', ro).value

@@ -8,6 +8,7 @@ from jimi_control.errors import ControlParameterError
 from jimi_control.hyposea_torque import (
     MODE_DISABLED,
     MODE_DUTY,
+    MODE_JOINT_TORQUE,
     MODE_VOLTAGE,
     ActuatorMeasurement,
     HypoSeaTorqueController,
@@ -104,3 +105,11 @@ def test_gain_validation_names_the_gain():
         TorqueGains(K_P=-1.0)
     with pytest.raises(ControlParameterError, match='output'):
         TorqueGains(output='current')
+
+
+def test_joint_torque_pass_through_clips_to_what_the_spring_can_hold(p):
+    ctrl = HypoSeaTorqueController(p, TorqueGains(output='joint_torque'))
+    cmd = ctrl.step(0.0, 42.0, _meas(0.0, p=p))
+    assert cmd.mode == MODE_JOINT_TORQUE and cmd.setpoint == 42.0
+    big = ctrl.step(0.001, 1e4, _meas(0.001, p=p))
+    assert big.limited and big.setpoint == pytest.approx(ctrl.torque_range[1])

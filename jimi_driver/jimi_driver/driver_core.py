@@ -852,16 +852,18 @@ class DriverCore:
                 'safety_reason': link.last_reason,
                 'bus_voltage': f'{link.last.bus_voltage:.2f}' if link.last else 'nan',
             }
-            for key, count in sorted(link.drops.items()):
+            for key, count in sorted(dict(link.drops).items()):  # copies: the I/O thread writes
                 values[f'dropped: {key}'] = str(count)
-            for key, count in sorted(link.safety.trips.items()):
+            for key, count in sorted(dict(link.safety.trips).items()):
                 values[f'safe output: {key}'] = str(count)
             address = f'{link.address[0]}:{link.address[1]}' if link.address else ''
             out.append(BoardReport(name, link.config.board_id, address, level, message, values))
-        values = {f'unknown sender {k}': str(v) for k, v in sorted(self.unknown_senders.items())}
+        senders = dict(self.unknown_senders)  # copy: the I/O thread writes
+        values = {f'unknown sender {k}': str(v) for k, v in sorted(senders.items())}
         values['io_thread'] = self.io_thread_policy
-        values.update({f'decode error {k}': str(v) for k, v in sorted(self.decode_errors.items())})
-        total = sum(self.unknown_senders.values()) + sum(self.decode_errors.values())
+        errors = dict(self.decode_errors)
+        values.update({f'decode error {k}': str(v) for k, v in sorted(errors.items())})
+        total = sum(senders.values()) + sum(errors.values())
         address = '' if self._sock is None else f'{self.address[0]}:{self.address[1]}'
         out.append(
             BoardReport(

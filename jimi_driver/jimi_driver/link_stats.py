@@ -126,9 +126,15 @@ class RateMeter:
             self._times.popleft()
 
     def rate(self, now: float) -> float:
-        """Events per second over the last window ending at now [Hz]."""
+        """Events per second over the last window ending at now [Hz].
+
+        Safe to call from another thread than `tick`: it counts a snapshot (tuple() copies
+        the deque atomically under the GIL; iterating the live deque while it is appended to
+        raises "deque mutated during iteration").
+        """
         cutoff = now - self.window
-        return sum(1 for t in self._times if t >= cutoff) / self.window
+        times = tuple(self._times)
+        return sum(1 for t in times if t >= cutoff) / self.window
 
 
 class LatencyMeter:

@@ -401,10 +401,11 @@ class ViconBridgeCore:
             'frame_gaps': str(self.frame_gaps),
             'frames_lost': str(self.frames_lost),
             'out_of_order': str(self.out_of_order),
-            'unknown_bodies': str(sum(self.unknown.values())),
+            'unknown_bodies': str(sum(dict(self.unknown).values())),
         }
-        values.update({f'unknown body {k}': str(v) for k, v in sorted(self.unknown.items())})
-        values.update({f'decode error {k}': str(v) for k, v in sorted(decode_errors.items())})
+        unknown, errors = dict(self.unknown), dict(decode_errors)  # the reader thread writes
+        values.update({f'unknown body {k}': str(v) for k, v in sorted(unknown.items())})
+        values.update({f'decode error {k}': str(v) for k, v in sorted(errors.items())})
         out.append(
             ViconReport(
                 'stream',

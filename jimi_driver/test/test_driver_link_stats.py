@@ -87,3 +87,26 @@ def test_board_clock_maps_to_the_fastest_transport():
     assert all(
         m <= 1000.0 + k * 0.001 + j for k, (m, j) in enumerate(zip(mapped, jitter, strict=True))
     )
+
+
+def test_rate_can_be_read_while_another_thread_ticks():
+    # diagnostics read the rate from the executor thread while the I/O thread ticks
+    import threading
+
+    meter = RateMeter(window=0.05)
+    stop = threading.Event()
+
+    def tick() -> None:
+        t = 0.0
+        while not stop.is_set():
+            t += 1e-4
+            meter.tick(t)
+
+    thread = threading.Thread(target=tick)
+    thread.start()
+    try:
+        for _ in range(2000):
+            assert meter.rate(1e9) >= 0.0  # raised "deque mutated during iteration" before
+    finally:
+        stop.set()
+        thread.join()

@@ -102,9 +102,11 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
          '--board', f'1:{ports["hip"]}', '--board', f'2:{ports["knee"]}',
          '--duration', str(DURATION), '--json-out', str(counters_file)],
         env=ros_env, preexec_fn=_realtime(15),  # emulated hardware keeps its 1 kHz clock
+        stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        assert boards.wait(timeout=DURATION + 60) == 0
+        _, board_errors = boards.communicate(timeout=DURATION + 60)
+        assert boards.returncode == 0, board_errors
         sent = json.loads(counters_file.read_text())
 
         def received_counts() -> tuple[str, ...]:
@@ -137,7 +139,7 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
         status = next(s for s in diag.status if s.name.endswith(f': {name}'))
         values = {kv.key: kv.value for kv in status.values}
         board_sent = sent[board_id]['status_sent']
-        assert board_sent > 0.8 * 1000 * DURATION, (name, sent, values)  # ~1 kHz for 60 s
+        assert board_sent > 0.8 * 1000 * DURATION, f'{name}: {sent} {values} {board_errors}'
         print(name, values, sent[board_id])
         assert int(values['lost']) == 0 and int(values['sequence_gaps']) == 0, values
         assert int(values['received']) == board_sent, (values, sent[board_id])

@@ -234,6 +234,7 @@ class DriverCore:
         self._last_heartbeat = 0.0
         self._last_retry = 0.0
         self.io_thread_policy = 'normal'  # scheduling of the I/O thread (diagnostics)
+        self.io_error = ''  # why the I/O thread died ('' while it runs)
         # Optional pull of the latest command of a board, called by the I/O thread right before
         # each decision: (name, node time [s]) -> a new CommandRequest or None.
         self.command_source: Callable[[str, float], CommandRequest | None] | None = None
@@ -522,9 +523,15 @@ class DriverCore:
                 self.io_thread_policy = f'SCHED_FIFO {priority}'
             except (PermissionError, OSError) as exc:
                 self.io_thread_policy = f'normal (SCHED_FIFO {priority} refused: {exc.strerror})'
-        while not self._stop.is_set():
-            self._receive_once()
-            self._housekeeping(time.monotonic())
+        try:
+            while not self._stop.is_set():
+                self._receive_once()
+                self._housekeeping(time.monotonic())
+        except BaseException as exc:  # not hidden: made safe, reported, re-raised
+            self.io_error = f'{type(exc).__name__}: {exc}'
+            for link in self.links.values():
+                self._send_safe(link)
+            raise
 
     def _housekeeping(self, now: float) -> None:
         s = self.settings
@@ -861,18 +868,15 @@ class DriverCore:
         senders = dict(self.unknown_senders)  # copy: the I/O thread writes
         values = {f'unknown sender {k}': str(v) for k, v in sorted(senders.items())}
         values['io_thread'] = self.io_thread_policy
+        values['io_error'] = self.io_error
         errors = dict(self.decode_errors)
         values.update({f'decode error {k}': str(v) for k, v in sorted(errors.items())})
         total = sum(senders.values()) + sum(errors.values())
         address = '' if self._sock is None else f'{self.address[0]}:{self.address[1]}'
-        out.append(
-            BoardReport(
-                'socket',
-                0xFFFF,
-                address,
-                1 if total else 0,
-                f'{total} datagrams dropped from unknown senders' if total else 'ok',
-                values,
-            )
+        level, message = (
+            (1, f'{total} datagrams dropped from unknown senders') if total else (0, 'ok')
         )
+        if self.io_error:
+            level, message = 2, f'I/O thread died ({self.io_error}): boards sent zero duty'
+        out.append(BoardReport('socket', 0xFFFF, address, level, message, values))
         return out

@@ -462,3 +462,23 @@ def test_boards_without_address_are_discovered_and_foreign_announces_counted():
         assert wait_for(lambda: r.core.unknown_senders['announce of unknown board 77'] == 1)
     finally:
         r.stop()
+
+
+@pytest.mark.filterwarnings('ignore::pytest.PytestUnhandledThreadExceptionWarning')
+def test_a_failing_sample_consumer_makes_the_boards_safe_and_is_reported():
+    # the I/O thread re-raises (the warning filtered here) after making every board safe
+    r = _armed_rig(settings={'command_timeout': 5.0})
+    try:
+        r.command('hip', proto.Mode.DUTY, 0.1)
+        assert wait_for(lambda: any(c.mode == proto.Mode.DUTY for c in r.commands('hip')))
+
+        def broken(sample: BoardSample) -> None:
+            raise RuntimeError('publisher gone')
+
+        r.core.on_sample = broken
+        assert wait_for(lambda: bool(r.core.io_error))
+        assert r.commands('hip')[-1].mode == proto.Mode.DISABLED
+        socket_report = r.core.reports()[-1]
+        assert socket_report.level == 2 and 'publisher gone' in socket_report.message
+    finally:
+        r.stop()

@@ -23,6 +23,14 @@ EXE = (
 RELIABLE = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
 @pytest.mark.e2e
 @pytest.mark.skipif(not EXE.exists(), reason='workspace not built (make setup)')
 def test_simulator_process_publishes_clock_truth_and_energy_and_stops_on_sigint(ros_env):
@@ -77,15 +85,25 @@ BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'b
 
 @pytest.mark.e2e
 @pytest.mark.skipif(not DRIVER.exists(), reason='jimi_driver not built')
-def test_the_real_driver_reads_the_emulated_boards(ros_env):
+def test_the_real_driver_reads_the_emulated_boards(ros_env, tmp_path):
     """Protocol-level swap: motor_board_driver, unchanged, streams the simulated HypoSEAs."""
+    import yaml
+
+    boards = yaml.safe_load(BOARDS_SIM.read_text())  # on free ports: tests run in parallel
+    for entry in boards['boards'].values():
+        entry['port'] = _free_udp_port()
+    boards_file = tmp_path / 'boards.yaml'
+    boards_file.write_text(yaml.safe_dump(boards))
     emulator = subprocess.Popen(
-        [str(BOARD_EMULATOR), '--ros-args', '-p', 'vicon:=false'], env=ros_env,
+        [str(BOARD_EMULATOR), '--ros-args', '-p', 'vicon:=false',
+         '-p', f'boards_file:={boards_file}'], env=ros_env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     time.sleep(2.0)
     driver = subprocess.Popen(
-        [str(DRIVER), '--ros-args', '-p', f'boards_file:={BOARDS_SIM}'], env=ros_env,
+        [str(DRIVER), '--ros-args', '-p', f'boards_file:={boards_file}',
+         '-p', f'host_port:={_free_udp_port()}',
+         '-p', f'calibration_file:={tmp_path / "calibration.yaml"}'], env=ros_env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     from jimi_msgs.msg import ActuatorState
@@ -130,14 +148,6 @@ def test_the_real_driver_reads_the_emulated_boards(ros_env):
 
 VICON_EMULATOR = EXE.parent / 'vicon_emulator'
 BRIDGE = DRIVER.parent / 'vicon_bridge'
-
-
-def _free_udp_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(('127.0.0.1', 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.mark.e2e

@@ -441,11 +441,24 @@ class Simulator:
 
     def _rk4(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
         """One RK4 step of length h [s] in a fixed mode with the held input."""
+        # in-place ufuncs: the 21-element vector arithmetic costs as much as a derivative
+        mul, add = np.multiply, np.add
         k1 = self._deriv(x, mode)[0]
-        k2 = self._deriv(x + (0.5 * h) * k1, mode)[0]
-        k3 = self._deriv(x + (0.5 * h) * k2, mode)[0]
-        k4, lx4, lz4 = self._deriv(x + h * k3, mode)
-        out = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        stage = mul(k1, 0.5 * h)
+        add(stage, x, out=stage)
+        k2 = self._deriv(stage, mode)[0]
+        stage = mul(k2, 0.5 * h)
+        add(stage, x, out=stage)
+        k3 = self._deriv(stage, mode)[0]
+        stage = mul(k3, h)
+        add(stage, x, out=stage)
+        k4, lx4, lz4 = self._deriv(stage, mode)
+        out = add(k2, k3)
+        mul(out, 2.0, out=out)
+        add(out, k1, out=out)
+        add(out, k4, out=out)
+        mul(out, h / 6.0, out=out)
+        add(out, x, out=out)
         self._hint = (out, lx4, lz4)  # the GRF at x + h k3, an O(h^2) neighbour of `out`
         return out
 

@@ -211,8 +211,16 @@ def test_a_board_silent_longer_than_its_session_is_reopened():
 
 
 def test_boards_that_do_not_answer_fail_open_with_their_names():
+    silent_ports = {}
+    for name in ('hip', 'knee'):  # ports nobody listens on (47011/47012 may be a simulator's)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            probe.bind(('127.0.0.1', 0))
+            silent_ports[name] = probe.getsockname()[1]
+    boards = {
+        n: dataclasses.replace(c, port=silent_ports[n]) for n, c in load_boards(CONFIG).items()
+    }
     core = DriverCore(
-        load_boards(CONFIG),  # ports 47011/47012: nobody listens there
+        boards,
         ROBOT,
         DriverSettings(host_address='127.0.0.1', host_port=0, configure_timeout=0.3),
     )

@@ -2,6 +2,7 @@
 
 from collections.abc import Iterator
 from pathlib import Path
+import socket
 import threading
 import time
 
@@ -198,13 +199,20 @@ def test_lifecycle_deactivate_makes_safe_and_cleanup_ends_sessions(node_rig: Nod
 
 
 def test_configure_fails_cleanly_when_boards_do_not_answer(ros_domain_id: int, tmp_path: Path):
+    raw = yaml.safe_load(CONFIG.read_text())
+    for name in ('hip', 'knee'):  # ports nobody listens on (47011/47012 may be a simulator's)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            probe.bind(('127.0.0.1', 0))
+            raw['boards'][name]['port'] = probe.getsockname()[1]
+    boards_file = tmp_path / 'silent.yaml'
+    boards_file.write_text(yaml.safe_dump(raw))
     context = rclpy.context.Context()
     rclpy.init(context=context)
     try:
         node = MotorBoardDriver(
             context=context,
             parameter_overrides=[
-                Parameter('boards_file', value=str(CONFIG)),  # nobody on 47011/47012
+                Parameter('boards_file', value=str(boards_file)),
                 Parameter('host_port', value=0),
                 Parameter('host_address', value='127.0.0.1'),
                 Parameter('configure_timeout', value=0.3),

@@ -83,10 +83,13 @@ def write_report(
             out.append(
                 f'| {k} [{_UNITS[k]}] | {est:.5g} | {sd:.2g} | {pr:.5g} | {change:+.1f} % |'
             )
-        out += ['', '| equation | residual RMS |', '|---|---|']
+        out += ['', '| equation | residual RMS | relative to its largest term |', '|---|---|---|']
         units = {'electrical': 'V', 'rotor': 'N m', 'joint': 'N m'}
         for e in EQUATIONS:
-            out.append(f'| {e} | {res.residual_rms[e]:.4g} {units[e]} |')
+            rel = 100.0 * res.relative_residual.get(e, float('nan'))
+            out.append(f'| {e} | {res.residual_rms[e]:.4g} {units[e]} | {rel:.1f} % |')
+        for e in res.poor_fits():
+            out.append(f'\n**Warning**: the {e} equation is poorly explained (> 10 %).')
         if balance and name in balance:
             b = balance[name]
             out += [

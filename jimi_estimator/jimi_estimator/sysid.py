@@ -67,6 +67,15 @@ class SysIdResult:
     residuals: dict[str, FloatArray] = field(default_factory=dict)
     samples: int = 0
     lost: int = 0
+    relative_residual: dict[str, float] = field(default_factory=dict)  # RMS residual / RMS term
+
+    def poor_fits(self, limit: float = 0.1) -> list[str]:
+        """Equations whose residual RMS exceeds `limit` of their largest term's RMS.
+
+        Such an equation is not explained by the model (an unknown bench load, a wrong gear
+        ratio): the estimates are then not to be trusted.
+        """
+        return [e for e, r in self.relative_residual.items() if r > limit]
 
     def params(self, base: HypoSeaParams) -> HypoSeaParams:
         """The base parameters with the identified values."""
@@ -242,6 +251,15 @@ def identify(
     for k in ('b_r', 'b_e', 'b_j', 'l_p'):
         estimates[k] = max(estimates[k], 0.0)  # a tiny negative friction is noise
     grid_t = grid[margin:-margin]
+    # Scale of each equation: the RMS of its largest term (V for E1, N m for E2 and E3).
+    term_rms = [
+        max(float(np.sqrt(np.mean((A[:, j] * theta[j]) ** 2))) for j in range(10))
+        for A, _y in blocks
+    ]
+    relative = {
+        e: float(np.sqrt(np.mean(r**2))) / max(s, 1e-12)
+        for e, r, s in zip(EQUATIONS, res, term_rms, strict=True)
+    }
     return SysIdResult(
         estimates=estimates,
         std=stds,
@@ -253,4 +271,5 @@ def identify(
         residuals=dict(zip(EQUATIONS, res, strict=True)),
         samples=int(t.size),
         lost=round((t[-1] - t[0]) / dt) + 1 - int(t.size),
+        relative_residual=relative,
     )

@@ -87,16 +87,19 @@ def run(args: argparse.Namespace) -> int:
     try:
         robot = load_robot(args.robot)
         load = BenchLoad(args.load_inertia, args.load_mgl)
-        bar = None if args.no_progress else tqdm(total=1, unit='msg', desc='reading')
+        bars: list[tqdm] = []  # created on the first progress call (after the bag opened)
 
         def progress(done: int, total: int) -> None:
-            if bar is not None:
-                bar.total = total
-                bar.n = done
-                bar.refresh()
+            if args.no_progress:
+                return
+            if not bars:
+                bars.append(tqdm(total=total, unit='msg', desc='reading'))
+            bars[0].n = done
+            bars[0].refresh()
 
         records = read_actuator_states(args.bag, args.actuator, progress)
-        if bar is not None:
+        for bar in bars:
+            bar.n = bar.total
             bar.close()
         results: dict[str, tuple[HypoSeaParams, SysIdResult]] = {}
         balance: dict[str, dict[str, float]] = {}
@@ -121,6 +124,13 @@ def run(args: argparse.Namespace) -> int:
                 cutoff=args.cutoff,
             )
             results[name] = (prior, res)
+            for eq in res.poor_fits():
+                print(
+                    f'jimi sysid: warning: {name}: the {eq} equation leaves '
+                    f'{100 * res.relative_residual[eq]:.0f} % of its largest term unexplained '
+                    '(unknown bench load? check --load-inertia / --load-mgl)',
+                    file=sys.stderr,
+                )
             if args.report:
                 balance[name] = power_balance(rec, res.params(prior))
         Path(args.output).write_text(actuator_yaml(results, str(args.bag)))

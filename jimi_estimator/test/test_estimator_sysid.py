@@ -64,6 +64,20 @@ def test_short_bench_run_recovers_the_spring_and_motor_constants():
     for name in ('R_m', 'K_T', 'K_e', 'l_p'):
         assert res.estimates[name] == pytest.approx(TRUE_DEVIATION[name], rel=0.05), name
     assert res.params(PRIOR).R_m == res.estimates['R_m']
+    assert res.poor_fits() == []
+    # without the bench load the data cannot be explained: refused, or flagged, never silent
+    try:
+        wrong = identify(
+            r.stamp[k],
+            r.meas_theta_r[k],
+            r.meas_theta_e[k],
+            r.meas_current[k],
+            r.meas_voltage[k],
+            PRIOR,
+        )
+    except IdentificationError:
+        return
+    assert wrong.poor_fits()
 
 
 def test_cli_writes_yaml_report_and_plots_from_a_short_bag(tmp_path, capsys):

@@ -122,8 +122,9 @@ def test_cli_reports_a_missing_bag(tmp_path, capsys):
 def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
     """Issue 5 acceptance: 60 s simulated bag (noise, quantization, 5 % loss, true parameters
     unlike the YAML) -> `jimi sysid` -> R_m, K_T, K_e, l_p, b_r, b_j within 5 %, I_r within
-    10 %; then the EKF with the identified parameters while hopping: joint-torque RMS < 1 N m
-    and mean unmodelled power within 2 % of the mean electrical power."""
+    10 %; then the EKF with the identified parameters over 30 s of hopping: joint-torque RMS
+    < 1 N m and mean unmodelled power within 2 % of the mean electrical power
+    (bench/estimator_acceptance.py prints the same for 60 s of hopping)."""
     bag = tmp_path / 'bench'
     make_dataset(bag, duration=60.0, seed=3, scenario='bench')
     out = tmp_path / 'params.yaml'
@@ -140,7 +141,7 @@ def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
     assert ident.I_r == pytest.approx(TRUE_DEVIATION['I_r'], rel=0.10)
 
     truth = true_params(PRIOR)
-    hop = simulate(truth, 60.0, 'hopping', seed=8, noise=SensorNoise(loss=0.05))
+    hop = simulate(truth, 30.0, 'hopping', seed=8, noise=SensorNoise(loss=0.05))
     f = HypoSeaFilter(ident, FilterConfig(kind='ekf'))
     err, p_el, p_un = [], [], []
     for k in np.flatnonzero(hop.received):

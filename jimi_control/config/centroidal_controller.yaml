@@ -56,7 +56,9 @@ centroidal_controller:
     # below this F_zd the QP cone narrows (mu F_zd / ramp): light contact at touch-down and lift-off carries little horizontal force [N] (0 .. 1000)
     cone_ramp_force: 60.0
     # 1: after the lift-off condition keep the stance law at F_zd = 0 until the foot is seen to leave; 0: swing at once (pushes a light foot sideways) [-] (0 .. 1)
-    unload_until_liftoff: 1.0
+    unload_until_liftoff: 0.0
+    # longest unloading before the swing starts anyway [s] (0 .. 0.2)
+    unload_time: 0.02
     # F_zd is at least this until lift-off is requested (a definite contact right after touch-down, where the rocket (5.8) starts at 0) [N] (0 .. 200)
     min_stance_force: 20.0
     # rising CoM and F_zd below this -> lift-off requested [N] (0 .. 500)

@@ -188,6 +188,7 @@ class CentroidalController:
         self._placement_bias = 0.0  # integral term of the foot placement [m]
         self._tau_previous = np.zeros(2)  # last commanded torques [N m]
         self._unloading = False  # stance law at F_zd = 0 until the foot leaves
+        self._unload_start = 0.0  # [s]
         self.status.apex_height_target = self.apex_target
         self.status.rocket_rise = self.rocket_rise
 
@@ -402,11 +403,15 @@ class CentroidalController:
         if not liftoff:
             fz_d = max(fz_d, g.min_stance_force)
         if g.unload_until_liftoff >= 0.5 and (liftoff or self._unloading):
-            # Unload the foot with the stance law and let the contact evidence end the stance:
-            # a series-elastic actuator cannot jump to the swing torques.
-            self._unloading = True
-            liftoff = False
-            fz_d = 0.0
+            # Unload the foot with the stance law and let the contact evidence end the stance,
+            # for at most unload_time (then swing: a foot resting unloaded must not stay).
+            if not self._unloading:
+                self._unloading, self._unload_start = True, t
+            if t - self._unload_start < g.unload_time:
+                liftoff = False
+                fz_d = 0.0
+            else:
+                liftoff = True
         fz_d = max(fz_d, 0.0)
         mu = g.friction_scale * self.mu
         if g.cone_ramp_force > 0.0:

@@ -107,12 +107,15 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'contact at touch-down and lift-off carries little horizontal force',
     ),
     'unload_until_liftoff': ParameterSpec(
-        1.0,
+        0.0,
         0.0,
         1.0,
         '-',
         '1: after the lift-off condition keep the stance law at F_zd = 0 '
         'until the foot is seen to leave; 0: swing at once (pushes a light foot sideways)',
+    ),
+    'unload_time': ParameterSpec(
+        0.02, 0.0, 0.2, 's', 'longest unloading before the swing starts anyway'
     ),
     'min_stance_force': ParameterSpec(
         20.0,
@@ -205,6 +208,7 @@ class ControlGains:
     liftoff_force: float
     min_stance_force: float
     unload_until_liftoff: float
+    unload_time: float
     w_grf: float
     w_com_torque: float
     w_reg: float

@@ -22,7 +22,7 @@ that is not positive definite is repaired (eigenvalue floor) and counted.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 import math
 
 from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
@@ -116,7 +116,6 @@ class Estimate:
     joint_torque_var: float  # [N^2 m^2]
     power: PowerFlows | None  # None until the energy differentiator is primed
     energy_unmodelled: float  # [J]
-    innovation: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -209,8 +208,6 @@ class HypoSeaFilter:
         self._A6[2, 5] = -1.0  # tau_ext loads the joint
         self._spring_col = np.zeros(NS)
         self._spring_col[:4] = a[:, 3]
-        self._b_v = np.zeros(NS)
-        self._b_v[0] = 1.0
         self._Kr2 = p.K_e * 2.0 * p.r
         self._Kr = 2.0 * p.r
 

@@ -11,6 +11,7 @@ Each scenario runs the controller against a plant in-process (no DDS) and prints
 from __future__ import annotations
 
 import argparse
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import json
@@ -137,8 +138,12 @@ def run(
     controller: CentroidalController,
     duration: float,
     events: Callable[[float, Plant, CentroidalController], None] | None = None,
+    delay_steps: int = 0,
 ) -> RunResult:
-    """Run the loop at 1 kHz for `duration` [s]; `events(t, plant, ctrl)` runs every step."""
+    """Run the loop at 1 kHz for `duration` [s]; `events(t, plant, ctrl)` runs every step.
+
+    delay_steps: transport delay of the torques in control periods (state -> torque -> plant).
+    """
     controller.arm(True)
     result = RunResult(duration=duration)
     start = time.perf_counter()
@@ -147,11 +152,15 @@ def run(
     prev_td: tuple[float, float] | None = None  # (t, com x) at the previous touch-down
     status: ControlStatus | None = None
     steps = round(duration / CONTROL_DT)
+    pipeline: deque[FloatArray] = deque([np.zeros(2)] * delay_steps)
     for k in range(steps):
         t = plant.t
         if events is not None:
             events(t, plant, controller)
         tau, status = controller.step(t, plant.state())
+        if delay_steps > 0:
+            pipeline.append(tau)
+            tau = pipeline.popleft()
         if status.safety_state != Safety.ARMED:
             result.fallen = True
             result.reason = status.safety_reason
@@ -250,15 +259,18 @@ def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
     }
 
 
-def hop_in_place(plant: str, robot_name: str, hops: int = 100, model_scale: float = 1.0):
-    """>= `hops` consecutive hops in place; the model may be scaled (model-error study)."""
+def hop_in_place(
+    plant: str, robot_name: str, hops: int = 100, model_scale: float = 1.0, delay: int = 0
+):
+    """>= `hops` hops in place; model scaled (model error) / torques delayed `delay` periods."""
     robot = load_robot(robot_name)
     model = robot.with_scaled_inertia(model_scale) if model_scale != 1.0 else None
     ctrl = CentroidalController(robot, _offline_gains(plant), model=model)
-    res = run(make_plant(plant, robot), ctrl, duration=0.55 * (hops + 3))
+    res = run(make_plant(plant, robot), ctrl, duration=0.55 * (hops + 3), delay_steps=delay)
     out = _summary(res)
     out['drift_x'] = res.final_x
     out['model_scale'] = model_scale
+    out['delay_ms'] = delay * CONTROL_DT * 1e3
     return out
 
 
@@ -355,6 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--hops', type=int, default=100)
     ap.add_argument('--model-scale', type=float, default=1.0)
     ap.add_argument('--impulse', type=float, default=5.0)
+    ap.add_argument('--delay', type=int, default=0, help='torque delay [control periods]')
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
     if args.scenario == 'list':
@@ -363,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     fn = SCENARIOS[args.scenario]
     if args.scenario == 'hop_in_place':
-        out = fn(args.plant, args.robot, args.hops, args.model_scale)
+        out = fn(args.plant, args.robot, args.hops, args.model_scale, args.delay)
     elif args.scenario in ('apex', 'speed'):
         default = 0.10 if args.scenario == 'apex' else 0.5
         out = fn(args.plant, args.robot, args.target if args.target is not None else default)

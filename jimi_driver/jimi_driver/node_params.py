@@ -44,6 +44,12 @@ DRIVER_PARAMS: dict[str, Spec] = {
     'allow_uncalibrated': (False, 'allow arming boards without calibration', None, False),
     'limit_policy': ('zero', "over-limit setpoint: 'zero' (refuse) or 'clamp'", None, True),
     'silence_timeout': (0.05, 'no STATUS for this long -> FAULT_COMMS [s]', (0.001, 10.0), True),
+    'resession_timeout': (
+        1.0,
+        'no STATUS for this long -> the session is re-opened [s]',
+        (0.01, 60.0),
+        True,
+    ),
     'configure_timeout': (
         3.0,
         'time to discover and open all sessions [s]',

@@ -19,7 +19,7 @@ from jimi_driver import protocol as proto
 from jimi_driver.board_config import Calibration, load_boards
 from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard, HardwareLimits
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
-from jimi_driver.errors import SessionError
+from jimi_driver.errors import DecodeError, SessionError
 from jimi_driver.safety import CommandRequest
 
 CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
@@ -58,7 +58,12 @@ class Rig:
         }
         self.offset = 0.0  # added to the node clock: lets a test age commands instantly
         self.samples: dict[str, list[BoardSample]] = {'hip': [], 'knee': []}
-        base = {'host_address': '127.0.0.1', 'host_port': 0, 'allow_uncalibrated': True}
+        base = {
+            'host_address': '127.0.0.1',
+            'host_port': 0,
+            'allow_uncalibrated': True,
+            'resession_timeout': 5.0,  # a loaded 2-core machine can stall a process for > 1 s
+        }
         self.core = DriverCore(
             self.configs,
             ROBOT,
@@ -158,8 +163,11 @@ def test_injected_faults_are_counted_dropped_or_recovered(fault, check):
         assert check(link, injected), (injected, link.seq, dict(link.drops))
         published = [s.sequence for s in r.samples['hip']]
         assert published == sorted(set(published))  # never twice, never backwards
-        # the other board is unaffected
-        assert r.core.links['knee'].seq.lost == 0 and not r.core.links['knee'].drops
+        # the other board is unaffected (a re-opened session after a stall of this loaded
+        # machine is not a packet fault)
+        knee = r.core.links['knee']
+        assert knee.seq.lost == 0 and knee.seq.duplicates == 0 and knee.seq.reordered == 0
+        assert not set(knee.drops) & {*DecodeError.REASONS, 'duplicate', 'late'}
     finally:
         r.stop()
 

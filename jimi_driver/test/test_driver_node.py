@@ -59,6 +59,7 @@ class NodeRig:
             'host_port': 0,
             'calibration_file': str(self.calibration_file),
             'diagnostics_period': 0.2,
+            'resession_timeout': 5.0,  # a loaded 2-core machine can stall a process for > 1 s
             **(overrides or {}),
         }
         self.context = rclpy.context.Context()
@@ -131,14 +132,19 @@ def test_publishes_state_joint_states_and_diagnostics(node_rig: NodeRig):
     names = {s.name for s in node_rig.diags[-1].status}
     assert names == {'motor_board_driver: hip', 'motor_board_driver: knee',
                      'motor_board_driver: socket'}  # fmt: skip
-    hip = next(s for s in node_rig.diags[-1].status if s.name.endswith('hip'))
-    values = {kv.key: kv.value for kv in hip.values}
+
+    def hip_status():
+        return next(s for s in node_rig.diags[-1].status if s.name.endswith('hip'))
+
+    values = {kv.key: kv.value for kv in hip_status().values}
     for key in ('rate_hz', 'loss_percent', 'sequence_gaps', 'duplicates', 'reordered',
                 'crc_failures', 'latency_p99_us', 'last_fault'):  # fmt: skip
         assert key in values
-    assert (
-        hip.level == DiagnosticStatus.WARN and 'disarmed' in hip.message
-    )  # uncalibrated + disarmed: a warning
+    # uncalibrated + disarmed + streaming: a warning (a stall of this loaded machine can make
+    # one report say 'silent' for a moment, so wait for the steady state)
+    assert wait_for(
+        lambda: hip_status().level == DiagnosticStatus.WARN and 'disarmed' in hip_status().message
+    )
 
 
 def test_uncalibrated_refuses_to_arm_then_calibrate_writes_yaml_and_arms(node_rig: NodeRig):

@@ -44,6 +44,37 @@ def run(kind: str, ms: list[Measurement], repeats: int) -> dict[str, float]:
     }
 
 
+def run_with_messages(ms: list[Measurement], repeats: int) -> dict[str, float]:
+    """The node's per-sample work without the executor: deserialize an ActuatorState, convert,
+    EKF step, fill a HypoSeaEstimate, serialize it (rclpy serialization, no DDS)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from jimi_estimator.conversions import fill_estimate, measurement_from_state, seconds_to_stamp
+    from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
+
+    raws = []
+    for m in ms:
+        msg = ActuatorState()
+        seconds_to_stamp(m.t, msg.header.stamp)
+        msg.name = 'knee'
+        msg.rotor_angle, msg.spring_deflection = m.rotor_angle, m.deflection
+        msg.motor_current, msg.applied_voltage = m.current, m.voltage
+        msg.rotor_velocity = float('nan')
+        raws.append(serialize_message(msg))
+    p = load_robot('as_built').actuators['knee']
+    cpu = 0.0
+    for _ in range(repeats):
+        f = HypoSeaFilter(p, FilterConfig(kind='ekf'))
+        c0 = time.process_time()
+        for raw in raws:
+            est = f.step(measurement_from_state(deserialize_message(raw, ActuatorState)))
+            out = fill_estimate(HypoSeaEstimate(), 'knee', 0, est, f.params, {}, f.counters)
+            serialize_message(out)
+        cpu += time.process_time() - c0
+    cpu_us = cpu / (repeats * len(raws)) * 1e6
+    return {'cpu_us_per_step': cpu_us, 'two_actuators_1khz_core_fraction': 2 * cpu_us * 1e-3}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--json', action='store_true')
@@ -62,7 +93,9 @@ def main() -> int:
         kind: run(kind, ms, args.repeats if kind == 'ekf' else 1) for kind in ('ekf', 'ukf')
     }
     ekf = results['ekf']
+    node_like = run_with_messages(ms, args.repeats)
     summary = {
+        'ekf_with_messages': node_like,
         'steps': len(ms),
         'ekf': ekf,
         'ukf': results['ukf'],
@@ -82,6 +115,10 @@ def main() -> int:
             f'{kind:6s} {v["median_us"]:10.1f} {v["p99_us"]:10.1f} {v["cpu_us_per_step"]:12.1f} '
             f'{v["two_actuators_1khz_core_fraction"]:15.3f}'
         )
+    print(
+        f'ekf + message (de)serialization and conversion: {node_like["cpu_us_per_step"]:.1f} '
+        f'us/step, 2 x 1 kHz = {node_like["two_actuators_1khz_core_fraction"]:.3f} core'
+    )
     ok = summary['target_two_ekf_1khz_under_third_core']
     print(f'two EKF actuators at 1 kHz under 1/3 core: {"yes" if ok else "NO"}')
     return 0

@@ -144,6 +144,25 @@ class _Ekf(ExtendedKalmanFilter):
         x_prior, F = self._owner.propagate(x_now, self._u, self._dt, jacobian=True)
         self.x, self.F = x_prior, F
 
+    def update_linear(self, z: FloatArray, H: FloatArray, R: FloatArray) -> None:
+        """Filterpy's EKF update for a linear measurement z = H x + v, Joseph form.
+
+        Without filterpy's per-step overhead (scipy.linalg.inv of S, deepcopy of z, caches).
+
+        Same equations as ExtendedKalmanFilter.update (checked against it in the tests):
+        K = P H^T S^-1, x += K (z - H x), P = (I - K H) P (I - K H)^T + K R K^T.
+        """
+        x = np.asarray(self.__dict__['x'], dtype=np.float64)
+        P = np.asarray(self.__dict__['P'], dtype=np.float64)
+        PHT = P @ H.T
+        S = H @ PHT + R
+        K = np.linalg.solve(S, PHT.T).T  # S is symmetric positive definite
+        y = z - H @ x
+        self.x = x + K @ y
+        I_KH = _EYE - K @ H
+        self.P = I_KH @ P @ I_KH.T + K @ R @ K.T
+        self.K, self.y, self.S = K, y, S
+
 
 class HypoSeaFilter:
     """EKF or UKF (config.kind) for one HypoSEA; call step() with every received sample."""
@@ -372,7 +391,7 @@ class HypoSeaFilter:
             ekf.P = 0.5 * (ekf.P + ekf.P.T)  # checked for definiteness after the update
             prior = (np.array(ekf.x, dtype=float), np.array(ekf.P), np.array(ekf.F))
             ekf.dim_z = z.size
-            ekf.update(z, HJacobian=lambda _x: H, Hx=lambda x: H @ x, R=R)
+            ekf.update_linear(z, H, R)
             ekf.P = self._repair(ekf.P)
             if self.on_step is not None:
                 self.on_step(

@@ -135,3 +135,27 @@ def test_reported_rotor_velocity_is_fused(hop, kind):
     e_with = rms(np.array([with_w[k].psi[1] for k in ks]) - truth)
     e_without = rms(np.array([without[k].psi[1] for k in ks]) - truth)
     assert e_with < 0.6 * e_without  # a 0.1 rad/s velocity report adds information
+
+
+def test_lean_update_equals_filterpys_ekf_update():
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    from jimi_estimator.filters import _Ekf
+
+    rng = np.random.default_rng(8)
+    owner = HypoSeaFilter(P)
+    for _ in range(20):
+        A = rng.normal(size=(6, 6))
+        Pm = A @ A.T + 0.1 * np.eye(6)
+        x = rng.normal(size=6)
+        H = rng.normal(size=(3, 6))
+        R = np.diag(rng.uniform(0.1, 1.0, 3))
+        z = rng.normal(size=3)
+        ref = ExtendedKalmanFilter(dim_x=6, dim_z=3)
+        ref.x, ref.P = x.copy(), Pm.copy()
+        ref.update(z, HJacobian=lambda _x, H=H: H, Hx=lambda s, H=H: H @ s, R=R)
+        ours = _Ekf(owner)
+        ours.x, ours.P = x.copy(), Pm.copy()
+        ours.update_linear(z, H, R)
+        np.testing.assert_allclose(ours.x, ref.x, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(ours.P, ref.P, rtol=1e-9, atol=1e-12)

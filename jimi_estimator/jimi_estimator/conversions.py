@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from typing import Any
 
 import numpy as np
@@ -10,6 +11,8 @@ from jimi_description.params import PHI_NAMES, HypoSeaParams
 from jimi_estimator.errors import MeasurementError
 from jimi_estimator.filters import Counters, Estimate, Measurement
 from jimi_estimator.robot_state import Pose, RobotStateEstimate, pose_from_quaternion
+
+_NAMES = list(PHI_NAMES)
 
 
 def stamp_to_seconds(stamp: Any) -> float:
@@ -52,15 +55,16 @@ def fill_estimate(
     seconds_to_stamp(est.t, msg.header.stamp)
     msg.name = name
     msg.filter = kind
-    msg.state = [float(v) for v in est.x]
-    msg.state_covariance = [float(v) for v in np.asarray(est.P).reshape(16)]
-    msg.effort = [float(v) for v in est.psi]
-    msg.effort_variance = [float(v) for v in est.psi_var]
+    # numpy float64 arrays / array('d') take the generated setters' fast paths (1 kHz)
+    msg.state = np.asarray(est.x, dtype=np.float64)
+    msg.state_covariance = np.asarray(est.P, dtype=np.float64).reshape(16)
+    msg.effort = np.asarray(est.psi, dtype=np.float64)
+    msg.effort_variance = np.asarray(est.psi_var, dtype=np.float64)
     msg.joint_torque = float(est.joint_torque)
     msg.joint_torque_variance = float(est.joint_torque_var)
-    msg.parameter_names = list(PHI_NAMES)
-    msg.parameters = [float(getattr(params, n)) for n in PHI_NAMES]
-    msg.parameter_std = [float(std.get(n, 0.0)) for n in PHI_NAMES]
+    msg.parameter_names = _NAMES
+    msg.parameters = array('d', [getattr(params, n) for n in PHI_NAMES])
+    msg.parameter_std = array('d', [std.get(n, 0.0) for n in PHI_NAMES])
     nan = float('nan')
     pw = est.power
     fields = (

@@ -68,7 +68,7 @@ def test_node_publishes_estimates_and_counts_bad_samples(context):
         for _ in range(4):  # sensor-data QoS keeps 5 samples: keep the queues short
             ex.spin_once(timeout_sec=0.001)
     # best effort on a loaded machine: many, not all, samples arrive
-    assert _spin_until(ex, lambda: len(estimates) >= 0.2 * sent and diags)
+    assert _spin_until(ex, lambda: len(estimates) >= min(50, sent) and diags)
     last = estimates[-1]
     assert last.name == 'knee' and last.filter == HypoSeaEstimate.FILTER_EKF
     assert np.isfinite(last.joint_torque) and np.isfinite(last.power_unmodelled)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -108,6 +108,8 @@ def read_actuator_states(
                     progress(k, total)
     except (OSError, ValueError, KeyError) as exc:
         raise BagError(f'{path}: cannot read: {exc}') from None
+    except AnyReaderError as exc:  # e.g. a truncated MCAP (recorder killed mid-write)
+        raise BagError(f'{path}: cannot read (corrupt or truncated bag?): {exc}') from None
     out = {}
     for name, values in rows.items():
         a = np.array(values, dtype=float)

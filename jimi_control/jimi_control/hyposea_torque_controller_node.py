@@ -122,6 +122,7 @@ class HypoSeaTorqueControllerNode(Node):
         out = fill_actuator_command(
             ActuatorCommand(), t, name, cmd, loop.current_limit, loop.gains.max_duty
         )
+        out.status_sequence = msg.sequence  # the state this answers (bench/closed_loop.py)
         self.pubs[name].publish(out)
 
     def _diagnostics(self) -> None:

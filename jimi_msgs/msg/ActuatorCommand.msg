@@ -16,3 +16,5 @@ float64 setpoint            # unit depends on mode (see above)
 float64 max_current         # |i_m| limit [A]; 0 = receiver default
 float64 max_duty            # |duty| limit in [0, 1]; 0 = receiver default
 float64 max_voltage         # |v_m| limit [V]; 0 = receiver default
+
+uint32 status_sequence      # ActuatorState.sequence this command answers (0 = none): latency tracing

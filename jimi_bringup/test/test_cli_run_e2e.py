@@ -1,5 +1,6 @@
-"""Two nodes started as separate processes through `jimi run` exchange jimi_msgs; `jimi demo`."""
+"""`jimi run` starts two nodes that exchange jimi_msgs as processes; `jimi demo` hops."""
 
+import json
 from pathlib import Path
 import re
 import signal
@@ -50,15 +51,24 @@ def test_talker_and_listener_processes_exchange_actuator_states(
 
 
 @pytest.mark.e2e
-def test_jimi_demo_sends_receives_and_records_the_same_messages(
+def test_jimi_demo_hops_records_and_writes_its_summary(
     ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    bag = tmp_path / 'demo'
-    result = run_jimi(['demo', '-o', str(bag), '--duration', '2', '--rate', '25'], ros_env, 120.0)
+    # The graph part binds the fixed UDP ports of boards_sim.yaml, so it is not run here in
+    # parallel with other tests (test_launch_robot_e2e covers source:=sim_udp on free ports).
+    out = tmp_path / 'demo'
+    args = ['demo', '-o', str(out), '--in-place', '2.5', '--forward', '1.5', '--skip-graph']
+    result = run_jimi(args, ros_env, 300.0)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert 'demo: sent 50, received 50, recorded 50 (gaps 0, inconsistent 0)' in result.stdout
-    info = run_jimi(['bag', 'info', str(bag)], ros_env)
-    assert 'Type: jimi_msgs/msg/ActuatorState' in info.stdout and 'Count: 50' in info.stdout
+    summary = json.loads((out / 'summary.json').read_text())['hopping']
+    assert summary['falls'] == 0 and summary['hops'] >= 4
+    assert 0.05 < summary['mean_apex_height_m'] < 0.15  # default apex command 10 cm
+    assert (out / 'dashboard.png').stat().st_size > 10_000
+    info = run_jimi(['bag', 'info', str(out / 'hopping')], ros_env)
+    count = summary['messages_recorded']['/controller/status']
+    assert 'Type: jimi_msgs/msg/ControllerStatus' in info.stdout
+    assert f'Count: {count}' in info.stdout
+    assert f'demo: summary {out / "summary.json"}' in result.stdout
 
 
 def test_run_of_an_unknown_executable_fails_with_close_matches(ros_env: dict[str, str]) -> None:

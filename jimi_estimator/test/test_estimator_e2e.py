@@ -5,6 +5,7 @@ vicon/*/pose; hyposea_estimator and robot_state_estimator run as processes with
 use_sim_time; this test compares their output with the simulator's ground truth.
 """
 
+import math
 from pathlib import Path
 import signal
 import subprocess
@@ -101,7 +102,8 @@ def test_estimators_follow_the_simulator(ros_env):
         # are the newest encoder readings (quantized) at most one status period old
         assert m.knee_angle == pytest.approx(g.knee_angle, abs=0.03)
         assert m.hip_angle == pytest.approx(g.hip_angle, abs=0.03)
-        assert m.theta_body == pytest.approx(g.theta_body, abs=0.02)
+        # the estimator unwraps the body angle through +-pi, the simulator wraps it: mod 2 pi
+        assert abs(math.remainder(m.theta_body - g.theta_body, 2 * math.pi)) < 0.02
         assert m.com_z == pytest.approx(g.com_z, abs=0.02)
         assert m.total_mass == pytest.approx(g.total_mass, rel=1e-6)
         checked += 1

@@ -395,7 +395,13 @@ def test_calibration_through_the_driver_then_joint_angles_are_true():
         assert set(results) == {'hip', 'knee'}
         assert results['hip'].spring_zero == pytest.approx(-0.2, abs=1e-3)
         assert results['knee'].spring_zero == pytest.approx(0.7, abs=1e-3)
-        time.sleep(0.3)  # released: the spring unloads
+
+        # released: the spring unloads (in real time, so slower on a loaded machine)
+        def unloaded(name: str) -> bool:
+            truth = float(spring_torque(phys[name].spring_deflection, ROBOT.actuators[name]))
+            return abs(r.samples[name][-1].spring_torque - truth) < 0.1
+
+        assert wait_for(lambda: all(unloaded(n) for n in names), timeout=10.0)
         for name in names:
             sample = r.samples[name][-1]
             assert sample.calibrated

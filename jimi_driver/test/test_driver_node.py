@@ -158,8 +158,9 @@ def test_uncalibrated_refuses_to_arm_then_calibrate_writes_yaml_and_arms(node_ri
     assert saved['hip'].spring_zero == pytest.approx(0.05, abs=1e-3)
     assert list(response.spring_zero_offsets) == pytest.approx([0.05, -0.03], abs=1e-3)
     assert wait_for(lambda: node_rig.states[-1].calibrated)
-    assert node_rig.states[-1].joint_angle == pytest.approx(
-        node_rig.physics['hip'].joint_angle, abs=5e-3
+    # the joint swings back from its stop after the routine: compare once it has settled
+    assert wait_for(
+        lambda: abs(node_rig.states[-1].joint_angle - node_rig.physics['hip'].joint_angle) < 5e-3
     )
     response = node_rig.call(node_rig.arm, SetBool.Request(data=True))
     assert response.success, response.message

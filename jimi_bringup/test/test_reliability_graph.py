@@ -1,0 +1,309 @@
+"""Issue 8, fault tolerance of the simulated graph over DDS (real processes under `jimi launch`).
+
+(a) robot_state_estimator is SIGKILLed while the controller is armed: the controller enters
+    SAFETY_STALE_STATE within 20 ms (its own clock, sim time) of the state going stale, the
+    other processes keep running, the launcher respawns the estimator (`respawn: true` in the
+    test's description) and the controller can be re-armed.
+(c) every Vicon body is occluded for 300 ms (jimi_sim `vicon_occlusions`): robot_state keeps
+    flowing, flagged STATUS_POSE_STALE during the gap, and recovers afterwards.
+
+The simulator runs slower than real time (`real_time_factor`) so that the 1 kHz nodes keep up
+on a loaded 2-core machine: all assertions are in sim time, the nodes' own clock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import itertools
+import os
+from pathlib import Path
+import re
+import signal
+import threading
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_srvs.srv import SetBool
+import yaml
+
+from jimi_bringup.cli.testing import start_jimi, stop, wait_until
+from jimi_msgs.msg import ControllerStatus, RobotState  # type: ignore[attr-defined]
+
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+STATE_TIMEOUT = 0.02  # [s] centroidal_controller state_timeout (its default)
+STARTED = re.compile(r"started '([^']+)' \(pid (\d+)[,)]")
+
+
+def stamp(msg: RobotState | ControllerStatus) -> float:
+    """Header stamp [s]."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def describe(path: Path, rtf: float, occlusions: list[str], control: bool) -> Path:
+    """A small launch description: simulator, robot_state_estimator (respawn), controllers."""
+    sim_time = {'use_sim_time': True}
+    nodes: list[dict] = [
+        {
+            'node': {
+                'package': 'jimi_sim',
+                'executable': 'simulator',
+                'name': 'simulator',
+                'required': True,
+                'parameters': [
+                    str(CONFIG / 'simulator.yaml'),
+                    {
+                        'use_sim_time': False,
+                        'actuators': 'ideal',
+                        'initial_state': 'drop',
+                        'real_time_factor': rtf,
+                        'start_paused': control,
+                        'vicon_occlusions': occlusions or [''],
+                    },
+                ],
+            }
+        },
+        {
+            'node': {
+                'package': 'jimi_estimator',
+                'executable': 'robot_state_estimator',
+                'name': 'robot_state_estimator',
+                'respawn': True,
+                'respawn_delay': 1.0,
+                'parameters': [str(CONFIG / 'estimator.yaml'), sim_time],
+            }
+        },
+    ]
+    if control:
+        nodes += [
+            {
+                'node': {
+                    'package': 'jimi_control',
+                    'executable': 'centroidal_controller',
+                    'name': 'centroidal_controller',
+                    'required': True,
+                    'parameters': [
+                        str(CONFIG / 'controller.yaml'),
+                        {
+                            **sim_time,
+                            'status_every': 1,
+                            'state_timeout': STATE_TIMEOUT,
+                            # Over DDS on 2 loaded cores the robot does not hop reliably (it
+                            # falls in the first stances): fall detection is widened so that
+                            # the controller is still ARMED when the estimator is killed.
+                            'fall_com_height': 0.0,
+                            'fall_body_angle': 3.0,
+                        },
+                    ],
+                }
+            },
+            {
+                'node': {
+                    'package': 'jimi_control',
+                    'executable': 'hyposea_torque_controller',
+                    'name': 'hyposea_torque_controller',
+                    'required': True,
+                    'parameters': [
+                        str(CONFIG / 'controller.yaml'),
+                        {**sim_time, 'output': 'joint_torque'},
+                    ],
+                }
+            },
+        ]
+    path.write_text(yaml.safe_dump({'description': 'issue 8 fault injection', 'actions': nodes}))
+    return path
+
+
+class Probe:
+    """Subscribes to robot_state and controller/status in a private context of this process."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('reliability_probe', context=self.context)
+        self.lock = threading.Lock()
+        self.states: list[tuple[float, int]] = []  # (stamp [s], status_flags)
+        self.status: list[tuple[float, int, str]] = []  # (stamp [s], safety_state, reason)
+        self.node.create_subscription(
+            RobotState, 'robot_state', self._on_state, qos_profile_sensor_data
+        )
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(
+            ControllerStatus, 'controller/status', self._on_status, reliable
+        )
+        self.arm_client = self.node.create_client(SetBool, 'centroidal_controller/arm')
+        self.pause_client = self.node.create_client(SetBool, 'simulator/pause')
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_state(self, msg: RobotState) -> None:
+        with self.lock:
+            self.states.append((stamp(msg), int(msg.status_flags)))
+
+    def _on_status(self, msg: ControllerStatus) -> None:
+        with self.lock:
+            self.status.append((stamp(msg), int(msg.safety_state), msg.safety_reason))
+
+    def snapshot(self) -> tuple[list[tuple[float, int]], list[tuple[float, int, str]]]:
+        with self.lock:
+            return list(self.states), list(self.status)
+
+    def call(self, client, data: bool, timeout: float = 30.0) -> SetBool.Response:
+        assert client.wait_for_service(timeout_sec=60.0), client.srv_name
+        future = client.call_async(SetBool.Request(data=data))
+        assert wait_until(future.done, timeout)
+        return future.result()
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=5.0)
+
+
+@pytest.fixture
+def probe(ros_domain_id: int) -> Iterator[Probe]:
+    p = Probe()
+    yield p
+    p.close()
+
+
+def pids(log: Path) -> dict[str, list[int]]:
+    """Every 'started NAME (pid N)' line of the launcher's output, in order."""
+    out: dict[str, list[int]] = {}
+    for name, pid in STARTED.findall(log.read_text(errors='replace')):
+        out.setdefault(name, []).append(int(pid))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_estimator_killed_controller_safe_within_20ms_respawned_and_rearmed(
+    ros_env: dict[str, str], tmp_path: Path, probe: Probe
+) -> None:
+    desc = describe(tmp_path / 'kill.yaml', rtf=0.05, occlusions=[], control=True)
+    log = tmp_path / 'launch.out'
+    launch = start_jimi(['launch', str(desc), '--log-dir', str(tmp_path / 'logs')], ros_env, log)
+    try:
+        assert wait_until(lambda: len(pids(log)) == 4, 90.0), log.read_text()[-3000:]
+        # The simulator starts paused (no /clock yet): arm first, then let time run.
+        assert probe.call(probe.arm_client, True).success
+        assert probe.call(probe.pause_client, False).success
+        # The estimator must be feeding the armed controller before the fault.
+        assert wait_until(lambda: len(probe.snapshot()[0]) > 200, 90.0)
+        armed = wait_until(
+            lambda: sum(s[1] == ControllerStatus.SAFETY_ARMED for s in probe.snapshot()[1]) > 10,
+            60.0,
+        )
+        assert armed, probe.snapshot()[1][-5:]
+        before = pids(log)
+        victim = before['robot_state_estimator'][0]
+        os.kill(victim, signal.SIGKILL)
+        assert wait_until(lambda: len(pids(log).get('robot_state_estimator', [])) == 2, 60.0)
+        respawned = pids(log)['robot_state_estimator'][1]
+        # State from the respawned estimator reaches the controller again.
+        n_states = len(probe.snapshot()[0])
+        assert wait_until(lambda: len(probe.snapshot()[0]) > n_states + 100, 90.0)
+        states, status = probe.snapshot()
+        # The last state of the killed estimator: the last stamp before the gap of the kill.
+        stamps = [t for t, _ in states]
+        gaps = [(b - a, i) for i, (a, b) in enumerate(itertools.pairwise(stamps))]
+        gap, i = max(gaps)
+        assert gap > STATE_TIMEOUT, 'no state gap after the kill'
+        last_state = stamps[i]
+        stale = [s for s in status if s[1] == ControllerStatus.SAFETY_STALE_STATE]
+        assert stale, status[-5:]
+        first_stale = min(t for t, _, _ in stale if t > last_state)
+        reason = next(r for t, _, r in stale if t == first_stale)
+        assert 'robot_state is' in reason and 'old' in reason, reason
+        stale_at = last_state + STATE_TIMEOUT  # [s] sim time the state went stale
+        prior = [s for t, s, _ in status if t < first_stale][-1]
+        assert prior == ControllerStatus.SAFETY_ARMED, prior  # killed while armed
+        assert first_stale >= stale_at - 1e-9
+        assert first_stale - stale_at <= 0.020, (first_stale, stale_at)
+        print(
+            f'figures: state gap {gap * 1e3:.1f} ms sim, safe mode'
+            f' {1e3 * (first_stale - stale_at):.1f} ms after stale'
+            f' (state_timeout {STATE_TIMEOUT * 1e3:.0f} ms), reason {reason!r}'
+        )
+        # Until the respawned estimator's first state, every step after the reaction allowance
+        # is in safe mode (never armed on a stale state). The probe's best-effort subscription
+        # may miss the first few states of the respawned estimator: 10 ms margin.
+        resumed = stamps[i + 1] - 0.010
+        in_gap = [(t, s) for t, s, _ in status if stale_at + 0.020 < t < resumed]
+        assert in_gap, (stale_at, resumed)
+        bad = [(t, s) for t, s in in_gap if s != ControllerStatus.SAFETY_STALE_STATE]
+        assert not bad, (bad[:5], stale_at, resumed)
+        # Nothing else crashed: the same PIDs, alive; the launcher still runs.
+        for name in ('simulator', 'centroidal_controller', 'hyposea_torque_controller'):
+            assert pids(log)[name] == before[name], name
+            assert alive(before[name][0]), name
+        assert launch.poll() is None
+        assert alive(respawned) and not alive(victim)
+        # Re-arm: accepted, and the controller leaves STALE_STATE.
+        t_rearm = status[-1][0]
+        assert probe.call(probe.arm_client, True).success
+        assert wait_until(
+            lambda: any(
+                t > t_rearm and s != ControllerStatus.SAFETY_STALE_STATE
+                for t, s, _ in probe.snapshot()[1]
+            ),
+            30.0,
+        )
+        after = [(s, r) for t, s, r in probe.snapshot()[1] if t > t_rearm]
+        # ARMED, or FALLEN when the unhopping robot has tumbled meanwhile (it does over DDS on
+        # this machine): either way the re-arm was taken and the state is fresh again.
+        ok = (ControllerStatus.SAFETY_ARMED, ControllerStatus.SAFETY_FALLEN)
+        assert after[-1][0] in ok, after[-5:]
+        print(f'figures: after re-arm: {after[-1]}')
+    finally:
+        code = stop(launch, signal.SIGINT, timeout=60.0)
+    assert code == 0, log.read_text()[-3000:]
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_all_vicon_bodies_occluded_300ms_state_degraded_then_recovers(
+    ros_env: dict[str, str], tmp_path: Path, probe: Probe
+) -> None:
+    t0, t1 = 1.5, 1.8  # [s] sim time of the occlusion window (all three bodies)
+    windows = [f'{body}:{t0}:{t1}' for body in ('body', 'thigh', 'shank')]
+    desc = describe(tmp_path / 'occl.yaml', rtf=0.2, occlusions=windows, control=False)
+    log = tmp_path / 'launch.out'
+    launch = start_jimi(['launch', str(desc), '--log-dir', str(tmp_path / 'logs')], ros_env, log)
+    try:
+        assert wait_until(lambda: any(t > t1 + 0.5 for t, _ in probe.snapshot()[0]), 150.0), (
+            log.read_text()[-3000:]
+        )
+        states, _ = probe.snapshot()
+        assert launch.poll() is None
+    finally:
+        code = stop(launch, signal.SIGINT, timeout=60.0)
+    assert code == 0, log.read_text()[-3000:]
+    flagged = [t for t, f in states if f & RobotState.STATUS_POSE_STALE]
+    during = [(t, f) for t, f in states if t0 + 0.05 < t < t1]
+    assert len(during) > 50, 'robot_state stopped during the occlusion'
+    assert all(f & RobotState.STATUS_POSE_STALE for _, f in during)
+    # Degraded only around the window (pose_timeout + Vicon latency after each edge).
+    assert min(flagged) >= t0 - 1e-3 and max(flagged) <= t1 + 0.1, (min(flagged), max(flagged))
+    print(
+        f'figures: {len(during)} robot_state in the window, flagged {min(flagged):.3f}'
+        f'..{max(flagged):.3f} s sim for occlusion {t0}..{t1} s'
+    )
+    before = [f for t, f in states if 0.5 < t < t0]
+    after = [f for t, f in states if t1 + 0.1 < t]
+    assert before and after
+    assert not any(f & RobotState.STATUS_POSE_STALE for f in before + after)

@@ -1,0 +1,331 @@
+"""Closed loop at 1 kHz over DDS: emulated boards -> driver -> estimator -> controllers -> boards.
+
+    python bench/closed_loop.py [--seconds 8] [--rounds 2] [--json]
+
+The graph (`jimi launch` of a generated description, wall clock, private ROS domain):
+
+- two emulated motor boards of jimi_driver (board_emulator_core, DC-motor plant) in their own
+  process (this script with --boards-out) on free loopback ports, 1 kHz STATUS each, every
+  STATUS sent and COMMAND received logged and handed back at the end;
+- motor_board_driver (its own process, armed, uncalibrated allowed);
+- hyposea_estimator, centroidal_controller, hyposea_torque_controller: separate processes
+  (`compose:=false`) or one container process (`compose:=true`, jimi_bringup.launching);
+- simulator (ground-truth `robot_state` at 1 kHz for the controller; its own actuator, joint,
+  Vicon topics and driver services remapped under `sim/`, so it is only the state source);
+  `--no-sim` leaves it out (the disarmed controller then publishes its safe torque without a
+  state: the STATUS -> command path through the torque node is the same, one 1 kHz process
+  less on the machine).
+
+Latency, per STATUS packet S of each board (board clock = CLOCK_MONOTONIC, system-wide):
+
+- `loop`: S sent by the board -> the ActuatorCommand answering it (hyposea_torque_controller
+  copies ActuatorState.sequence into ActuatorCommand.status_sequence) received by a DDS
+  subscriber of this process: board -> UDP -> driver -> DDS -> torque node -> DDS.
+- `board_loop`: S sent -> the first COMMAND packet the board receives after this process's
+  subscriber got the answer (the driver sends the latest ROS command with its next STATUS
+  answer), i.e. board to board; it assumes the driver's DDS delivery is not later than this
+  process's.
+- `turnaround`: S sent -> the COMMAND packet carrying status_sequence = S (protocol field):
+  the driver's UDP turnaround alone (it answers each STATUS at once with its latest command).
+- deadline misses: STATUS packets whose `board_loop` exceeds one period (1 ms), and STATUS
+  packets never answered (no tagged ActuatorCommand: dropped by best-effort QoS or a late node).
+
+Each mode is compared with bench/dds_pingpong.py's round trip, measured in the same run,
+interleaved (pingpong, separate, composed, pingpong, separate, composed, ...): ratios of p50
+and p99 over the ping-pong figures of the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import random
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, os.path.dirname(__file__))
+from common import emit, machine, summarize
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / 'jimi_bringup' / 'config'
+BOARDS = ROOT / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+PERIOD = 1e-3  # [s] STATUS period of the boards (1 kHz)
+NAMES = ('hip', 'knee')
+
+
+def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
+    """The launch description of the measured graph (argument compose)."""
+    wall = {'use_sim_time': False}
+    sim_remaps = {f'actuators/{n}/{k}': f'sim/actuators/{n}/{k}' for n in NAMES
+                  for k in ('state', 'command')}  # fmt: skip
+    sim_remaps.update(
+        {f'vicon/{b}/pose': f'sim/vicon/{b}/pose' for b in ('body', 'thigh', 'shank')}
+    )
+    sim_remaps.update({'joint_states': 'sim/joint_states', 'motor_board_driver/arm': 'sim/arm',
+                       'motor_board_driver/calibrate': 'sim/calibrate'})  # fmt: skip
+
+    def node(pkg: str, exe: str, plugin: str, cfg: str, extra: dict[str, Any]) -> dict:
+        return {'node': {'package': pkg, 'executable': exe, 'name': exe, 'plugin': plugin,
+                         'required': True,
+                         'parameters': [str(CONFIG / cfg), {**wall, **extra}]}}  # fmt: skip
+
+    actions = [
+        {'node': {'package': 'jimi_sim', 'executable': 'simulator', 'name': 'simulator',
+                  'required': True, 'remappings': sim_remaps,
+                  'parameters': [str(CONFIG / 'simulator.yaml'),
+                                 {**wall, 'ground_truth_state': True, 'actuators': 'ideal',
+                                  'sensors': False}]}},
+        {'node': {'package': 'jimi_driver', 'executable': 'motor_board_driver',
+                  'name': 'motor_board_driver', 'required': True,
+                  'parameters': [str(CONFIG / 'driver.yaml'),
+                                 {**wall, 'boards_file': str(boards_file),
+                                  'host_address': '127.0.0.1', 'host_port': 0,
+                                  'allow_uncalibrated': True, 'configure_timeout': 60.0,
+                                  'resession_timeout': 5.0,
+                                  'calibration_file': str(tmp / 'calibration.yaml')}]}},
+        {'container': {'name': 'jimi_core', 'compose': '$(var compose)', 'required': True,
+                       'nodes': [
+            node('jimi_estimator', 'hyposea_estimator',
+                 'jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode',
+                 'estimator.yaml', {}),
+            node('jimi_control', 'centroidal_controller',
+                 'jimi_control.centroidal_controller_node:CentroidalControllerNode',
+                 'controller.yaml', {}),
+            node('jimi_control', 'hyposea_torque_controller',
+                 'jimi_control.hyposea_torque_controller_node:HypoSeaTorqueControllerNode',
+                 'controller.yaml', {}),
+        ]}},
+    ]  # fmt: skip
+    if not sim:
+        actions = actions[1:]
+    desc = {
+        'description': 'bench/closed_loop.py graph',
+        'arguments': {'compose': {'default': 'false', 'choices': ['true', 'false']}},
+        'actions': actions,
+    }
+    path = tmp / 'closed_loop.yaml'
+    path.write_text(yaml.safe_dump(desc, sort_keys=False))
+    return path
+
+
+def measure_loop(
+    compose: bool, seconds: float, warmup: float, env: dict[str, str], sim: bool
+) -> dict:
+    """Bring the graph up, measure `seconds` of 1 kHz closed loop, stop it."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+    from std_srvs.srv import SetBool
+
+    from jimi_bringup.cli.testing import start_jimi, stop
+    from jimi_msgs.msg import ActuatorCommand  # type: ignore[attr-defined]
+
+    tmp = Path(tempfile.mkdtemp(prefix='closed_loop_'))
+    ports = {n: free_port() for n in NAMES}
+    raw = yaml.safe_load(BOARDS.read_text())
+    for name, port in ports.items():
+        raw['boards'][name]['port'] = port
+    boards_file = tmp / 'boards.yaml'
+    boards_file.write_text(yaml.safe_dump(raw))
+    dump = tmp / 'boards.json'
+    boards = subprocess.Popen(
+        [sys.executable, __file__, '--boards-out', str(dump),
+         '--ports', ','.join(f'{n}:{p}' for n, p in ports.items())],
+        env=env,
+    )  # fmt: skip
+    desc = description(tmp, boards_file, sim)
+    launch = start_jimi(
+        ['launch', str(desc), f'compose:={str(compose).lower()}', '--log-dir', str(tmp / 'logs')],
+        env,
+        tmp / 'launch.out',
+    )
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('closed_loop_bench', context=context)
+    answers: dict[str, dict[int, float]] = {n: {} for n in NAMES}  # seq -> arrival [s]
+    recording = threading.Event()
+
+    def on_command(msg: Any) -> None:
+        now = time.monotonic()
+        if recording.is_set() and msg.status_sequence:
+            answers[msg.name].setdefault(int(msg.status_sequence), now)
+
+    for n in NAMES:
+        node.create_subscription(
+            ActuatorCommand, f'actuators/{n}/command', on_command, qos_profile_sensor_data
+        )
+    arm = node.create_client(SetBool, 'motor_board_driver/arm')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        if not arm.wait_for_service(timeout_sec=120.0):
+            raise RuntimeError(f'driver never came up: {(tmp / "launch.out").read_text()[-2000:]}')
+        future = arm.call_async(SetBool.Request(data=True))
+        end = time.monotonic() + 30.0
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.01)
+        # Warm-up: until tagged answers flow for both actuators, then `warmup` s more.
+        recording.set()
+        end = time.monotonic() + 120.0
+        while time.monotonic() < end and not all(answers[n] for n in NAMES):
+            time.sleep(0.1)
+        if not all(answers[n] for n in NAMES):
+            raise RuntimeError(f'no answers: {(tmp / "launch.out").read_text()[-2000:]}')
+        time.sleep(warmup)
+        for n in NAMES:
+            answers[n].clear()
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        t1 = time.monotonic()
+        time.sleep(0.3)  # late answers of the window's last packets
+        recording.clear()
+        load = os.getloadavg()[0]
+    finally:
+        code = stop(launch, timeout=30.0)
+        executor.shutdown(timeout_sec=2.0)
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        boards.send_signal(signal.SIGINT)
+        boards.wait(timeout=60)
+    logs = json.loads(dump.read_text())
+    loop: list[float] = []
+    board_loop: list[float] = []
+    turnaround: list[float] = []
+    sent = unanswered = late = 0
+    for n in NAMES:
+        status = [(q, t) for q, t in logs[n]['status'] if t0 <= t <= t1]  # (sequence, sent [s])
+        rx = np.array([t for t, _ in logs[n]['commands']])  # COMMAND receipt at the board [s]
+        by_seq: dict[int, float] = {}
+        for t, q in logs[n]['commands']:
+            by_seq.setdefault(q, t)
+        for seq, t_s in status:
+            sent += 1
+            if seq in by_seq:
+                turnaround.append(by_seq[seq] - t_s)
+            t_ans = answers[n].get(seq)
+            if t_ans is None:
+                unanswered += 1
+                continue
+            loop.append(t_ans - t_s)
+            k = int(np.searchsorted(rx, t_ans))
+            if k < rx.size:
+                board_loop.append(rx[k] - t_s)
+                late += rx[k] - t_s > PERIOD
+    return {
+        'loop': summarize(loop),
+        'board_loop': summarize(board_loop),
+        'turnaround': summarize(turnaround),
+        'status_sent': sent,
+        'unanswered': unanswered,
+        'over_1ms': late,
+        'deadline_miss_percent': 100.0 * (late + unanswered) / max(sent, 1),
+        'load_average_1min': load,
+        'launch_exit': code,
+    }
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(('127.0.0.1', 0))
+        return int(sock.getsockname()[1])
+
+
+def run_boards(out: Path, ports: str) -> None:
+    """The emulated boards' process: run until SIGINT, then dump STATUS and COMMAND logs."""
+    from jimi_driver import protocol as proto
+    from jimi_driver.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
+
+    physics = {'hip': DcMotorPhysics(joint_stop=-2.5, stop_side=-1),
+               'knee': DcMotorPhysics(joint_stop=2.8, stop_side=1)}  # fmt: skip
+    boards = {}
+    for spec in ports.split(','):
+        name, _, port = spec.partition(':')
+        board_id = NAMES.index(name) + 1
+        boards[name] = EmulatedBoard(board_id, bind=('127.0.0.1', int(port)),
+                                     physics=physics[name], status_log=400_000)  # fmt: skip
+    with BoardFleet(list(boards.values())):
+        try:
+            while True:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+    logs = {
+        name: {
+            'status': [(s.sequence, s.board_time_us * 1e-6) for s in b.status_log()],
+            'commands': [(r.time, r.packet.status_sequence) for r in b.received(proto.Command)],
+        }
+        for name, b in boards.items()
+    }
+    out.write_text(json.dumps(logs))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=8.0, help='measured window per run [s]')
+    parser.add_argument('--warmup', type=float, default=3.0, help='[s] after answers flow')
+    parser.add_argument('--rounds', type=int, default=2, help='interleaved rounds')
+    parser.add_argument('--json', action='store_true')
+    parser.add_argument('--no-sim', action='store_true', help='no simulator (no robot_state)')
+    parser.add_argument('--boards-out', default='', help=argparse.SUPPRESS)
+    parser.add_argument('--ports', default='', help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.boards_out:
+        run_boards(Path(args.boards_out), args.ports)
+        return
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 200)))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.update(env)
+    import dds_pingpong
+
+    runs: dict[str, list[dict]] = {'pingpong': [], 'separate': [], 'composed': []}
+    for _ in range(args.rounds):
+        runs['pingpong'].append(dds_pingpong.measure(args.seconds))
+        for mode, compose in (('separate', False), ('composed', True)):
+            run = measure_loop(compose, args.seconds, args.warmup, env, not args.no_sim)
+            runs[mode].append(run)
+    result: dict[str, Any] = {}
+    ping50 = float(np.median([r['p50_us'] for r in runs['pingpong']]))
+    ping99 = float(np.median([r['p99_us'] for r in runs['pingpong']]))
+    result['pingpong_rtt'] = {'p50_us': ping50, 'p99_us': ping99,
+                              'lost': sum(r['lost'] for r in runs['pingpong'])}  # fmt: skip
+    for mode in ('separate', 'composed'):
+        rs = runs[mode]
+        for key in ('loop', 'board_loop', 'turnaround'):
+            p50 = float(np.median([r[key]['p50_us'] for r in rs]))
+            p99 = float(np.median([r[key]['p99_us'] for r in rs]))
+            entry = {'p50_us': p50, 'p99_us': p99}
+            if key != 'turnaround':
+                entry |= {'p50_over_pingpong': p50 / ping50, 'p99_over_pingpong': p99 / ping99}
+            result[f'{mode}_{key}'] = entry
+        result[f'{mode}_deadlines'] = {
+            'status_sent': sum(r['status_sent'] for r in rs),
+            'over_1ms': sum(r['over_1ms'] for r in rs),
+            'unanswered': sum(r['unanswered'] for r in rs),
+            'miss_percent': float(np.median([r['deadline_miss_percent'] for r in rs])),
+        }
+    result['simulator'] = not args.no_sim
+    result['rounds'] = args.rounds
+    result['seconds_per_run'] = args.seconds
+    result['load_average_1min'] = float(
+        np.median([r['load_average_1min'] for m in ('separate', 'composed') for r in runs[m]])
+    )
+    result['machine'] = machine()
+    emit('closed_loop', result, args.json)
+
+
+if __name__ == '__main__':
+    main()

@@ -222,8 +222,8 @@ def measure_loop(
             loop.append(t_ans - t_s)
             k = int(np.searchsorted(rx, t_ans))
             if k < rx.size:
-                board_loop.append(rx[k] - t_s)
-                late += rx[k] - t_s > PERIOD
+                board_loop.append(float(rx[k]) - t_s)
+                late += int(rx[k] - t_s > PERIOD)
     return {
         'loop': summarize(loop),
         'board_loop': summarize(board_loop),

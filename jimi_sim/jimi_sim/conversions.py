@@ -9,12 +9,12 @@ from collections.abc import Mapping
 import math
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from jimi_driver.conversions import from_time, to_time  # noqa: F401 (re-exported: the driver's stamps)
 from jimi_driver.safety import CommandRequest
 from jimi_driver.vicon_core import quaternion_xyzw
 from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
@@ -26,22 +26,6 @@ from jimi_sim.runner import SimRunner, StepOutput
 
 BOARD_IDS = {'hip': 1, 'knee': 2}
 """Board id reported per actuator (the same as the emulated boards)."""
-
-
-def to_time(seconds: float) -> Time:
-    """builtin_interfaces/Time from sim seconds (>= 0)."""
-    if not math.isfinite(seconds) or seconds <= 0.0:
-        return Time()
-    sec = int(seconds)
-    nanosec = round((seconds - sec) * 1e9)
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def from_time(stamp: Time) -> float:
-    """Seconds from builtin_interfaces/Time."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def clock(t: float) -> Clock:

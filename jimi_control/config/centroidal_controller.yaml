@@ -25,6 +25,8 @@ centroidal_controller:
     K_thlP: 300.0
     # K_thetalD: flight leg angle D gain [1/s] (0 .. 500)
     K_thlD: 30.0
+    # damping of the least-squares flight inverse dynamics (5.3): near the straight leg it bounds the torques the leg-length error asks for (HypoSEA: ~5) [(m/s^2)^2/(N m)^2] (0 .. 100)
+    flight_damping: 0.001
     # K_lb of (5.11): weight of the body angle in theta_c (~I_c/I_b) [-] (0 .. 10)
     K_lb: 1.0
     # weight of the virtual leg angle in theta_c (5.11 uses 1) [-] (0 .. 2)

@@ -505,4 +505,4 @@ class CentroidalController:
             tau, _ = analytic_stance_torques(after, light, self.torque_limit)
             if np.all(np.isfinite(tau)):
                 return tau
-        return flight_torques(snap, acc, self.torque_limit)
+        return flight_torques(snap, acc, self.torque_limit, g.flight_damping)

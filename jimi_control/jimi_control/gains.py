@@ -55,6 +55,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
     'K_lD': ParameterSpec(30.0, 0.0, 500.0, '1/s', 'K_lD: flight leg length D gain'),
     'K_thlP': ParameterSpec(300.0, 0.0, 5000.0, '1/s^2', 'K_thetalP: flight leg angle P gain'),
     'K_thlD': ParameterSpec(30.0, 0.0, 500.0, '1/s', 'K_thetalD: flight leg angle D gain'),
+    'flight_damping': ParameterSpec(
+        1e-3,
+        0.0,
+        100.0,
+        '(m/s^2)^2/(N m)^2',
+        'damping of the least-squares flight inverse dynamics (5.3): near the straight leg it '
+        'bounds the torques the leg-length error asks for (HypoSEA: ~5)',
+    ),
     # --- centroidal angle (5.11) ---
     'K_lb': ParameterSpec(
         1.0, 0.0, 10.0, '-', 'K_lb of (5.11): weight of the body angle in theta_c (~I_c/I_b)'
@@ -190,6 +198,7 @@ class ControlGains:
     K_lD: float
     K_thlP: float
     K_thlD: float
+    flight_damping: float
     K_lb: float
     K_leg: float
     body_angle_target: float

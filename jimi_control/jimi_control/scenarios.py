@@ -225,6 +225,10 @@ SEA_GAINS = {
     'K_thlP': 150.0,
     'K_thlD': 20.0,
     'friction_scale': 0.5,  # margin for the torque tracking error
+    # Lift-off leaves the leg nearly straight (l ~ 0.74 m): there the undamped least-squares
+    # flight inverse dynamics turns the leg-length error into +-75 N m bang-bang torques the
+    # series spring cannot follow, and the knee flips. Damping bounds them (12 -> ~40 hops).
+    'flight_damping': 5.0,
 }
 """Overrides used with HypoSEA actuators (plant jimi_sim_hyposea)."""
 

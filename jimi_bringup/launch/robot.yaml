@@ -39,6 +39,14 @@ arguments:
     default: $(eq $(var source) sim)
     choices: ['true', 'false']
     description: nodes take time from /clock (default true for source:=sim, the only /clock)
+  lockstep:
+    default: 'false'
+    choices: ['true', 'false']
+    description: >-
+      source:=sim only: the simulator waits, after every step, until the torque controllers
+      and the centroidal controller have answered it (jimi_sim/lockstep.py), so the closed
+      loop over DDS is the same on any machine; sim time then runs at what the graph allows
+      (at most real time)
   compose:
     default: 'false'
     choices: ['true', 'false']
@@ -104,6 +112,7 @@ actions:
                 robot: $(var robot)
                 ground_truth_state: $(var ground_truth)
                 start_paused: $(var arm)         # arm_robot un-pauses it once armed
+                lockstep: $(var lockstep)
         - node:
             if: $(eq $(var source) sim_udp)
             package: jimi_sim

@@ -64,6 +64,7 @@ def test_each_source_starts_its_sensor_side_then_the_same_core(source: str) -> N
             'robot': 'design',
             'ground_truth_state': 'false',
             'start_paused': 'false',
+            'lockstep': 'false',  # lockstep:=true waits for the graph's answers
         }
     if 'motor_board_driver' in procs:
         driver = params(procs['motor_board_driver'])

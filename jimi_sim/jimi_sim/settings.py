@@ -78,6 +78,31 @@ PARAMETERS: dict[str, Spec] = {
         (0.0, 1000.0),
         False,
     ),
+    'lockstep': (
+        False,
+        'wait after each step until the graph answered it (jimi_sim/lockstep.py); '
+        'real_time_factor stays the upper bound',
+        None,
+        True,
+    ),
+    'lockstep_max_lag': (
+        0.002,
+        'lockstep: joint_torque_command may lag sim time by this much [s]',
+        (1e-6, 1.0),
+        True,
+    ),
+    'lockstep_timeout': (
+        0.1,
+        'lockstep: longest wall-time wait for an answer, then step anyway (counted) [s]',
+        (1e-3, 10.0),
+        True,
+    ),
+    'lockstep_follow_torque_command': (
+        True,
+        'lockstep: also wait for the centroidal controller (joint_torque_command)',
+        None,
+        True,
+    ),
     'start_paused': (False, 'start paused (use ~/step or ~/pause)', None, True),
     'ground_truth_state': (False, 'also publish robot_state from ground truth', None, True),
     'ground_truth_rate': (1000.0, 'ground truth robot_state rate [Hz]', (1.0, 10000.0), True),

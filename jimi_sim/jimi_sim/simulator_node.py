@@ -5,7 +5,8 @@ bridge's topics and types), ~/ground_truth/{robot_state,energy,contact_events}, 
 and with ground_truth_state:=true also robot_state. Subscribes actuators/<name>/command and
 estop. Services ~/reset, ~/pause, ~/step, ~/push, ~/arm, and the driver's
 motor_board_driver/arm and motor_board_driver/calibrate (a no-op: simulated encoders are
-exact). Stamps are sim time.
+exact). Stamps are sim time. With lockstep:=true it also follows joint_torque_command and
+steps only once the graph has answered the previous step (jimi_sim/lockstep.py).
 """
 
 from __future__ import annotations
@@ -29,11 +30,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from jimi_description.executor import spin
 from jimi_description.params import ACTUATOR_NAMES, load_robot
-from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
+from jimi_msgs.msg import (  # type: ignore[attr-defined]
+    ActuatorCommand,
+    ActuatorState,
+    ContactEvent,
+    JointTorqueCommand,
+    RobotState,
+    SimEnergy,
+)
 from jimi_msgs.srv import Calibrate, Push, Reset, Step  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
+from jimi_sim.lockstep import LockstepGate
 from jimi_sim.node_params import declare
 from jimi_sim.physics.sensors import VICON_BODIES
 from jimi_sim.runner import SimRunner, StepOutput
@@ -80,6 +90,13 @@ class SimulatorNode(Node):
             callback = partial(self._on_command, n)
             self.create_subscription(ActuatorCommand, f'actuators/{n}/command', callback, COMMAND)
         self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        self.gate: LockstepGate | None = None
+        if p['lockstep']:
+            follow = bool(p['lockstep_follow_torque_command'])
+            self.gate = LockstepGate(p['lockstep_max_lag'], p['lockstep_timeout'], follow)
+            if follow:
+                topic = 'joint_torque_command'
+                self.create_subscription(JointTorqueCommand, topic, self._on_torque, SENSOR)
         self.create_service(Reset, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_service(Step, '~/step', self._on_step)
@@ -108,20 +125,40 @@ class SimulatorNode(Node):
             self.runner.counters.last_rejection = f'command on the {name} topic names {msg.name!r}'
             return
         self.runner.command(name, cv.command_request(msg, self.runner.sim.t))
+        if self.gate is not None:
+            self.gate.on_command(name, int(msg.status_sequence))
+            self._pump()
+
+    def _on_torque(self, msg: JointTorqueCommand) -> None:
+        assert self.gate is not None  # subscribed only in lockstep
+        self.gate.on_torque_command(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        self._pump()
 
     def _on_estop(self, msg: Bool) -> None:
         self.runner.set_estop(bool(msg.data))
 
     def _on_tick(self) -> None:
+        self._pump()
+
+    def _pump(self) -> None:
+        """Take the steps the pace (and in lockstep the gate) allows now."""
         if self.runner.paused:
             return
         factor = float(self.get_parameter('real_time_factor').value)
-        n = self.runner.steps_due(time.monotonic() - self.wall0, self.steps0, factor, 20)
-        self.steps0 += self.advance(n)
+        batch = 20
+        n = self.runner.steps_due(time.monotonic() - self.wall0, self.steps0, factor, batch)
+        if self.gate is not None and n >= batch:
+            self._restart_pacing()  # lockstep behind the wall clock: never race to catch up
+        self.steps0 += self.advance(n, gated=self.gate is not None)
 
-    def advance(self, n: int) -> int:
-        """Run n steps and publish their outputs; a SimError pauses (reported). Steps done."""
+    def advance(self, n: int, gated: bool = False) -> int:
+        """Run up to n steps and publish them; a SimError pauses (reported). Steps done.
+
+        gated: stop early when the lockstep gate is still waiting for the graph's answer.
+        """
         for k in range(n):
+            if gated and self.gate is not None and not self.gate.ready(time.monotonic()):
+                return k
             try:
                 out = self.runner.step()
             except SimError as exc:
@@ -140,11 +177,16 @@ class SimulatorNode(Node):
         for key, msg in cv.step_messages(out, r, truth, energy):
             for publisher in self.topics.get(key, ()):
                 publisher.publish(msg)
+        if self.gate is not None:
+            sequences = {n: s.sequence % (1 << 32) for n, s in out.status.items()}
+            self.gate.published(time.monotonic(), out.t, sequences)
 
     def _on_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
         res.success, res.message = self.runner.try_reset(req.initial_state)
         if res.success:
             self._restart_pacing()
+            if self.gate is not None:
+                self.gate.reset()
             self.topics['clock'][0].publish(cv.clock(0.0))
         return res
 
@@ -181,6 +223,15 @@ class SimulatorNode(Node):
         self._diag_wall, self._diag_sim = now, t
         achieved = sim / wall if wall > 0.0 else 0.0  # negative after a reset: shown as 0
         extra = {'real_time_factor_achieved': f'{max(achieved, 0.0):.2f}'}
+        if self.gate is not None:
+            c = self.gate.counters
+            extra.update(
+                lockstep_steps=str(c.steps),
+                lockstep_timeouts=str(c.timeouts),
+                lockstep_wait_mean_s=f'{c.wait_total / max(c.steps, 1):.6f}',
+                lockstep_wait_max_s=f'{c.wait_max:.6f}',
+                lockstep_waiting_for=','.join(self.gate.waiting_for()),
+            )
         msg = cv.diagnostics(self.runner, self.faults, self.last_fault, extra)
         self.topics['diagnostics'][0].publish(msg)
 
@@ -190,7 +241,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = SimulatorNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,0 +1,99 @@
+"""The lockstep gate: when may the simulator take its next step (pure, no ROS).
+
+In lockstep the simulator waits, after publishing the outputs of a step, until the graph has
+answered them: every actuator whose status it published has received an ActuatorCommand that
+names that status (`status_sequence`), and, when followed, the centroidal controller's latest
+joint_torque_command is no older than `max_lag` in sim time. Only then does it step again, so
+the closed loop over DDS is the same on a fast or a loaded machine: the simulation slows down
+instead of the controllers falling behind. A publisher is waited for only once it has answered
+at least once (a graph still starting, or one without a torque controller, runs free), and no
+wait lasts longer than `timeout` of wall time (counted, then the step goes ahead).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+
+@dataclass
+class LockstepCounters:
+    """What the gate reports on diagnostics."""
+
+    steps: int = 0  # steps released by the gate
+    timeouts: int = 0  # waits that ran into `timeout` (the graph did not answer in time)
+    wait_total: float = 0.0  # wall time spent waiting [s]
+    wait_max: float = 0.0  # longest wait [s]
+
+
+class LockstepGate:
+    """Tracks what the last published step is waiting for; times in seconds."""
+
+    def __init__(self, max_lag: float, timeout: float, follow_torque_command: bool) -> None:
+        """max_lag [s] sim time, timeout [s] wall time; both must be positive and finite."""
+        for name, value in (('lockstep_max_lag', max_lag), ('lockstep_timeout', timeout)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} = {value}: must be a positive finite time [s]')
+        self.max_lag = max_lag
+        self.timeout = timeout
+        self.follow_torque_command = follow_torque_command
+        self.counters = LockstepCounters()
+        self._answered: set[str] = set()  # actuators whose commands have named a status
+        self._expected: dict[str, int] = {}  # actuator -> status sequence still unanswered
+        self._torque_stamp = -math.inf  # latest joint_torque_command stamp [s], sim time
+        self._heard_torque = False
+        self._sim_t = 0.0  # sim time of the last published step [s]
+        self._since: float | None = None  # wall time the wait began [s]; None = not waiting
+
+    def published(self, wall: float, sim_t: float, sequences: dict[str, int]) -> None:
+        """The step ending at sim_t [s] was published with these actuator status sequences."""
+        self._sim_t = sim_t
+        self._expected = {n: s for n, s in sequences.items() if n in self._answered}
+        self._since = wall
+
+    def on_command(self, name: str, status_sequence: int) -> None:
+        """An ActuatorCommand for `name` arrived, answering status `status_sequence`."""
+        if status_sequence <= 0:
+            return  # not an answer to a status (a hand-written command, say)
+        self._answered.add(name)
+        if self._expected.get(name) == status_sequence:
+            del self._expected[name]
+
+    def on_torque_command(self, stamp: float) -> None:
+        """A joint_torque_command stamped `stamp` [s] (sim time) arrived."""
+        self._heard_torque = True
+        self._torque_stamp = max(self._torque_stamp, stamp)
+
+    def waiting_for(self) -> list[str]:
+        """What the gate still waits for (names, for diagnostics and errors)."""
+        missing = sorted(self._expected)
+        if self._torque_late():
+            missing.append('joint_torque_command')
+        return missing
+
+    def _torque_late(self) -> bool:
+        late = self._torque_stamp < self._sim_t - self.max_lag - 1e-9
+        return self.follow_torque_command and self._heard_torque and late
+
+    def ready(self, wall: float) -> bool:
+        """True if the next step may be taken at wall time `wall` [s] (and account for it)."""
+        if self._since is None:
+            return True
+        waited = wall - self._since
+        if self._expected or self._torque_late():
+            if waited < self.timeout:
+                return False
+            self.counters.timeouts += 1
+        self.counters.steps += 1
+        self.counters.wait_total += waited
+        self.counters.wait_max = max(self.counters.wait_max, waited)
+        self._since = None
+        return True
+
+    def reset(self) -> None:
+        """Forget what was heard (a simulation reset restarts sim time)."""
+        self._answered.clear()
+        self._expected.clear()
+        self._heard_torque = False
+        self._torque_stamp = -math.inf
+        self._since = None

@@ -1,0 +1,152 @@
+"""Lockstep: the gate's contract (pure) and the simulator node waiting for the graph's answers."""
+
+import math
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+
+from jimi_sim.lockstep import LockstepGate
+
+
+def test_gate_runs_free_until_an_actuator_has_answered_once():
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True)
+    gate.published(wall=0.0, sim_t=0.001, sequences={'hip': 1, 'knee': 1})
+    assert gate.ready(0.0)  # nobody answered yet: a graph still starting is not waited for
+    assert gate.counters.timeouts == 0
+
+
+def test_gate_waits_for_every_answered_actuator_and_the_torque_command():
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True)
+    gate.on_command('hip', 1)
+    gate.on_command('knee', 1)
+    gate.on_torque_command(0.001)
+    gate.published(wall=1.0, sim_t=0.005, sequences={'hip': 5, 'knee': 5})
+    assert not gate.ready(1.0001)
+    assert gate.waiting_for() == ['hip', 'knee', 'joint_torque_command']
+    gate.on_command('hip', 5)
+    gate.on_command('knee', 4)  # an answer to an older status does not count
+    assert not gate.ready(1.0002)
+    gate.on_command('knee', 5)
+    assert gate.waiting_for() == ['joint_torque_command']  # stamp 1 ms < 5 - 2 ms
+    gate.on_torque_command(0.003)  # lag 2 ms: allowed
+    assert gate.ready(1.0003)
+    assert gate.counters.steps == 1 and gate.counters.timeouts == 0
+    assert gate.counters.wait_max == pytest.approx(3e-4)
+
+
+def test_gate_times_out_counts_it_and_goes_ahead():
+    gate = LockstepGate(max_lag=0.002, timeout=0.05, follow_torque_command=False)
+    gate.on_command('knee', 1)
+    gate.published(wall=2.0, sim_t=0.002, sequences={'knee': 2})
+    assert not gate.ready(2.049)
+    assert gate.ready(2.051)
+    assert gate.counters.timeouts == 1 and gate.counters.steps == 1
+
+
+def test_gate_ignores_commands_that_answer_no_status_and_forgets_on_reset():
+    gate = LockstepGate(max_lag=0.002, timeout=0.05, follow_torque_command=False)
+    gate.on_command('knee', 0)  # a hand-written command names no status
+    gate.published(wall=0.0, sim_t=0.001, sequences={'knee': 1})
+    assert gate.ready(0.0)
+    gate.on_command('knee', 1)
+    gate.published(wall=0.0, sim_t=0.002, sequences={'knee': 2})
+    assert not gate.ready(0.0)
+    gate.reset()
+    assert gate.ready(0.0) and gate.waiting_for() == []
+
+
+@pytest.mark.parametrize(('lag', 'timeout'), [(0.0, 0.1), (0.002, math.nan), (0.002, -1.0)])
+def test_gate_refuses_bad_times_naming_them(lag, timeout):
+    with pytest.raises(ValueError, match='lockstep_'):
+        LockstepGate(max_lag=lag, timeout=timeout, follow_torque_command=True)
+
+
+class Responder:
+    """Answers the simulator's actuator states like the torque controller (status_sequence)."""
+
+    def __init__(self, node, answer_every: int) -> None:
+        from jimi_msgs.msg import ActuatorCommand, ActuatorState
+
+        self.answer_every = answer_every  # answer one status in N (others: the sim times out)
+        self.answered = 0
+        self.pubs = {}
+        for name in ('hip', 'knee'):
+            self.pubs[name] = node.create_publisher(
+                ActuatorCommand, f'actuators/{name}/command', qos_profile_sensor_data
+            )
+            node.create_subscription(
+                ActuatorState,
+                f'actuators/{name}/state',
+                lambda msg, n=name: self._on_state(n, msg),
+                qos_profile_sensor_data,
+            )
+        self._command = ActuatorCommand
+
+    def _on_state(self, name, msg) -> None:
+        if msg.sequence % self.answer_every:
+            return
+        out = self._command(name=name, mode=0, status_sequence=msg.sequence)
+        self.pubs[name].publish(out)
+        self.answered += 1
+
+
+def _run(ros_domain_id, answer_every: int, seconds: float):
+    pytest.importorskip('jimi_msgs.msg')
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from jimi_sim.simulator_node import SimulatorNode
+
+    context = Context()
+    rclpy.init(context=context)
+    sim = SimulatorNode(
+        context=context,
+        parameter_overrides=[
+            Parameter('real_time_factor', value=0.0),  # unpaced: only the gate holds it back
+            Parameter('lockstep', value=True),
+            Parameter('lockstep_timeout', value=0.02),
+            Parameter('lockstep_follow_torque_command', value=False),
+            Parameter('status_loss', value=0.0),
+        ],
+    )
+    client = rclpy.create_node('lockstep_test_client', context=context)
+    responder = Responder(client, answer_every)
+    diagnostics = []
+    reliable = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.RELIABLE)
+    client.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, reliable)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(sim)
+    executor.add_node(client)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    time.sleep(seconds)
+    steps, answered = sim.runner.counters.steps, responder.answered
+    counters = sim.gate.counters
+    executor.shutdown(timeout_sec=5.0)
+    thread.join(timeout=5.0)
+    sim.destroy_node()
+    client.destroy_node()
+    rclpy.try_shutdown(context=context)
+    values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+    return steps, answered, counters, values
+
+
+def test_node_in_lockstep_steps_only_as_fast_as_it_is_answered(ros_domain_id):
+    # Every status answered: stepping is paced by the answers, none times out in steady state.
+    steps, answered, counters, values = _run(ros_domain_id, answer_every=1, seconds=3.0)
+    assert steps > 200, 'the lockstep loop barely ran'
+    assert answered >= 2 * (steps - 60)  # two actuators answer (nearly) every step
+    assert counters.timeouts <= 2  # at most around discovery
+    assert int(values['lockstep_steps']) > 0 and 'lockstep_timeouts' in values
+
+
+def test_node_in_lockstep_times_out_on_unanswered_steps_and_says_so(ros_domain_id):
+    # One status in 4 answered: 3 of 4 steps wait the 20 ms timeout, so at most ~1/0.015 steps/s.
+    steps, _, counters, _ = _run(ros_domain_id, answer_every=4, seconds=3.0)
+    assert counters.timeouts >= steps // 2 - 5
+    assert steps < 3.0 / 0.015 + 50  # an unpaced simulator would take thousands of steps

@@ -7,6 +7,7 @@
   <maintainer email="jimi@example.org">JIMI team</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>         <!-- executor.py only (imported lazily) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

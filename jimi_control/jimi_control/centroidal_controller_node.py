@@ -16,7 +16,7 @@ from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -33,6 +33,7 @@ from jimi_control.conversions import fill_status, fill_torque_command, robot_sta
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor, int_descriptor
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,
@@ -173,13 +174,11 @@ class CentroidalControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the node: init, spin (timer group on its own thread), shut down (Jazzy shape)."""
+    """Run the node: init, spin (the suite's executor), shut down (Jazzy shape)."""
     rclpy.init(args=args)
     node = CentroidalControllerNode()
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
     try:
-        executor.spin()
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

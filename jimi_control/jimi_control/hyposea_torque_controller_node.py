@@ -24,6 +24,7 @@ from jimi_control.conversions import (
 from jimi_control.errors import ControlError
 from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
@@ -145,7 +146,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = HypoSeaTorqueControllerNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

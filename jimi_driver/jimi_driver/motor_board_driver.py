@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
 from jimi_driver.board_config import load_boards, load_calibrations, save_calibrations
@@ -208,7 +209,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = MotorBoardDriver()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -18,6 +18,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
+from jimi_description.executor import spin
 from jimi_driver import conversions as conv
 from jimi_driver.errors import DriverError
 from jimi_driver.node_params import VICON_PARAMS, declare
@@ -109,7 +110,7 @@ def main(args: list[str] | None = None) -> None:
         rclpy.try_shutdown()
         raise SystemExit(2) from None
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -17,6 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from jimi_description.executor import spin
 from jimi_estimator.conversions import fill_estimate, measurement_from_state
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter
@@ -151,7 +152,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = HypoSeaEstimatorNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

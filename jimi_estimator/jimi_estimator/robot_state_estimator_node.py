@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_estimator.conversions import (
     fill_robot_state,
@@ -157,7 +158,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = RobotStateEstimatorNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

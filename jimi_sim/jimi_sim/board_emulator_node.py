@@ -19,6 +19,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_driver.board_config import default_path, load_boards
 from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
@@ -118,7 +119,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = BoardEmulatorNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

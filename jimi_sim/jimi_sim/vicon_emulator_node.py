@@ -15,6 +15,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_sim.emulation import SharedRobot, ViconStreamer
 from jimi_sim.node_params import declare
@@ -55,7 +56,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = ViconEmulatorNode()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

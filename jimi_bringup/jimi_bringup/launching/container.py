@@ -1,9 +1,10 @@
-"""The composition container: several Node classes in ONE process on a MultiThreadedExecutor.
+"""The composition container: several Node classes in ONE process on ONE executor.
 
 The Python counterpart of ROS composition (``rclcpp_components``): the launcher starts
 ``python -m jimi_bringup.launching.container SPEC_JSON`` with SPEC_JSON =
 ``{"name": ..., "threads": N, "nodes": [{"plugin": "pkg.module:Class", "name": ...,
-"ros_args": [...]}]}`` (N executor threads; 0 or absent: rclpy's default, the CPU count).
+"ros_args": [...]}]}`` (N > 0: a MultiThreadedExecutor of N threads; 0 or absent: the
+suite's executor, jimi_description.executor, by default the EventsExecutor).
 
 Plugin contract: ``Class(**kwargs)`` forwards its keyword arguments to ``rclpy.node.Node``
 (``super().__init__('default_name', **kwargs)``). The container passes ``cli_args`` (the node's
@@ -64,10 +65,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+
+    from jimi_description.executor import make_executor
 
     rclpy.init()
-    executor = MultiThreadedExecutor(num_threads=int(spec.get('threads', 0)) or None)
+    threads = int(spec.get('threads', 0))
+    executor = make_executor('multi' if threads else None, threads=threads)
     nodes: list[Any] = []
     try:
         for entry, cls in zip(spec['nodes'], classes, strict=True):

@@ -30,7 +30,7 @@ A description file (``jimi_bringup/launch/*.yaml``)::
       - group: {namespace: ns, if: ..., actions: [...]}
       - include: {file: $(dirname)/other.yaml, arguments: {source: sim}}
       - container: {name: robot_container, compose: $(var compose), nodes: [{node: ...}]}
-                                     # threads: executor threads (0 = one per node, at least 2)
+                                     # threads: N > 0 = N-thread executor, 0 = JIMI_EXECUTOR
       - process:                     # a plain (non-ROS-argument) process, e.g. a bag recorder
           name: recorder             # required: the output prefix
           package: jimi_bringup      # with executable: found like a node's; else cmd[0] on PATH

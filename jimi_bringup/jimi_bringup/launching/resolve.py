@@ -475,9 +475,9 @@ class _Resolver:
             env += list(spec.env)
         threads = self.integer(decl.threads, ctx, f'{w}.threads')
         if threads < 0:
-            raise ResolutionError(f'{w}.threads: {threads} is negative (0 = one per node)')
+            raise ResolutionError(f'{w}.threads: {threads} is negative (0 = the suite executor)')
         spec_json = json.dumps(
-            {'name': name, 'threads': threads or max(2, len(entries)), 'nodes': entries},
+            {'name': name, 'threads': threads, 'nodes': entries},
             separators=(',', ':'),
         )
         self.add_process(

@@ -1,7 +1,8 @@
 """DDS ping-pong floor: round trip of a jimi_msgs/ActuatorState between two processes at 1 kHz.
 
 This is the floor the closed-loop benchmark is compared against (issue 8): the same message
-type, sensor-data QoS, two separate processes, a 1 kHz timer.
+type, sensor-data QoS, two separate processes, a 1 kHz timer, and the executor every node of
+the suite spins on (jimi_description.executor: JIMI_EXECUTOR, the EventsExecutor by default).
 
     python bench/dds_pingpong.py [--seconds 10] [--json]
 """
@@ -15,10 +16,11 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
+from jimi_description.executor import executor_kind, make_executor, spin
 from jimi_msgs.msg import ActuatorState
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -69,7 +71,7 @@ def run_pong() -> None:
     rclpy.init()
     node = Pong()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -83,7 +85,7 @@ def measure(seconds: float) -> dict:
     try:
         rclpy.init()
         node = Ping(count=1)
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         # Wait for discovery: until one ping comes back.
         deadline = time.monotonic() + 20.0
@@ -120,7 +122,11 @@ def main() -> None:
     if args.pong:
         run_pong()
         return
-    result = {'round_trip': measure(args.seconds), 'machine': machine()}
+    result = {
+        'round_trip': measure(args.seconds),
+        'executor': executor_kind(),
+        'machine': machine(),
+    }
     emit('dds_pingpong', result, args.json)
 
 

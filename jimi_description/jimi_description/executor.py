@@ -52,16 +52,18 @@ def make_executor(kind: str | None = None, threads: int = 0, context: Any = None
     raise ValueError(f'executor {kind!r} is not known; allowed: {[*EXECUTORS, "multi"]}')
 
 
-def spin(node: Any, kind: str | None = None) -> None:
-    """Spin `node` on the suite's executor until its context shuts down (rclpy.spin's contract).
+def spin(*nodes: Any, kind: str | None = None) -> None:
+    """Spin the nodes (one context) on the suite's executor until shutdown or Ctrl-C.
 
-    A spin_once loop, not executor.spin(): the Jazzy EventsExecutor's spin() starves its own
-    callbacks (2 of 2000 timer calls in 2 s, measured) and ignores shutdown; spin_once works.
+    rclpy.spin's contract, as a spin_once loop: the Jazzy EventsExecutor's spin() starves its
+    own callbacks (2 of 2000 timer calls in 2 s, measured) and ignores shutdown.
     """
     import rclpy
 
-    executor = make_executor(kind or executor_kind(), context=node.context)
-    executor.add_node(node)
+    context = nodes[0].context
+    executor = make_executor(kind or executor_kind(), context=context)
+    for node in nodes:
+        executor.add_node(node)
     stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C ends the loop between callbacks: a KeyboardInterrupt raised inside one would
@@ -69,7 +71,7 @@ def spin(node: Any, kind: str | None = None) -> None:
         signal.signal(signal.SIGINT, lambda *_: stop.set())
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        while not stop.is_set() and rclpy.ok(context=node.context):
+        while not stop.is_set() and rclpy.ok(context=context):
             executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown()

@@ -67,30 +67,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from jimi_description.executor import make_executor
+    from jimi_description.executor import make_executor, spin
 
     rclpy.init()
     threads = int(spec.get('threads', 0))
-    executor = make_executor('multi' if threads else None, threads=threads)
     nodes: list[Any] = []
     try:
         for entry, cls in zip(spec['nodes'], classes, strict=True):
             node = cls(cli_args=list(entry['ros_args']))
             nodes.append(node)
-            executor.add_node(node)
             print(
                 f'container {spec.get("name", "")}: loaded {entry["plugin"]} as '
                 f'{node.get_fully_qualified_name()}',
                 flush=True,
             )
-        executor.spin()
+        if threads:  # asked for: a MultiThreadedExecutor of that many threads
+            executor = make_executor('multi', threads=threads)
+            for node in nodes:
+                executor.add_node(node)
+            executor.spin()
+        else:
+            spin(*nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         for node in reversed(nodes):
-            executor.remove_node(node)
             node.destroy_node()
-        executor.shutdown()
         rclpy.try_shutdown()
     return 0
 

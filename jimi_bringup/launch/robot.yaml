@@ -182,3 +182,5 @@ actions:
       parameters:
         - unpause_simulator: $(eq $(var source) sim)
           timeout: 60.0
+          # every estimator and controller is up (each topic has its publisher and reader)
+          ready_topics: [robot_state, joint_torque_command, actuators/hip/estimate]

@@ -84,3 +84,29 @@ def test_missing_service_times_out_with_the_reason(ros_env: dict[str, str]) -> N
     result = arm_robot(ros_env, 'timeout:=1.0')
     assert result.returncode == 1
     assert 'not available within 1 s' in result.stderr
+
+
+def test_waits_for_the_ready_topics_and_names_the_missing_one(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    result = arm_robot(
+        ros_env, 'unpause_simulator:=true', 'timeout:=1.0', "ready_topics:=['nobody_here']"
+    )
+    assert result.returncode == 1
+    assert "within 1 s on ['nobody_here']" in result.stderr
+    assert services.calls == []  # neither armed nor un-paused
+
+
+def test_ready_topics_with_a_publisher_and_a_subscriber_let_it_go_on(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    from std_msgs.msg import Bool
+
+    node = services.node
+    node.create_publisher(Bool, '/jimi/ready_probe', 1)
+    node.create_subscription(Bool, '/jimi/ready_probe', lambda _m: None, 1)
+    result = arm_robot(
+        ros_env, 'unpause_simulator:=true', 'timeout:=30.0', "ready_topics:=['ready_probe']"
+    )
+    assert result.returncode == 0, result.stderr
+    assert services.calls == [('arm', True), ('pause', False)]

@@ -5,9 +5,14 @@ the node's namespace (``namespace:=`` of robot.yaml): ``centroidal_controller/ar
 (std_srvs/SetBool true), then, with ``unpause_simulator``, ``simulator/pause`` (false). Waits
 up to ``timeout`` s (node clock is not used: this is about processes coming up) for each
 service; exits 0 when both calls succeeded, else 1 with the reason (never silently).
+
+Before anything, it waits until each of ``ready_topics`` has a publisher and a subscriber, so
+the estimators and controllers are all up: un-paused earlier, the simulated robot would fall
+while the last of them was still importing Pinocchio (seen: no robot_state for 0.4 s).
 """
 
 import sys
+import time
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
@@ -35,6 +40,24 @@ def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
         node.destroy_client(client)
 
 
+def wait_for_graph(node: Node, topics: list[str], timeout: float) -> str | None:
+    """Wait until every topic has a publisher and a subscriber; None, else what is missing."""
+    deadline = time.monotonic() + timeout
+    missing = list(topics)
+    while time.monotonic() < deadline:
+        resolved = {t: node.resolve_topic_name(t) for t in topics}
+        missing = [
+            t
+            for t, name in resolved.items()
+            if not (node.count_publishers(name) and node.count_subscribers(name))
+        ]
+        if not missing:
+            node.get_logger().info(f'graph ready: {", ".join(topics)}')
+            return None
+        time.sleep(0.1)
+    return f'no publisher and subscriber within {timeout:g} s on {missing}'
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``arm_robot`` executable (exit code 0 = armed and running)."""
     rclpy.init(args=args)
@@ -60,6 +83,22 @@ def main(args: list[str] | None = None) -> int:
                 ),
             ).value
         )
+        ready = [
+            str(t)
+            for t in node.declare_parameter(
+                'ready_topics',
+                [''],
+                ParameterDescriptor(
+                    description="topics that need a publisher and a subscriber first ([''] none)",
+                    read_only=True,
+                ),
+            ).value
+            if t
+        ]
+        problem = wait_for_graph(node, ready, timeout) if ready else None
+        if problem is not None:
+            node.get_logger().error(problem)
+            return 1
         steps = [('centroidal_controller/arm', True)]
         if unpause:
             steps.append(('simulator/pause', False))

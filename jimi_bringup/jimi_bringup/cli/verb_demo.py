@@ -3,9 +3,10 @@
 1. Hopping: the chapter-5 controller on the simulator in lockstep (jimi_bringup.hopping_demo):
    JIMI hops in place, then forward at 0.5 m/s; every step is recorded to ``DIR/hopping``
    (rosbag2 MCAP) and drawn as the thesis' Fig 3.8 dashboard (``DIR/dashboard.png``).
-2. The graph: ``jimi launch robot source:=sim_udp arm:=true record:=true`` -- emulated UDP
-   motor boards and Vicon stream behind the real driver and bridge, the estimators and the
-   controllers as separate processes over DDS -- recorded to ``DIR/graph`` for a while.
+2. The graph (jimi_bringup.demo_graph): ``jimi launch robot source:=sim lockstep:=true
+   arm:=true record:=true`` -- simulator, estimators and controllers as separate processes
+   over DDS, the simulator in lockstep with them -- JIMI hops in place, then forward; recorded
+   to ``DIR/graph``.
 3. ``DIR/summary.json``: hops, falls, mean apex height, mean forward speed, friction-cone
    violations, loop rates and overruns, messages recorded and known lost, for both parts.
 """
@@ -18,11 +19,6 @@ import json
 import math
 import os
 from pathlib import Path
-import re
-import signal
-import subprocess
-import sys
-import time
 from typing import Any
 
 from jimi_bringup.cli.errors import CliError
@@ -36,7 +32,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--in-place', type=float, default=6.0, help='hopping in place [s sim]')
     parser.add_argument('--forward', type=float, default=8.0, help='hopping forward [s sim]')
     parser.add_argument('--speed', type=float, default=0.5, help='forward speed command [m/s]')
-    parser.add_argument('--graph-seconds', type=float, default=25.0, help='DDS graph run [s]')
+    parser.add_argument('--graph-seconds', type=float, default=45.0, help='DDS graph run [s wall]')
+    parser.add_argument(
+        '--graph-state',
+        default='ground_truth',
+        choices=['estimated', 'ground_truth'],
+        help="the controller's robot_state: robot_state_estimator's, or the simulator's truth",
+    )
+    parser.add_argument(
+        '--graph-forward-after', type=int, default=8, help='DDS part: hops before cmd_vel'
+    )
     parser.add_argument('--skip-graph', action='store_true', help='only the hopping part')
 
 
@@ -76,85 +81,22 @@ def _hopping(out: Path, args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _graph(out: Path, seconds: float) -> dict[str, Any]:
-    from jimi_bringup.bag.info import bag_info
-    from jimi_bringup.plotting.bagread import read_series
+def _graph(out: Path, args: argparse.Namespace) -> dict[str, Any]:
+    from jimi_bringup.demo_graph import GraphRun, run_graph
 
-    bag = out / 'graph'
-    log = out / 'graph_launch.log'
+    run = GraphRun(
+        seconds=args.graph_seconds,
+        state=args.graph_state,
+        forward_speed=args.speed,
+        forward_after_hops=args.graph_forward_after,
+    )
     print(
-        f'demo: 2/2 graph: jimi launch robot source:=sim_udp for {seconds:g} s (log {log})',
+        f'demo: 2/2 graph: jimi launch robot source:=sim lockstep:=true arm:=true for '
+        f'{run.seconds:g} s, state {run.state}, forward {run.forward_speed:g} m/s after '
+        f'{run.forward_after_hops} hops (log {out / "graph_launch.log"})',
         flush=True,
     )
-    cmd = [
-        sys.executable,
-        '-m',
-        'jimi_bringup.cli.main',
-        'launch',
-        'robot',
-        'source:=sim_udp',
-        'arm:=true',
-        'record:=true',
-        f'bag:={bag}',
-    ]
-    with log.open('w') as f:
-        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
-        time.sleep(seconds)
-        proc.send_signal(signal.SIGINT)
-        try:
-            code = proc.wait(timeout=60.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            code = proc.wait()
-    text = log.read_text(errors='replace')
-    lost = re.findall(r'total: (\d+) written, (\d+) known lost', text)
-    if not bag.exists():
-        return {'bag': None, 'launch_exit_code': code, 'error': f'no bag written; see {log}'}
-    info = bag_info(bag)
-    duration = max((info.end_ns - info.start_ns) * 1e-9, 1e-9)
-    counts = {t.topic: t.count for t in info.topics}
-
-    def rate(topic: str) -> float:
-        return round(counts.get(topic, 0) / duration, 1)
-
-    status = (
-        {
-            s.name: s
-            for s in read_series(
-                bag,
-                [
-                    'controller/status/hop_count',
-                    'controller/status/step_overruns',
-                    'controller/status/safety_state',
-                ],
-                progress=False,
-            )
-        }
-        if counts.get('/controller/status')
-        else {}
-    )
-
-    def last(name: str) -> float | None:
-        s = status.get(name)
-        return float(s.values[-1]) if s is not None and len(s.values) else None
-
-    return {
-        'bag': str(bag),
-        'launch_exit_code': code,
-        'duration_s': round(duration, 2),
-        'hops': last('controller/status/hop_count'),
-        'controller_safety_state_at_end': last('controller/status/safety_state'),
-        'control_step_overruns': last('controller/status/step_overruns'),
-        'rates_hz': {
-            'actuator_state_knee': rate('/actuators/knee/state'),
-            'estimator_knee': rate('/actuators/knee/estimate'),
-            'robot_state': rate('/robot_state'),
-            'joint_torque_command (control loop)': rate('/joint_torque_command'),
-            'actuator_command_knee': rate('/actuators/knee/command'),
-        },
-        'messages_recorded': info.message_count,
-        'messages_known_lost': int(lost[-1][1]) if lost else None,
-    }
+    return run_graph(out, run)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -166,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {'hopping': _hopping(out, args)}
     if not args.skip_graph:
-        summary['graph'] = _graph(out, args.graph_seconds)
+        summary['graph'] = _graph(out, args)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     h = summary['hopping']
     print(
@@ -178,9 +120,11 @@ def run(args: argparse.Namespace) -> int:
     if 'graph' in summary:
         g = summary['graph']
         print(
-            f'demo: graph: {g.get("hops")} hops, rates {g.get("rates_hz")}, '
+            f'demo: graph: {g.get("hops")} hops, {g.get("falls")} falls in '
+            f'{g.get("sim_time_s")} s sim ({g.get("real_time_factor")}x real time), mean apex '
+            f'{g.get("mean_apex_height_m")} m, forward {g.get("mean_forward_speed_m_s")} m/s, '
             f'{g.get("messages_recorded")} messages recorded, '
-            f'{g.get("messages_known_lost")} known lost'
+            f'{g.get("messages_known_lost")} known lost; bag {g.get("bag")}'
         )
     print(
         f'demo: bag {h["bag"]}\ndemo: summary {out / "summary.json"}\n'

@@ -1,0 +1,232 @@
+"""The demo's DDS part: the whole graph as separate processes, JIMI hopping, then recorded figures.
+
+``jimi launch robot source:=sim lockstep:=true arm:=true record:=true`` with the ideal-actuator
+overrides (config/sim_ideal_actuators.yaml): the simulator, ``hyposea_estimator``,
+``robot_state_estimator`` (or the simulator's ground truth with ``state='ground_truth'``),
+``centroidal_controller`` and ``hyposea_torque_controller``, each its own process, exchanging
+typed messages over DDS. The simulator runs in lockstep with the graph (jimi_sim/lockstep.py),
+so the loop is the same on a loaded 2-core machine, only slower than real time. After
+``forward_after_hops`` hops a `cmd_vel` of ``forward_speed`` [m/s] is published (a node of
+this process watching controller/status). Figures come from the recorded bag afterwards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import itertools
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+STATES = ('estimated', 'ground_truth')
+
+
+@dataclass(frozen=True)
+class GraphRun:
+    """How to run the DDS part: wall seconds, state source, forward command."""
+
+    seconds: float = 45.0  # wall time of the launch [s]
+    state: str = 'ground_truth'  # or 'estimated' (robot_state_estimator in the loop)
+    forward_speed: float = 0.5  # cmd_vel linear.x after the in-place hops [m/s]
+    forward_after_hops: int = 8
+
+    def __post_init__(self) -> None:
+        if self.state not in STATES:
+            raise ValueError(f'graph state {self.state!r}; allowed: {list(STATES)}')
+        if not 5.0 <= self.seconds <= 600.0:
+            raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
+
+
+class ForwardCommander:
+    """Publishes cmd_vel once the controller reports `after_hops` hops (own rclpy context)."""
+
+    def __init__(self, speed: float, after_hops: int) -> None:
+        from geometry_msgs.msg import Twist
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from jimi_msgs.msg import ControllerStatus  # type: ignore[attr-defined]
+
+        self.speed, self.after_hops = speed, after_hops
+        self.sent_at_hop: int | None = None
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('demo_forward_commander', context=self.context)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.node.create_publisher(Twist, 'cmd_vel', reliable)
+        self._twist = Twist
+        self.node.create_subscription(ControllerStatus, 'controller/status', self._on, reliable)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while rclpy.ok(context=self.context):
+                self.executor.spin_once(timeout_sec=0.1)
+        except ExternalShutdownException:  # close() shut the context down
+            pass
+
+    def _on(self, msg: Any) -> None:
+        if self.sent_at_hop is None and msg.hop_count >= self.after_hops:
+            twist = self._twist()
+            twist.linear.x = float(self.speed)
+            for _ in range(3):  # reliable QoS; repeated so a late-matched reader still gets it
+                self.pub.publish(twist)
+            self.sent_at_hop = int(msg.hop_count)
+
+    def close(self) -> None:
+        """Shut the private context down and join the spinner."""
+        import rclpy
+
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=5.0)
+
+
+def launch_command(bag: Path, run: GraphRun) -> list[str]:
+    """The `jimi launch robot ...` command line of the DDS part."""
+    from jimi_bringup.cli.ament import share_dir
+
+    overrides = share_dir('jimi_bringup') / 'config' / 'sim_ideal_actuators.yaml'
+    return [
+        sys.executable,
+        '-m',
+        'jimi_bringup.cli.main',
+        'launch',
+        'robot',
+        'source:=sim',
+        'lockstep:=true',
+        'arm:=true',
+        f'ground_truth:={"true" if run.state == "ground_truth" else "false"}',
+        'record:=true',
+        f'bag:={bag}',
+        f'overrides:={overrides}',
+    ]
+
+
+def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
+    """Launch, command forward, stop after run.seconds, summarize the bag (a dict)."""
+    bag, log = out / 'graph', out / 'graph_launch.log'
+    cmd = launch_command(bag, run)
+    commander = ForwardCommander(run.forward_speed, run.forward_after_hops)
+    try:
+        with log.open('w') as f:
+            proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
+            time.sleep(run.seconds)
+            proc.send_signal(signal.SIGINT)
+            try:
+                code = proc.wait(timeout=60.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                code = proc.wait()
+    finally:
+        commander.close()
+    text = log.read_text(errors='replace')
+    lost = re.findall(r'total: (\d+) written, (\d+) known lost', text)
+    result: dict[str, Any] = {
+        'command': ' '.join(cmd[2:]),
+        'state_source': run.state,
+        'launch_exit_code': code,
+        'forward_command_at_hop': commander.sent_at_hop,
+        'forward_speed_command_m_s': run.forward_speed,
+        'messages_known_lost': int(lost[-1][1]) if lost else None,
+    }
+    if not bag.exists():
+        return result | {'bag': None, 'error': f'no bag written; see {log}'}
+    return result | summarize_bag(bag, commander.sent_at_hop)
+
+
+def _read(bag: Path, topics: set[str]) -> dict[str, list[Any]]:
+    from rosbags.highlevel import AnyReader
+
+    found: dict[str, list[Any]] = {t: [] for t in topics}
+    with AnyReader([bag]) as reader:  # the bag carries its message definitions
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, _, raw in reader.messages(connections=conns):
+            found[conn.topic].append(reader.deserialize(raw, conn.msgtype))
+    return found
+
+
+def _stamp(msg: Any) -> float:
+    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+
+
+def apex_rises(truth: list[Any], events: list[Any]) -> list[float]:
+    """CoM rise [m] from each lift-off to the apex before the next touch-down (ground truth)."""
+    t = np.array([_stamp(m) for m in truth])
+    z = np.array([m.com_z for m in truth])
+    marks = sorted((_stamp(e), int(e.kind)) for e in events if int(e.kind) in (1, 2))
+    rises = []
+    for (t0, k0), (t1, k1) in itertools.pairwise(marks):
+        if (k0, k1) != (2, 1):  # LIFTOFF then TOUCHDOWN
+            continue
+        window = (t >= t0) & (t <= t1)
+        if window.sum() >= 2:
+            rises.append(float(z[window].max() - z[window][0]))
+    return rises
+
+
+def summarize_bag(bag: Path, forward_hop: int | None) -> dict[str, Any]:
+    """Hops, falls, apex, speeds, cone violations, loop figures and counts of the recorded run."""
+    from jimi_bringup.bag.info import bag_info
+
+    info = bag_info(bag)
+    msgs = _read(
+        bag,
+        {
+            '/controller/status',
+            '/simulator/ground_truth/robot_state',
+            '/simulator/ground_truth/contact_events',
+            '/diagnostics',
+        },
+    )
+    status, truth = msgs['/controller/status'], msgs['/simulator/ground_truth/robot_state']
+    events = msgs['/simulator/ground_truth/contact_events']
+    diag: dict[str, dict[str, str]] = {}
+    factors = []  # the simulator's achieved real-time factor, one per second while running
+    for array in msgs['/diagnostics']:
+        for s in array.status:
+            diag[s.name] = {kv.key: kv.value for kv in s.values}
+            if s.name == 'simulator' and s.message == 'running':
+                factors.append(float(diag[s.name].get('real_time_factor_achieved', 0.0)))
+    sim, ctrl = diag.get('simulator', {}), diag.get('centroidal_controller: controller', {})
+    last = status[-1] if status else None
+    hops_at_forward = forward_hop or 0
+    speeds = [float(m.forward_speed) for m in status if m.hop_count > hops_at_forward + 3]
+    rises = apex_rises(truth, events)
+    sim_time = _stamp(truth[-1]) if truth else 0.0
+    steps = int(ctrl.get('steps', 0) or 0)
+    return {
+        'bag': str(bag),
+        'sim_time_s': round(sim_time, 3),
+        'real_time_factor': round(float(np.median(factors)), 3) if factors else None,
+        'hops': int(last.hop_count) if last else 0,
+        'falls': int(sim.get('fallen') == 'True'),
+        'controller_safety_state_at_end': int(last.safety_state) if last else None,
+        'controller_safety_reason_at_end': str(last.safety_reason) if last else None,
+        'mean_apex_height_m': round(float(np.mean(rises[3:])), 4) if rises[3:] else None,
+        'mean_forward_speed_m_s': round(float(np.mean(speeds)), 3) if speeds else None,
+        'friction_cone_violations': int(sum(1 for e in events if int(e.kind) == 3)),
+        'control_steps': steps,
+        'control_step_overruns': int(ctrl.get('step_overruns', 0) or 0),
+        'qp_failures': int(ctrl.get('qp_failures', 0) or 0),
+        'control_rate_hz_sim': round(steps / sim_time, 1) if sim_time > 0 else None,
+        'lockstep_timeouts': int(sim.get('lockstep_timeouts', 0) or 0),
+        'lockstep_wait_mean_ms': round(1e3 * float(sim.get('lockstep_wait_mean_s', 'nan')), 3),
+        'messages_recorded': info.message_count,
+        'topics_recorded': len(info.topics),
+    }

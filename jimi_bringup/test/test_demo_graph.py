@@ -1,0 +1,60 @@
+"""The demo's DDS part: JIMI hops over DDS (separate processes, lockstep), and its bag figures."""
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from jimi_bringup.demo_graph import GraphRun, apex_rises, launch_command
+
+
+def _stamped(t: float, **fields: float) -> SimpleNamespace:
+    sec = int(t)
+    stamp = SimpleNamespace(sec=sec, nanosec=round((t - sec) * 1e9))
+    return SimpleNamespace(header=SimpleNamespace(stamp=stamp), **fields)
+
+
+def test_apex_rises_are_measured_from_each_liftoff_to_the_next_touchdown() -> None:
+    # A ballistic CoM: lift-off at 0.1 s with 1 m/s up, touch-down 0.2 s later: rise 5.1 cm.
+    g, v0 = 9.81, 1.0
+    truth = [_stamped(0.1 + k * 1e-3, com_z=0.7 + v0 * k * 1e-3 - 0.5 * g * (k * 1e-3) ** 2)
+             for k in range(204)]  # fmt: skip
+    events = [_stamped(0.05, kind=1), _stamped(0.1, kind=2), _stamped(0.3039, kind=1)]
+    (rise,) = apex_rises(truth, events)
+    assert rise == pytest.approx(v0**2 / (2 * g), abs=1e-5)
+    assert apex_rises(truth, events[:2]) == []  # no touch-down after the lift-off yet
+
+
+def test_graph_run_refuses_bad_settings_naming_them() -> None:
+    with pytest.raises(ValueError, match="graph state 'truth'"):
+        GraphRun(state='truth')
+    with pytest.raises(ValueError, match='graph seconds = 1'):
+        GraphRun(seconds=1)
+
+
+def test_launch_command_is_the_lockstep_sim_graph_with_the_shipped_overrides() -> None:
+    cmd = launch_command(Path('/tmp/bag'), GraphRun(state='ground_truth'))
+    args = cmd[cmd.index('robot') + 1 :]
+    assert {'source:=sim', 'lockstep:=true', 'arm:=true', 'ground_truth:=true'} <= set(args)
+    overrides = Path(next(a for a in args if a.startswith('overrides:=')).split(':=', 1)[1])
+    assert overrides.name == 'sim_ideal_actuators.yaml' and overrides.is_file()
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.parametrize('state', ['ground_truth'])
+def test_jimi_hops_over_dds_in_place_then_forward(
+    ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch, state: str
+) -> None:
+    from jimi_bringup.demo_graph import run_graph
+
+    for key, value in ros_env.items():
+        monkeypatch.setenv(key, value)
+    result = run_graph(tmp_path, GraphRun(seconds=45.0, state=state, forward_after_hops=6))
+    assert result['launch_exit_code'] == 0, (tmp_path / 'graph_launch.log').read_text()
+    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
+    assert result['hops'] >= 10, result
+    assert result['forward_command_at_hop'] == 6
+    assert result['mean_forward_speed_m_s'] is not None and result['mean_forward_speed_m_s'] > 0.2
+    assert 0.05 <= result['mean_apex_height_m'] <= 0.15, result  # commanded 0.10 m
+    assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000

@@ -37,6 +37,8 @@ class GraphRun:
     state: str = 'ground_truth'  # or 'estimated' (robot_state_estimator in the loop)
     forward_speed: float = 0.5  # cmd_vel linear.x after the in-place hops [m/s]
     forward_after_hops: int = 8
+    simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
+    rss_warmup: float = 30.0  # resident memory is compared from this wall time on [s]
 
     def __post_init__(self) -> None:
         if self.state not in STATES:
@@ -97,11 +99,25 @@ class ForwardCommander:
         self.thread.join(timeout=5.0)
 
 
-def launch_command(bag: Path, run: GraphRun) -> list[str]:
-    """The `jimi launch robot ...` command line of the DDS part."""
+def overrides_file(out: Path, run: GraphRun) -> Path:
+    """The shipped ideal-actuator overrides, plus run.simulator_parameters (written to out/)."""
+    import yaml
+
     from jimi_bringup.cli.ament import share_dir
 
-    overrides = share_dir('jimi_bringup') / 'config' / 'sim_ideal_actuators.yaml'
+    shipped = share_dir('jimi_bringup') / 'config' / 'sim_ideal_actuators.yaml'
+    if not run.simulator_parameters:
+        return shipped
+    data = yaml.safe_load(shipped.read_text())
+    data['/**/simulator']['ros__parameters'].update(dict(run.simulator_parameters))
+    path = out / 'overrides.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def launch_command(bag: Path, run: GraphRun, overrides: Path | None = None) -> list[str]:
+    """The `jimi launch robot ...` command line of the DDS part."""
+    overrides = overrides or overrides_file(bag.parent, run)
     return [
         sys.executable,
         '-m',
@@ -118,15 +134,51 @@ def launch_command(bag: Path, run: GraphRun) -> list[str]:
     ]
 
 
+def _rss_kb(root: int) -> dict[str, int]:
+    """Resident memory [kB] of every descendant process of `root`, keyed by ROS node name."""
+    parents: dict[int, int] = {}
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / 'stat').read_text()
+                parents[int(entry.name)] = int(stat.rsplit(')', 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue  # exited meanwhile
+    family: set[int] = set()
+    frontier = {root}
+    while frontier:
+        frontier = {p for p, pp in parents.items() if pp in frontier} - family
+        family |= frontier
+    out: dict[str, int] = {}
+    for pid in family:
+        try:
+            args = (Path('/proc') / str(pid) / 'cmdline').read_bytes().split(b'\0')
+            status = (Path('/proc') / str(pid) / 'status').read_text()
+        except OSError:
+            continue
+        names = [a.decode()[len('__node:=') :] for a in args if a.startswith(b'__node:=')]
+        rss = [int(line.split()[1]) for line in status.splitlines() if line.startswith('VmRSS')]
+        if rss:
+            out[names[0] if names else f'pid{pid}'] = rss[0]
+    return out
+
+
 def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     """Launch, command forward, stop after run.seconds, summarize the bag (a dict)."""
     bag, log = out / 'graph', out / 'graph_launch.log'
-    cmd = launch_command(bag, run)
+    cmd = launch_command(bag, run, overrides_file(out, run))
     commander = ForwardCommander(run.forward_speed, run.forward_after_hops)
+    rss_first: dict[str, int] = {}
+    rss_last: dict[str, int] = {}
     try:
         with log.open('w') as f:
             proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
-            time.sleep(run.seconds)
+            start = time.monotonic()
+            while (elapsed := time.monotonic() - start) < run.seconds:
+                time.sleep(min(2.0, max(run.seconds - elapsed, 0.0)))
+                if time.monotonic() - start >= run.rss_warmup:
+                    rss_last = _rss_kb(proc.pid)
+                    rss_first = rss_first or rss_last
             proc.send_signal(signal.SIGINT)
             try:
                 code = proc.wait(timeout=60.0)
@@ -144,6 +196,11 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
         'forward_command_at_hop': commander.sent_at_hop,
         'forward_speed_command_m_s': run.forward_speed,
         'messages_known_lost': int(lost[-1][1]) if lost else None,
+        'resident_memory_kb': {
+            n: {'after_warmup': rss_first[n], 'end': rss_last[n]}
+            | {'growth_percent': round(100.0 * (rss_last[n] / rss_first[n] - 1.0), 2)}
+            for n in sorted(set(rss_first) & set(rss_last))
+        },
     }
     if not bag.exists():
         return result | {'bag': None, 'error': f'no bag written; see {log}'}

@@ -184,3 +184,4 @@ actions:
           timeout: 60.0
           # every estimator and controller is up (each topic has its publisher and reader)
           ready_topics: [robot_state, joint_torque_command, actuators/hip/estimate]
+          recorder_node: $(select $(var record) jimi_bag_recorder)   # the bag from the first step

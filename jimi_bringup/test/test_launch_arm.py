@@ -110,3 +110,23 @@ def test_ready_topics_with_a_publisher_and_a_subscriber_let_it_go_on(
     )
     assert result.returncode == 0, result.stderr
     assert services.calls == [('arm', True), ('pause', False)]
+
+
+def test_with_a_recorder_node_waits_until_that_node_reads_the_topics(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    from std_msgs.msg import Bool
+
+    node = services.node
+    node.create_publisher(Bool, '/jimi/ready_probe', 1)
+    node.create_subscription(Bool, '/jimi/ready_probe', lambda _m: None, 1)  # not the recorder
+    result = arm_robot(
+        ros_env,
+        'unpause_simulator:=true',
+        'timeout:=1.0',
+        "ready_topics:=['ready_probe']",
+        'recorder_node:=jimi_bag_recorder',
+    )
+    assert result.returncode == 1
+    assert "(and the reader 'jimi_bag_recorder')" in result.stderr
+    assert services.calls == []

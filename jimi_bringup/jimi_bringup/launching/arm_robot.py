@@ -40,22 +40,31 @@ def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
         node.destroy_client(client)
 
 
-def wait_for_graph(node: Node, topics: list[str], timeout: float) -> str | None:
-    """Wait until every topic has a publisher and a subscriber; None, else what is missing."""
+def wait_for_graph(
+    node: Node, topics: list[str], timeout: float, recorder: str = ''
+) -> str | None:
+    """Wait until every topic has a publisher and a subscriber (and `recorder` among them).
+
+    None when ready, else what is missing. `recorder`: the bag recorder's node name, so a
+    record:=true bag starts with the robot's first step, not after its discovery re-scan.
+    """
     deadline = time.monotonic() + timeout
     missing = list(topics)
+
+    def ready(name: str) -> bool:
+        if not (node.count_publishers(name) and node.count_subscribers(name)):
+            return False
+        readers = node.get_subscriptions_info_by_topic(name)
+        return not recorder or any(r.node_name == recorder for r in readers)
+
     while time.monotonic() < deadline:
-        resolved = {t: node.resolve_topic_name(t) for t in topics}
-        missing = [
-            t
-            for t, name in resolved.items()
-            if not (node.count_publishers(name) and node.count_subscribers(name))
-        ]
+        missing = [t for t in topics if not ready(node.resolve_topic_name(t))]
         if not missing:
             node.get_logger().info(f'graph ready: {", ".join(topics)}')
             return None
         time.sleep(0.1)
-    return f'no publisher and subscriber within {timeout:g} s on {missing}'
+    also = f' (and the reader {recorder!r})' if recorder else ''
+    return f'no publisher and subscriber{also} within {timeout:g} s on {missing}'
 
 
 def main(args: list[str] | None = None) -> int:
@@ -95,7 +104,17 @@ def main(args: list[str] | None = None) -> int:
             ).value
             if t
         ]
-        problem = wait_for_graph(node, ready, timeout) if ready else None
+        recorder = str(
+            node.declare_parameter(
+                'recorder_node',
+                '',
+                ParameterDescriptor(
+                    description="also wait for this node to read ready_topics ('' = none)",
+                    read_only=True,
+                ),
+            ).value
+        )
+        problem = wait_for_graph(node, ready, timeout, recorder) if ready else None
         if problem is not None:
             node.get_logger().error(problem)
             return 1

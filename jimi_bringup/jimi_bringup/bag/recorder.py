@@ -22,6 +22,7 @@ import threading
 import time
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
@@ -151,7 +152,9 @@ class BagRecorder:
         if self.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self._started = time.monotonic()
-        node.create_timer(self.rescan_period, self._scan)
+        # Wall (steady) time: with use_sim_time a paused simulator would stop the re-scan too.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        node.create_timer(self.rescan_period, self._scan, clock=steady)
 
     def stop(self) -> RecordSummary:
         """Stop recording, close the bag (metadata written) and return the summary."""

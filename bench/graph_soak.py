@@ -1,0 +1,56 @@
+"""The whole graph hopping over DDS for a while: falls, losses, resident memory (issue 8).
+
+    python bench/graph_soak.py [--seconds 300] [--status-loss 0.2] [--state ground_truth] [--json]
+
+Runs jimi_bringup.demo_graph (jimi launch robot source:=sim lockstep:=true arm:=true
+record:=true, separate processes, ideal actuators, forward after 8 hops) for `--seconds` of
+wall time, with the simulator dropping each board's status with probability `--status-loss`
+(the 20 % packet-loss case of issue 8; lockstep then waits only for the statuses that were
+sent), and reports hops, falls, sim time, bag messages written and known lost, lockstep waits
+and each process's resident memory growth from `--warmup` s to the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+from common import emit, machine
+
+from jimi_bringup.demo_graph import GraphRun, run_graph
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=300.0, help='wall time [s]')
+    parser.add_argument('--status-loss', type=float, default=0.2, help='per status [-]')
+    parser.add_argument('--state', default='ground_truth', choices=['ground_truth', 'estimated'])
+    parser.add_argument('--warmup', type=float, default=60.0, help='memory baseline at [s]')
+    parser.add_argument('--quick', action='store_true', help='60 s, warm-up 30 s')
+    parser.add_argument('--json', action='store_true')
+    args = parser.parse_args()
+    seconds, warmup = (60.0, 30.0) if args.quick else (args.seconds, args.warmup)
+    run = GraphRun(
+        seconds=seconds,
+        state=args.state,
+        simulator_parameters=(('status_loss', args.status_loss),),
+        rss_warmup=warmup,
+    )
+    with tempfile.TemporaryDirectory(prefix='jimi_soak_') as tmp:
+        result = run_graph(Path(tmp), run)
+    result.pop('bag', None)  # deleted with the temporary folder
+    rss = result.get('resident_memory_kb', {})
+    result['max_memory_growth_percent'] = max(
+        (v['growth_percent'] for v in rss.values()), default=None
+    )
+    result['status_loss'] = args.status_loss
+    result['machine'] = machine()
+    emit('graph_soak', result, args.json)
+
+
+if __name__ == '__main__':
+    main()

@@ -120,6 +120,14 @@ def joints_from_joint_state(msg: Any) -> tuple[float, float, float, np.ndarray |
     )
 
 
+def joint_efforts_from_joint_state(msg: Any) -> np.ndarray | None:
+    """Measured (hip, knee) torques [N m] of a sensor_msgs/JointState, None if not given."""
+    names = list(msg.name)
+    if len(msg.effort) != len(names) or 'hip' not in names or 'knee' not in names:
+        return None
+    return np.array([msg.effort[names.index('hip')], msg.effort[names.index('knee')]], float)
+
+
 def fill_robot_state(msg: Any, est: RobotStateEstimate) -> Any:
     """Fill a jimi_msgs/RobotState from a RobotStateEstimate; returns msg."""
     seconds_to_stamp(est.t, msg.header.stamp)
@@ -139,7 +147,8 @@ def fill_robot_state(msg: Any, est: RobotStateEstimate) -> Any:
     msg.leg_angle, msg.leg_length = float(est.leg_angle), float(est.leg_length)
     msg.leg_angle_rate, msg.leg_length_rate = float(est.leg_angle_rate), float(est.leg_length_rate)
     msg.contact = int(est.contact)
-    msg.grf_x = msg.grf_z = float('nan')  # not estimated here (the controller's QP has it)
+    # torque-implied ground force in stance (0 in flight), NaN without joint torques
+    msg.grf_x, msg.grf_z = float(est.grf[0]), float(est.grf[1])
     msg.source_body = est.source_body
     msg.pose_age = float(est.pose_age)
     msg.status_flags = int(est.status_flags)

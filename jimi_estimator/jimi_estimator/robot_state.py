@@ -11,18 +11,33 @@ its capture time.
   changes when the current one is stale (occlusion).
 - No jumps on a switch: the difference between the old source's prediction and the new
   source's value is kept as an offset that decays with `switch_time_constant`.
-- Latency: the base pose is propagated from its capture time to the output time with the
-  filtered base velocity; joint angles are the newest available.
-- Velocities: a constant-velocity Kalman filter per base coordinate (irregular dt from the
-  stamps); joint rates from the joint velocities if given, else backward differences.
+- Base velocity (base_model = 'momentum', default): an EKF on the base pose and the
+  centroidal momentum h = (p_x, p_z, L_y) (5.6), stepped at every joint sample. The base
+  velocity is not a state: v_b = A_b^-1 (h - A_j v_j) (A_g the centroidal map), so the
+  reaction of the body to the leg's swing comes from the measured joint rates and not from
+  differenced Vicon noise. Flight: h only changes by gravity (ballistic, L_y constant).
+  Stance (rigid no-slip contact, 3.34): the unknown ground force is process noise acting on
+  h through the foot (so the angular momentum about the foot stays consistent), the foot's
+  zero velocity is a pseudo-measurement, and a touchdown inflates P by an impulse through
+  the foot (impact map 3.43 conserves the angular momentum about the foot).
+  base_model = 'kinematic': the former constant-velocity filter per base coordinate.
+- Latency: a pose captured at t_c updates the current state with the innovation against the
+  filter's own trajectory at t_c (current pose minus the displacement predicted since t_c);
+  the output is extrapolated from the newest joint sample to the output time.
+- Contact: touchdown when the filter's foot is at the ground (height below contact_height)
+  and comes down faster than touchdown_speed, or rests there (not rising faster than
+  contact_speed) with a positive contact force; lift-off when the rigid-contact force that the
+  measured joint torques (joint_states effort) imply drops below liftoff_force, or when the
+  newest Vicon pose alone puts the foot above liftoff_height (without torques). Each change
+  needs contact_samples consecutive joint samples (debounce).
 - CoM and centroidal momenta (5.6) from Pinocchio (computeCentroidalMomentum); virtual leg
-  (5.4-5.5); contact: foot height and vertical foot speed below thresholds.
+  (5.4-5.5); grf_x, grf_z: that contact force in stance (0 in flight, NaN without torques).
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -39,13 +54,14 @@ from jimi_description.model import (
     thesis_velocity_map,
 )
 from jimi_description.params import RobotParams
-from jimi_estimator.errors import MeasurementError, check_range
+from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
 from jimi_estimator.finite_diff import BackwardDifferentiator
 
 FloatArray = NDArray[np.float64]
 BODIES = ('body', 'thigh', 'shank')
 _FRAMES = {'body': 'body_com', 'thigh': 'thigh_com', 'shank': 'shank_com'}
 _HISTORY = 0.2  # joint angle history kept for latency matching [s]
+_NX = 8  # momentum EKF states
 
 STATUS_OK = 0
 STATUS_POSE_STALE = 1
@@ -64,8 +80,19 @@ class StateConfig:
     position_std: float = 5e-4  # Vicon position noise [m]
     angle_std: float = 2e-3  # Vicon angle noise [rad]
     accel_std: float = 2.0  # white-acceleration process noise of the base [m/s^2, rad/s^2]
-    contact_height: float = 0.01  # foot height below which contact is possible [m]
-    contact_speed: float = 0.3  # vertical foot speed below which contact is declared [m/s]
+    contact_height: float = 0.004  # foot height below which touchdown is possible [m]
+    contact_speed: float = 0.3  # touchdown: the foot does not rise faster than this [m/s]
+    touchdown_speed: float = 0.1  # ... and comes down faster than this, or pushes [m/s]
+    base_model: str = 'momentum'  # 'momentum' (centroidal EKF) or 'kinematic' (CV filter)
+    liftoff_height: float = 0.008  # foot height above which the foot is in flight [m]
+    liftoff_force: float = 5.0  # stance ends when the vertical contact force is below [N]
+    contact_samples: int = 2  # consecutive joint samples that confirm a contact change [-]
+    momentum_std: float = 0.5  # flight model error of the centroidal momentum [N, N m]
+    pose_std: float = 0.02  # base pose random walk beside the momentum [m/sqrt(s), rad/sqrt(s)]
+    external_force_std: float = 20.0  # random walk of a force besides the foot's [N/sqrt(s)]
+    grf_std: float = 300.0  # stance: unknown ground force (white) [N]
+    impulse_std: float = 5.0  # touchdown impulse through the foot [N s]
+    foot_speed_std: float = 0.01  # stance: zero foot velocity pseudo-measurement [m/s]
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -77,6 +104,20 @@ class StateConfig:
         check_range('accel_std', self.accel_std, 1e-3, 1e5)
         check_range('contact_height', self.contact_height, 0.0, 1.0)
         check_range('contact_speed', self.contact_speed, 0.0, 100.0)
+        check_range('touchdown_speed', self.touchdown_speed, 0.0, 100.0)
+        if self.base_model not in ('momentum', 'kinematic'):
+            raise EstimatorParameterError(
+                f'base_model = {self.base_model!r}: allowed momentum, kinematic'
+            )
+        check_range('liftoff_height', self.liftoff_height, self.contact_height, 1.0)
+        check_range('liftoff_force', self.liftoff_force, -1e4, 1e4)
+        check_range('contact_samples', self.contact_samples, 1, 1000)
+        check_range('momentum_std', self.momentum_std, 1e-6, 1e4)
+        check_range('pose_std', self.pose_std, 0.0, 100.0)
+        check_range('external_force_std', self.external_force_std, 0.0, 1e5)
+        check_range('grf_std', self.grf_std, 1e-3, 1e6)
+        check_range('impulse_std', self.impulse_std, 0.0, 1e4)
+        check_range('foot_speed_std', self.foot_speed_std, 1e-5, 10.0)
 
 
 @dataclass(frozen=True)
@@ -130,6 +171,7 @@ class RobotStateEstimate:
     source_body: str
     pose_age: float
     status_flags: int
+    grf: FloatArray = field(default_factory=lambda: np.full(2, np.nan))  # (x, z) [N]
 
 
 class _CvFilter:
@@ -172,6 +214,102 @@ class _CvFilter:
         self.x[0] += offset
 
 
+class _MomentumEkf:
+    """EKF on x = [x_h, z_h, theta_b (model), p_x, p_z, L_y, f_x, f_z] (world, L about the CoM).
+
+    Units: m, m, rad, kg m/s, kg m/s, kg m^2/s, N, N. f is a slowly varying external force on
+    the CoM outside the foot (a hand or a stand holding the robot, boom friction); it stays
+    frozen in stance, where it could not be told from the ground force. Stepped at the joint
+    samples; see the module docstring for the model.
+    """
+
+    def __init__(self, config: StateConfig):
+        self.c = config
+        self.x = np.zeros(_NX)
+        self.P = np.diag([1e-4, 1e-4, 1e-3, 1e2, 1e2, 1e1, 1.0, 1.0])  # f: ~1 N at start
+        self.t: float | None = None
+        self.disp = np.zeros(3)  # pose displacement predicted since the start [m, m, rad]
+        self.history: deque[tuple[float, FloatArray]] = deque()
+
+    def start(self, t: float, pose: FloatArray, h: FloatArray) -> None:
+        self.x = np.concatenate([pose, h, np.zeros(2)])
+        self.t = t
+        self.history.clear()
+        self.history.append((t, self.disp.copy()))
+
+    def predict(
+        self,
+        t: float,
+        vb: FloatArray,
+        gravity_force: float,
+        dvb_dh: FloatArray,
+        foot_r: FloatArray | None,
+    ) -> None:
+        """Step to t with base velocity vb [m/s, m/s, rad/s] (from h and the joint rates).
+
+        foot_r: foot minus CoM (x, z) [m] in stance (the ground force acts there), else None.
+        """
+        assert self.t is not None
+        dt = t - self.t
+        if dt <= 0.0:
+            return
+        step = dt * vb
+        self.x[:3] += step
+        self.x[3:5] += dt * self.x[6:8]
+        self.x[4] -= dt * gravity_force
+        self.disp += step
+        F = np.eye(_NX)
+        F[:3, 3:6] = dt * dvb_dh
+        F[3:5, 6:8] = dt * np.eye(2)
+        Q = np.zeros((_NX, _NX))
+        # pose drift the momentum does not explain bounds the lag behind Vicon (model error)
+        Q[:3, :3] = np.eye(3) * self.c.pose_std**2 * dt
+        Q[3:6, 3:6] = np.eye(3) * self.c.momentum_std**2 * dt
+        if foot_r is not None:
+            G = self._force_map(foot_r)
+            Q[3:6, 3:6] += G @ G.T * self.c.grf_std**2 * dt
+        else:
+            Q[6:8, 6:8] = np.eye(2) * self.c.external_force_std**2 * dt
+        self.P = F @ self.P @ F.T + Q
+        self.t = t
+        self.history.append((t, self.disp.copy()))
+        while self.history and t - self.history[0][0] > _HISTORY:
+            self.history.popleft()
+
+    @staticmethod
+    def _force_map(foot_r: FloatArray) -> FloatArray:
+        """d(p_x, p_z, L_y)/d(F_x, F_z) of a force at the foot (L_y about world +y)."""
+        rx, rz = float(foot_r[0]), float(foot_r[1])
+        return np.array([[1.0, 0.0], [0.0, 1.0], [rz, -rx]])
+
+    def impulse(self, foot_r: FloatArray) -> None:
+        """Touchdown: an unknown impulse through the foot."""
+        G = self._force_map(foot_r)
+        self.P[3:6, 3:6] += G @ G.T * self.c.impulse_std**2
+
+    def update(self, H: FloatArray, residual: FloatArray, R: FloatArray) -> None:
+        S = H @ self.P @ H.T + R
+        K = np.linalg.solve(S, H @ self.P).T
+        self.x += K @ residual
+        i_kh = np.eye(_NX) - K @ H
+        self.P = i_kh @ self.P @ i_kh.T + K @ R @ K.T  # Joseph form
+        self.P = 0.5 * (self.P + self.P.T)
+
+    def displacement_since(self, t: float) -> FloatArray:
+        """Pose displacement the filter predicted from t to now [m, m, rad]."""
+        hist = self.history
+        if not hist or t >= hist[-1][0]:
+            return np.zeros(3)
+        if t <= hist[0][0]:
+            return self.disp - hist[0][1]
+        times = np.fromiter((h[0] for h in hist), dtype=float, count=len(hist))
+        k = int(np.searchsorted(times, t))
+        t0, d0 = hist[k - 1]
+        t1, d1 = hist[k]
+        d = d0 + (d1 - d0) * (t - t0) / (t1 - t0)
+        return self.disp - d
+
+
 class RobotStateEstimator:
     """Fuses Vicon body poses and joint angles into the planar robot state."""
 
@@ -201,13 +339,31 @@ class RobotStateEstimator:
         self._switched = False
         self.rejected = 0
         self.switches = 0
+        self.momentum = c.base_model == 'momentum'
+        self._ekf = _MomentumEkf(c)
+        self._pose_t: float | None = None  # capture time of the newest pose used [s]
+        self._efforts: FloatArray | None = None  # measured joint torques [N m]
+        self._stance = False
+        self._vicon_foot_z = math.inf  # foot height of the newest pose alone [m]
+        self._stance_t = -math.inf  # joint time of the last touchdown [s]
+        self._pending = 0  # consecutive samples disagreeing with the contact state
+        self._grf = np.full(2, np.nan)  # torque-implied ground force on the foot [N]
+        self.mass = float(pin.computeTotalMass(self.model))
+        self.gravity = float(-self.model.gravity.linear[2])
 
     # --- inputs -------------------------------------------------------------------------
     def add_joints(
-        self, t: float, hip: float, knee: float, rates: FloatArray | None = None
+        self,
+        t: float,
+        hip: float,
+        knee: float,
+        rates: FloatArray | None = None,
+        efforts: FloatArray | None = None,
     ) -> None:
-        """Joint angles [rad] (and rates [rad/s] if measured) at time t [s]."""
+        """Joint angles [rad] (rates [rad/s], torques [N m] if measured) at time t [s]."""
         values = [t, hip, knee] + ([] if rates is None else list(rates))
+        if efforts is not None and not np.all(np.isfinite(efforts)):
+            efforts = None  # a torque reading is optional evidence: drop it, keep the angles
         if not all(math.isfinite(float(v)) for v in values):
             self.rejected += 1
             raise MeasurementError('non-finite joint angles')
@@ -225,6 +381,106 @@ class RobotStateEstimator:
         self._history.append((t, angles))
         while self._history and t - self._history[0][0] > _HISTORY:
             self._history.popleft()
+        self._efforts = None if efforts is None else np.asarray(efforts, dtype=float)
+        if self.momentum and self._ekf.t is not None:
+            self._step(t)
+
+    # --- momentum EKF -------------------------------------------------------------------
+    def _kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Centroidal map rows (p_x, p_z, L_y) 3x5, CoM (x, z), foot (x, z), foot J 2x5."""
+        model, data = self.model, self.data
+        Ag = pin.computeCentroidalMap(model, data, q)[[0, 2, 4], :]
+        com = np.array([data.com[0][0], data.com[0][2]])
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        foot = data.oMf[self.jimi.foot_frame].translation
+        J = pin.getFrameJacobian(
+            model, data, self.jimi.foot_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )[[0, 2], :]
+        return Ag, com, np.array([foot[0], foot[2]]), J
+
+    def _q_now(self) -> FloatArray:
+        assert self._joints is not None
+        q = np.zeros(self.model.nq)
+        q[:3] = self._ekf.x[:3]
+        q[IDX_HIP], q[IDX_KNEE] = self._joints
+        return q
+
+    def _joint_v(self) -> FloatArray:
+        return np.zeros(2) if self._joint_rates is None else self._joint_rates
+
+    def _step(self, t: float) -> None:
+        """Contact decision, then EKF prediction to the joint sample t and stance constraint."""
+        ekf, c = self._ekf, self.config
+        q, vj = self._q_now(), self._joint_v()
+        Ag, com, foot, J = self._kinematics(q)
+        Ab_inv = np.linalg.inv(Ag[:, :3])
+        vb = Ab_inv @ (ekf.x[3:6] - Ag[:, 3:] @ vj)
+        foot_vz = float(J[1, :3] @ vb + J[1, 3:] @ vj)
+        self._grf = self._contact_force(q, np.concatenate([vb, vj]), J)
+        self._update_contact(t, float(foot[1]), foot_vz, com, foot)
+        r = foot - com
+        ekf.predict(t, vb, self.mass * self.gravity, Ab_inv, r if self._stance else None)
+        if self._stance:
+            # rigid no-slip contact: the foot does not move (3.34)
+            Hh = J[:, :3] @ Ab_inv
+            foot_v = Hh @ (ekf.x[3:6] - Ag[:, 3:] @ vj) + J[:, 3:] @ vj
+            H = np.zeros((2, _NX))
+            H[:, 3:6] = Hh
+            ekf.update(H, -foot_v, np.eye(2) * c.foot_speed_std**2)
+
+    def _contact_force(self, q: FloatArray, v: FloatArray, J: FloatArray) -> FloatArray:
+        """Ground force on the foot [N] (x, z) that keeps it fixed, or NaN without torques.
+
+        Rigid contact (3.34): M a + b = S^T tau + J^T f and J a + Jdot v = 0, so
+        f = -(J M^-1 J^T)^-1 (J M^-1 (S^T tau - b) + Jdot v), with the measured joint torques.
+        It is the force the simulator's contact carries; it falls to zero at lift-off.
+        """
+        if self._efforts is None:
+            return np.full(2, np.nan)
+        model, data = self.model, self.data
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        b = pin.nonLinearEffects(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        drift = pin.getFrameClassicalAcceleration(
+            model, data, self.jimi.foot_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        ).linear[[0, 2]]
+        tau = np.zeros(model.nv)
+        tau[IDX_HIP], tau[IDX_KNEE] = self._efforts
+        Minv_Jt = np.linalg.solve(M, J.T)
+        rhs = J @ np.linalg.solve(M, tau - b) + drift
+        return np.asarray(-np.linalg.solve(J @ Minv_Jt, rhs), dtype=float)
+
+    def _update_contact(
+        self, t: float, foot_z: float, foot_vz: float, com: FloatArray, foot: FloatArray
+    ) -> None:
+        c = self.config
+        fz = float(self._grf[1])
+        if self._stance:
+            # The filter pins the foot in stance, so the height evidence is the newest Vicon
+            # pose's own (latency-late) foot height; the contact force ends a stance at once.
+            # (only a pose captured in this stance counts: one from before touchdown is high)
+            vicon_high = (
+                self._vicon_foot_z > c.liftoff_height
+                and self._pose_t is not None
+                and self._pose_t > self._stance_t
+            )
+            other = vicon_high or (math.isfinite(fz) and fz < c.liftoff_force)
+        else:
+            # At the ground and coming down (an impact), or resting on it and pushing; right
+            # after lift-off the foot is still at the ground but rises and pulls (f_z < 0).
+            pushing = not math.isfinite(fz) or fz >= c.liftoff_force
+            other = foot_z <= c.contact_height and (
+                foot_vz <= -c.touchdown_speed or (pushing and foot_vz <= c.contact_speed)
+            )
+        self._pending = self._pending + 1 if other else 0
+        if self._pending >= c.contact_samples:
+            self._stance = not self._stance
+            self._pending = 0
+            if self._stance:
+                self._stance_t = t
+                self._ekf.impulse(foot - com)
 
     def joints_at(self, t: float) -> FloatArray:
         """Joint angles interpolated at t (a pose's capture time) from the recent history."""
@@ -261,17 +517,19 @@ class RobotStateEstimator:
         if wanted != pose.body:
             return
         base = self._base_from_pose(pose, self.joints_at(pose.t))
-        if self._base[2].t is not None:
+        if self.momentum and self._ekf.t is None:
+            self._start(pose, base)
+            return
+        if self._started():
             # atan2 wraps at +-pi; the body angle is continuous (a tumbling robot passes pi)
-            ref = float(self._base[2].predict_to(pose.t)[0])
+            ref = float(self._filtered_at(pose.t)[2])
             base[2] = ref + math.remainder(float(base[2]) - ref, 2.0 * math.pi)
         if self.source and self.source != pose.body:
             # Re-reference the filters to the new source and keep the old output as a
             # decaying offset, so the published state does not jump.
-            filtered = np.array([f.predict_to(pose.t)[0] for f in self._base])
+            filtered = self._filtered_at(pose.t)
             output = filtered + self._decay(pose.t)
-            for f, jump in zip(self._base, base - filtered, strict=True):
-                f.shift(float(jump))
+            self._shift(base - filtered)
             self._offset = output - base
             self._offset_t = pose.t
             self._switched = True
@@ -279,8 +537,50 @@ class RobotStateEstimator:
         elif not self.source:
             self._offset = np.zeros(3)
         self.source = pose.body
-        for f, z in zip(self._base, base, strict=True):
-            f.update(pose.t, float(z))
+        self._pose_t = pose.t
+        q = np.zeros(self.model.nq)
+        q[:3] = base + self._decay(pose.t)
+        q[IDX_HIP], q[IDX_KNEE] = self.joints_at(pose.t)
+        self._vicon_foot_z = float(model_to_thesis(q, self.params)[4])
+        if not self.momentum:
+            for f, z in zip(self._base, base, strict=True):
+                f.update(pose.t, float(z))
+            return
+        # latency: innovation against the filter's trajectory at the capture time
+        c = self.config
+        H = np.zeros((3, _NX))
+        H[:, :3] = np.eye(3)
+        R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
+        self._ekf.update(H, base - self._filtered_at(pose.t), R)
+
+    def _start(self, pose: Pose, base: FloatArray) -> None:
+        """Start the momentum EKF at the newest joint sample, base at rest."""
+        assert self._joints_t is not None
+        assert self._joints is not None
+        q = np.zeros(self.model.nq)
+        q[:3] = base
+        q[IDX_HIP], q[IDX_KNEE] = self._joints
+        Ag = self._kinematics(q)[0]
+        self._ekf.start(self._joints_t, base, Ag[:, 3:] @ self._joint_v())
+        self.source = pose.body
+        self._pose_t = pose.t
+        self._offset = np.zeros(3)
+
+    def _started(self) -> bool:
+        return self._ekf.t is not None if self.momentum else self._base[2].t is not None
+
+    def _filtered_at(self, t: float) -> FloatArray:
+        """The filter's base pose at t (t at most the latency back) [m, m, rad]."""
+        if self.momentum:
+            return self._ekf.x[:3] - self._ekf.displacement_since(t)
+        return np.array([f.predict_to(t)[0] for f in self._base])
+
+    def _shift(self, jump: FloatArray) -> None:
+        if self.momentum:
+            self._ekf.x[:3] += jump
+        else:
+            for f, d in zip(self._base, jump, strict=True):
+                f.shift(float(d))
 
     def _choose(self, t: float) -> str:
         fresh = [
@@ -300,10 +600,10 @@ class RobotStateEstimator:
     # --- output -------------------------------------------------------------------------
     def estimate(self, t: float) -> RobotStateEstimate | None:
         """The state at time t [s] (latency-compensated), None before the first full set."""
-        if self._joints is None or self._base[0].t is None:
+        if self._joints is None or not self._started():
             return None
         flags = STATUS_OK
-        pose_t = self._base[0].t
+        pose_t = self._pose_t if self.momentum else self._base[0].t
         assert pose_t is not None and self._joints_t is not None
         pose_age = t - pose_t
         if pose_age > self.config.pose_timeout:
@@ -313,14 +613,23 @@ class RobotStateEstimator:
         if self._switched:
             flags |= STATUS_BODY_SWITCHED
             self._switched = False
-        pred = np.array([f.predict_to(t) for f in self._base])  # rows: [pos, rate]
         q = np.zeros(self.model.nq)
-        q[:3] = pred[:, 0] + self._decay(t)
-        q[IDX_HIP], q[IDX_KNEE] = self._joints
         v = np.zeros(self.model.nv)
-        v[:3] = pred[:, 1]
-        if self._joint_rates is not None:
-            v[IDX_HIP], v[IDX_KNEE] = self._joint_rates
+        q[IDX_HIP], q[IDX_KNEE] = self._joints
+        v[IDX_HIP], v[IDX_KNEE] = self._joint_v()
+        if self.momentum:
+            ekf = self._ekf
+            assert ekf.t is not None
+            q[:3] = ekf.x[:3]
+            Ag = self._kinematics(q)[0]
+            vb = np.linalg.solve(Ag[:, :3], ekf.x[3:6] - Ag[:, 3:] @ v[3:])
+            # from the newest joint sample to the output time (no joint extrapolation)
+            q[:3] += max(t - ekf.t, 0.0) * vb + self._decay(t)
+            v[:3] = vb
+        else:
+            pred = np.array([f.predict_to(t) for f in self._base])  # rows: [pos, rate]
+            q[:3] = pred[:, 0] + self._decay(t)
+            v[:3] = pred[:, 1]
         return self._derived(t, q, v, flags, pose_age)
 
     def _derived(
@@ -345,11 +654,16 @@ class RobotStateEstimator:
         length_rate = float(d @ dd) / length if length > 0 else 0.0
         angle_rate = float(-d[1] * dd[0] + d[0] * dd[1]) / length**2 if length > 0 else 0.0
         c = self.config
-        contact = (
-            CONTACT_STANCE
-            if foot[2] <= c.contact_height and abs(foot_v[2]) <= c.contact_speed
-            else CONTACT_FLIGHT
-        )
+        grf = np.full(2, np.nan)
+        if self.momentum:
+            contact = CONTACT_STANCE if self._stance else CONTACT_FLIGHT
+            grf = self._grf.copy() if self._stance else np.where(np.isnan(self._grf), np.nan, 0.0)
+        else:
+            contact = (
+                CONTACT_STANCE
+                if foot[2] <= c.contact_height and abs(foot_v[2]) <= c.contact_speed
+                else CONTACT_FLIGHT
+            )
         if flags & STATUS_POSE_STALE:
             contact = CONTACT_UNKNOWN
         return RobotStateEstimate(
@@ -371,4 +685,5 @@ class RobotStateEstimator:
             source_body=self.source,
             pose_age=pose_age,
             status_flags=flags,
+            grf=grf,
         )

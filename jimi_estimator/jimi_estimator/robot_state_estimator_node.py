@@ -14,7 +14,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException
@@ -26,6 +26,7 @@ from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_estimator.conversions import (
     fill_robot_state,
+    joint_efforts_from_joint_state,
     joints_from_joint_state,
     pose_from_msg,
     seconds_to_stamp,
@@ -41,7 +42,33 @@ _DOUBLES = {  # name: (default, low, high, description)
     'pose_timeout': (0.03, 1e-4, 10.0, 'a body pose older than this is stale [s]'),
     'joints_timeout': (0.02, 1e-4, 10.0, 'joint angles older than this are stale [s]'),
     'switch_time_constant': (0.1, 1e-4, 10.0, 'decay of the body-switch offset [s]'),
-    'accel_std': (2.0, 1e-3, 1e5, 'base white-acceleration noise [m/s^2, rad/s^2]'),
+    'position_std': (5e-4, 1e-7, 1.0, 'Vicon position noise [m]'),
+    'angle_std': (2e-3, 1e-7, 1.0, 'Vicon angle noise [rad]'),
+    'accel_std': (
+        2.0,
+        1e-3,
+        1e5,
+        'kinematic model: base white-acceleration noise [m/s^2, rad/s^2]',
+    ),
+    'contact_height': (0.004, 0.0, 1.0, 'touchdown: foot height below [m]'),
+    'contact_speed': (0.3, 0.0, 100.0, 'touchdown: the foot does not rise faster than [m/s]'),
+    'touchdown_speed': (
+        0.1,
+        0.0,
+        100.0,
+        'touchdown: foot coming down faster than, or pushing [m/s]',
+    ),
+    'liftoff_height': (0.008, 0.0, 1.0, 'lift-off: Vicon foot height above (no torques) [m]'),
+    'liftoff_force': (5.0, -1e4, 1e4, 'lift-off: torque-implied vertical contact force below [N]'),
+    'momentum_std': (0.5, 1e-6, 1e4, 'flight model error of the centroidal momentum [N, N m]'),
+    'grf_std': (300.0, 1e-3, 1e6, 'stance: unknown ground force as white noise [N]'),
+    'impulse_std': (5.0, 0.0, 1e4, 'touchdown impulse through the foot [N s]'),
+    'foot_speed_std': (0.01, 1e-5, 10.0, 'stance: zero foot velocity pseudo-measurement [m/s]'),
+    'pose_std': (0.02, 0.0, 100.0, 'base pose random walk beside the momentum [m/sqrt(s)]'),
+    'external_force_std': (20.0, 0.0, 1e5, 'random walk of a force besides the foot [N/sqrt(s)]'),
+}
+_INTEGERS = {  # name: (default, low, high, description)
+    'contact_samples': (2, 1, 1000, 'joint samples that confirm a contact change [-]'),
 }
 
 
@@ -59,17 +86,32 @@ class RobotStateEstimatorNode(Node):
             'joint_states',
             ParameterDescriptor(description='joint_states or actuators', **ro),
         ).value
-        values = {}
+        values: dict[str, Any] = {}
         for key, (default, low, high, text) in _DOUBLES.items():
             rng = FloatingPointRange(from_value=low, to_value=high, step=0.0)
             desc = ParameterDescriptor(description=text, floating_point_range=[rng], **ro)
             values[key] = float(self.declare_parameter(key, default, desc).value)
+        for key, (idefault, ilow, ihigh, text) in _INTEGERS.items():
+            irng = IntegerRange(from_value=ilow, to_value=ihigh, step=1)
+            desc = ParameterDescriptor(description=text, integer_range=[irng], **ro)
+            values[key] = int(self.declare_parameter(key, idefault, desc).value)
+        base_model = self.declare_parameter(
+            'base_model',
+            'momentum',
+            ParameterDescriptor(
+                description='momentum (centroidal EKF with the foot constraint) or kinematic '
+                '(constant-velocity filter per base coordinate)',
+                **ro,
+            ),
+        ).value
         if self.joint_source not in ('joint_states', 'actuators'):
             raise EstimatorParameterError(
                 f'joint_source = {self.joint_source!r}: allowed joint_states, actuators'
             )
         rate = values.pop('rate')
-        self.core = RobotStateEstimator(load_robot(robot), StateConfig(**values))
+        self.core = RobotStateEstimator(
+            load_robot(robot), StateConfig(base_model=str(base_model), **values)
+        )
         self.rejected = 0
         sensor = qos_profile_sensor_data
         for body in BODIES:
@@ -108,7 +150,9 @@ class RobotStateEstimatorNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         try:
             t, hip, knee, rates = joints_from_joint_state(msg)
-            self.core.add_joints(t, hip, knee, rates)
+            # measured joint torques (effort) give the contact force that ends a stance
+            efforts = joint_efforts_from_joint_state(msg)
+            self.core.add_joints(t, hip, knee, rates, efforts)
         except MeasurementError as exc:
             self._reject('joint_states', exc)
 

@@ -133,11 +133,13 @@ def test_robot_state_node_builds_state_from_vicon_and_joint_states(context):
         pose_pub.publish(pose)
 
     peer.create_timer(0.002, publish)
-    assert _spin_until(ex, lambda: len(states) > 20)
+    # held still in the air: the momentum model starts from a free fall and learns the holding
+    # force (external_force_std) within about 0.5 s
+    assert _spin_until(ex, lambda: len(states) > 20 and abs(states[-1].p_cz) < 0.05)
     s = states[-1]
     assert s.source_body == 'body'
     assert s.hip_angle == pytest.approx(q[3]) and s.knee_angle == pytest.approx(q[4])
-    assert s.theta_body == pytest.approx(q[2], abs=1e-6)
+    assert s.theta_body == pytest.approx(q[2], abs=1e-4)
     assert s.total_mass == pytest.approx(robot.total_mass)
     assert abs(s.p_cx) < 0.05 and abs(s.p_cz) < 0.05  # standing still
     node.destroy_node()

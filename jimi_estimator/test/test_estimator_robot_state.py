@@ -85,9 +85,12 @@ def test_centroidal_momentum_matches_sum_of_link_momenta():
     np.testing.assert_allclose(out.com_rate * out.total_mass, out.p_c, rtol=1e-12)
 
 
-def test_tracking_with_latency_occlusion_switch_and_no_jump():
+@pytest.mark.parametrize('base_model', ['kinematic', 'momentum'])
+def test_tracking_with_latency_occlusion_switch_and_no_jump(base_model):
+    # The trajectory is kinematic only (the base moves at will, no ground): the momentum model
+    # follows it through its external force state; physical hops in test_estimator_hop
     rng = np.random.default_rng(3)
-    cfg = StateConfig()
+    cfg = StateConfig(base_model=base_model)
     est = RobotStateEstimator(ROBOT, cfg)
     latency = 0.008
     outputs = []

@@ -1,0 +1,110 @@
+"""The robot state estimate on simulated hops against jimi_sim's ground truth.
+
+In-process closed loop (no DDS): jimi_sim's Simulator with its SensorSuite (Vicon 500 Hz,
+5-10 ms latency, 0.2 mm / 2 mrad noise; 1 kHz joint samples with their torques), the robot
+state estimator core, and the centroidal controller fed by the estimate (as over DDS).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from jimi_description.params import load_robot
+from jimi_estimator.robot_state import (
+    CONTACT_FLIGHT,
+    CONTACT_STANCE,
+    RobotStateEstimator,
+    StateConfig,
+    pose_from_quaternion,
+)
+
+pytest.importorskip('jimi_control')
+pytest.importorskip('jimi_sim')
+
+from jimi_control.controller import CentroidalController, EstimatedState, Safety
+from jimi_control.scenarios import _offline_gains
+from jimi_control.sim_plant import JimiSimPlant
+from jimi_sim.physics import SensorConfig
+from jimi_sim.physics.sensors import SensorSuite
+
+ROBOT = load_robot('design')
+
+
+def run_loop(
+    duration: float, config: StateConfig | None = None, seed: int = 1, settle: float = 0.1
+) -> dict:
+    """Controller on the estimate for `duration` [s] sim; errors vs truth and hop count.
+
+    Errors count from `settle` [s] on (the filter starts from the base at rest).
+    """
+    plant = JimiSimPlant(ROBOT)
+    sensors = SensorSuite(plant.sim, SensorConfig(enabled=True), seed=seed)
+    sensors.reset()
+    est = RobotStateEstimator(ROBOT, config)
+    ctrl = CentroidalController(ROBOT, _offline_gains('jimi_sim'))
+    ctrl.arm(True)
+    rows = []
+    hops = 0
+    fallen = ''
+    for _ in range(round(duration / 1e-3)):
+        sim = plant.sim
+        for reading in sensors.vicon():
+            if reading.occluded:
+                continue
+            quat = pin.Quaternion(reading.rotation).coeffs()
+            est.add_pose(
+                pose_from_quaternion(reading.body, reading.capture_time, reading.position, quat)
+            )
+        hip, knee = sim.actuator_truth('hip'), sim.actuator_truth('knee')
+        est.add_joints(
+            sim.t,
+            hip.joint_angle,
+            knee.joint_angle,
+            np.array([hip.joint_velocity, knee.joint_velocity]),
+            np.array([hip.joint_torque, knee.joint_torque]),
+        )
+        out = est.estimate(sim.t)
+        truth = plant.state()
+        if out is None:
+            state = truth
+        else:
+            state = EstimatedState(stamp=sim.t, q=out.q, v=out.v, contact=out.contact, grf=out.grf)
+            if sim.t >= settle:
+                rows.append((out, truth))
+        tau, status = ctrl.step(sim.t, state)
+        hops = status.hop_count
+        if status.safety_state != Safety.ARMED:
+            fallen = status.safety_reason
+            break
+        plant.apply(tau, 1e-3)
+    q_err = np.array([o.q - tr.q for o, tr in rows])
+    v_err = np.array([o.v - tr.v for o, tr in rows])
+    contact = np.array([o.contact == tr.contact for o, tr in rows])
+    return {
+        'hops': hops,
+        'fallen': fallen,
+        'q_rms': np.sqrt(np.mean(q_err**2, axis=0)),
+        'v_rms': np.sqrt(np.mean(v_err**2, axis=0)),
+        'v_max': np.max(np.abs(v_err), axis=0),
+        'contact_agreement': float(np.mean(contact)),
+        'stance_seen': bool(any(o.contact == CONTACT_STANCE for o, _ in rows)),
+        'flight_seen': bool(any(o.contact == CONTACT_FLIGHT for o, _ in rows)),
+    }
+
+
+@pytest.mark.timeout(600)
+def test_controller_hops_on_the_estimate_with_small_velocity_error():
+    res = run_loop(6.0)
+    print(res)
+    assert not res['fallen'], res['fallen']
+    assert res['hops'] >= 8
+    assert np.all(res['q_rms'][:3] < [2e-3, 2e-3, 5e-3])  # [m, m, rad]
+    # base rates [m/s, m/s, rad/s]; measured 0.007, 0.058, 0.050 (the vertical one mostly the
+    # impact sample itself). The Vicon-differencing CV filter had 0.12, 0.12, 0.68 over DDS.
+    assert np.all(res['v_rms'][:3] < [0.03, 0.1, 0.1])
+    assert res['contact_agreement'] > 0.99  # measured 0.997: one sample late per transition
+    assert math.isfinite(float(res['v_max'].max()))

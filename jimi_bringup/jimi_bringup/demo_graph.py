@@ -33,7 +33,7 @@ STATES = ('estimated', 'ground_truth')
 class GraphRun:
     """How to run the DDS part: wall seconds, state source, forward command."""
 
-    seconds: float = 45.0  # wall time of the launch [s]
+    seconds: float = 45.0  # wall time from the armed robot's release to Ctrl-C [s]
     state: str = 'ground_truth'  # or 'estimated' (robot_state_estimator in the loop)
     forward_speed: float = 0.5  # cmd_vel linear.x after the in-place hops [m/s]
     forward_after_hops: int = 8
@@ -163,8 +163,22 @@ def _rss_kb(root: int) -> dict[str, int]:
     return out
 
 
+STARTUP_TIMEOUT = 120.0  # [s] wall: node start-up (Pinocchio imports) on a loaded machine
+RUNNING = 'simulator/pause(False): running'  # arm_robot's line once the robot is released
+
+
+def _wait_until_running(log: Path, proc: subprocess.Popen[bytes], timeout: float) -> bool:
+    """Wait until arm_robot has armed the controller and released the simulator."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if RUNNING in log.read_text(errors='replace'):
+            return True
+        time.sleep(0.5)
+    return False
+
+
 def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
-    """Launch, command forward, stop after run.seconds, summarize the bag (a dict)."""
+    """Launch, wait for the armed robot, command forward, stop run.seconds later, summarize."""
     bag, log = out / 'graph', out / 'graph_launch.log'
     cmd = launch_command(bag, run, overrides_file(out, run))
     commander = ForwardCommander(run.forward_speed, run.forward_after_hops)
@@ -173,8 +187,9 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     try:
         with log.open('w') as f:
             proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
+            started = _wait_until_running(log, proc, STARTUP_TIMEOUT)
             start = time.monotonic()
-            while (elapsed := time.monotonic() - start) < run.seconds:
+            while started and (elapsed := time.monotonic() - start) < run.seconds:
                 time.sleep(min(2.0, max(run.seconds - elapsed, 0.0)))
                 if time.monotonic() - start >= run.rss_warmup:
                     rss_last = _rss_kb(proc.pid)
@@ -193,6 +208,7 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
         'command': ' '.join(cmd[2:]),
         'state_source': run.state,
         'launch_exit_code': code,
+        'robot_started': started,
         'forward_command_at_hop': commander.sent_at_hop,
         'forward_speed_command_m_s': run.forward_speed,
         'messages_known_lost': int(lost[-1][1]) if lost else None,

@@ -52,6 +52,7 @@ def test_jimi_hops_over_dds_in_place_then_forward(
         monkeypatch.setenv(key, value)
     result = run_graph(tmp_path, GraphRun(seconds=45.0, state=state, forward_after_hops=6))
     assert result['launch_exit_code'] == 0, (tmp_path / 'graph_launch.log').read_text()
+    assert result['robot_started'], (tmp_path / 'graph_launch.log').read_text()
     assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
     assert result['hops'] >= 10, result
     assert result['forward_command_at_hop'] == 6

@@ -346,6 +346,7 @@ class RobotStateEstimator:
         self._stance = False
         self._vicon_foot_z = math.inf  # foot height of the newest pose alone [m]
         self._stance_t = -math.inf  # joint time of the last touchdown [s]
+        self._Ag: FloatArray | None = None  # centroidal map rows of the last joint sample
         self._pending = 0  # consecutive samples disagreeing with the contact state
         self._grf = np.full(2, np.nan)  # torque-implied ground force on the foot [N]
         self.mass = float(pin.computeTotalMass(self.model))
@@ -417,7 +418,14 @@ class RobotStateEstimator:
         Ab_inv = np.linalg.inv(Ag[:, :3])
         vb = Ab_inv @ (ekf.x[3:6] - Ag[:, 3:] @ vj)
         foot_vz = float(J[1, :3] @ vb + J[1, 3:] @ vj)
-        self._grf = self._contact_force(q, np.concatenate([vb, vj]), J)
+        self._Ag = Ag  # for the output (depends on theta_b and the joints only)
+        near = self._stance or float(foot[1]) <= self.config.contact_height
+        # the contact force only matters at the ground: skip its dynamics in flight (CPU)
+        self._grf = (
+            self._contact_force(q, np.concatenate([vb, vj]), J)
+            if near
+            else np.where(self._efforts is None, np.nan, np.zeros(2))
+        )
         self._update_contact(t, float(foot[1]), foot_vz, com, foot)
         r = foot - com
         ekf.predict(t, vb, self.mass * self.gravity, Ab_inv, r if self._stance else None)
@@ -621,10 +629,13 @@ class RobotStateEstimator:
             ekf = self._ekf
             assert ekf.t is not None
             q[:3] = ekf.x[:3]
-            Ag = self._kinematics(q)[0]
+            Ag = self._Ag if self._Ag is not None else self._kinematics(q)[0]
             vb = np.linalg.solve(Ag[:, :3], ekf.x[3:6] - Ag[:, 3:] @ v[3:])
-            # from the newest joint sample to the output time (no joint extrapolation)
-            q[:3] += max(t - ekf.t, 0.0) * vb + self._decay(t)
+            # from the newest joint sample to the output time (DDS delivers it 1-3 ms late);
+            # the joint angles too, with their measured rates, within the staleness limit
+            ahead = min(max(t - ekf.t, 0.0), self.config.joints_timeout)
+            q[:3] += ahead * vb + self._decay(t)
+            q[3:] += ahead * v[3:]
             v[:3] = vb
         else:
             pred = np.array([f.predict_to(t) for f in self._base])  # rows: [pos, rate]

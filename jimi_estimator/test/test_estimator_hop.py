@@ -84,6 +84,8 @@ def run_loop(
     q_err = np.array([o.q - tr.q for o, tr in rows])
     v_err = np.array([o.v - tr.v for o, tr in rows])
     contact = np.array([o.contact == tr.contact for o, tr in rows])
+    both = [(o, tr) for o, tr in rows if o.contact == tr.contact == CONTACT_STANCE]
+    grf_err = np.array([o.grf - tr.grf for o, tr in both])
     return {
         'hops': hops,
         'fallen': fallen,
@@ -91,6 +93,7 @@ def run_loop(
         'v_rms': np.sqrt(np.mean(v_err**2, axis=0)),
         'v_max': np.max(np.abs(v_err), axis=0),
         'contact_agreement': float(np.mean(contact)),
+        'grf_rms': np.sqrt(np.mean(grf_err**2, axis=0)) if both else np.full(2, np.nan),
         'stance_seen': bool(any(o.contact == CONTACT_STANCE for o, _ in rows)),
         'flight_seen': bool(any(o.contact == CONTACT_FLIGHT for o, _ in rows)),
     }
@@ -108,3 +111,29 @@ def test_controller_hops_on_the_estimate_with_small_velocity_error():
     assert np.all(res['v_rms'][:3] < [0.03, 0.1, 0.1])
     assert res['contact_agreement'] > 0.99  # measured 0.997: one sample late per transition
     assert math.isfinite(float(res['v_max'].max()))
+    # the rigid-contact force of the measured torques is the simulator's [N]
+    assert np.all(res['grf_rms'] < 20.0)
+
+
+def test_momentum_model_learns_a_holding_force():
+    """Held still in the air (a hand, a stand): the estimate settles instead of falling."""
+    from jimi_description.model import build_model
+
+    jm = build_model(ROBOT)
+    data = jm.model.createData()
+    q = np.array([0.2, 0.9, 0.05, -0.4, 0.8])
+    pin.framesForwardKinematics(jm.model, data, q)
+    M = data.oMf[jm.model.getFrameId('thigh_com')]
+    quat = pin.Quaternion(M.rotation).coeffs()
+    est = RobotStateEstimator(ROBOT)
+    out = None
+    for k in range(1500):
+        t = k * 1e-3
+        est.add_joints(t, q[3], q[4], np.zeros(2), np.zeros(2))
+        if k % 2 == 0:
+            est.add_pose(pose_from_quaternion('thigh', t, np.array(M.translation), quat))
+        out = est.estimate(t)
+    assert out is not None
+    assert out.contact == CONTACT_FLIGHT
+    np.testing.assert_allclose(out.q, q, atol=1e-4)  # [m, rad]
+    np.testing.assert_allclose(out.p_c, 0.0, atol=0.02)  # [kg m/s]

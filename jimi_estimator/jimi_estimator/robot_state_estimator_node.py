@@ -3,8 +3,8 @@
 Subscribes vicon/<body>/pose (geometry_msgs/PoseStamped, world, stamp = capture time) for
 body, thigh, shank and the joint angles from joint_states (sensor_msgs/JointState) or, with
 joint_source = actuators, from actuators/<name>/state (then it also publishes joint_states).
-Publishes robot_state (jimi_msgs/RobotState) at `rate` from its own timer (callback group), and
-diagnostics (~1 Hz) with rejected inputs and body switches.
+Publishes robot_state (jimi_msgs/RobotState) after each joint sample, at most at `rate` (a timer
+covers silent joints), and diagnostics (~1 Hz) with rejected inputs and body switches.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -130,8 +129,13 @@ class RobotStateEstimatorNode(Node):
                 )
         self.pub = self.create_publisher(RobotState, 'robot_state', sensor)
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
-        group = MutuallyExclusiveCallbackGroup()
-        self.create_timer(1.0 / rate, self._publish, callback_group=group)
+        # Published right after a joint sample (lowest latency, and independent of how the
+        # executor schedules timers under load), at most `rate`; the timer only covers silent
+        # joints (then STATUS_JOINTS_STALE).
+        self._period = 1.0 / rate
+        self._last_pub = -float('inf')
+        # the node's default (mutually exclusive) group: the core is not thread-safe
+        self.create_timer(self._period, self._publish)
         self.create_timer(1.0, self._diagnostics)
 
     def _reject(self, what: str, exc: Exception) -> None:
@@ -155,6 +159,8 @@ class RobotStateEstimatorNode(Node):
             self.core.add_joints(t, hip, knee, rates, efforts)
         except MeasurementError as exc:
             self._reject('joint_states', exc)
+            return
+        self._publish()
 
     def _on_actuator(self, name: str) -> Callable[[ActuatorState], None]:
         def callback(msg: ActuatorState) -> None:
@@ -172,13 +178,17 @@ class RobotStateEstimatorNode(Node):
                 js = JointState(name=['hip', 'knee'], position=[hip, float(msg.joint_angle)])
                 seconds_to_stamp(t, js.header.stamp)
                 self.joint_pub.publish(js)
+            self._publish()
 
         return callback
 
     def _publish(self) -> None:
         t = self.get_clock().now().nanoseconds * 1e-9
+        if t - self._last_pub < 0.9 * self._period and t >= self._last_pub:
+            return  # published recently (a sim clock reset makes t go back: publish)
         est = self.core.estimate(t)
         if est is not None:
+            self._last_pub = t
             self.pub.publish(fill_robot_state(RobotState(), est))
 
     def _diagnostics(self) -> None:

@@ -62,6 +62,7 @@ BODIES = ('body', 'thigh', 'shank')
 _FRAMES = {'body': 'body_com', 'thigh': 'thigh_com', 'shank': 'shank_com'}
 _HISTORY = 0.2  # joint angle history kept for latency matching [s]
 _NX = 8  # momentum EKF states
+_MAX_GAP = 0.1  # a longer silence of the joints restarts the momentum EKF [s]
 
 STATUS_OK = 0
 STATUS_POSE_STALE = 1
@@ -384,7 +385,10 @@ class RobotStateEstimator:
             self._history.popleft()
         self._efforts = None if efforts is None else np.asarray(efforts, dtype=float)
         if self.momentum and self._ekf.t is not None:
-            self._step(t)
+            if t - self._ekf.t > _MAX_GAP:
+                self._ekf.t = None  # joints were silent: restart from the next pose
+            else:
+                self._step(t)
 
     # --- momentum EKF -------------------------------------------------------------------
     def _kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -570,6 +574,7 @@ class RobotStateEstimator:
         q[IDX_HIP], q[IDX_KNEE] = self._joints
         Ag = self._kinematics(q)[0]
         self._ekf.start(self._joints_t, base, Ag[:, 3:] @ self._joint_v())
+        self._stance, self._pending = False, 0  # found again from the first joint samples
         self.source = pose.body
         self._pose_t = pose.t
         self._offset = np.zeros(3)

@@ -4,7 +4,8 @@
 
 A peer node publishes robot_state at 1 kHz (a standing-still state, so the controller runs its
 flight branch; the stance QP cost is in bench/control_steps.py). The controller is armed and
-runs its 1 kHz timer on a MultiThreadedExecutor(2), as its main() does.
+runs its 1 kHz timer on the suite's executor (jimi_description.executor: the EventsExecutor), as
+its main() does; `--executor single|multi` for rclpy's own executors, side by side.
 """
 
 from __future__ import annotations
@@ -19,13 +20,19 @@ import time
 import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.qos import qos_profile_sensor_data
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from conftest import _claim_domain
 from jimi_control.centroidal_controller_node import CentroidalControllerNode
 from jimi_control.conversions import estimate_to_thesis
+from jimi_description.executor import make_executor
 from jimi_description.model import thesis_to_model
 from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 
@@ -34,7 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument('--json', action='store_true')
     ap.add_argument('--seconds', type=float, default=10.0)
-    ap.add_argument('--executor', choices=['multi', 'single'], default='multi')
+    ap.add_argument('--executor', choices=['events', 'multi', 'single'], default='events')
     args = ap.parse_args()
     domain, _fd = _claim_domain()
     ctx = Context()
@@ -59,11 +66,21 @@ def main() -> None:
     ctrl.core.arm(True)
     if args.executor == 'multi':
         ex: Executor = MultiThreadedExecutor(num_threads=2, context=ctx)
-    else:
+    elif args.executor == 'single':
         ex = SingleThreadedExecutor(context=ctx)
+    else:
+        ex = make_executor('events', context=ctx)
     ex.add_node(ctrl)
     ex.add_node(peer)
-    spinner = threading.Thread(target=ex.spin, daemon=True)
+
+    def spin() -> None:  # a spin_once loop: the EventsExecutor's spin() starves callbacks
+        while rclpy.ok(context=ctx):
+            try:
+                ex.spin_once(timeout_sec=0.1)
+            except (ExternalShutdownException, RuntimeError):  # shut down under it at the end
+                return
+
+    spinner = threading.Thread(target=spin, daemon=True)
     start = time.monotonic()
     spinner.start()
     time.sleep(args.seconds)

@@ -26,10 +26,13 @@ its capture time.
   the output is extrapolated from the newest joint sample to the output time.
 - Contact: touchdown when the filter's foot is at the ground (height below contact_height)
   and comes down faster than touchdown_speed, or rests there (not rising faster than
-  contact_speed) with a positive contact force; lift-off when the rigid-contact force that the
-  measured joint torques (joint_states effort) imply drops below liftoff_force, or when the
-  newest Vicon pose alone puts the foot above liftoff_height (without torques). Each change
-  needs contact_samples consecutive joint samples (debounce).
+  contact_speed) with a positive contact force; lift-off, once the rigid-contact force that
+  the measured joint torques (joint_states effort) imply has carried the robot (above
+  contact_force), when it drops below liftoff_force, or when a Vicon pose captured in this
+  stance alone puts the foot above liftoff_height. Each change needs contact_samples
+  consecutive joint samples (debounce).
+- A pose captured after the newest joint sample waits for the joints (under load DDS can
+  deliver joint_states later than Vicon).
 - CoM and centroidal momenta (5.6) from Pinocchio (computeCentroidalMomentum); virtual leg
   (5.4-5.5); grf_x, grf_z: that contact force in stance (0 in flight, NaN without torques).
 """
@@ -63,6 +66,7 @@ _FRAMES = {'body': 'body_com', 'thigh': 'thigh_com', 'shank': 'shank_com'}
 _HISTORY = 0.2  # joint angle history kept for latency matching [s]
 _NX = 8  # momentum EKF states
 _MAX_GAP = 0.1  # a longer silence of the joints restarts the momentum EKF [s]
+_MAX_EARLY = 64  # poses kept that were captured after the newest joint sample
 
 STATUS_OK = 0
 STATUS_POSE_STALE = 1
@@ -81,12 +85,13 @@ class StateConfig:
     position_std: float = 5e-4  # Vicon position noise [m]
     angle_std: float = 2e-3  # Vicon angle noise [rad]
     accel_std: float = 2.0  # white-acceleration process noise of the base [m/s^2, rad/s^2]
-    contact_height: float = 0.004  # foot height below which touchdown is possible [m]
+    contact_height: float = 0.002  # foot height below which touchdown is possible [m]
     contact_speed: float = 0.3  # touchdown: the foot does not rise faster than this [m/s]
     touchdown_speed: float = 0.1  # ... and comes down faster than this, or pushes [m/s]
     base_model: str = 'momentum'  # 'momentum' (centroidal EKF) or 'kinematic' (CV filter)
     liftoff_height: float = 0.008  # foot height above which the foot is in flight [m]
     liftoff_force: float = 5.0  # stance ends when the vertical contact force is below [N]
+    contact_force: float = 20.0  # ... once it was above this in the stance [N]
     contact_samples: int = 2  # consecutive joint samples that confirm a contact change [-]
     momentum_std: float = 0.5  # flight model error of the centroidal momentum [N, N m]
     pose_std: float = 0.02  # base pose random walk beside the momentum [m/sqrt(s), rad/sqrt(s)]
@@ -111,7 +116,8 @@ class StateConfig:
                 f'base_model = {self.base_model!r}: allowed momentum, kinematic'
             )
         check_range('liftoff_height', self.liftoff_height, self.contact_height, 1.0)
-        check_range('liftoff_force', self.liftoff_force, -1e4, 1e4)
+        check_range('contact_force', self.contact_force, -1e4, 1e4)
+        check_range('liftoff_force', self.liftoff_force, -1e4, self.contact_force)
         check_range('contact_samples', self.contact_samples, 1, 1000)
         check_range('momentum_std', self.momentum_std, 1e-6, 1e4)
         check_range('pose_std', self.pose_std, 0.0, 100.0)
@@ -347,6 +353,8 @@ class RobotStateEstimator:
         self._stance = False
         self._vicon_foot_z = math.inf  # foot height of the newest pose alone [m]
         self._stance_t = -math.inf  # joint time of the last touchdown [s]
+        self._loaded = False  # the contact force reached contact_force in this stance
+        self._early: deque[Pose] = deque()  # poses waiting for the joints to catch up
         self._Ag: FloatArray | None = None  # centroidal map rows of the last joint sample
         self._pending = 0  # consecutive samples disagreeing with the contact state
         self._grf = np.full(2, np.nan)  # torque-implied ground force on the foot [N]
@@ -389,6 +397,8 @@ class RobotStateEstimator:
                 self._ekf.t = None  # joints were silent: restart from the next pose
             else:
                 self._step(t)
+        while self._early and self._early[0].t <= t:
+            self._fuse_pose(self._early.popleft())
 
     # --- momentum EKF -------------------------------------------------------------------
     def _kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -478,7 +488,10 @@ class RobotStateEstimator:
                 and self._pose_t is not None
                 and self._pose_t > self._stance_t
             )
-            other = vicon_high or (math.isfinite(fz) and fz < c.liftoff_force)
+            # The force ends a stance only once it carried the robot: a touchdown declared a
+            # little early, or stiff actuators still on flight torques, pull (f_z < 0) at first.
+            self._loaded = self._loaded or (math.isfinite(fz) and fz >= c.contact_force)
+            other = vicon_high or (self._loaded and fz < c.liftoff_force)
         else:
             # At the ground and coming down (an impact), or resting on it and pushing; right
             # after lift-off the foot is still at the ground but rises and pulls (f_z < 0).
@@ -490,6 +503,7 @@ class RobotStateEstimator:
         if self._pending >= c.contact_samples:
             self._stance = not self._stance
             self._pending = 0
+            self._loaded = False
             if self._stance:
                 self._stance_t = t
                 self._ekf.impulse(foot - com)
@@ -525,6 +539,17 @@ class RobotStateEstimator:
         self._latest[pose.body] = pose
         if self._joints is None:
             return
+        assert self._joints_t is not None
+        if self.momentum and self._ekf.t is not None and pose.t > self._joints_t:
+            # Captured after the newest joint sample (joints delayed more than Vicon): fuse it
+            # when the joints reach its capture time, else its base uses stale joint angles.
+            self._early.append(pose)
+            while len(self._early) > _MAX_EARLY:
+                self._early.popleft()
+            return
+        self._fuse_pose(pose)
+
+    def _fuse_pose(self, pose: Pose) -> None:
         wanted = self._choose(pose.t)
         if wanted != pose.body:
             return

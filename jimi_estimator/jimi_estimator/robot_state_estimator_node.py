@@ -49,7 +49,7 @@ _DOUBLES = {  # name: (default, low, high, description)
         1e5,
         'kinematic model: base white-acceleration noise [m/s^2, rad/s^2]',
     ),
-    'contact_height': (0.004, 0.0, 1.0, 'touchdown: foot height below [m]'),
+    'contact_height': (0.002, 0.0, 1.0, 'touchdown: foot height below [m]'),
     'contact_speed': (0.3, 0.0, 100.0, 'touchdown: the foot does not rise faster than [m/s]'),
     'touchdown_speed': (
         0.1,
@@ -59,6 +59,7 @@ _DOUBLES = {  # name: (default, low, high, description)
     ),
     'liftoff_height': (0.008, 0.0, 1.0, 'lift-off: Vicon foot height above (no torques) [m]'),
     'liftoff_force': (5.0, -1e4, 1e4, 'lift-off: torque-implied vertical contact force below [N]'),
+    'contact_force': (20.0, -1e4, 1e4, 'lift-off by force only once it exceeded this in the stance [N]'),
     'momentum_std': (0.5, 1e-6, 1e4, 'flight model error of the centroidal momentum [N, N m]'),
     'grf_std': (300.0, 1e-3, 1e6, 'stance: unknown ground force as white noise [N]'),
     'impulse_std': (5.0, 0.0, 1e4, 'touchdown impulse through the foot [N s]'),

@@ -26,7 +26,7 @@
     contact_speed: 0.3         # touchdown: the foot does not rise faster than this [m/s] [0.3]
     touchdown_speed: 0.1       # touchdown: the foot comes down faster than this, or pushes [m/s] [0.1]
     liftoff_height: 0.008      # lift-off without joint torques: Vicon foot height above this [m] [0.008]
-    liftoff_force: 5.0         # lift-off: contact force implied by the joint_states effort below this [N] [5.0]
+    liftoff_force: 1.0         # lift-off: contact force implied by the joint_states effort below this [N] [1.0]
     contact_force: 20.0        # ... once it was above this in the stance (it carried the robot) [N] [20.0]
     contact_samples: 2         # consecutive joint samples that confirm a contact change [-] [2]
     momentum_std: 0.5          # flight model error of the centroidal momentum [N, N m] [0.5]

@@ -90,7 +90,7 @@ class StateConfig:
     touchdown_speed: float = 0.1  # ... and comes down faster than this, or pushes [m/s]
     base_model: str = 'momentum'  # 'momentum' (centroidal EKF) or 'kinematic' (CV filter)
     liftoff_height: float = 0.008  # foot height above which the foot is in flight [m]
-    liftoff_force: float = 5.0  # stance ends when the vertical contact force is below [N]
+    liftoff_force: float = 1.0  # stance ends when the vertical contact force is below [N]
     contact_force: float = 20.0  # ... once it was above this in the stance [N]
     contact_samples: int = 2  # consecutive joint samples that confirm a contact change [-]
     momentum_std: float = 0.5  # flight model error of the centroidal momentum [N, N m]
@@ -497,7 +497,9 @@ class RobotStateEstimator:
             # after lift-off the foot is still at the ground but rises and pulls (f_z < 0).
             pushing = not math.isfinite(fz) or fz >= c.liftoff_force
             other = foot_z <= c.contact_height and (
-                foot_vz <= -c.touchdown_speed or (pushing and foot_vz <= c.contact_speed)
+                foot_vz <= -c.touchdown_speed
+                or (pushing and foot_vz <= c.contact_speed)
+                or foot_z <= -c.liftoff_height  # well below the ground: on it, whatever v says
             )
         self._pending = self._pending + 1 if other else 0
         if self._pending >= c.contact_samples:
@@ -599,7 +601,11 @@ class RobotStateEstimator:
         q[IDX_HIP], q[IDX_KNEE] = self._joints
         Ag = self._kinematics(q)[0]
         self._ekf.start(self._joints_t, base, Ag[:, 3:] @ self._joint_v())
-        self._stance, self._pending = False, 0  # found again from the first joint samples
+        # Starting (or restarting) with the foot at the ground: stance, so the foot constraint
+        # gives the base velocity at once (the start assumes the base at rest).
+        foot_z = float(model_to_thesis(q, self.params)[4])
+        self._stance, self._pending, self._loaded = foot_z <= self.config.liftoff_height, 0, False
+        self._stance_t = self._joints_t
         self.source = pose.body
         self._pose_t = pose.t
         self._offset = np.zeros(3)

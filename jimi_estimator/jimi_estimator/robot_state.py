@@ -67,6 +67,7 @@ _HISTORY = 0.2  # joint angle history kept for latency matching [s]
 _NX = 8  # momentum EKF states
 _MAX_GAP = 0.1  # a longer silence of the joints restarts the momentum EKF [s]
 _MAX_EARLY = 64  # poses kept that were captured after the newest joint sample
+_START_SPAN = 0.01  # poses this far apart give the starting base velocity [s]
 
 STATUS_OK = 0
 STATUS_POSE_STALE = 1
@@ -355,6 +356,7 @@ class RobotStateEstimator:
         self._stance_t = -math.inf  # joint time of the last touchdown [s]
         self._loaded = False  # the contact force reached contact_force in this stance
         self._early: deque[Pose] = deque()  # poses waiting for the joints to catch up
+        self._first: tuple[str, float, FloatArray] | None = None  # (body, t, base) at start
         self._Ag: FloatArray | None = None  # centroidal map rows of the last joint sample
         self._pending = 0  # consecutive samples disagreeing with the contact state
         self._grf = np.full(2, np.nan)  # torque-implied ground force on the foot [N]
@@ -557,8 +559,19 @@ class RobotStateEstimator:
             return
         base = self._base_from_pose(pose, self.joints_at(pose.t))
         if self.momentum and self._ekf.t is None:
-            self._start(pose, base)
+            self._start(pose, base, np.zeros(3))  # at rest; the velocity follows below
+            self._first = (pose.body, pose.t, base)
             return
+        first = self._first
+        if self.momentum and first is not None and first[0] == pose.body:
+            if pose.t - first[1] >= _START_SPAN:
+                # Re-start the momentum from the base velocity of two poses: a start "at
+                # rest" while the robot falls converges slowly (the momentum model is stiff).
+                d = base - first[2]
+                d[2] = math.remainder(float(d[2]), 2.0 * math.pi)
+                self._start(pose, base, d / (pose.t - first[1]))
+                self._first = None
+                return
         if self._started():
             # atan2 wraps at +-pi; the body angle is continuous (a tumbling robot passes pi)
             ref = float(self._filtered_at(pose.t)[2])
@@ -592,15 +605,15 @@ class RobotStateEstimator:
         R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
         self._ekf.update(H, base - self._filtered_at(pose.t), R)
 
-    def _start(self, pose: Pose, base: FloatArray) -> None:
-        """Start the momentum EKF at the newest joint sample, base at rest."""
+    def _start(self, pose: Pose, base: FloatArray, vb: FloatArray) -> None:
+        """Start the momentum EKF at the newest joint sample with base velocity vb."""
         assert self._joints_t is not None
         assert self._joints is not None
         q = np.zeros(self.model.nq)
         q[:3] = base
         q[IDX_HIP], q[IDX_KNEE] = self._joints
         Ag = self._kinematics(q)[0]
-        self._ekf.start(self._joints_t, base, Ag[:, 3:] @ self._joint_v())
+        self._ekf.start(self._joints_t, base, Ag @ np.concatenate([vb, self._joint_v()]))
         # Starting (or restarting) with the foot at the ground: stance, so the foot constraint
         # gives the base velocity at once (the start assumes the base at rest).
         foot_z = float(model_to_thesis(q, self.params)[4])

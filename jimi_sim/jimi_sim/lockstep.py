@@ -6,8 +6,9 @@ names that status (`status_sequence`), and, when followed, the centroidal contro
 joint_torque_command is no older than `max_lag` in sim time. Only then does it step again, so
 the closed loop over DDS is the same on a fast or a loaded machine: the simulation slows down
 instead of the controllers falling behind. A publisher is waited for only once it has answered
-at least once (a graph still starting, or one without a torque controller, runs free), and no
-wait lasts longer than `timeout` of wall time (counted, then the step goes ahead).
+at least once (a graph still starting runs free); the joint_torque_command, when followed, is
+waited for from the first step (so the robot is never released before the controller runs).
+No wait lasts longer than `timeout` of wall time (counted, then the step goes ahead).
 """
 
 from __future__ import annotations
@@ -41,7 +42,6 @@ class LockstepGate:
         self._answered: set[str] = set()  # actuators whose commands have named a status
         self._expected: dict[str, int] = {}  # actuator -> status sequence still unanswered
         self._torque_stamp = -math.inf  # latest joint_torque_command stamp [s], sim time
-        self._heard_torque = False
         self._sim_t = 0.0  # sim time of the last published step [s]
         self._since: float | None = None  # wall time the wait began [s]; None = not waiting
 
@@ -61,7 +61,6 @@ class LockstepGate:
 
     def on_torque_command(self, stamp: float) -> None:
         """A joint_torque_command stamped `stamp` [s] (sim time) arrived."""
-        self._heard_torque = True
         self._torque_stamp = max(self._torque_stamp, stamp)
 
     def waiting_for(self) -> list[str]:
@@ -73,7 +72,7 @@ class LockstepGate:
 
     def _torque_late(self) -> bool:
         late = self._torque_stamp < self._sim_t - self.max_lag - 1e-9
-        return self.follow_torque_command and self._heard_torque and late
+        return self.follow_torque_command and late
 
     def ready(self, wall: float) -> bool:
         """True if the next step may be taken at wall time `wall` [s] (and account for it)."""
@@ -94,6 +93,5 @@ class LockstepGate:
         """Forget what was heard (a simulation reset restarts sim time)."""
         self._answered.clear()
         self._expected.clear()
-        self._heard_torque = False
         self._torque_stamp = -math.inf
         self._since = None

@@ -92,7 +92,7 @@ PARAMETERS: dict[str, Spec] = {
         True,
     ),
     'lockstep_timeout': (
-        0.1,
+        1.0,
         'lockstep: longest wall-time wait for an answer, then step anyway (counted) [s]',
         (1e-3, 10.0),
         True,

@@ -15,10 +15,19 @@ from jimi_sim.lockstep import LockstepGate
 
 
 def test_gate_runs_free_until_an_actuator_has_answered_once():
-    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True)
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=False)
     gate.published(wall=0.0, sim_t=0.001, sequences={'hip': 1, 'knee': 1})
     assert gate.ready(0.0)  # nobody answered yet: a graph still starting is not waited for
     assert gate.counters.timeouts == 0
+
+
+def test_gate_waits_for_the_first_torque_command_when_following_it():
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True)
+    gate.published(wall=0.0, sim_t=0.001, sequences={'hip': 1, 'knee': 1})
+    assert not gate.ready(0.05)  # the robot is not released before the controller runs
+    assert gate.waiting_for() == ['joint_torque_command']
+    gate.on_torque_command(0.001)
+    assert gate.ready(0.06) and gate.counters.timeouts == 0
 
 
 def test_gate_waits_for_every_answered_actuator_and_the_torque_command():

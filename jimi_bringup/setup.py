@@ -18,6 +18,10 @@ setup(
             'share/' + package_name + '/config/record_profiles',
             glob('config/record_profiles/*.yaml'),
         ),
+        (  # overrides:= files (values differ from the defaults on purpose)
+            'share/' + package_name + '/config/overrides',
+            glob('config/overrides/*.yaml'),
+        ),
         ('share/' + package_name + '/launch', glob('launch/*')),
     ],
     install_requires=['setuptools'],

@@ -1,7 +1,7 @@
 """The demo's DDS part: the whole graph as separate processes, JIMI hopping, then recorded figures.
 
 ``jimi launch robot source:=sim lockstep:=true arm:=true record:=true`` with the ideal-actuator
-overrides (config/sim_ideal_actuators.yaml): the simulator, ``hyposea_estimator``,
+overrides (config/overrides/sim_ideal_actuators.yaml): the simulator, ``hyposea_estimator``,
 ``robot_state_estimator`` (or the simulator's ground truth with ``state='ground_truth'``),
 ``centroidal_controller`` and ``hyposea_torque_controller``, each its own process, exchanging
 typed messages over DDS. The simulator runs in lockstep with the graph (jimi_sim/lockstep.py),
@@ -105,7 +105,7 @@ def overrides_file(out: Path, run: GraphRun) -> Path:
 
     from jimi_bringup.cli.ament import share_dir
 
-    shipped = share_dir('jimi_bringup') / 'config' / 'sim_ideal_actuators.yaml'
+    shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / 'sim_ideal_actuators.yaml'
     if not run.simulator_parameters:
         return shipped
     data = yaml.safe_load(shipped.read_text())

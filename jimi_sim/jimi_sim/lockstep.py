@@ -30,14 +30,26 @@ class LockstepCounters:
 class LockstepGate:
     """Tracks what the last published step is waiting for; times in seconds."""
 
-    def __init__(self, max_lag: float, timeout: float, follow_torque_command: bool) -> None:
-        """max_lag [s] sim time, timeout [s] wall time; both must be positive and finite."""
+    def __init__(
+        self,
+        max_lag: float,
+        timeout: float,
+        follow_torque_command: bool,
+        follow_robot_state: bool = False,
+    ) -> None:
+        """max_lag [s] sim time, timeout [s] wall time; both must be positive and finite.
+
+        follow_robot_state: also wait, from the first step, for a robot_state (the state
+        estimator's) no older than 2 max_lag (it publishes at 500 Hz, so up to 2 ms late).
+        """
         for name, value in (('lockstep_max_lag', max_lag), ('lockstep_timeout', timeout)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} = {value}: must be a positive finite time [s]')
         self.max_lag = max_lag
         self.timeout = timeout
         self.follow_torque_command = follow_torque_command
+        self.follow_robot_state = follow_robot_state
+        self._state_stamp = -math.inf  # latest robot_state stamp [s], sim time
         self.counters = LockstepCounters()
         self._answered: set[str] = set()  # actuators whose commands have named a status
         self._expected: dict[str, int] = {}  # actuator -> status sequence still unanswered
@@ -63,11 +75,21 @@ class LockstepGate:
         """A joint_torque_command stamped `stamp` [s] (sim time) arrived."""
         self._torque_stamp = max(self._torque_stamp, stamp)
 
+    def on_robot_state(self, stamp: float) -> None:
+        """A robot_state stamped `stamp` [s] (sim time) arrived."""
+        self._state_stamp = max(self._state_stamp, stamp)
+
+    def _state_late(self) -> bool:
+        late = self._state_stamp < self._sim_t - 2.0 * self.max_lag - 1e-9
+        return self.follow_robot_state and late
+
     def waiting_for(self) -> list[str]:
         """What the gate still waits for (names, for diagnostics and errors)."""
         missing = sorted(self._expected)
         if self._torque_late():
             missing.append('joint_torque_command')
+        if self._state_late():
+            missing.append('robot_state')
         return missing
 
     def _torque_late(self) -> bool:
@@ -79,7 +101,7 @@ class LockstepGate:
         if self._since is None:
             return True
         waited = wall - self._since
-        if self._expected or self._torque_late():
+        if self._expected or self._torque_late() or self._state_late():
             if waited < self.timeout:
                 return False
             self.counters.timeouts += 1
@@ -94,4 +116,5 @@ class LockstepGate:
         self._answered.clear()
         self._expected.clear()
         self._torque_stamp = -math.inf
+        self._state_stamp = -math.inf
         self._since = None

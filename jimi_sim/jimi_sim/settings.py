@@ -103,6 +103,12 @@ PARAMETERS: dict[str, Spec] = {
         None,
         True,
     ),
+    'lockstep_follow_robot_state': (
+        True,
+        'lockstep: also wait for robot_state (the state estimator; off with ground_truth_state)',
+        None,
+        True,
+    ),
     'start_paused': (False, 'start paused (use ~/step or ~/pause)', None, True),
     'ground_truth_state': (False, 'also publish robot_state from ground truth', None, True),
     'ground_truth_rate': (1000.0, 'ground truth robot_state rate [Hz]', (1.0, 10000.0), True),

@@ -93,10 +93,15 @@ class SimulatorNode(Node):
         self.gate: LockstepGate | None = None
         if p['lockstep']:
             follow = bool(p['lockstep_follow_torque_command'])
-            self.gate = LockstepGate(p['lockstep_max_lag'], p['lockstep_timeout'], follow)
+            # the simulator's own ground-truth robot_state needs no waiting for
+            state = bool(p['lockstep_follow_robot_state']) and not p['ground_truth_state']
+            lag, timeout = p['lockstep_max_lag'], p['lockstep_timeout']
+            self.gate = LockstepGate(lag, timeout, follow, state)
             if follow:
                 topic = 'joint_torque_command'
                 self.create_subscription(JointTorqueCommand, topic, self._on_torque, SENSOR)
+            if state:
+                self.create_subscription(RobotState, 'robot_state', self._on_state, SENSOR)
         self.create_service(Reset, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_service(Step, '~/step', self._on_step)
@@ -128,6 +133,11 @@ class SimulatorNode(Node):
         if self.gate is not None:
             self.gate.on_command(name, int(msg.status_sequence))
             self._pump()
+
+    def _on_state(self, msg: RobotState) -> None:
+        assert self.gate is not None  # subscribed only in lockstep
+        self.gate.on_robot_state(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        self._pump()
 
     def _on_torque(self, msg: JointTorqueCommand) -> None:
         assert self.gate is not None  # subscribed only in lockstep

@@ -70,6 +70,17 @@ def test_gate_ignores_commands_that_answer_no_status_and_forgets_on_reset():
     assert gate.ready(0.0) and gate.waiting_for() == []
 
 
+def test_gate_follows_the_robot_state_from_the_first_step_within_twice_the_lag():
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=False,
+                        follow_robot_state=True)  # fmt: skip
+    gate.published(wall=0.0, sim_t=0.010, sequences={})
+    assert not gate.ready(0.01) and gate.waiting_for() == ['robot_state']
+    gate.on_robot_state(0.0055)  # 4.5 ms old: more than 2 x 2 ms
+    assert not gate.ready(0.02)
+    gate.on_robot_state(0.0061)  # 3.9 ms old: allowed
+    assert gate.ready(0.03)
+
+
 @pytest.mark.parametrize(('lag', 'timeout'), [(0.0, 0.1), (0.002, math.nan), (0.002, -1.0)])
 def test_gate_refuses_bad_times_naming_them(lag, timeout):
     with pytest.raises(ValueError, match='lockstep_'):
@@ -120,6 +131,7 @@ def _run(ros_domain_id, answer_every: int, seconds: float):
             Parameter('lockstep', value=True),
             Parameter('lockstep_timeout', value=0.02),
             Parameter('lockstep_follow_torque_command', value=False),
+            Parameter('lockstep_follow_robot_state', value=False),
             Parameter('status_loss', value=0.0),
         ],
     )

@@ -4,7 +4,8 @@
 
 Cases (all dt = 1 ms, sensors off, passive: zero motor duty / torque):
 1. full: rigid contact, two HypoSEA-v2 (RL motor, rotor, spring 4.4), drop onto the ground and
-   stand (stance = the KKT solve of 3.34 every RK4 stage; touch-down root finding + 3.43);
+   stand (stance = the KKT solve of 3.34 every RK4 stage; touch-down root finding + 3.43),
+   with the default compiled derivative (numba) and, as `_pinocchio`, with the Pinocchio one;
 2. ideal: the same with ideal torque actuators (no electromechanics);
 3. flight: HypoSEA model in free flight (ABA only, no contact);
 4. mujoco: MuJoCo (PyPI `mujoco`) stepping the same planar model (MJCF built here from the
@@ -12,8 +13,10 @@ Cases (all dt = 1 ms, sensors off, passive: zero motor duty / torque):
    damping b_j; RK4 at 1 ms; soft contact, ideal torque motors), same drop.
 Reported: real-time factor RTF = simulated s / wall s (median of the repeats), the RTF implied
 by the median step time (dt / p50: what one uncontended core gives, robust to other load),
-per-step time median / p99 [us], and the ratios full / mujoco. The thesis' own simulator
-managed "several hundred dynamics timesteps per second" (3.5) at dt = 2 ms: an RTF of ~0.5-1.
+per-step time median / p99 [us], and the ratios full / mujoco and compiled / pinocchio. The
+cases run interleaved (each once per repeat), so machine load falls on all of them alike. The
+thesis' own simulator managed "several hundred dynamics timesteps per second" (3.5) at
+dt = 2 ms: an RTF of ~0.5-1.
 """
 
 from __future__ import annotations
@@ -39,8 +42,10 @@ FOOT_RADIUS = 0.005  # [m] MuJoCo foot sphere (our foot is a point)
 
 def _run_ours(config: SimConfig, initial: str | SimState, seconds: float) -> tuple[float, list]:
     sim = Simulator(load_robot('design'), config)
-    sim.reset(initial)
     u = {'hip': 0.0, 'knee': 0.0}
+    sim.reset(initial)
+    sim.step(u)  # warm-up: the first compiled call loads numba's cache (or compiles)
+    sim.reset(initial)
     n = round(seconds / DT)
     times = []
     clock = time.perf_counter
@@ -124,6 +129,9 @@ def main() -> None:
         'full_hyposea_rigid': lambda: _run_ours(
             SimConfig(actuators='hyposea'), 'drop', args.seconds
         ),
+        'full_hyposea_rigid_pinocchio': lambda: _run_ours(
+            SimConfig(actuators='hyposea', dynamics='pinocchio'), 'drop', args.seconds
+        ),
         'ideal_rigid': lambda: _run_ours(SimConfig(actuators='ideal'), 'drop', args.seconds),
         'flight_hyposea': lambda: _run_ours(SimConfig(actuators='hyposea'), flight, args.seconds),
         'mujoco': lambda: _run_mujoco(robot, args.seconds),
@@ -131,19 +139,24 @@ def main() -> None:
     result: dict = {'machine': machine(), 'dt_s': DT, 'sim_seconds': args.seconds}
     rtf: dict[str, float] = {}
     p50: dict[str, float] = {}
-    for name, run in cases.items():
-        factors, steps = [], []
-        for _ in range(args.repeats):
+    factors: dict[str, list[float]] = {name: [] for name in cases}
+    steps: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(args.repeats):  # interleaved: every case once per round, so load hits all
+        for name, run in cases.items():
             factor, times = run()
-            factors.append(factor)
-            steps.extend(times)
-        rtf[name] = statistics.median(factors)
-        stats = summarize(steps)
+            factors[name].append(factor)
+            steps[name].extend(times)
+    for name in cases:
+        rtf[name] = statistics.median(factors[name])
+        stats = summarize(steps[name])
         # dt / median step time: the factor one uncontended core gives (robust to the load)
         p50[name] = DT / (stats['p50_us'] * 1e-6)
         result[name] = {'rtf_median': rtf[name], 'rtf_from_p50': p50[name], **stats}
     result['ratio_full_over_mujoco'] = rtf['full_hyposea_rigid'] / rtf['mujoco']
     result['ratio_full_over_mujoco_p50'] = p50['full_hyposea_rigid'] / p50['mujoco']
+    result['ratio_compiled_over_pinocchio_p50'] = (
+        p50['full_hyposea_rigid'] / p50['full_hyposea_rigid_pinocchio']
+    )
     result['target_rtf'] = 50.0
     result['meets_target'] = bool(rtf['full_hyposea_rigid'] >= 50.0)
     result['thesis_rtf_estimate'] = 'several hundred steps/s at dt 2 ms: ~0.5-1'

@@ -102,4 +102,8 @@ export PYTHONPATH
 # Executables of every package (ros2 run style lives in lib/<pkg>; 'jimi' is also on PATH).
 export PATH="$root/install/jimi_bringup/lib/jimi_bringup:\$PATH"
 ENV
+# Compile the simulator's numba derivative once now (its on-disk cache then loads in ~0.1 s),
+# so that the first simulator node or test does not spend ~5 s compiling under a timeout.
+say "numba cache of jimi_sim.physics.compiled"
+( . ./env.sh && python -m jimi_sim.physics.warm_cache ) || { say "error: numba compile failed"; exit 1; }
 say "ready: source env.sh"

@@ -23,9 +23,11 @@ SimConfig (all SI): dt (1e-3 s), substeps, contact 'rigid' | 'soft', actuators '
 torques [N m]) | 'hyposea' (u = motor voltage [V] or duty [-1, 1], hyposea_input), friction_slip
 (simulate sliding outside the cone, else report only), joint_friction, terrain (boxes), supply
 (regeneration on/off, bus capacitance), sensors (SensorConfig, see jimi_sim.physics.sensors),
-seed. Bad values raise SimConfigError naming the setting, value and range.
+seed, dynamics 'compiled' (default: the RK4 step in numba, physics/compiled.py) | 'pinocchio'.
+Bad values raise SimConfigError naming the setting, value and range.
 
-Physics: Pinocchio ABA / Minv on the model of jimi_description.build_model; stance by the
+Physics: Pinocchio ABA / Minv on the model of jimi_description.build_model (the reference; the
+default compiled derivative writes the same equations out and is tested equal to it); stance by the
 Lagrange multipliers of (3.34) (Baumgarte-stabilized), touch-down located by Brent root
 finding to ~1e-14 s then the impact map (3.43), lift-off when the vertical GRF stops pushing,
 friction-cone check on every stance force and impact impulse (reported as events and in

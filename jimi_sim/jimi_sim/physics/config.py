@@ -22,6 +22,7 @@ BACKBOARD_TILT = math.pi / 2.0 - math.acos(37.0 / 140.0)
 CONTACT_MODELS = ('rigid', 'soft')
 ACTUATOR_MODELS = ('ideal', 'hyposea')
 HYPOSEA_INPUTS = ('voltage', 'duty')
+DYNAMICS_BACKENDS = ('compiled', 'pinocchio')
 
 
 def check_range(name: str, value: float, low: float, high: float) -> float:
@@ -157,6 +158,9 @@ class SimConfig:
     max_events_per_step: int = 8  # beyond: the step ends without events (a ZENO event)
     dry_friction_velocity: float = 1.0e-2  # tanh smoothing of rotor Coulomb friction [rad/s]
     initial_states_file: str = ''  # YAML of named initial states ('' = the shipped one)
+    # RK4 derivative: 'compiled' (numba, physics/compiled.py, checked against Pinocchio) or
+    # 'pinocchio' (ABA / computeMinverse from Python: the reference, ~4x slower)
+    dynamics: str = 'compiled'
 
     def validate(self) -> None:
         """Check every setting; raise SimConfigError naming the first bad one."""
@@ -165,6 +169,7 @@ class SimConfig:
         check_choice('contact', self.contact, CONTACT_MODELS)
         check_choice('actuators', self.actuators, ACTUATOR_MODELS)
         check_choice('hyposea_input', self.hyposea_input, HYPOSEA_INPUTS)
+        check_choice('dynamics', self.dynamics, DYNAMICS_BACKENDS)
         check_range('seed', self.seed, 0, 2**63 - 1)
         check_range('plane_tilt', self.plane_tilt, 0.0, 1.0)
         check_range('baumgarte_frequency', self.baumgarte_frequency, 0.0, 0.2 / self.dt)

@@ -79,6 +79,18 @@ def lcs_w(ls: float, cs: float, ws: float, lt: float, ct: float, wt: float) -> f
     return ls * cs * ws * ws + lt * ct * wt * wt
 
 
+def _load_compiled() -> Any:
+    """The numba module (imported on demand: the first use compiles or loads its cache)."""
+    try:
+        from jimi_sim.physics import compiled
+    except ImportError as exc:  # numba missing: say how to get on
+        raise SimConfigError(
+            f"dynamics = 'compiled' needs numba ({exc}); install requirements/runtime.txt "
+            "or set dynamics: 'pinocchio'"
+        ) from None
+    return compiled
+
+
 class _Push:
     """A scheduled push on the torso CoM: impulse (duration 0) [N s] or force [N]."""
 
@@ -178,6 +190,25 @@ class Simulator:
             )
             for a in self._acts
         ]
+        self._compiled = None
+        if cfg.dynamics == 'compiled':
+            self._compiled = _load_compiled()
+            self._P = self._compiled.parameters(
+                robot,
+                joint_friction=self._bj,
+                actuators=self._ac,
+                duty_input=self._duty_input,
+                regeneration=self._regen,
+                dry_friction_velocity=self._dry_v,
+                v_nominal=self._v_nominal,
+                bleed_resistance=self._r_bleed,
+                capacitance=self._cap,
+                baumgarte_omega=self._omega_b,
+            )
+            self._u_arr = np.zeros(2)
+            self._ctx = np.zeros(5)  # push F_x, F_z [N], anchor x, z [m], slip ratio
+            self._mats = np.empty((self._compiled.N_MATS, 5, 5))  # scratch of deriv()
+            self._vecs = np.empty((self._compiled.N_VECS, 5))
         self._J = np.zeros((2, 5))
         self._J[0, 0] = self._J[1, 1] = 1.0
         self._Jt = self._J.T
@@ -315,8 +346,31 @@ class Simulator:
         return float(fv[0]), float(fv[1])
 
     # ------------------------------------------------------------------ dynamics
+    def _sync_compiled(self) -> None:
+        """Copy the held input, push force, anchor and slip direction for compiled code."""
+        self._u_arr[0], self._u_arr[1] = self._u
+        c = self._ctx
+        c[0], c[1] = self._push_force
+        c[2], c[3] = self._anchor
+        c[4] = -self._slip_mu * self._slip_dir
+
     def _deriv(self, x: FloatArray, mode: ContactMode) -> tuple[FloatArray, float, float]:
-        """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N].
+        """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N]."""
+        if self._compiled is None:
+            return self._deriv_pinocchio(x, mode)
+        self._sync_compiled()
+        xd = np.empty(NX)
+        c = self._compiled
+        lx, lz, th, tk = c.deriv(
+            x, int(mode), self._P, self._u_arr, self._ctx, xd, self._mats, self._vecs
+        )
+        self._joint_tau = (th, tk)
+        return xd, lx, lz
+
+    def _deriv_pinocchio(
+        self, x: FloatArray, mode: ContactMode
+    ) -> tuple[FloatArray, float, float]:
+        """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N] (Pinocchio).
 
         Hot path: scalars are Python floats (numpy scalars are ~5x slower), Pinocchio gets
         the arrays; the foot Jacobian (thesis_velocity_map rows 3-4) is written out.
@@ -441,6 +495,15 @@ class Simulator:
 
     def _rk4(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
         """One RK4 step of length h [s] in a fixed mode with the held input."""
+        if self._compiled is not None:
+            self._sync_compiled()
+            out = np.empty(NX)
+            lx4, lz4, th, tk = self._compiled.rk4(
+                x, h, int(mode), self._P, self._u_arr, self._ctx, out
+            )
+            self._joint_tau = (th, tk)
+            self._hint = (out, lx4, lz4)
+            return out
         # in-place ufuncs: the 21-element vector arithmetic costs as much as a derivative
         mul, add = np.multiply, np.add
         k1 = self._deriv(x, mode)[0]
@@ -799,7 +862,8 @@ class Simulator:
                 break
         if not self._regen and x[IBUS] < self._v_nominal:
             x[IBUS] = self._v_nominal
-        if not np.all(np.isfinite(x)):
+        finite = self._compiled.all_finite(x) if self._compiled else np.all(np.isfinite(x))
+        if not finite:
             raise SimStateError(f'non-finite state at t = {t0 + dt:.6f} s: {x}')
         self._x = x
         self._mode = mode
@@ -911,7 +975,8 @@ class Simulator:
                 x[IACT[k] + 1] = float(hyposea_rotor_angle(x[3 + k], 0.0, a))
                 x[IACT[k] + 2] = a.G_er * a.G_je * x[8 + k]
         x[IBUS] = state.bus_voltage if state.bus_voltage > 0.0 else self._v_nominal
-        if not np.all(np.isfinite(x)):
+        finite = self._compiled.all_finite(x) if self._compiled else np.all(np.isfinite(x))
+        if not finite:
             raise SimStateError(f'initial state is not finite: {state}')
         self._x = x
         self._t = 0.0

@@ -73,6 +73,8 @@ centroidal_controller:
     w_reg: 1.0e-05
     # QP weight on torque change per step (0 = off; SEA smoothing) [1/(N m)^2] (0 .. 1000)
     w_torque_rate: 0.0
+    # the stance QP acts on the state predicted this far ahead (last QP accelerations): the torque is held for a control period while the GRF moves fast near lift-off [s] (0 .. 0.002)
+    stance_lookahead: 0.0005
     # a QP solve longer than this is late -> fallback torque [s] (1e-05 .. 0.1)
     qp_time_limit: 0.0008
     # joint torque limit; 0 = from the HypoSEA capabilities [N m] (0 .. 500)

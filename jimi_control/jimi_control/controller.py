@@ -187,6 +187,7 @@ class CentroidalController:
         self._liftoff_request = False
         self._placement_bias = 0.0  # integral term of the foot placement [m]
         self._tau_previous = np.zeros(2)  # last commanded torques [N m]
+        self._qdd_previous: FloatArray | None = None  # last stance QP accelerations, or None
         self._unloading = False  # stance law at F_zd = 0 until the foot leaves
         self._unload_start = 0.0  # [s]
         self.status.apex_height_target = self.apex_target
@@ -298,9 +299,10 @@ class CentroidalController:
         elif event == 'liftoff':
             self._on_liftoff(t, snap)
         if self.phase.phase == Phase.STANCE:
-            tau, self._liftoff_request = self._stance(t, snap)
+            tau, self._liftoff_request = self._stance(t, snap, self._predicted(state, snap))
         else:
             tau, self._liftoff_request = self._flight(t, snap), False
+            self._qdd_previous = None
         st.phase = int(self.phase.phase)
         st.hip_torque, st.knee_torque = float(tau[0]), float(tau[1])
         self._tau_previous = np.array(tau, dtype=float)
@@ -389,8 +391,30 @@ class CentroidalController:
         self._lo = (t, snap.leg_angle, snap.leg_length, float(snap.com[1]))
         self._rising = True
 
-    def _stance(self, t: float, snap: Snapshot) -> tuple[FloatArray, bool]:
+    def _predicted(self, state: EstimatedState, snap: Snapshot) -> Snapshot:
+        """The snapshot `stance_lookahead` ahead, by the last stance QP's accelerations.
+
+        The torque is held for a whole control period, and near lift-off the GRF that a held
+        torque gives moves by tens of N within it (the joints turn at ~20 rad/s): solving for
+        the middle of the period halves the force error at its end (friction cone, issue 6).
+        """
+        lead = self.gains.stance_lookahead
+        qdd = self._qdd_previous
+        if lead <= 0.0 or qdd is None:
+            return snap
+        q = np.asarray(state.q, dtype=float)
+        v = np.asarray(state.v, dtype=float)
+        try:
+            return self.dyn.snapshot(q + lead * v + 0.5 * lead * lead * qdd, v + lead * qdd)
+        except StateError:
+            return snap
+
+    def _stance(
+        self, t: float, snap: Snapshot, qp_snap: Snapshot | None = None
+    ) -> tuple[FloatArray, bool]:
+        """Stance law (5.7-5.11) on `snap`; the QP's dynamics from `qp_snap` (prediction)."""
         g, st = self.gains, self.status
+        qp_snap = snap if qp_snap is None else qp_snap
         t_td, _, z_td = self._td
         ts = t - t_td
         y_rocket = z_td + self.rocket_rise * ts / g.stance_time  # (5.7)
@@ -435,18 +459,19 @@ class CentroidalController:
             tau_previous=self._tau_previous,
         )
         try:
-            res: QPResult = self.qp.solve_qp(build_qp(snap, targets))
+            res: QPResult = self.qp.solve_qp(build_qp(qp_snap, targets))
         except QPError:
             res = QPResult(ok=False, status='failed')
         st.qp_status = int(_QP_CODES[res.status])
         st.qp_solve_time = res.solve_time
+        self._qdd_previous = res.qdd.copy() if res.ok else None
         if res.ok:
             tau = np.clip(res.tau, -self.torque_limit, self.torque_limit)
             st.desired_grf_x, st.desired_grf_z = float(res.grf[0]), float(res.grf[1])
         else:
             st.qp_failures += 1
             fx = min(max(fx_wanted, -mu * fz_d), mu * fz_d)  # (5.10)
-            tau, _ = analytic_stance_torques(snap, np.array([fx, fz_d]), self.torque_limit)
+            tau, _ = analytic_stance_torques(qp_snap, np.array([fx, fz_d]), self.torque_limit)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(2)
             st.desired_grf_x = fx

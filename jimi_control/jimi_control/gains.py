@@ -142,6 +142,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
     'w_torque_rate': ParameterSpec(
         0.0, 0.0, 1e3, '1/(N m)^2', 'QP weight on torque change per step (0 = off; SEA smoothing)'
     ),
+    'stance_lookahead': ParameterSpec(
+        5e-4,
+        0.0,
+        2e-3,
+        's',
+        'the stance QP acts on the state predicted this far ahead (last QP accelerations): '
+        'the torque is held for a control period while the GRF moves fast near lift-off',
+    ),
     'qp_time_limit': ParameterSpec(
         8e-4, 1e-5, 0.1, 's', 'a QP solve longer than this is late -> fallback torque'
     ),
@@ -222,6 +230,7 @@ class ControlGains:
     w_com_torque: float
     w_reg: float
     w_torque_rate: float
+    stance_lookahead: float
     qp_time_limit: float
     torque_limit: float
     touchdown_debounce: float

@@ -49,9 +49,11 @@ def test_apex_command_mean_of_20_hops_within_10_percent(target):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('target', [0.5, 1.1])
-def test_forward_speed_mean_over_10_s_within_0_1(target):
+def test_forward_speed_mean_over_10_s_within_0_1_and_inside_the_cone(target):
     out = scenarios.speed(PLANT, 'design', target)
     assert out['within_0.1'], out
+    # at 1.1 m/s this needs stance_lookahead: without it 3-4 lift-off steps leave the cone
+    assert out['cone_violations_after_hop_10'] == 0, out
 
 
 @pytest.mark.slow

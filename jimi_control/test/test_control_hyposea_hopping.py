@@ -1,8 +1,8 @@
 """Hopping in place with simulated HypoSEA actuators through our torque loop (jimi_sim plant).
 
-`python -m jimi_control.scenarios hop_in_place --plant jimi_sim_hyposea --hops 100` gives 43
-hops (design robot) with the SEA overrides in scenarios.SEA_GAINS (12 before flight_damping);
-this test asserts a margin below that so it stays under ~15 s.
+`python -m jimi_control.scenarios hop_in_place --plant jimi_sim_hyposea --hops 100` gives 34-46
+hops (design robot; where it falls is chaotic) with the SEA overrides in scenarios.SEA_GAINS
+(12 before flight_damping); this test asserts a margin below that so it stays under ~15 s.
 """
 
 from __future__ import annotations

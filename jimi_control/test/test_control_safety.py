@@ -176,3 +176,29 @@ def test_lift_off_swings_at_once_or_unloads_until_the_foot_leaves(unload):
             t = 0.1 + k * 1e-3
             _, status = ctrl.step(t, EstimatedState(t, q_up, v_up, 1, np.array([0.0, 0.0])))
         assert status.phase == Phase.FLIGHT
+
+
+def test_stance_qp_acts_on_the_state_predicted_by_the_last_accelerations():
+    """stance_lookahead: the QP's snapshot is the Taylor step q + L v + L^2/2 qdd, v + L qdd
+    from the previous stance solution; off (0) or without one, the sampled state itself."""
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot, ControlGains.from_dict({'qp_time_limit': 0.1}))
+    ctrl.arm(True)
+    q = thesis_to_model(-0.3, 0.3, 0.0, 0.0, 0.0, robot)
+    v = np.array([0.5, 1.0, 0.2, -3.0, 4.0])
+    st = EstimatedState(stamp=0.0, q=q, v=v, contact=2, grf=np.array([0.0, 100.0]))
+    ctrl.step(0.0, st)
+    qdd = ctrl._qdd_previous
+    assert qdd is not None and np.all(np.isfinite(qdd))  # set by the stance solve
+    snap = ctrl.dyn.snapshot(q, v)
+    lead = ctrl.gains.stance_lookahead
+    assert lead == 5e-4
+    predicted = ctrl._predicted(st, snap)
+    np.testing.assert_allclose(predicted.q, q + lead * v + 0.5 * lead**2 * qdd, atol=1e-15)
+    np.testing.assert_allclose(predicted.v, v + lead * qdd, atol=1e-15)
+    assert not np.allclose(predicted.v, v)  # it really moved
+    ctrl.set_gains(ctrl.gains.with_updates({'stance_lookahead': 0.0}))
+    assert ctrl._predicted(st, snap) is snap
+    ctrl._qdd_previous = None
+    ctrl.set_gains(ctrl.gains.with_updates({'stance_lookahead': 5e-4}))
+    assert ctrl._predicted(st, snap) is snap  # first stance step: nothing to predict with

@@ -36,19 +36,26 @@ class LockstepGate:
         timeout: float,
         follow_torque_command: bool,
         follow_robot_state: bool = False,
+        state_max_lag: float = 0.004,
     ) -> None:
-        """max_lag [s] sim time, timeout [s] wall time; both must be positive and finite.
+        """max_lag, state_max_lag [s] sim time, timeout [s] wall time; positive and finite.
 
         follow_robot_state: also wait, from the first step, for a robot_state (the state
-        estimator's) no older than 2 max_lag (it publishes at 500 Hz, so up to 2 ms late).
+        estimator's) no older than state_max_lag (it publishes at 500 Hz: 2 ms apart).
         """
-        for name, value in (('lockstep_max_lag', max_lag), ('lockstep_timeout', timeout)):
+        limits = (
+            ('lockstep_max_lag', max_lag),
+            ('lockstep_timeout', timeout),
+            ('lockstep_state_max_lag', state_max_lag),
+        )
+        for name, value in limits:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} = {value}: must be a positive finite time [s]')
         self.max_lag = max_lag
         self.timeout = timeout
         self.follow_torque_command = follow_torque_command
         self.follow_robot_state = follow_robot_state
+        self.state_max_lag = state_max_lag
         self._state_stamp = -math.inf  # latest robot_state stamp [s], sim time
         self.counters = LockstepCounters()
         self._answered: set[str] = set()  # actuators whose commands have named a status
@@ -80,7 +87,7 @@ class LockstepGate:
         self._state_stamp = max(self._state_stamp, stamp)
 
     def _state_late(self) -> bool:
-        late = self._state_stamp < self._sim_t - 2.0 * self.max_lag - 1e-9
+        late = self._state_stamp < self._sim_t - self.state_max_lag - 1e-9
         return self.follow_robot_state and late
 
     def waiting_for(self) -> list[str]:

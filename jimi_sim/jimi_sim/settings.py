@@ -115,6 +115,13 @@ PARAMETERS: dict[str, Spec] = {
         None,
         True,
     ),
+    'lockstep_state_max_lag': (
+        0.004,
+        'lockstep: robot_state may lag sim time by this much (the estimator publishes at '
+        '500 Hz) [s]',
+        (1e-6, 1.0),
+        True,
+    ),
     'start_paused': (False, 'start paused (use ~/step or ~/pause)', None, True),
     'ground_truth_state': (False, 'also publish robot_state from ground truth', None, True),
     'ground_truth_rate': (1000.0, 'ground truth robot_state rate [Hz]', (1.0, 10000.0), True),

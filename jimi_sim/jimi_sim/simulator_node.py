@@ -96,7 +96,7 @@ class SimulatorNode(Node):
             # the simulator's own ground-truth robot_state needs no waiting for
             state = bool(p['lockstep_follow_robot_state']) and not p['ground_truth_state']
             lag, timeout = p['lockstep_max_lag'], p['lockstep_timeout']
-            self.gate = LockstepGate(lag, timeout, follow, state)
+            self.gate = LockstepGate(lag, timeout, follow, state, p['lockstep_state_max_lag'])
             if follow:
                 topic = 'joint_torque_command'
                 self.create_subscription(JointTorqueCommand, topic, self._on_torque, SENSOR)
@@ -136,12 +136,12 @@ class SimulatorNode(Node):
 
     def _on_state(self, msg: RobotState) -> None:
         assert self.gate is not None  # subscribed only in lockstep
-        self.gate.on_robot_state(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        self.gate.on_robot_state(cv.from_time(msg.header.stamp))
         self._pump()
 
     def _on_torque(self, msg: JointTorqueCommand) -> None:
         assert self.gate is not None  # subscribed only in lockstep
-        self.gate.on_torque_command(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        self.gate.on_torque_command(cv.from_time(msg.header.stamp))
         self._pump()
 
     def _on_estop(self, msg: Bool) -> None:

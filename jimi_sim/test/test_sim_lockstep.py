@@ -70,21 +70,32 @@ def test_gate_ignores_commands_that_answer_no_status_and_forgets_on_reset():
     assert gate.ready(0.0) and gate.waiting_for() == []
 
 
-def test_gate_follows_the_robot_state_from_the_first_step_within_twice_the_lag():
+@pytest.mark.parametrize('state_lag', [0.004, 0.007])
+def test_gate_follows_the_robot_state_from_the_first_step_within_its_lag(state_lag):
     gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=False,
-                        follow_robot_state=True)  # fmt: skip
+                        follow_robot_state=True, state_max_lag=state_lag)  # fmt: skip
     gate.published(wall=0.0, sim_t=0.010, sequences={})
     assert not gate.ready(0.01) and gate.waiting_for() == ['robot_state']
-    gate.on_robot_state(0.0055)  # 4.5 ms old: more than 2 x 2 ms
+    gate.on_robot_state(0.010 - state_lag - 0.0005)  # 0.5 ms more than allowed
     assert not gate.ready(0.02)
-    gate.on_robot_state(0.0061)  # 3.9 ms old: allowed
+    gate.on_robot_state(0.010 - state_lag + 0.0001)  # just inside
     assert gate.ready(0.03)
 
 
-@pytest.mark.parametrize(('lag', 'timeout'), [(0.0, 0.1), (0.002, math.nan), (0.002, -1.0)])
-def test_gate_refuses_bad_times_naming_them(lag, timeout):
-    with pytest.raises(ValueError, match='lockstep_'):
-        LockstepGate(max_lag=lag, timeout=timeout, follow_torque_command=True)
+@pytest.mark.parametrize(
+    ('lag', 'timeout', 'state_lag', 'name'),
+    [
+        (0.0, 0.1, 0.004, 'lockstep_max_lag'),
+        (0.002, math.nan, 0.004, 'lockstep_timeout'),
+        (0.002, -1.0, 0.004, 'lockstep_timeout'),
+        (0.002, 0.1, math.inf, 'lockstep_state_max_lag'),
+    ],
+)
+def test_gate_refuses_bad_times_naming_them(lag, timeout, state_lag, name):
+    with pytest.raises(ValueError, match=name):
+        LockstepGate(
+            max_lag=lag, timeout=timeout, follow_torque_command=True, state_max_lag=state_lag
+        )
 
 
 class Responder:

@@ -22,7 +22,6 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import (
     Executor,
-    ExternalShutdownException,
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
@@ -32,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from conftest import _claim_domain
 from jimi_control.centroidal_controller_node import CentroidalControllerNode
 from jimi_control.conversions import estimate_to_thesis
-from jimi_description.executor import make_executor
+from jimi_description.executor import make_executor, spin_executor
 from jimi_description.model import thesis_to_model
 from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 
@@ -73,12 +72,11 @@ def main() -> None:
     ex.add_node(ctrl)
     ex.add_node(peer)
 
-    def spin() -> None:  # a spin_once loop: the EventsExecutor's spin() starves callbacks
-        while rclpy.ok(context=ctx):
-            try:
-                ex.spin_once(timeout_sec=0.1)
-            except (ExternalShutdownException, RuntimeError):  # shut down under it at the end
-                return
+    def spin() -> None:
+        try:
+            spin_executor(ex, ctx)
+        except RuntimeError:  # the executor shut down under it at the end
+            return
 
     spinner = threading.Thread(target=spin, daemon=True)
     start = time.monotonic()

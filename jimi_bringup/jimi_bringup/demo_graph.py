@@ -57,6 +57,7 @@ class ForwardCommander:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+        from jimi_description.executor import spin_executor
         from jimi_msgs.msg import ControllerStatus  # type: ignore[attr-defined]
 
         self.speed, self.after_hops = speed, after_hops
@@ -70,18 +71,10 @@ class ForwardCommander:
         self.node.create_subscription(ControllerStatus, 'controller/status', self._on, reliable)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread = threading.Thread(
+            target=spin_executor, args=(self.executor, self.context), daemon=True
+        )
         self.thread.start()
-
-    def _spin(self) -> None:
-        import rclpy
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while rclpy.ok(context=self.context):
-                self.executor.spin_once(timeout_sec=0.1)
-        except ExternalShutdownException:  # close() shut the context down
-            pass
 
     def _on(self, msg: Any) -> None:
         if self.sent_at_hop is None and msg.hop_count >= self.after_hops:

@@ -52,14 +52,27 @@ def make_executor(kind: str | None = None, threads: int = 0, context: Any = None
     raise ValueError(f'executor {kind!r} is not known; allowed: {[*EXECUTORS, "multi"]}')
 
 
+def spin_executor(executor: Any, context: Any, stop: threading.Event | None = None) -> None:
+    """spin_once until `stop` is set or the context shuts down (also while inside a wait).
+
+    The one spin loop of the suite: the Jazzy EventsExecutor's spin() starves its own
+    callbacks (2 of 2000 timer calls in 2 s, measured) and ignores shutdown.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        while not (stop is not None and stop.is_set()) and rclpy.ok(context=context):
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:  # the context was shut down under spin_once
+        pass
+
+
 def spin(*nodes: Any, kind: str | None = None) -> None:
     """Spin the nodes (one context) on the suite's executor until shutdown or Ctrl-C.
 
-    rclpy.spin's contract, as a spin_once loop: the Jazzy EventsExecutor's spin() starves its
-    own callbacks (2 of 2000 timer calls in 2 s, measured) and ignores shutdown.
+    rclpy.spin's contract, as spin_executor's loop.
     """
-    import rclpy
-
     context = nodes[0].context
     executor = make_executor(kind or executor_kind(), context=context)
     for node in nodes:
@@ -71,7 +84,6 @@ def spin(*nodes: Any, kind: str | None = None) -> None:
         signal.signal(signal.SIGINT, lambda *_: stop.set())
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        while not stop.is_set() and rclpy.ok(context=context):
-            executor.spin_once(timeout_sec=0.1)
+        spin_executor(executor, context, stop)
     finally:
         executor.shutdown()

@@ -127,8 +127,27 @@ def launch_command(bag: Path, run: GraphRun, overrides: Path | None = None) -> l
     ]
 
 
-def _rss_kb(root: int) -> dict[str, int]:
-    """Resident memory [kB] of every descendant process of `root`, keyed by ROS node name."""
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')  # /proc/<pid>/stat CPU times are in these [1/s]
+
+
+def _program_name(args: list[str]) -> str:
+    """'jimi bag record' for `python .../jimi bag record -o ...`: program and sub-commands."""
+    words = [a for a in args if not Path(a).name.startswith('python')]
+    if not words:
+        return ''
+    program = [Path(words[0]).name]
+    for word in words[1:3]:
+        if word.startswith('-'):
+            break
+        program.append(word)
+    return ' '.join(program)
+
+
+def _processes(root: int) -> dict[str, tuple[int, float]]:
+    """Resident memory [kB] and CPU time so far [s] of each descendant process of `root`.
+
+    Keyed by ROS node name (`pid<N>` for a process that names none).
+    """
     parents: dict[int, int] = {}
     for entry in Path('/proc').iterdir():
         if entry.name.isdigit():
@@ -142,17 +161,20 @@ def _rss_kb(root: int) -> dict[str, int]:
     while frontier:
         frontier = {p for p, pp in parents.items() if pp in frontier} - family
         family |= frontier
-    out: dict[str, int] = {}
+    out: dict[str, tuple[int, float]] = {}
     for pid in family:
         try:
             args = (Path('/proc') / str(pid) / 'cmdline').read_bytes().split(b'\0')
             status = (Path('/proc') / str(pid) / 'status').read_text()
+            fields = (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()
         except OSError:
             continue
         names = [a.decode()[len('__node:=') :] for a in args if a.startswith(b'__node:=')]
+        names.append(_program_name([a.decode(errors='replace') for a in args if a]) or f'pid{pid}')
         rss = [int(line.split()[1]) for line in status.splitlines() if line.startswith('VmRSS')]
+        cpu = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
         if rss:
-            out[names[0] if names else f'pid{pid}'] = rss[0]
+            out[names[0]] = (rss[0], cpu)
     return out
 
 
@@ -177,15 +199,20 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     commander = ForwardCommander(run.forward_speed, run.forward_after_hops)
     rss_first: dict[str, int] = {}
     rss_last: dict[str, int] = {}
+    cpu_start: dict[str, float] = {}  # CPU time [s] of each process when the robot is released
+    cpu_end: dict[str, float] = {}
     try:
         with log.open('w') as f:
             proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
             started = _wait_until_running(log, proc, STARTUP_TIMEOUT)
             start = time.monotonic()
+            cpu_start = {n: cpu for n, (_, cpu) in _processes(proc.pid).items()}
             while started and (elapsed := time.monotonic() - start) < run.seconds:
                 time.sleep(min(2.0, max(run.seconds - elapsed, 0.0)))
+                sample = _processes(proc.pid)
+                cpu_end = {n: cpu for n, (_, cpu) in sample.items()}
                 if time.monotonic() - start >= run.rss_warmup:
-                    rss_last = _rss_kb(proc.pid)
+                    rss_last = {n: rss for n, (rss, _) in sample.items()}
                     rss_first = rss_first or rss_last
             proc.send_signal(signal.SIGINT)
             try:
@@ -213,7 +240,21 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     }
     if not bag.exists():
         return result | {'bag': None, 'error': f'no bag written; see {log}'}
-    return result | summarize_bag(bag, commander.sent_at_hop)
+    summary = summarize_bag(bag, commander.sent_at_hop)
+    return result | summary | cpu_budget(cpu_start, cpu_end, summary['sim_time_s'])
+
+
+def cpu_budget(start: dict[str, float], end: dict[str, float], sim_time: float) -> dict[str, Any]:
+    """CPU seconds each process spent per simulated second while the robot ran.
+
+    In lockstep the graph runs as slowly as it must, so this is the CPU each node needs to keep
+    up in real time; their sum is the number of cores a real-time run (sim_udp, hardware)
+    would need on this machine.
+    """
+    if sim_time <= 0.0:
+        return {}
+    per = {n: round((end[n] - start[n]) / sim_time, 3) for n in sorted(set(start) & set(end))}
+    return {'cpu_s_per_sim_s': per, 'cores_for_real_time': round(sum(per.values()), 2)}
 
 
 def _read(bag: Path, topics: set[str]) -> dict[str, list[Any]]:

@@ -5,7 +5,13 @@ from types import SimpleNamespace
 
 import pytest
 
-from jimi_bringup.demo_graph import GraphRun, apex_rises, launch_command
+from jimi_bringup.demo_graph import (
+    GraphRun,
+    _processes,
+    apex_rises,
+    cpu_budget,
+    launch_command,
+)
 
 
 def _stamped(t: float, **fields: float) -> SimpleNamespace:
@@ -23,6 +29,46 @@ def test_apex_rises_are_measured_from_each_liftoff_to_the_next_touchdown() -> No
     (rise,) = apex_rises(truth, events)
     assert rise == pytest.approx(v0**2 / (2 * g), abs=1e-5)
     assert apex_rises(truth, events[:2]) == []  # no touch-down after the lift-off yet
+
+
+def test_cpu_budget_is_cpu_seconds_per_simulated_second_and_their_sum() -> None:
+    start = {'simulator': 10.0, 'centroidal_controller': 5.0, 'gone': 1.0}
+    end = {'simulator': 16.0, 'centroidal_controller': 9.5, 'new': 3.0}
+    out = cpu_budget(start, end, sim_time=4.0)
+    assert out['cpu_s_per_sim_s'] == {'centroidal_controller': 1.125, 'simulator': 1.5}
+    assert out['cores_for_real_time'] == 2.62  # only processes seen at both ends count
+    assert cpu_budget(start, end, sim_time=0.0) == {}
+
+
+def test_processes_reports_each_child_by_node_name_with_growing_cpu_time() -> None:
+    import subprocess
+    import sys
+    import time
+
+    busy = 'import time\nt = time.process_time()\nwhile time.process_time() - t < 2.0: pass\n'
+    grandchild = [sys.executable, '-c', busy, '--ros-args', '-r', '__node:=busy_node']
+    launcher = f'import subprocess; subprocess.run({grandchild!r})'
+    parent = subprocess.Popen([sys.executable, '-c', launcher])
+    try:
+        time.sleep(0.6)
+        first = _processes(parent.pid)
+        time.sleep(0.6)
+        second = _processes(parent.pid)
+    finally:
+        parent.wait(timeout=20)
+    assert 'busy_node' in first and 'busy_node' in second, (first, second)  # by __node:=
+    rss, cpu = second['busy_node']
+    assert rss > 1000  # [kB]: a Python interpreter
+    assert cpu - first['busy_node'][1] > 0.2  # it burned CPU between the samples [s]
+
+
+def test_unnamed_processes_are_named_by_their_program() -> None:
+    from jimi_bringup.demo_graph import _program_name
+
+    args = ['/venv/bin/python3.12', '/ws/lib/jimi_bringup/jimi', 'bag', 'record', '-o', 'x']
+    assert _program_name(args) == 'jimi bag record'
+    assert _program_name(['/usr/bin/python3', '/ws/lib/x/arm_robot', '--ros-args']) == 'arm_robot'
+    assert _program_name([]) == ''
 
 
 def test_graph_run_refuses_bad_settings_naming_them() -> None:

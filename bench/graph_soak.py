@@ -1,13 +1,19 @@
 """The whole graph hopping over DDS for a while: falls, losses, resident memory (issue 8).
 
     python bench/graph_soak.py [--seconds 300] [--status-loss 0.2] [--state ground_truth] [--json]
+    python bench/graph_soak.py --seconds 75 --status-loss 0 --state estimated --occlude-at 3.0
 
 Runs jimi_bringup.demo_graph (jimi launch robot source:=sim lockstep:=true arm:=true
 record:=true, separate processes, ideal actuators, forward after 8 hops) for `--seconds` of
 wall time, with the simulator dropping each board's status with probability `--status-loss`
 (the 20 % packet-loss case of issue 8; lockstep then waits only for the statuses that were
 sent), and reports hops, falls, sim time, bag messages written and known lost, lockstep waits
-and each process's resident memory growth from `--warmup` s to the end.
+and each process's resident memory growth from `--warmup` s to the end, and the CPU each
+process spends per simulated second (what real time would need).
+
+`--occlude-at T` hides every Vicon body for 0.3 s from sim time T (issue 8's occlusion case):
+the report then adds the hops before the occlusion and at the end, and when robot_state
+(use `--state estimated`) flagged POSE_STALE.
 """
 
 from __future__ import annotations
@@ -21,7 +27,10 @@ import tempfile
 sys.path.insert(0, os.path.dirname(__file__))
 from common import emit, machine
 
-from jimi_bringup.demo_graph import GraphRun, run_graph
+from jimi_bringup.demo_graph import GraphRun, occlusion_report, run_graph
+from jimi_sim.physics.sensors import VICON_BODIES
+
+OCCLUSION = 0.3  # [s] every Vicon body hidden this long (issue 8)
 
 
 def main() -> None:
@@ -31,17 +40,26 @@ def main() -> None:
     parser.add_argument('--state', default='ground_truth', choices=['ground_truth', 'estimated'])
     parser.add_argument('--warmup', type=float, default=60.0, help='memory baseline at [s]')
     parser.add_argument('--quick', action='store_true', help='60 s, warm-up 30 s')
+    parser.add_argument(
+        '--occlude-at', type=float, default=None, help='sim time [s] of a 0.3 s Vicon blackout'
+    )
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
     seconds, warmup = (60.0, 30.0) if args.quick else (args.seconds, args.warmup)
+    parameters: list[tuple[str, object]] = [('status_loss', args.status_loss)]
+    if args.occlude_at is not None:
+        t0, t1 = args.occlude_at, args.occlude_at + OCCLUSION
+        parameters.append(('vicon_occlusions', [f'{b}:{t0}:{t1}' for b in VICON_BODIES]))
     run = GraphRun(
         seconds=seconds,
         state=args.state,
-        simulator_parameters=(('status_loss', args.status_loss),),
+        simulator_parameters=tuple(parameters),
         rss_warmup=warmup,
     )
     with tempfile.TemporaryDirectory(prefix='jimi_soak_') as tmp:
         result = run_graph(Path(tmp), run)
+        if args.occlude_at is not None and result.get('bag'):
+            result |= occlusion_report(Path(result['bag']), args.occlude_at, OCCLUSION)
     result.pop('bag', None)  # deleted with the temporary folder
     rss = result.get('resident_memory_kb', {})
     result['max_memory_growth_percent'] = max(

@@ -287,6 +287,26 @@ def apex_rises(truth: list[Any], events: list[Any]) -> list[float]:
     return rises
 
 
+def occlusion_report(bag: Path, start: float, duration: float) -> dict[str, Any]:
+    """Hopping and the state estimator's flags around a Vicon occlusion.
+
+    The occlusion spans [start, start + duration] in sim time [s]. Reports the hops before it
+    and at the end, and when robot_state said POSE_STALE.
+    """
+    msgs = _read(bag, {'/controller/status', '/robot_state'})
+    status, states = msgs['/controller/status'], msgs['/robot_state']
+    stale = [_stamp(m) for m in states if int(m.status_flags) & int(m.STATUS_POSE_STALE)]
+    return {
+        'occlusion_s': [start, start + duration],
+        'hops_before_occlusion': max(
+            (int(m.hop_count) for m in status if _stamp(m) < start), default=0
+        ),
+        'hops_at_end': int(status[-1].hop_count) if status else 0,
+        'pose_stale_from_to_s': [round(min(stale), 3), round(max(stale), 3)] if stale else None,
+        'max_pose_age_s': round(max((float(m.pose_age) for m in states), default=0.0), 3),
+    }
+
+
 def summarize_bag(bag: Path, forward_hop: int | None) -> dict[str, Any]:
     """Hops, falls, apex, speeds, cone violations, loop figures and counts of the recorded run."""
     from jimi_bringup.bag.info import bag_info

@@ -105,3 +105,39 @@ def test_jimi_hops_over_dds_in_place_then_forward(
     assert result['mean_forward_speed_m_s'] is not None and result['mean_forward_speed_m_s'] > 0.2
     assert 0.05 <= result['mean_apex_height_m'] <= 0.15, result  # commanded 0.10 m
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
+
+
+def test_occlusion_report_reads_hops_and_the_stale_pose_window_from_a_bag(tmp_path: Path) -> None:
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from jimi_bringup.bag import typestore
+    from jimi_bringup.demo_graph import occlusion_report
+    from jimi_msgs.msg import ControllerStatus, RobotState  # type: ignore[attr-defined]
+
+    store = typestore.workspace_typestore()
+    bag = tmp_path / 'bag'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        status = writer.add_connection(
+            '/controller/status', 'jimi_msgs/msg/ControllerStatus', typestore=store
+        )
+        state = writer.add_connection('/robot_state', 'jimi_msgs/msg/RobotState', typestore=store)
+        for k in range(200):  # 2.0 .. 3.99 s at 100 Hz, one hop every 0.25 s
+            t = 2.0 + 0.01 * k
+            stamp = {'sec': int(t), 'nanosec': round((t - int(t)) * 1e9)}
+            msg = ControllerStatus(hop_count=int((t - 2.0) / 0.25))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = stamp['sec'], stamp['nanosec']
+            writer.write(status, k * 10_000_000, serialize_message(msg))
+            hidden = 3.02 <= t <= 3.31
+            rs = RobotState(
+                status_flags=RobotState.STATUS_POSE_STALE if hidden else RobotState.STATUS_OK,
+                pose_age=(t - 3.0) if hidden else 0.004,
+            )
+            rs.header.stamp.sec, rs.header.stamp.nanosec = stamp['sec'], stamp['nanosec']
+            writer.write(state, k * 10_000_000, serialize_message(rs))
+    report = occlusion_report(bag, 3.0, 0.3)
+    assert report['occlusion_s'] == [3.0, 3.3]
+    assert report['hops_before_occlusion'] == 3  # the last status before 3.0 s: 2.99 s
+    assert report['hops_at_end'] == 7
+    assert report['pose_stale_from_to_s'] == [3.02, 3.31]
+    assert report['max_pose_age_s'] == pytest.approx(0.31, abs=0.011)

@@ -32,15 +32,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--in-place', type=float, default=6.0, help='hopping in place [s sim]')
     parser.add_argument('--forward', type=float, default=8.0, help='hopping forward [s sim]')
     parser.add_argument('--speed', type=float, default=0.5, help='forward speed command [m/s]')
-    parser.add_argument('--graph-seconds', type=float, default=45.0, help='DDS graph run [s wall]')
+    parser.add_argument('--graph-seconds', type=float, default=60.0, help='DDS graph run [s wall]')
     parser.add_argument(
         '--graph-state',
-        default='ground_truth',
+        default='estimated',
         choices=['estimated', 'ground_truth'],
         help="the controller's robot_state: robot_state_estimator's, or the simulator's truth",
     )
     parser.add_argument(
-        '--graph-forward-after', type=int, default=8, help='DDS part: hops before cmd_vel'
+        '--graph-forward-after', type=int, default=5, help='DDS part: hops before cmd_vel'
     )
     parser.add_argument('--skip-graph', action='store_true', help='only the hopping part')
 

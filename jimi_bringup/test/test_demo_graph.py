@@ -88,22 +88,39 @@ def test_launch_command_is_the_lockstep_sim_graph_with_the_shipped_overrides() -
 
 @pytest.mark.e2e
 @pytest.mark.slow
-@pytest.mark.parametrize('state', ['ground_truth'])
+@pytest.mark.parametrize(
+    ('state', 'seconds', 'forward_after', 'min_hops', 'min_apex'),
+    [
+        ('ground_truth', 45.0, 6, 10, 0.05),
+        # jimi demo's default: robot_state_estimator in the loop, slower (~0.13x real time);
+        # its 4-6 ms older state lands the apex short of the 10 cm command (5.5-7.3 cm seen)
+        ('estimated', 60.0, 5, 9, 0.03),
+    ],
+)
 def test_jimi_hops_over_dds_in_place_then_forward(
-    ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch, state: str
+    ros_env: dict[str, str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    state: str,
+    seconds: float,
+    forward_after: int,
+    min_hops: int,
+    min_apex: float,
 ) -> None:
     from jimi_bringup.demo_graph import run_graph
 
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
-    result = run_graph(tmp_path, GraphRun(seconds=45.0, state=state, forward_after_hops=6))
+    result = run_graph(
+        tmp_path, GraphRun(seconds=seconds, state=state, forward_after_hops=forward_after)
+    )
     assert result['launch_exit_code'] == 0, (tmp_path / 'graph_launch.log').read_text()
     assert result['robot_started'], (tmp_path / 'graph_launch.log').read_text()
     assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
-    assert result['hops'] >= 10, result
-    assert result['forward_command_at_hop'] == 6
+    assert result['hops'] >= min_hops, result
+    assert result['forward_command_at_hop'] == forward_after
     assert result['mean_forward_speed_m_s'] is not None and result['mean_forward_speed_m_s'] > 0.2
-    assert 0.05 <= result['mean_apex_height_m'] <= 0.15, result  # commanded 0.10 m
+    assert min_apex <= result['mean_apex_height_m'] <= 0.15, result  # commanded 0.10 m
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
 
 

@@ -10,7 +10,9 @@ Cases (all dt = 1 ms, sensors off, passive: zero motor duty / torque):
 3. flight: HypoSEA model in free flight (ABA only, no contact);
 4. mujoco: MuJoCo (PyPI `mujoco`) stepping the same planar model (MJCF built here from the
    same RobotParams: slide x, slide z, hinge pitch, hip, knee, point-like foot sphere, joint
-   damping b_j; RK4 at 1 ms; soft contact, ideal torque motors), same drop.
+   damping b_j; RK4 at 1 ms; soft contact, ideal torque motors), same drop;
+5. node_runner_*: what the `simulator` node steps (jimi_sim.runner.SimRunner: boards, physics,
+   sensors on, standing, no DDS), compiled and Pinocchio derivative.
 Reported: real-time factor RTF = simulated s / wall s (median of the repeats), the RTF implied
 by the median step time (dt / p50: what one uncontended core gives, robust to other load),
 per-step time median / p99 [us], and the ratios full / mujoco and compiled / pinocchio. The
@@ -56,6 +58,25 @@ def _run_ours(config: SimConfig, initial: str | SimState, seconds: float) -> tup
         times.append(clock() - t0)
     wall = clock() - start
     return sim.t / wall, times
+
+
+def _run_runner(dynamics: str, seconds: float) -> tuple[float, list]:
+    """What the `simulator` node steps: boards + physics + sensors (SimRunner), no DDS."""
+    from jimi_sim.runner import SimRunner
+
+    runner = SimRunner(
+        load_robot('design'), SimConfig(actuators='hyposea', dynamics=dynamics), 'standing'
+    )
+    runner.step()  # warm-up (numba cache)
+    n = round(seconds / DT)
+    times = []
+    clock = time.perf_counter
+    start = clock()
+    for _ in range(n):
+        t0 = clock()
+        runner.step()
+        times.append(clock() - t0)
+    return n * DT / (clock() - start), times
 
 
 def mjcf(robot: RobotParams) -> str:
@@ -135,6 +156,8 @@ def main() -> None:
         'ideal_rigid': lambda: _run_ours(SimConfig(actuators='ideal'), 'drop', args.seconds),
         'flight_hyposea': lambda: _run_ours(SimConfig(actuators='hyposea'), flight, args.seconds),
         'mujoco': lambda: _run_mujoco(robot, args.seconds),
+        'node_runner_compiled': lambda: _run_runner('compiled', args.seconds),
+        'node_runner_pinocchio': lambda: _run_runner('pinocchio', args.seconds),
     }
     result: dict = {'machine': machine(), 'dt_s': DT, 'sim_seconds': args.seconds}
     rtf: dict[str, float] = {}

@@ -20,11 +20,6 @@ import time
 import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import (
-    Executor,
-    MultiThreadedExecutor,
-    SingleThreadedExecutor,
-)
 from rclpy.qos import qos_profile_sensor_data
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -63,12 +58,7 @@ def main() -> None:
 
     peer.create_timer(1e-3, publish)
     ctrl.core.arm(True)
-    if args.executor == 'multi':
-        ex: Executor = MultiThreadedExecutor(num_threads=2, context=ctx)
-    elif args.executor == 'single':
-        ex = SingleThreadedExecutor(context=ctx)
-    else:
-        ex = make_executor('events', context=ctx)
+    ex = make_executor(args.executor, threads=2, context=ctx)
     ex.add_node(ctrl)
     ex.add_node(peer)
 

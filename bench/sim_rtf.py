@@ -24,6 +24,7 @@ dt = 2 ms: an RTF of ~0.5-1.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import os
 import statistics
 import sys
@@ -42,21 +43,25 @@ DT = 1e-3
 FOOT_RADIUS = 0.005  # [m] MuJoCo foot sphere (our foot is a point)
 
 
+def _time_steps(step: Callable[[], object], n: int) -> tuple[float, list[float]]:
+    """Call step() n times: (total wall time [s], each call's time [s])."""
+    times = []
+    clock = time.perf_counter
+    start = clock()
+    for _ in range(n):
+        t0 = clock()
+        step()
+        times.append(clock() - t0)
+    return clock() - start, times
+
+
 def _run_ours(config: SimConfig, initial: str | SimState, seconds: float) -> tuple[float, list]:
     sim = Simulator(load_robot('design'), config)
     u = {'hip': 0.0, 'knee': 0.0}
     sim.reset(initial)
     sim.step(u)  # warm-up: the first compiled call loads numba's cache (or compiles)
     sim.reset(initial)
-    n = round(seconds / DT)
-    times = []
-    clock = time.perf_counter
-    start = clock()
-    for _ in range(n):
-        t0 = clock()
-        sim.step(u)
-        times.append(clock() - t0)
-    wall = clock() - start
+    wall, times = _time_steps(lambda: sim.step(u), round(seconds / DT))
     return sim.t / wall, times
 
 
@@ -69,14 +74,8 @@ def _run_runner(dynamics: str, seconds: float) -> tuple[float, list]:
     )
     runner.step()  # warm-up (numba cache)
     n = round(seconds / DT)
-    times = []
-    clock = time.perf_counter
-    start = clock()
-    for _ in range(n):
-        t0 = clock()
-        runner.step()
-        times.append(clock() - t0)
-    return n * DT / (clock() - start), times
+    wall, times = _time_steps(runner.step, n)
+    return n * DT / wall, times
 
 
 def mjcf(robot: RobotParams) -> str:
@@ -126,15 +125,7 @@ def _run_mujoco(robot: RobotParams, seconds: float) -> tuple[float, list]:
     q = thesis_to_model(0.3, -0.3, -0.12, 0.0, 0.2 + FOOT_RADIUS, robot)  # the 'drop' state
     data.qpos[:] = q
     data.ctrl[:] = 0.0
-    n = round(seconds / DT)
-    times = []
-    clock = time.perf_counter
-    start = clock()
-    for _ in range(n):
-        t0 = clock()
-        mujoco.mj_step(model, data)
-        times.append(clock() - t0)
-    wall = clock() - start
+    wall, times = _time_steps(lambda: mujoco.mj_step(model, data), round(seconds / DT))
     return data.time / wall, times
 
 

@@ -3,8 +3,9 @@
 Python overhead, not maths, sets the loop budget (brief): rclpy's default
 SingleThreadedExecutor spends ~3x the CPU per callback of rclpy's C++ EventsExecutor
 (rclpy.experimental, Jazzy) and doubles the DDS round trip between two processes
-(bench/executors.py measures both). So nodes spin on the EventsExecutor by default; the
-environment variable JIMI_EXECUTOR picks another one for a whole graph without touching code:
+(bench/dds_pingpong.py, bench/control_node_rate.py --executor). So nodes spin on the
+EventsExecutor by default; the environment variable JIMI_EXECUTOR picks another one for a
+whole graph without touching code:
 
     JIMI_EXECUTOR=events   rclpy.experimental.EventsExecutor (default; sim-time timers work)
     JIMI_EXECUTOR=single   rclpy.executors.SingleThreadedExecutor (rclpy.spin's)

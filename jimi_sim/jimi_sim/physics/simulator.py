@@ -346,6 +346,12 @@ class Simulator:
         return float(fv[0]), float(fv[1])
 
     # ------------------------------------------------------------------ dynamics
+    def _all_finite(self, x: FloatArray) -> bool:
+        """No NaN or inf in x (compiled: no temporary arrays on the hot path)."""
+        if self._compiled is not None:
+            return bool(self._compiled.all_finite(x))
+        return bool(np.all(np.isfinite(x)))
+
     def _sync_compiled(self) -> None:
         """Copy the held input, push force, anchor and slip direction for compiled code."""
         self._u_arr[0], self._u_arr[1] = self._u
@@ -360,8 +366,7 @@ class Simulator:
             return self._deriv_pinocchio(x, mode)
         self._sync_compiled()
         xd = np.empty(NX)
-        c = self._compiled
-        lx, lz, th, tk = c.deriv(
+        lx, lz, th, tk = self._compiled.deriv(
             x, int(mode), self._P, self._u_arr, self._ctx, xd, self._mats, self._vecs
         )
         self._joint_tau = (th, tk)
@@ -862,8 +867,7 @@ class Simulator:
                 break
         if not self._regen and x[IBUS] < self._v_nominal:
             x[IBUS] = self._v_nominal
-        finite = self._compiled.all_finite(x) if self._compiled else np.all(np.isfinite(x))
-        if not finite:
+        if not self._all_finite(x):
             raise SimStateError(f'non-finite state at t = {t0 + dt:.6f} s: {x}')
         self._x = x
         self._mode = mode
@@ -975,8 +979,7 @@ class Simulator:
                 x[IACT[k] + 1] = float(hyposea_rotor_angle(x[3 + k], 0.0, a))
                 x[IACT[k] + 2] = a.G_er * a.G_je * x[8 + k]
         x[IBUS] = state.bus_voltage if state.bus_voltage > 0.0 else self._v_nominal
-        finite = self._compiled.all_finite(x) if self._compiled else np.all(np.isfinite(x))
-        if not finite:
+        if not self._all_finite(x):
             raise SimStateError(f'initial state is not finite: {state}')
         self._x = x
         self._t = 0.0

@@ -12,6 +12,10 @@ finds, per board:
    over `stall_time`, the joint is at the stop and the offset is
    `reference_angle - raw joint angle`, where the raw joint angle uses (4.31) with the spring
    deflection measured against the zero found in step 1 (the spring is loaded at the stop).
+   A stopped joint is only a stall at the stop while the board applies the homing duty (a
+   board whose command watchdog cut the output, e.g. because the host stalled, stops the joint
+   anywhere) and while that duty loads the spring towards the stop by at least
+   `stall_min_deflection`; any other sample restarts the stall window.
 3. RELEASE: zero duty again; the result is ready.
 
 Inputs are raw angles with the encoder directions applied [rad]; the output is a duty per step.
@@ -45,6 +49,10 @@ class CalibrationSettings:
     homing_duty: float = 0.08  # |duty| driving towards the stop [-]
     stall_time: float = 0.3  # [s] window over which the joint must not move
     stall_tolerance: float = 2e-3  # [rad] max - min of theta_j over that window
+    # [rad] spring deflection towards the stop that proves the joint presses it (the emulated
+    # HypoSEA deflects ~0.09 rad under the default homing duty)
+    stall_min_deflection: float = 0.01
+    duty_tolerance: float = 0.2  # applied duty within this fraction of the commanded one [-]
     timeout: float = 20.0  # [s] for the whole routine
 
     def __post_init__(self) -> None:
@@ -55,6 +63,8 @@ class CalibrationSettings:
             'homing_duty': (self.homing_duty, 1e-3, 0.5),
             'stall_time': (self.stall_time, 0.01, 60.0),
             'stall_tolerance': (self.stall_tolerance, 1e-6, 0.5),
+            'stall_min_deflection': (self.stall_min_deflection, 0.0, 0.5),
+            'duty_tolerance': (self.duty_tolerance, 0.01, 1.0),
             'timeout': (self.timeout, 0.1, 600.0),
         }
         for name, (value, low, high) in checks.items():
@@ -79,14 +89,21 @@ class _Window:
     def __init__(self, span: float) -> None:
         self.span = span
         self.items: deque[tuple[float, float]] = deque()
+        self._dropped = False  # a sample aged out: the window has covered its whole span
 
     def add(self, t: float, v: float) -> None:
         self.items.append((t, v))
         while self.items and self.items[0][0] < t - self.span:
             self.items.popleft()
+            self._dropped = True
+
+    def clear(self) -> None:
+        self.items.clear()
+        self._dropped = False
 
     def full(self, t: float) -> bool:
-        return bool(self.items) and t - self.items[0][0] >= self.span * 0.999
+        # (the age test alone can miss by one sample period: the sample span old is dropped)
+        return bool(self.items) and (self._dropped or t - self.items[0][0] >= self.span * 0.999)
 
     def spread(self) -> float:
         values = [v for _, v in self.items]
@@ -126,6 +143,7 @@ class CalibrationRoutine:
         self._spring = _Window(self.settings.settle_time)
         self._joint = _Window(self.settings.stall_time)
         self._spring_zero = math.nan
+        self._not_stalled = ''  # why the last HOMING sample could not count as a stall
 
     @property
     def finished(self) -> bool:
@@ -143,15 +161,28 @@ class CalibrationRoutine:
         if self.phase is Phase.FAILED:
             raise CalibrationError(self.error)
 
-    def step(self, board_time: float, rotor_raw: float, hypo_raw: float) -> float:
-        """Advance with one sample (board time [s], raw angles [rad]); returns the duty [-]."""
+    def step(
+        self,
+        board_time: float,
+        rotor_raw: float,
+        hypo_raw: float,
+        applied_duty: float | None = None,
+    ) -> float:
+        """Advance with one sample; returns the duty to command [-].
+
+        board_time [s]; raw angles [rad]; applied_duty [-] is what the board reports it applied
+        for this sample (None: a board that does not report it, the duty is assumed applied).
+        """
         s = self.settings
         if self._start is None:
             self._start = board_time
         if self.finished:
             return 0.0
         if board_time - self._start > s.timeout:
-            self.fail(f'timeout: not finished within {s.timeout:g} s (phase {self.phase.value})')
+            why = f'; last sample: {self._not_stalled}' if self._not_stalled else ''
+            self.fail(
+                f'timeout: not finished within {s.timeout:g} s (phase {self.phase.value}{why})'
+            )
             return 0.0
         if self.phase is Phase.SPRING:
             self._spring.add(board_time, hypo_raw)
@@ -160,8 +191,23 @@ class CalibrationRoutine:
                 self.phase = Phase.HOMING
             return 0.0
         # HOMING: joint angle with the spring deflection measured against its zero (4.31)
+        homing = s.homing_duty * self.reference_direction * self.rotor_direction
         theta_e = hypo_raw - self._spring_zero
         raw_joint = (rotor_raw / self.G_er - theta_e) / self.G_je
+        pushing = applied_duty is None or abs(applied_duty - homing) <= s.duty_tolerance * abs(
+            homing
+        )
+        pressed = theta_e * self.reference_direction >= s.stall_min_deflection
+        if not (pushing and pressed):
+            self._joint.clear()  # this sample says nothing about the stop
+            self._not_stalled = (
+                f'board applied duty {applied_duty:.3f}, commanded {homing:.3f}'
+                if not pushing
+                else f'spring deflection {theta_e:.4f} rad, needs >= {s.stall_min_deflection:g}'
+                ' rad towards the stop'
+            )
+            return homing
+        self._not_stalled = ''
         self._joint.add(board_time, raw_joint)
         if self._joint.full(board_time) and self._joint.spread() <= s.stall_tolerance:
             self.result = CalibrationResult(
@@ -171,4 +217,4 @@ class CalibrationRoutine:
             )
             self.phase = Phase.DONE
             return 0.0
-        return s.homing_duty * self.reference_direction * self.rotor_direction
+        return homing

@@ -771,7 +771,7 @@ class DriverCore:
             elif sample.bus_voltage > self.settings.overvoltage:
                 routine.fail(f'bus over-voltage {sample.bus_voltage:.2f} V during calibration')
             else:
-                duty = routine.step(sample.board_time, rotor_raw, hypo_raw)
+                duty = routine.step(sample.board_time, rotor_raw, hypo_raw, sample.applied_duty)
                 if routine.finished:
                     link.routine_done.set()
                 self._send_command(link, proto.Mode.DUTY, duty, limits, sample.sequence)

@@ -53,6 +53,46 @@ def test_routine_recovers_spring_zero_and_joint_offset(stop, side):
     assert theta_e == pytest.approx(physics.spring_deflection, abs=2 * TICK)
 
 
+def test_a_joint_stopped_by_a_board_that_cut_its_output_is_not_at_the_stop():
+    # The host stalls mid-homing (CI saw it on a loaded machine): the board's command watchdog
+    # cuts the output for 0.5 s, the joint stops wherever it is and the status says duty 0.
+    # That standstill must not be taken for the stop (it gave joint_offset = -2.5 rad).
+    physics = DcMotorPhysics(joint_stop=-2.5, stop_side=-1, hypo_zero=0.05)
+    routine = CalibrationRoutine(17.0, 1.0, -2.5, -1, rotor_direction=1)
+    dt, duty, t, scale = 1e-3, 0.0, 0.0, 2 * math.pi / 8192
+    cut = None
+    while t < 15.0 and not routine.finished:
+        if routine.phase is Phase.HOMING and cut is None and physics.joint_angle < -0.2:
+            cut = (t, t + 0.5)
+        applied = 0.0 if cut is not None and cut[0] <= t < cut[1] else duty
+        sample = physics.step(dt, applied)
+        t += dt
+        duty = routine.step(t, sample.rotor_count * scale, sample.hypo_count * scale, applied)
+        if cut is not None and t < cut[1]:
+            assert not routine.finished, f'stall taken at {physics.joint_angle:.3f} rad'
+    assert cut is not None and routine.phase is Phase.DONE, routine.error
+    assert routine.result is not None
+    assert physics.joint_angle == pytest.approx(-2.5)
+    # the offset brings the raw joint angle (rotor at its power-up zero = 0) to the stop
+    theta_e = physics.spring_deflection
+    raw_joint = physics.rotor_angle / 17.0 - theta_e
+    assert raw_joint + routine.result.joint_offset == pytest.approx(-2.5, abs=3 * TICK)
+
+
+def test_a_joint_held_by_friction_short_of_the_stop_does_not_count_and_says_why():
+    # Duty applied, joint not moving, spring not loaded towards the stop: friction, not the
+    # stop. The routine keeps pushing and its timeout names the unloaded spring.
+    settings = CalibrationSettings(settle_time=0.1, timeout=1.0)
+    routine = CalibrationRoutine(17.0, 1.0, -2.5, -1, 1, settings)
+    t, duty = 0.0, 0.0
+    while t < 2.0 and not routine.finished:
+        t += 1e-3
+        duty = routine.step(t, 3.0, 0.41 - 0.002, applied_duty=duty)
+    assert routine.phase is Phase.FAILED
+    assert 'spring deflection 0.0000 rad' in routine.error
+    assert 'needs >= 0.01 rad towards the stop' in routine.error
+
+
 def test_routine_times_out_without_a_stop():
     physics = DcMotorPhysics()  # no stop: the joint never stalls
     routine = CalibrationRoutine(17.0, 1.0, -2.5, -1, 1, CalibrationSettings(timeout=1.0))

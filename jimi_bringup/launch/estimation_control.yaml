@@ -50,7 +50,10 @@ actions:
             name: robot_state_estimator
             plugin: jimi_estimator.robot_state_estimator_node:RobotStateEstimatorNode
             if: $(var state_estimator)
-            required: true
+            # Respawned, not required: while it is gone the controller goes to safe mode on
+            # the stale state (state_timeout) and waits to be re-armed (issue 8).
+            respawn: true
+            respawn_delay: 1.0
             parameters:
               - $(find-pkg-share jimi_bringup)/config/estimator.yaml
               - $(var overrides)

@@ -88,9 +88,12 @@ def test_core_is_identical_for_every_source() -> None:
 
 def test_required_and_respawn_policy() -> None:
     procs = by_label(plan_for(source='sim_udp'))
-    assert all(procs[n].required for n in ['board_emulator', 'motor_board_driver', *CORE])
+    required = [n for n in CORE if n != 'robot_state_estimator']
+    assert all(procs[n].required for n in ['board_emulator', 'motor_board_driver', *required])
     assert by_label(plan_for(source='sim'))['simulator'].required
-    assert procs['vicon_bridge'].respawn and not procs['vicon_bridge'].required
+    # stateless or safely lost for a moment (the controller goes safe on a stale state)
+    for name in ('vicon_bridge', 'robot_state_estimator'):
+        assert procs[name].respawn and not procs[name].required, name
 
 
 def test_compose_runs_the_core_in_one_container() -> None:

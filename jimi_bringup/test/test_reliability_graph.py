@@ -1,14 +1,17 @@
 """Issue 8, fault tolerance of the simulated graph over DDS (real processes under `jimi launch`).
 
-(a) robot_state_estimator is SIGKILLed while the controller is armed: the controller enters
-    SAFETY_STALE_STATE within 20 ms (its own clock, sim time) of the state going stale, the
-    other processes keep running, the launcher respawns the estimator (`respawn: true` in the
-    test's description) and the controller can be re-armed.
+(a) robot_state_estimator is SIGKILLed while JIMI hops on its state: `jimi launch robot
+    source:=sim lockstep:=true arm:=true` (the demo's graph, ideal actuators), killed after
+    the third hop. The controller enters SAFETY_STALE_STATE within 20 ms (its own clock, sim
+    time) of the state going stale, the other processes keep running, the launcher respawns
+    the estimator (robot.yaml: `respawn: true`) and the controller can be re-armed. In
+    lockstep the simulator stops waiting for the dead estimator after one `lockstep_timeout`
+    (jimi_sim/lockstep.py), so sim time runs on and the state does go stale.
 (c) every Vicon body is occluded for 300 ms (jimi_sim `vicon_occlusions`): robot_state keeps
-    flowing, flagged STATUS_POSE_STALE during the gap, and recovers afterwards.
+    flowing, flagged STATUS_POSE_STALE during the gap, and recovers afterwards (at a reduced
+    `real_time_factor` so that the 1 kHz nodes keep up on a loaded 2-core machine).
 
-The simulator runs slower than real time (`real_time_factor`) so that the 1 kHz nodes keep up
-on a loaded 2-core machine: all assertions are in sim time, the nodes' own clock.
+All assertions are in sim time, the nodes' own clock.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from std_srvs.srv import SetBool
 import yaml
 
 from jimi_bringup.cli.testing import start_jimi, stop, wait_until
+from jimi_bringup.demo_graph import RUNNING
 from jimi_msgs.msg import ControllerStatus, RobotState  # type: ignore[attr-defined]
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
@@ -41,9 +45,8 @@ def stamp(msg: RobotState | ControllerStatus) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
-def describe(path: Path, rtf: float, occlusions: list[str], control: bool) -> Path:
-    """A small launch description: simulator, robot_state_estimator (respawn), controllers."""
-    sim_time = {'use_sim_time': True}
+def describe(path: Path, rtf: float, occlusions: list[str]) -> Path:
+    """A small launch description: simulator and robot_state_estimator, no control."""
     nodes: list[dict] = [
         {
             'node': {
@@ -58,7 +61,6 @@ def describe(path: Path, rtf: float, occlusions: list[str], control: bool) -> Pa
                         'actuators': 'ideal',
                         'initial_state': 'drop',
                         'real_time_factor': rtf,
-                        'start_paused': control,
                         'vicon_occlusions': occlusions or [''],
                     },
                 ],
@@ -69,49 +71,21 @@ def describe(path: Path, rtf: float, occlusions: list[str], control: bool) -> Pa
                 'package': 'jimi_estimator',
                 'executable': 'robot_state_estimator',
                 'name': 'robot_state_estimator',
-                'respawn': True,
-                'respawn_delay': 1.0,
-                'parameters': [str(CONFIG / 'estimator.yaml'), sim_time],
+                'parameters': [str(CONFIG / 'estimator.yaml'), {'use_sim_time': True}],
             }
         },
     ]
-    if control:
-        nodes += [
-            {
-                'node': {
-                    'package': 'jimi_control',
-                    'executable': 'centroidal_controller',
-                    'name': 'centroidal_controller',
-                    'required': True,
-                    'parameters': [
-                        str(CONFIG / 'controller.yaml'),
-                        {
-                            **sim_time,
-                            'status_every': 1,
-                            'state_timeout': STATE_TIMEOUT,
-                            # Over DDS on 2 loaded cores the robot does not hop reliably (it
-                            # falls in the first stances): fall detection is widened so that
-                            # the controller is still ARMED when the estimator is killed.
-                            'fall_com_height': 0.0,
-                            'fall_body_angle': 3.0,
-                        },
-                    ],
-                }
-            },
-            {
-                'node': {
-                    'package': 'jimi_control',
-                    'executable': 'hyposea_torque_controller',
-                    'name': 'hyposea_torque_controller',
-                    'required': True,
-                    'parameters': [
-                        str(CONFIG / 'controller.yaml'),
-                        {**sim_time, 'output': 'joint_torque'},
-                    ],
-                }
-            },
-        ]
     path.write_text(yaml.safe_dump({'description': 'issue 8 fault injection', 'actions': nodes}))
+    return path
+
+
+def hopping_overrides(path: Path) -> Path:
+    """The demo's ideal-actuator overrides, with a controller status every step (1 ms)."""
+    data = yaml.safe_load((CONFIG / 'overrides' / 'sim_ideal_actuators.yaml').read_text())
+    data['/**/centroidal_controller']['ros__parameters'].update(
+        status_every=1, state_timeout=STATE_TIMEOUT
+    )
+    path.write_text(yaml.safe_dump(data))
     return path
 
 
@@ -125,6 +99,8 @@ class Probe:
         self.lock = threading.Lock()
         self.states: list[tuple[float, int]] = []  # (stamp [s], status_flags)
         self.status: list[tuple[float, int, str]] = []  # (stamp [s], safety_state, reason)
+        self.hops = 0  # hop_count of the latest controller/status
+        self.phase = ControllerStatus.PHASE_FLIGHT
         self.node.create_subscription(
             RobotState, 'robot_state', self._on_state, qos_profile_sensor_data
         )
@@ -146,6 +122,7 @@ class Probe:
     def _on_status(self, msg: ControllerStatus) -> None:
         with self.lock:
             self.status.append((stamp(msg), int(msg.safety_state), msg.safety_reason))
+            self.hops, self.phase = int(msg.hop_count), int(msg.phase)
 
     def snapshot(self) -> tuple[list[tuple[float, int]], list[tuple[float, int, str]]]:
         with self.lock:
@@ -189,25 +166,22 @@ def alive(pid: int) -> bool:
 
 @pytest.mark.e2e
 @pytest.mark.slow
-@pytest.mark.timeout(240)
-def test_estimator_killed_controller_safe_within_20ms_respawned_and_rearmed(
+@pytest.mark.timeout(360)
+def test_estimator_killed_mid_hop_controller_safe_within_20ms_respawned_and_rearmed(
     ros_env: dict[str, str], tmp_path: Path, probe: Probe
 ) -> None:
-    desc = describe(tmp_path / 'kill.yaml', rtf=0.05, occlusions=[], control=True)
+    overrides = hopping_overrides(tmp_path / 'overrides.yaml')
+    args = ['launch', 'robot', 'source:=sim', 'lockstep:=true', 'arm:=true',
+            f'overrides:={overrides}', '--log-dir', str(tmp_path / 'logs')]  # fmt: skip
     log = tmp_path / 'launch.out'
-    launch = start_jimi(['launch', str(desc), '--log-dir', str(tmp_path / 'logs')], ros_env, log)
+    launch = start_jimi(args, ros_env, log)
     try:
-        assert wait_until(lambda: len(pids(log)) == 4, 90.0), log.read_text()[-3000:]
-        # The simulator starts paused (no /clock yet): arm first, then let time run.
-        assert probe.call(probe.arm_client, True).success
-        assert probe.call(probe.pause_client, False).success
-        # The estimator must be feeding the armed controller before the fault.
-        assert wait_until(lambda: len(probe.snapshot()[0]) > 200, 90.0)
-        armed = wait_until(
-            lambda: sum(s[1] == ControllerStatus.SAFETY_ARMED for s in probe.snapshot()[1]) > 10,
-            60.0,
-        )
-        assert armed, probe.snapshot()[1][-5:]
+        # arm_robot arms the controller and releases the simulator once every node is up.
+        released = wait_until(lambda: RUNNING in log.read_text(errors='replace'), 150.0)
+        assert released, log.read_text()[-3000:]
+        # JIMI hops on robot_state_estimator's state before the fault.
+        assert wait_until(lambda: probe.hops >= 3, 150.0), (probe.hops, log.read_text()[-2000:])
+        hops_at_kill, phase_at_kill = probe.hops, probe.phase
         before = pids(log)
         victim = before['robot_state_estimator'][0]
         os.kill(victim, signal.SIGKILL)
@@ -234,20 +208,27 @@ def test_estimator_killed_controller_safe_within_20ms_respawned_and_rearmed(
         assert first_stale >= stale_at - 1e-9
         assert first_stale - stale_at <= 0.020, (first_stale, stale_at)
         print(
-            f'figures: state gap {gap * 1e3:.1f} ms sim, safe mode'
+            f'figures: killed at hop {hops_at_kill} ({"stance" if phase_at_kill else "flight"}),'
+            f' state gap {gap * 1e3:.1f} ms sim, safe mode'
             f' {1e3 * (first_stale - stale_at):.1f} ms after stale'
             f' (state_timeout {STATE_TIMEOUT * 1e3:.0f} ms), reason {reason!r}'
         )
-        # Until the respawned estimator's first state, every step after the reaction allowance
-        # is in safe mode (never armed on a stale state). The probe's best-effort subscription
-        # may miss the first few states of the respawned estimator: 10 ms margin.
-        resumed = stamps[i + 1] - 0.010
+        # Until the respawned estimator's state reaches the probe, no step is armed (never
+        # armed on a stale state): STALE_STATE, then FALLEN once the controller has the new
+        # state of the tumbled robot (its DDS reader may discover the new estimator up to
+        # ~0.1 s of sim time before the probe's best-effort one does).
+        resumed = stamps[i + 1]
         in_gap = [(t, s) for t, s, _ in status if stale_at + 0.020 < t < resumed]
-        assert in_gap, (stale_at, resumed)
-        bad = [(t, s) for t, s in in_gap if s != ControllerStatus.SAFETY_STALE_STATE]
+        assert len(in_gap) > 20, (stale_at, resumed)
+        safe = (ControllerStatus.SAFETY_STALE_STATE, ControllerStatus.SAFETY_FALLEN)
+        bad = [(t, s) for t, s in in_gap if s not in safe]
         assert not bad, (bad[:5], stale_at, resumed)
+        first_fallen = next((t for t, s in in_gap if s == ControllerStatus.SAFETY_FALLEN), resumed)
+        assert all(s == ControllerStatus.SAFETY_STALE_STATE for t, s in in_gap if t < first_fallen)
+        assert resumed - first_fallen < 0.2, (first_fallen, resumed)  # only near the new state
         # Nothing else crashed: the same PIDs, alive; the launcher still runs.
-        for name in ('simulator', 'centroidal_controller', 'hyposea_torque_controller'):
+        for name in ('simulator', 'hyposea_estimator', 'centroidal_controller',
+                     'hyposea_torque_controller'):  # fmt: skip
             assert pids(log)[name] == before[name], name
             assert alive(before[name][0]), name
         assert launch.poll() is None
@@ -263,8 +244,8 @@ def test_estimator_killed_controller_safe_within_20ms_respawned_and_rearmed(
             30.0,
         )
         after = [(s, r) for t, s, r in probe.snapshot()[1] if t > t_rearm]
-        # ARMED, or FALLEN when the unhopping robot has tumbled meanwhile (it does over DDS on
-        # this machine): either way the re-arm was taken and the state is fresh again.
+        # ARMED, or FALLEN when the robot, unpowered while the state was stale, has tumbled:
+        # either way the re-arm was taken and the state is fresh again.
         ok = (ControllerStatus.SAFETY_ARMED, ControllerStatus.SAFETY_FALLEN)
         assert after[-1][0] in ok, after[-5:]
         print(f'figures: after re-arm: {after[-1]}')
@@ -281,7 +262,7 @@ def test_all_vicon_bodies_occluded_300ms_state_degraded_then_recovers(
 ) -> None:
     t0, t1 = 1.5, 1.8  # [s] sim time of the occlusion window (all three bodies)
     windows = [f'{body}:{t0}:{t1}' for body in ('body', 'thigh', 'shank')]
-    desc = describe(tmp_path / 'occl.yaml', rtf=0.2, occlusions=windows, control=False)
+    desc = describe(tmp_path / 'occl.yaml', rtf=0.2, occlusions=windows)
     log = tmp_path / 'launch.out'
     launch = start_jimi(['launch', str(desc), '--log-dir', str(tmp_path / 'logs')], ros_env, log)
     try:

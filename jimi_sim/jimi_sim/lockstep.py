@@ -8,13 +8,24 @@ the closed loop over DDS is the same on a fast or a loaded machine: the simulati
 instead of the controllers falling behind. A publisher is waited for only once it has answered
 at least once (a graph still starting runs free); the joint_torque_command, when followed, is
 waited for from the first step (so the robot is never released before the controller runs).
-No wait lasts longer than `timeout` of wall time (counted, then the step goes ahead).
+No wait lasts longer than `timeout` of wall time (counted, then the step goes ahead). The
+robot_state and the joint_torque_command, once heard, are taken for gone (a killed process)
+when a wait for them times out: they are no longer waited for until heard again (counted as
+a dropout). Without that, a dead state estimator would hold sim time still, so the controller
+could never see its state go stale, and its respawned successor would find the world exactly
+as it was left. (Only a whole `timeout` of silence drops them: they are followed by stamp, so
+a lossy publisher still answers with its next message. An actuator's answers are per status:
+each unanswered one keeps costing its timeout, the throttle a lossy torque node gets.)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+
+
+TORQUE = 'joint_torque_command'
+STATE = 'robot_state'
 
 
 @dataclass
@@ -25,6 +36,7 @@ class LockstepCounters:
     timeouts: int = 0  # waits that ran into `timeout` (the graph did not answer in time)
     wait_total: float = 0.0  # wall time spent waiting [s]
     wait_max: float = 0.0  # longest wait [s]
+    dropouts: int = 0  # torque command / robot state not waited for after a timeout (until heard)
 
 
 class LockstepGate:
@@ -63,6 +75,8 @@ class LockstepGate:
         self._torque_stamp = -math.inf  # latest joint_torque_command stamp [s], sim time
         self._sim_t = 0.0  # sim time of the last published step [s]
         self._since: float | None = None  # wall time the wait began [s]; None = not waiting
+        self._dropped: set[str] = set()  # gone after a timeout: not waited for until heard
+        self.last_dropped: list[str] = []  # what the last timeout stopped waiting for
 
     def published(self, wall: float, sim_t: float, sequences: dict[str, int]) -> None:
         """The step ending at sim_t [s] was published with these actuator status sequences."""
@@ -81,27 +95,33 @@ class LockstepGate:
     def on_torque_command(self, stamp: float) -> None:
         """A joint_torque_command stamped `stamp` [s] (sim time) arrived."""
         self._torque_stamp = max(self._torque_stamp, stamp)
+        self._dropped.discard(TORQUE)
 
     def on_robot_state(self, stamp: float) -> None:
         """A robot_state stamped `stamp` [s] (sim time) arrived."""
         self._state_stamp = max(self._state_stamp, stamp)
+        self._dropped.discard(STATE)
+
+    def dropped(self) -> list[str]:
+        """Publishers not waited for since they let a wait time out (for diagnostics)."""
+        return sorted(self._dropped)
 
     def _state_late(self) -> bool:
         late = self._state_stamp < self._sim_t - self.state_max_lag - 1e-9
-        return self.follow_robot_state and late
+        return self.follow_robot_state and STATE not in self._dropped and late
 
     def waiting_for(self) -> list[str]:
         """What the gate still waits for (names, for diagnostics and errors)."""
         missing = sorted(self._expected)
         if self._torque_late():
-            missing.append('joint_torque_command')
+            missing.append(TORQUE)
         if self._state_late():
-            missing.append('robot_state')
+            missing.append(STATE)
         return missing
 
     def _torque_late(self) -> bool:
         late = self._torque_stamp < self._sim_t - self.max_lag - 1e-9
-        return self.follow_torque_command and late
+        return self.follow_torque_command and TORQUE not in self._dropped and late
 
     def ready(self, wall: float) -> bool:
         """True if the next step may be taken at wall time `wall` [s] (and account for it)."""
@@ -112,16 +132,33 @@ class LockstepGate:
             if waited < self.timeout:
                 return False
             self.counters.timeouts += 1
+            self._drop_the_silent()
         self.counters.steps += 1
         self.counters.wait_total += waited
         self.counters.wait_max = max(self.counters.wait_max, waited)
         self._since = None
         return True
 
+    def _drop_the_silent(self) -> None:
+        """After a timeout: stop waiting for the torque command or robot state gone silent.
+
+        Only once heard: a graph still starting keeps holding the robot.
+        """
+        gone: list[str] = []
+        if self._torque_late() and math.isfinite(self._torque_stamp):
+            gone.append(TORQUE)
+            self._dropped.add(TORQUE)
+        if self._state_late() and math.isfinite(self._state_stamp):
+            gone.append(STATE)
+            self._dropped.add(STATE)
+        self.counters.dropouts += len(gone)
+        self.last_dropped = gone
+
     def reset(self) -> None:
         """Forget what was heard (a simulation reset restarts sim time)."""
         self._answered.clear()
         self._expected.clear()
+        self._dropped.clear()
         self._torque_stamp = -math.inf
         self._state_stamp = -math.inf
         self._since = None

@@ -167,8 +167,15 @@ class SimulatorNode(Node):
         gated: stop early when the lockstep gate is still waiting for the graph's answer.
         """
         for k in range(n):
-            if gated and self.gate is not None and not self.gate.ready(time.monotonic()):
-                return k
+            if gated and self.gate is not None:
+                dropouts = self.gate.counters.dropouts
+                if not self.gate.ready(time.monotonic()):
+                    return k
+                if self.gate.counters.dropouts > dropouts:
+                    self.get_logger().warning(
+                        f'lockstep: no answer within lockstep_timeout from '
+                        f'{", ".join(self.gate.last_dropped)}: not waited for until heard again'
+                    )
             try:
                 out = self.runner.step()
             except SimError as exc:
@@ -241,6 +248,8 @@ class SimulatorNode(Node):
                 lockstep_wait_mean_s=f'{c.wait_total / max(c.steps, 1):.6f}',
                 lockstep_wait_max_s=f'{c.wait_max:.6f}',
                 lockstep_waiting_for=','.join(self.gate.waiting_for()),
+                lockstep_dropouts=str(c.dropouts),
+                lockstep_not_followed=','.join(self.gate.dropped()),
             )
         msg = cv.diagnostics(self.runner, self.faults, self.last_fault, extra)
         self.topics['diagnostics'][0].publish(msg)

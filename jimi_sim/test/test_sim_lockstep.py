@@ -82,6 +82,58 @@ def test_gate_follows_the_robot_state_from_the_first_step_within_its_lag(state_l
     assert gate.ready(0.03)
 
 
+def test_a_state_estimator_gone_silent_is_dropped_after_one_timeout_and_followed_when_back():
+    # The estimator is killed: one wait times out, then sim time runs on without it (so the
+    # controller sees its state go stale); its respawned successor is followed again.
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True,
+                        follow_robot_state=True)  # fmt: skip
+    gate.on_command('hip', 1)
+    gate.on_torque_command(0.001)
+    gate.on_robot_state(0.001)
+    gate.published(wall=0.0, sim_t=0.002, sequences={'hip': 2})
+    gate.on_command('hip', 2)
+    gate.on_torque_command(0.002)
+    t, wall = 0.002, 0.0
+    while t < 0.006:  # the state may lag 4 ms: waited for only from here
+        assert gate.ready(wall)
+        t += 0.001
+        gate.published(wall, t, {})
+        gate.on_torque_command(t)
+    assert gate.waiting_for() == ['robot_state']
+    assert not gate.ready(wall + 0.099)
+    assert gate.ready(wall + 0.101)
+    assert gate.counters.timeouts == 1 and gate.counters.dropouts == 1
+    assert gate.dropped() == ['robot_state'] == gate.last_dropped
+    for _ in range(50):  # 50 ms of sim time without any state: not one wait
+        t += 0.001
+        gate.published(wall + 0.2, t, {})
+        gate.on_torque_command(t)
+        assert gate.ready(wall + 0.2)
+    assert gate.counters.timeouts == 1
+    gate.on_robot_state(t)  # the respawned estimator
+    assert gate.dropped() == []
+    gate.published(wall + 0.3, t + 0.010, {})
+    gate.on_torque_command(t + 0.010)
+    assert not gate.ready(wall + 0.3) and gate.waiting_for() == ['robot_state']
+
+
+def test_a_silent_controller_is_dropped_but_a_starting_graph_is_held():
+    gate = LockstepGate(max_lag=0.002, timeout=0.05, follow_torque_command=True)
+    gate.published(wall=0.0, sim_t=0.001, sequences={})
+    assert gate.ready(0.06) and gate.counters.timeouts == 1  # no controller yet: timed out,
+    assert gate.counters.dropouts == 0  # but never heard, so still held for
+    gate.published(wall=0.06, sim_t=0.002, sequences={})
+    assert not gate.ready(0.07) and gate.waiting_for() == ['joint_torque_command']
+    gate.on_torque_command(0.002)
+    gate.published(wall=0.08, sim_t=0.005, sequences={})
+    assert gate.ready(0.14) and gate.last_dropped == ['joint_torque_command']
+    gate.published(wall=0.14, sim_t=0.006, sequences={})
+    assert gate.ready(0.14)  # not waited for
+    gate.on_torque_command(0.006)  # heard again: followed from the next step
+    gate.published(wall=0.15, sim_t=0.009, sequences={})
+    assert not gate.ready(0.15) and gate.waiting_for() == ['joint_torque_command']
+
+
 @pytest.mark.parametrize(
     ('lag', 'timeout', 'state_lag', 'name'),
     [
@@ -127,7 +179,7 @@ class Responder:
         self.answered += 1
 
 
-def _run(ros_domain_id, answer_every: int, seconds: float):
+def _run(ros_domain_id, answer_every: int, seconds: float, timeout: float = 0.02):
     pytest.importorskip('jimi_msgs.msg')
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -140,7 +192,7 @@ def _run(ros_domain_id, answer_every: int, seconds: float):
         parameter_overrides=[
             Parameter('real_time_factor', value=0.0),  # unpaced: only the gate holds it back
             Parameter('lockstep', value=True),
-            Parameter('lockstep_timeout', value=0.02),
+            Parameter('lockstep_timeout', value=timeout),
             Parameter('lockstep_follow_torque_command', value=False),
             Parameter('lockstep_follow_robot_state', value=False),
             Parameter('status_loss', value=0.0),
@@ -170,7 +222,10 @@ def _run(ros_domain_id, answer_every: int, seconds: float):
 
 def test_node_in_lockstep_steps_only_as_fast_as_it_is_answered(ros_domain_id):
     # Every status answered: stepping is paced by the answers, none times out in steady state.
-    steps, answered, counters, values = _run(ros_domain_id, answer_every=1, seconds=3.0)
+    # (0.2 s timeout: on a loaded 2-core machine one DDS answer can take over 20 ms; CI saw 3.)
+    steps, answered, counters, values = _run(
+        ros_domain_id, answer_every=1, seconds=3.0, timeout=0.2
+    )
     assert steps > 200, 'the lockstep loop barely ran'
     assert answered >= 2 * (steps - 60)  # two actuators answer (nearly) every step
     assert counters.timeouts <= 2  # at most around discovery

@@ -6,7 +6,9 @@
    no DDS: per-message write cost (median / p99 of batches of 1000) and messages/s.
 2. live: two 1 kHz ActuatorState streams (hip, knee; sensor-data QoS, best effort) published by
    this process, recorded by a `jimi bag record` child process (a separate process, as in use);
-   messages sent / written / known lost, and the written ratio.
+   messages sent / written / known lost, the written ratio, and the recorder's CPU per message
+   on the EventsExecutor (its default) and the SingleThreadedExecutor (JIMI_EXECUTOR=single),
+   interleaved, two rounds each, as a ratio.
 3. read: `bag_info` and a full rosbags read-back of the live bag (messages/s).
 4. play: BagPlayer republishing the live bag (2 kHz aggregate) at rate 1: lateness of each
    publish against the recorded schedule (median / p99) and wall duration / bag duration.
@@ -18,6 +20,7 @@ import argparse
 import os
 from pathlib import Path
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -63,13 +66,32 @@ def bench_writer(n: int, tmp: Path) -> dict:
     }
 
 
-def bench_live(seconds: float, tmp: Path, env: dict[str, str]) -> tuple[dict, Path]:
-    """Two 1 kHz sensor-data streams recorded by a `jimi bag record` process."""
-    bag = tmp / 'live'
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')  # /proc/<pid>/stat CPU times are in these [1/s]
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s]."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def bench_live(
+    seconds: float, tmp: Path, env: dict[str, str], executor: str = 'events', run: int = 0
+) -> tuple[dict, Path]:
+    """Two 1 kHz sensor-data streams recorded by a `jimi bag record` process.
+
+    executor: the recorder's (JIMI_EXECUTOR); its CPU per written message is measured over
+    the publishing window only (start-up and closing excluded).
+    """
+    bag = tmp / f'live_{executor}_{run}'
     topics = ['/actuators/hip/state', '/actuators/knee/state']
-    log = (tmp / 'record.log').open('w')
+    log_path = tmp / f'record_{executor}_{run}.log'
+    log = log_path.open('w')
     rec = subprocess.Popen(
-        jimi_argv('bag', 'record', '-o', str(bag), *topics), stdout=log, stderr=log, env=env
+        jimi_argv('bag', 'record', '-o', str(bag), *topics),
+        stdout=log,
+        stderr=log,
+        env=env | {'JIMI_EXECUTOR': executor},
     )
     cli = CliNode('bench_bag_publisher')
     pubs = [cli.node.create_publisher(ActuatorState, t, qos_profile_sensor_data) for t in topics]
@@ -78,6 +100,7 @@ def bench_live(seconds: float, tmp: Path, env: dict[str, str]) -> tuple[dict, Pa
     sent = 0
     lateness = []
     period = 1e-3
+    cpu0 = cpu_seconds(rec.pid)
     t0 = time.monotonic()
     next_t = t0
     while time.monotonic() - t0 < seconds:
@@ -92,11 +115,12 @@ def bench_live(seconds: float, tmp: Path, env: dict[str, str]) -> tuple[dict, Pa
             lateness.append(-delay)
     achieved = sent / (time.monotonic() - t0)
     time.sleep(1.0)
+    recorder_cpu = cpu_seconds(rec.pid) - cpu0
     cli.close()
     rec.send_signal(signal.SIGINT)
     rec.wait(timeout=60)
     log.close()
-    report = (tmp / 'record.log').read_text()
+    report = log_path.read_text()
     info = bag_info(bag)
     written = sum(t.count for t in info.topics)
     lost = 0
@@ -111,6 +135,8 @@ def bench_live(seconds: float, tmp: Path, env: dict[str, str]) -> tuple[dict, Pa
         'known_lost': lost,
         'written_ratio': written / max(1, 2 * sent),
         'publisher_late_ticks': len(lateness),
+        'recorder_executor': executor,
+        'recorder_cpu_us_per_msg': 1e6 * recorder_cpu / max(1, written),
     }, bag
 
 
@@ -166,17 +192,32 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix='jimi_bench_bag_') as tmpdir:
         tmp = Path(tmpdir)
         writer = bench_writer(n, tmp)
-        live, bag = bench_live(seconds, tmp, env)
+        # The recorder on each executor, interleaved (two rounds): CPU per message side by side.
+        runs: dict[str, list[dict]] = {'events': [], 'single': []}
+        for run in range(2):
+            for kind, results in runs.items():
+                live, bag = bench_live(seconds, tmp, env, kind, run)
+                if not live['matched']:
+                    raise SystemExit(f'bag_record: the {kind} recorder never matched; see {tmp}')
+                results.append(live)
+        live, bag = runs['events'][-1], tmp / 'live_events_1'
+        cpu = {
+            kind: statistics.median(r['recorder_cpu_us_per_msg'] for r in results)
+            for kind, results in runs.items()
+        }
         read = bench_read(bag)
         play = bench_play(bag)
     result = {
         'machine': machine(),
         'writer': writer,
         'live_2x1kHz': live,
+        'live_2x1kHz_single_executor': runs['single'][-1],
+        'recorder_cpu_us_per_msg': cpu,
         'read': read,
         'play': play,
         'ratios': {
-            'written_ratio': live['written_ratio'],
+            'written_ratio': min(r['written_ratio'] for rs in runs.values() for r in rs),
+            'recorder_cpu_single_over_events': cpu['single'] / cpu['events'],
             'play_wall_over_bag': play['wall_over_bag_duration'],
         },
         'medians': {

@@ -272,3 +272,40 @@ def test_a_write_failure_stops_recording_and_is_reported(
     assert 'No space left on device' in summary.failure and record.written == 1
     assert 'FAILED: writing /fail/state failed' in summary.format()
     assert '3 received not written' in summary.format()
+
+
+@pytest.mark.e2e
+def test_recorder_counts_an_incompatible_publisher_from_the_polled_qos_events(
+    ros_domain_id: int, tmp_path: Path
+) -> None:
+    # The recorder spins on the EventsExecutor, which delivers no QoS events: they are polled
+    # (bag/qos_events.py). A reliable recording of a best-effort publisher is counted, the
+    # compatible topic beside it is recorded whole.
+    recorder = BagRecorder(
+        tmp_path / 'qos', ['/qos/best_effort', '/qos/reliable'], qos='reliable', rescan_period=0.05
+    )
+    recorder.start()
+    cli = CliNode('qos_publisher')
+    try:
+        unmatched = cli.node.create_publisher(
+            ActuatorState, '/qos/best_effort', qos_profile_sensor_data
+        )
+        matched = cli.node.create_publisher(ActuatorState, '/qos/reliable', QoSProfile(depth=50))
+        assert wait_until(lambda: matched.get_subscription_count() >= 1, timeout=60.0)
+        for i in range(20):
+            unmatched.publish(ActuatorState(sequence=i + 1))
+            matched.publish(ActuatorState(sequence=i + 1))
+        assert wait_until(lambda: recorder.summary.written == 20, timeout=30.0)
+        record = recorder.summary.topics
+        assert wait_until(
+            lambda: '/qos/best_effort' in record and record['/qos/best_effort'].incompatible_qos,
+            timeout=30.0,
+        )
+        assert unmatched.get_subscription_count() == 0  # the middleware did not match it
+    finally:
+        cli.close()
+        summary = recorder.stop()
+    assert summary.topics['/qos/best_effort'].incompatible_qos == 1
+    assert summary.topics['/qos/best_effort'].written == 0
+    assert summary.topics['/qos/reliable'].written == 20 and summary.lost == 0
+    assert 'incompatible QoS pubs: 1' in summary.format()

@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-
 TORQUE = 'joint_torque_command'
 STATE = 'robot_state'
 
@@ -49,11 +48,16 @@ class LockstepGate:
         follow_torque_command: bool,
         follow_robot_state: bool = False,
         state_max_lag: float = 0.004,
+        first_state_at: float = 0.0,
     ) -> None:
         """max_lag, state_max_lag [s] sim time, timeout [s] wall time; positive and finite.
 
         follow_robot_state: also wait, from the first step, for a robot_state (the state
         estimator's) no older than state_max_lag (it publishes at 500 Hz: 2 ms apart).
+        first_state_at [s] sim time: the earliest stamp the first robot_state can have (the
+        estimator needs the first Vicon frame, which arrives a Vicon latency late); until
+        then plus state_max_lag no state is waited for. Without it every step up to the
+        first state ran into `timeout` (11 steps, 11 s of wall time, at each demo start).
         """
         limits = (
             ('lockstep_max_lag', max_lag),
@@ -63,6 +67,9 @@ class LockstepGate:
         for name, value in limits:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} = {value}: must be a positive finite time [s]')
+        if not (math.isfinite(first_state_at) and first_state_at >= 0.0):
+            raise ValueError(f'first_state_at = {first_state_at}: must be a finite time >= 0 [s]')
+        self.first_state_at = first_state_at
         self.max_lag = max_lag
         self.timeout = timeout
         self.follow_torque_command = follow_torque_command
@@ -107,7 +114,8 @@ class LockstepGate:
         return sorted(self._dropped)
 
     def _state_late(self) -> bool:
-        late = self._state_stamp < self._sim_t - self.state_max_lag - 1e-9
+        newest = self._state_stamp if math.isfinite(self._state_stamp) else self.first_state_at
+        late = newest < self._sim_t - self.state_max_lag - 1e-9
         return self.follow_robot_state and STATE not in self._dropped and late
 
     def waiting_for(self) -> list[str]:

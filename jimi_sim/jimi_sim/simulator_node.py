@@ -96,7 +96,12 @@ class SimulatorNode(Node):
             # the simulator's own ground-truth robot_state needs no waiting for
             state = bool(p['lockstep_follow_robot_state']) and not p['ground_truth_state']
             lag, timeout = p['lockstep_max_lag'], p['lockstep_timeout']
-            self.gate = LockstepGate(lag, timeout, follow, state, p['lockstep_state_max_lag'])
+            # the estimator's first state needs the first Vicon frame: one frame period plus
+            # one latency after the start at the latest
+            first_state = 1.0 / p['vicon_rate'] + p['vicon_latency_max'] if p['sensors'] else 0.0
+            self.gate = LockstepGate(
+                lag, timeout, follow, state, p['lockstep_state_max_lag'], first_state
+            )
             if follow:
                 topic = 'joint_torque_command'
                 self.create_subscription(JointTorqueCommand, topic, self._on_torque, SENSOR)

@@ -82,6 +82,23 @@ def test_gate_follows_the_robot_state_from_the_first_step_within_its_lag(state_l
     assert gate.ready(0.03)
 
 
+def test_the_first_robot_state_is_waited_for_only_from_its_earliest_stamp():
+    # Vicon latency: the estimator's first state cannot be stamped before first_state_at.
+    gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=False,
+                        follow_robot_state=True, first_state_at=0.012)  # fmt: skip
+    t = 0.0
+    while t < 0.016 - 1e-9:  # up to first_state_at + the 4 ms lag: no wait, no timeout
+        t += 0.001
+        gate.published(wall=0.0, sim_t=t, sequences={})
+        assert gate.ready(0.0), t
+    gate.published(wall=0.0, sim_t=0.017, sequences={})
+    assert not gate.ready(0.05) and gate.waiting_for() == ['robot_state']
+    gate.on_robot_state(0.013)
+    assert gate.ready(0.06) and gate.counters.timeouts == 0
+    with pytest.raises(ValueError, match='first_state_at'):
+        LockstepGate(0.002, 0.1, False, True, first_state_at=-1.0)
+
+
 def test_a_state_estimator_gone_silent_is_dropped_after_one_timeout_and_followed_when_back():
     # The estimator is killed: one wait times out, then sim time runs on without it (so the
     # controller sees its state go stale); its respawned successor is followed again.

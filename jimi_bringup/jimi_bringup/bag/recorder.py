@@ -8,7 +8,9 @@ publishers (best-effort if any publisher is, e.g. the 1 kHz sensor-data streams)
 the receive time on the recorder node's clock [ns] (system time; sim time with use_sim_time).
 
 Lost messages the recorder can know about are counted per topic: the middleware's
-``message_lost`` events (e.g. best-effort samples dropped) and QoS-incompatible publishers.
+``message_lost`` events (e.g. best-effort samples dropped) and QoS-incompatible publishers,
+taken every ``rescan_period`` and once more at stop (bag/qos_events.py: the recorder spins on
+rclpy's EventsExecutor, which does not deliver QoS events).
 Usable as a library (``start()`` / ``stop()`` or ``with BagRecorder(...)``) and by
 ``jimi bag record``.
 """
@@ -25,15 +27,18 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_policy_name_from_kind
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import TypesysError
 
 from jimi_bringup.bag.profiles import RecordProfile
 from jimi_bringup.bag.qos import qos_to_bag
+from jimi_bringup.bag.qos_events import PolledSubscriptionEvents
 from jimi_bringup.bag.typestore import ensure_type, workspace_typestore
 from jimi_bringup.cli.conversions import resolve_type
 from jimi_bringup.cli.errors import CliError, OutputExistsError, UnknownTypeError
 from jimi_bringup.cli.graph import CliNode, absolute, qos_for
+from jimi_description.executor import executor_kind
 
 
 @dataclass
@@ -134,6 +139,7 @@ class BagRecorder:
         self._cli: CliNode | None = None
         self._connections: dict[str, Any] = {}
         self._subscriptions: dict[str, Any] = {}
+        self._events: dict[str, tuple[PolledSubscriptionEvents, TopicRecord]] = {}
         self._summary = RecordSummary(self.path)
         self._started = 0.0
         self.failure = ''  # set when the bag cannot be written any more (then nothing is)
@@ -147,7 +153,10 @@ class BagRecorder:
         except WriterError as exc:
             raise OutputExistsError(str(exc)) from None
         self._writer = writer
-        self._cli = CliNode(self.node_name)
+        # The suite's executor (JIMI_EXECUTOR, default the EventsExecutor: a third of the
+        # SingleThreadedExecutor's CPU per message here, bench/bag_record.py; the demo graph
+        # records ~12 000 messages per simulated second). QoS events are polled either way.
+        self._cli = CliNode(self.node_name, executor=executor_kind())
         node = self._cli.node
         if self.use_sim_time:
             node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
@@ -159,6 +168,10 @@ class BagRecorder:
     def stop(self) -> RecordSummary:
         """Stop recording, close the bag (metadata written) and return the summary."""
         if self._cli is not None:
+            self._take_events()  # the last losses, before the subscriptions go
+            for events, _ in self._events.values():
+                events.destroy()
+            self._events.clear()
             self._cli.close()
             self._cli = None
         with self._lock:
@@ -195,6 +208,7 @@ class BagRecorder:
     def _scan(self) -> None:
         if self._cli is None:
             return
+        self._take_events()
         node = self._cli.node
         for topic, types in node.get_topic_names_and_types():
             if topic in self._subscriptions or topic in self._summary.skipped:
@@ -247,16 +261,23 @@ class BagRecorder:
                     return
                 record.written += 1
 
-        def on_lost(info: Any) -> None:
-            record.lost += int(info.total_count_change)
-
-        def on_incompatible(info: Any) -> None:
-            record.incompatible_qos += int(info.total_count_change)
-            node.get_logger().warning(
-                f'{topic}: a publisher has incompatible QoS (policy {info.last_policy_kind})'
-            )
-
-        events = SubscriptionEventCallbacks(message_lost=on_lost, incompatible_qos=on_incompatible)
-        self._subscriptions[topic] = node.create_subscription(
-            cls, topic, on_message, qos, raw=True, event_callbacks=events
+        # No event handlers in the wait set (not even rclpy's default ones): polled instead.
+        no_handlers = SubscriptionEventCallbacks(use_default_callbacks=False)
+        subscription = node.create_subscription(
+            cls, topic, on_message, qos, raw=True, event_callbacks=no_handlers
         )
+        self._subscriptions[topic] = subscription
+        self._events[topic] = (PolledSubscriptionEvents(subscription), record)
+
+    def _take_events(self) -> None:
+        """Add the middleware's lost / incompatible counts since the last take."""
+        assert self._cli is not None
+        for topic, (events, record) in list(self._events.items()):
+            lost, incompatible, policy = events.take()
+            record.lost += lost
+            if incompatible:
+                record.incompatible_qos += incompatible
+                self._cli.node.get_logger().warning(
+                    f'{topic}: a publisher has incompatible QoS '
+                    f'(policy {qos_policy_name_from_kind(policy)})'
+                )

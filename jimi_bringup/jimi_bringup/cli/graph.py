@@ -15,7 +15,6 @@ import time
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -28,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from jimi_bringup.cli.ament import close_matches
 from jimi_bringup.cli.errors import CliError, UnknownTopicError
+from jimi_description.executor import make_executor
 
 QOS_CHOICES = ('auto', 'sensor', 'reliable', 'latched')
 
@@ -36,10 +36,20 @@ class CliNode:
     """A node in a private context, spun by a background executor thread.
 
     ``signals=False`` leaves SIGINT/SIGTERM to the caller (the recorder installs its own
-    handlers so that Ctrl-C closes the bag cleanly).
+    handlers so that Ctrl-C closes the bag cleanly). ``executor='events'`` spins it on rclpy's
+    EventsExecutor (jimi_description.executor) instead of the SingleThreadedExecutor: a
+    fraction of the CPU per callback, but it never delivers QoS events (message lost,
+    incompatible QoS), so a node that needs them polls them (the recorder does).
     """
 
-    def __init__(self, name: str, *, signals: bool = False, args: list[str] | None = None):
+    def __init__(
+        self,
+        name: str,
+        *,
+        signals: bool = False,
+        args: list[str] | None = None,
+        executor: str = 'single',
+    ):
         self.context = Context()
         rclpy.init(
             args=args,
@@ -49,7 +59,7 @@ class CliNode:
             else SignalHandlerOptions.NO,
         )
         self.node = Node(name, context=self.context, start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(executor, context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)
         self._thread.start()

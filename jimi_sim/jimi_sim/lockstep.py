@@ -47,7 +47,7 @@ class LockstepGate:
         timeout: float,
         follow_torque_command: bool,
         follow_robot_state: bool = False,
-        state_max_lag: float = 0.004,
+        state_max_lag: float = 0.002,
         first_state_at: float = 0.0,
     ) -> None:
         """max_lag, state_max_lag [s] sim time, timeout [s] wall time; positive and finite.

@@ -91,8 +91,11 @@ PARAMETERS: dict[str, Spec] = {
         None,
         True,
     ),
+    # The two lags bound the DDS chain's delay (state -> torque applied) to 3 ms, the margin
+    # the controller hops with in-process (scenarios --delay 3 hops, --delay 4 falls in the
+    # first stance); 2 + 4 ms allowed up to 6 ms and an early fall in ~1 start in 6.
     'lockstep_max_lag': (
-        0.002,
+        0.001,
         'lockstep: joint_torque_command may lag sim time by this much [s]',
         (1e-6, 1.0),
         True,
@@ -116,7 +119,7 @@ PARAMETERS: dict[str, Spec] = {
         True,
     ),
     'lockstep_state_max_lag': (
-        0.004,
+        0.002,
         'lockstep: robot_state may lag sim time by this much (the estimator publishes at '
         '500 Hz) [s]',
         (1e-6, 1.0),

@@ -85,7 +85,8 @@ def test_gate_follows_the_robot_state_from_the_first_step_within_its_lag(state_l
 def test_the_first_robot_state_is_waited_for_only_from_its_earliest_stamp():
     # Vicon latency: the estimator's first state cannot be stamped before first_state_at.
     gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=False,
-                        follow_robot_state=True, first_state_at=0.012)  # fmt: skip
+                        follow_robot_state=True, state_max_lag=0.004,
+                        first_state_at=0.012)  # fmt: skip
     t = 0.0
     while t < 0.016 - 1e-9:  # up to first_state_at + the 4 ms lag: no wait, no timeout
         t += 0.001
@@ -103,7 +104,7 @@ def test_a_state_estimator_gone_silent_is_dropped_after_one_timeout_and_followed
     # The estimator is killed: one wait times out, then sim time runs on without it (so the
     # controller sees its state go stale); its respawned successor is followed again.
     gate = LockstepGate(max_lag=0.002, timeout=0.1, follow_torque_command=True,
-                        follow_robot_state=True)  # fmt: skip
+                        follow_robot_state=True, state_max_lag=0.004)  # fmt: skip
     gate.on_command('hip', 1)
     gate.on_torque_command(0.001)
     gate.on_robot_state(0.001)

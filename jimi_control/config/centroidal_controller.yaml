@@ -17,6 +17,8 @@ centroidal_controller:
     K_R: 3800.0
     # h_R: initial rocket rise per stance (5.7), then adapted to apex_height (Table 5.1: 0.1, which here gives ~0.3 m first hops) [m] (0 .. 0.6)
     h_R: 0.03
+    # rocket rise of the first stance after arming, as a fraction of h_R (0: the drop is only caught; the knee no longer saturates there, delay margin 3 -> 5 ms) [-] (0 .. 1)
+    first_stance_rise_scale: 0.0
     # K_lP: flight leg length P gain [1/s^2] (0 .. 5000)
     K_lP: 300.0
     # K_lD: flight leg length D gain [1/s] (0 .. 500)

@@ -417,7 +417,10 @@ class CentroidalController:
         qp_snap = snap if qp_snap is None else qp_snap
         t_td, _, z_td = self._td
         ts = t - t_td
-        y_rocket = z_td + self.rocket_rise * ts / g.stance_time  # (5.7)
+        # The first stance after arming catches the drop with no history to adapt from: its
+        # full rise saturated the knee and left a 3 ms delay margin (docs/CONTROL.md).
+        rise = self.rocket_rise * (1.0 if st.hop_count > 0 else g.first_stance_rise_scale)
+        y_rocket = z_td + rise * ts / g.stance_time  # (5.7)
         fz_d = g.K_R * (y_rocket - snap.com[1])  # (5.8)
         theta_c = g.K_lb * (snap.body_angle - g.body_angle_target) + g.K_leg * snap.leg_angle
         tau_cd = -g.K_cP * theta_c - g.K_cD * snap.L_c  # (5.9, 5.11)

@@ -51,6 +51,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'h_R: initial rocket rise per stance (5.7), then adapted to apex_height (Table 5.1: '
         '0.1, which here gives ~0.3 m first hops)',
     ),
+    'first_stance_rise_scale': ParameterSpec(
+        0.0,
+        0.0,
+        1.0,
+        '-',
+        'rocket rise of the first stance after arming, as a fraction of h_R (0: the drop is '
+        'only caught; the knee no longer saturates there, delay margin 3 -> 5 ms)',
+    ),
     'K_lP': ParameterSpec(300.0, 0.0, 5000.0, '1/s^2', 'K_lP: flight leg length P gain'),
     'K_lD': ParameterSpec(30.0, 0.0, 500.0, '1/s', 'K_lD: flight leg length D gain'),
     'K_thlP': ParameterSpec(300.0, 0.0, 5000.0, '1/s^2', 'K_thetalP: flight leg angle P gain'),
@@ -202,6 +210,7 @@ class ControlGains:
     K_cD: float
     K_R: float
     h_R: float  # noqa: N815 (thesis name)
+    first_stance_rise_scale: float
     K_lP: float
     K_lD: float
     K_thlP: float

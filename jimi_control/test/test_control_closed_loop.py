@@ -70,6 +70,21 @@ def test_still_hops_with_the_model_off_by_10_percent(scale):
     assert out['hops'] >= 50
 
 
+@pytest.mark.parametrize('delay', [4, 5])
+def test_a_torque_delay_of_5_ms_is_survived_because_the_first_stance_only_catches_the_drop(delay):
+    # The DDS chain delays the torques by several periods. With the full rocket rise in the
+    # first stance the knee saturates and a 4 ms delay falls there (docs/CONTROL.md); with
+    # first_stance_rise_scale = 0 (the default) 4 and 5 ms hop.
+    robot = load_robot('design')
+    gains = scenarios._offline_gains(PLANT)
+    caught = run(make_plant(PLANT, robot), CentroidalController(robot, gains), 5.0, None, delay)
+    assert not caught.fallen, caught.reason
+    assert len(caught.hops) >= 8
+    full = gains.with_updates({'first_stance_rise_scale': 1.0})
+    pushed = run(make_plant(PLANT, robot), CentroidalController(robot, full), 5.0, None, delay)
+    assert pushed.fallen and not pushed.hops, 'the full first rise no longer falls: test moot'
+
+
 @pytest.mark.slow
 def test_hops_onto_a_10_cm_step():
     out = scenarios.step_up(PLANT, 'design', 0.10)

@@ -38,7 +38,7 @@ from jimi_bringup.cli.testing import jimi_argv, wait_until
 from jimi_msgs.msg import ActuatorState
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import emit, machine, summarize
+from common import cpu_seconds, emit, machine, summarize
 
 
 def bench_writer(n: int, tmp: Path) -> dict:
@@ -64,15 +64,6 @@ def bench_writer(n: int, tmp: Path) -> dict:
         'write_per_msg': summarize(per_msg),
         'msgs_per_s': n / total,
     }
-
-
-CLOCK_TICKS = os.sysconf('SC_CLK_TCK')  # /proc/<pid>/stat CPU times are in these [1/s]
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process so far [s]."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 
 def bench_live(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import json
 import os
+from pathlib import Path
 import platform
 import sys
 from typing import Any
@@ -24,6 +25,15 @@ def summarize(samples_s: Sequence[float]) -> dict[str, float]:
         'max_us': float(a.max()),
         'mean_us': float(a.mean()),
     }
+
+
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')  # /proc/<pid>/stat CPU times are in these [1/s]
+
+
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process so far [s] (/proc/<pid>/stat fields 14, 15)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 
 def machine() -> dict[str, Any]:

@@ -26,21 +26,17 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(__file__))
+from common import cpu_seconds
+
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'jimi_driver' / 'config' / 'boards_sim.yaml'
-TICKS = os.sysconf('SC_CLK_TCK')
 
 
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(('127.0.0.1', 0))
         return int(sock.getsockname()[1])
-
-
-def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s] (/proc/<pid>/stat fields 14, 15)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
 
 
 def main() -> None:

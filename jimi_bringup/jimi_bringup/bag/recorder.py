@@ -153,9 +153,9 @@ class BagRecorder:
         except WriterError as exc:
             raise OutputExistsError(str(exc)) from None
         self._writer = writer
-        # The suite's executor (JIMI_EXECUTOR, default the EventsExecutor: a third of the
-        # SingleThreadedExecutor's CPU per message here, bench/bag_record.py; the demo graph
-        # records ~12 000 messages per simulated second). QoS events are polled either way.
+        # The suite's executor (JIMI_EXECUTOR, default the EventsExecutor: 2.5x less CPU per
+        # message than the SingleThreadedExecutor, bench/bag_record.py; the demo graph records
+        # ~12 000 messages per simulated second). QoS events are polled either way.
         self._cli = CliNode(self.node_name, executor=executor_kind())
         node = self._cli.node
         if self.use_sim_time:

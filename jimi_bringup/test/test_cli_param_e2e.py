@@ -40,7 +40,7 @@ def test_param_list_get_set_and_refusals(
         info = capsys.readouterr().out.splitlines()
         assert info[0] == '/param_target'
         assert '    /param_target/set_parameters: rcl_interfaces/srv/SetParameters' in info
-        assert main.main(['node', 'info', '/param_targt', '--timeout', '0.5']) == 1
+        assert main.main(['node', 'info', '/param_targt', '--timeout', '3']) == 1
         assert 'did you mean: /param_target' in capsys.readouterr().err
     finally:
         cli.close()

@@ -330,3 +330,25 @@ def test_cli_options_may_follow_the_launch_arguments(
     assert 'motor_board_driver' not in capsys.readouterr().out
     assert cli('robot', 'source:=sim', '--color') == 2
     assert '--color needs a value' in capsys.readouterr().err
+
+
+OVERRIDES = sorted((BRINGUP / 'config' / 'overrides').glob('*.yaml'))
+
+
+@pytest.mark.parametrize('path', OVERRIDES, ids=lambda p: p.name)
+def test_shipped_overrides_set_declared_parameters_with_their_type(
+    path: Path, ros_domain_id: int
+) -> None:
+    for key, section in yaml.safe_load(path.read_text()).items():
+        assert key.startswith('/**/') and key[4:] in LAUNCHED, key
+        declared = declared_parameters(key[4:])
+        for name, value in section['ros__parameters'].items():
+            assert name in declared, f'{path.name}: {key[4:]} declares no {name!r}'
+            assert type(value) is type(declared[name]), f'{path.name}: {name} = {value!r}'
+
+
+def test_hyposea_gait_overrides_are_the_in_process_sea_gains() -> None:
+    # The gait that hops 112 of 112 hops in-process (docs/CONTROL.md) is the one users launch.
+    scenarios = pytest.importorskip('jimi_control.scenarios')
+    data = yaml.safe_load((BRINGUP / 'config' / 'overrides' / 'hyposea_gait.yaml').read_text())
+    assert data['/**/centroidal_controller']['ros__parameters'] == scenarios.SEA_GAINS

@@ -29,6 +29,14 @@ centroidal_controller:
     K_thlD: 30.0
     # damping of the least-squares flight inverse dynamics (5.3): near the straight leg it bounds the torques the leg-length error asks for (HypoSEA: ~5) [(m/s^2)^2/(N m)^2] (0 .. 100)
     flight_damping: 0.001
+    # joint-space flight (0 = off, task-space inverse dynamics (5.3)): PD on the joint angles that place the leg on the swing reference by IK on a fixed knee branch [N m/rad] (0 .. 2000)
+    flight_joint_kp: 0.0
+    # joint-space flight: D gain on the joint rates [N m s/rad] (0 .. 100)
+    flight_joint_kd: 0.0
+    # joint-space flight: the IK target leg length is at most this [m] (0.4 .. 0.8)
+    flight_ik_max_length: 0.72
+    # joint-space flight knee branch: +-1, or 0 = the sign at arming [-] (-1 .. 1)
+    flight_knee_sign: 0.0
     # K_lb of (5.11): weight of the body angle in theta_c (~I_c/I_b) [-] (0 .. 10)
     K_lb: 1.0
     # weight of the virtual leg angle in theta_c (5.11 uses 1) [-] (0 .. 2)

@@ -30,6 +30,7 @@ import pinocchio as pin
 from jimi_control.dynamics import RobotDynamics, Snapshot
 from jimi_control.errors import ControlParameterError, QPError, StateError
 from jimi_control.flight import (
+    SwingPoint,
     flight_sigma,
     flight_torques,
     foot_placement_angle,
@@ -190,6 +191,8 @@ class CentroidalController:
         self._qdd_previous: FloatArray | None = None  # last stance QP accelerations, or None
         self._unloading = False  # stance law at F_zd = 0 until the foot leaves
         self._unload_start = 0.0  # [s]
+        self._knee_sign = 0.0  # joint-space flight knee branch (0 = not chosen yet)
+        self._ik_prev: FloatArray | None = None  # last flight IK joint solution [hip, knee]
         self.status.apex_height_target = self.apex_target
         self.status.rocket_rise = self.rocket_rise
 
@@ -363,6 +366,10 @@ class CentroidalController:
     # ---------------------------------------------------------------- phases
     def _init_phase(self, t: float, snap: Snapshot, loaded: bool) -> None:
         self._need_phase_init = False
+        sign = self.gains.flight_knee_sign
+        knee = float(snap.q[IDX_KNEE])
+        self._knee_sign = math.copysign(1.0, sign if sign != 0.0 else (knee or 1.0))
+        self._ik_prev = None
         self._liftoff_request = False
         if loaded:
             self.phase.reset(Phase.STANCE, t)
@@ -390,6 +397,7 @@ class CentroidalController:
         st.hop_count += 1
         self._lo = (t, snap.leg_angle, snap.leg_length, float(snap.com[1]))
         self._rising = True
+        self._ik_prev = None
 
     def _predicted(self, state: EstimatedState, snap: Snapshot) -> Snapshot:
         """The snapshot `stance_lookahead` ahead, by the last stance QP's accelerations.
@@ -533,4 +541,51 @@ class CentroidalController:
             tau, _ = analytic_stance_torques(after, light, self.torque_limit)
             if np.all(np.isfinite(tau)):
                 return tau
+        if g.flight_joint_kp > 0.0:
+            return self._flight_joint_pd(snap, ref)
         return flight_torques(snap, acc, self.torque_limit, g.flight_damping)
+
+    def _flight_ik(self, snap: Snapshot, target: FloatArray) -> FloatArray:
+        """[hip, knee] placing the leg (foot - CoM) at `target` on the chosen knee branch."""
+        q = snap.q.copy()
+        sign = self._knee_sign
+        if self._ik_prev is not None:
+            q[[IDX_HIP, IDX_KNEE]] = self._ik_prev
+        elif q[IDX_KNEE] * sign < 0.3:
+            q[IDX_KNEE] = 0.8 * sign
+        for _ in range(4):
+            leg, J_leg = self.dyn.leg_kinematics(q)
+            Jj = J_leg[:, [IDX_HIP, IDX_KNEE]]
+            err = target - leg
+            dq = np.linalg.solve(Jj.T @ Jj + 1e-4 * np.eye(2), Jj.T @ err)
+            q[IDX_HIP] += dq[0]
+            q[IDX_KNEE] += dq[1]
+            if q[IDX_KNEE] * sign < 0.05:  # never across (or onto) the straight leg
+                q[IDX_KNEE] = 0.05 * sign
+            if float(np.hypot(*err)) < 1e-5:
+                break
+        self._ik_prev = q[[IDX_HIP, IDX_KNEE]].copy()
+        return self._ik_prev
+
+    def _flight_joint_pd(self, snap: Snapshot, ref: SwingPoint) -> FloatArray:
+        """Joint PD to the IK of the swing reference (option `flight_joint_kp` > 0)."""
+        g = self.gains
+        length = min(ref.length, g.flight_ik_max_length)
+        length_rate = ref.length_rate if ref.length < g.flight_ik_max_length else 0.0
+        s_a, c_a = math.sin(ref.angle), math.cos(ref.angle)
+        target = np.array([length * s_a, -length * c_a])
+        target_rate = np.array(
+            [
+                length_rate * s_a + length * c_a * ref.angle_rate,
+                -length_rate * c_a + length * s_a * ref.angle_rate,
+            ]
+        )
+        qj_d = self._flight_ik(snap, target)
+        J_r = snap.J_foot - snap.J_com
+        Jj = J_r[:, [IDX_HIP, IDX_KNEE]]
+        base = J_r[:, :3] @ snap.v[:3]
+        vj_d = np.linalg.solve(Jj.T @ Jj + 1e-3 * np.eye(2), Jj.T @ (target_rate - base))
+        qj = snap.q[[IDX_HIP, IDX_KNEE]]
+        vj = snap.v[[IDX_HIP, IDX_KNEE]]
+        tau = g.flight_joint_kp * (qj_d - qj) + g.flight_joint_kd * (vj_d - vj)
+        return np.clip(tau, -self.torque_limit, self.torque_limit)

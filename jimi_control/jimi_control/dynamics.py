@@ -100,6 +100,22 @@ class RobotDynamics:
             if name in params.actuators:
                 self.damping[idx] = params.actuators[name].b_j
         self._zero = np.zeros(NQ)
+        self._kinematics = self.model.createData()  # leg_kinematics' own workspace
+
+    def leg_kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Virtual leg r = foot - CoM (x, z) [m] at q, and dr/dq (2x5): positions only.
+
+        A fraction of `snapshot`'s cost (no inertia, no velocities), for iterating on q (IK).
+        """
+        model, data = self.model, self._kinematics
+        pin.computeJointJacobians(model, data, q)  # also the forward kinematics
+        pin.updateFramePlacements(model, data)
+        frame = self.jimi.foot_frame
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J_foot = pin.getFrameJacobian(model, data, frame, lwa)[XZ, :]
+        J_com = pin.jacobianCenterOfMass(model, data, q, False)[XZ, :]
+        leg = data.oMf[frame].translation[XZ] - data.com[0][XZ]
+        return leg, J_foot - J_com
 
     def snapshot(self, q: FloatArray, v: FloatArray) -> Snapshot:
         """Evaluate M, h, foot and CoM kinematics and L_c at (q, v); refuses non-finite input."""

@@ -71,6 +71,23 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'damping of the least-squares flight inverse dynamics (5.3): near the straight leg it '
         'bounds the torques the leg-length error asks for (HypoSEA: ~5)',
     ),
+    'flight_joint_kp': ParameterSpec(
+        0.0,
+        0.0,
+        2000.0,
+        'N m/rad',
+        'joint-space flight (0 = off, task-space inverse dynamics (5.3)): PD on the joint '
+        'angles that place the leg on the swing reference by IK on a fixed knee branch',
+    ),
+    'flight_joint_kd': ParameterSpec(
+        0.0, 0.0, 100.0, 'N m s/rad', 'joint-space flight: D gain on the joint rates'
+    ),
+    'flight_ik_max_length': ParameterSpec(
+        0.72, 0.4, 0.8, 'm', 'joint-space flight: the IK target leg length is at most this'
+    ),
+    'flight_knee_sign': ParameterSpec(
+        0.0, -1.0, 1.0, '-', 'joint-space flight knee branch: +-1, or 0 = the sign at arming'
+    ),
     # --- centroidal angle (5.11) ---
     'K_lb': ParameterSpec(
         1.0, 0.0, 10.0, '-', 'K_lb of (5.11): weight of the body angle in theta_c (~I_c/I_b)'
@@ -216,6 +233,10 @@ class ControlGains:
     K_thlP: float
     K_thlD: float
     flight_damping: float
+    flight_joint_kp: float
+    flight_joint_kd: float
+    flight_ik_max_length: float
+    flight_knee_sign: float
     K_lb: float
     K_leg: float
     body_angle_target: float

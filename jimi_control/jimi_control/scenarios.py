@@ -229,6 +229,20 @@ SEA_GAINS = {
     # flight inverse dynamics turns the leg-length error into +-75 N m bang-bang torques the
     # series spring cannot follow, and the knee flips. Damping bounds them (12 -> ~40 hops).
     'flight_damping': 5.0,
+    # Joint-space flight: the task-space flight (5.3) through the springs left the leg nearly
+    # straight (0.73 m at touch-down), the knee flipped its bend every hop and the push-off
+    # needed 15-19 rad/s joints (motor limit ~8). A joint PD to the IK of the swing on one
+    # knee branch lands the leg at 0.68 m, knee +1.0 rad, every hop.
+    'flight_joint_kp': 100.0,
+    'flight_joint_kd': 5.0,
+    # A gait inside the actuator envelope: lift-off before the leg is straight, a softer and
+    # longer stance, little retraction, a 6 cm apex: joints <= 8 rad/s, torque error ~7 N m.
+    'leg_length_max': 0.72,
+    'leg_retraction': 0.03,
+    'K_R': 2500.0,
+    'stance_time': 0.25,
+    'apex_height': 0.06,
+    'h_R': 0.015,  # smaller first hops from standing (0.03 overshot to 9 cm; as built fell)
 }
 """Overrides used with HypoSEA actuators (plant jimi_sim_hyposea)."""
 

@@ -94,3 +94,15 @@ def test_non_finite_or_misshapen_state_is_refused(dyn):
         dyn.snapshot(np.array([0, 1, np.nan, 0, 0]), np.zeros(5))
     with pytest.raises(StateError, match='shape'):
         dyn.snapshot(np.zeros(4), np.zeros(5))
+
+
+def test_leg_kinematics_is_the_snapshot_leg_and_its_jacobian(dyn):
+    # The positions-only path the flight IK iterates on must agree with the full snapshot.
+    for q, v in _configs(seed=7):
+        snap = dyn.snapshot(q, v)
+        leg, J_leg = dyn.leg_kinematics(q)
+        np.testing.assert_allclose(leg, snap.leg, atol=1e-12)
+        np.testing.assert_allclose(J_leg, snap.J_foot - snap.J_com, atol=1e-12)
+        np.testing.assert_allclose(
+            J_leg, _fd_jacobian(lambda x: dyn.leg_kinematics(x)[0], q), atol=1e-7
+        )

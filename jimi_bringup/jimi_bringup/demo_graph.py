@@ -1,13 +1,15 @@
 """The demo's DDS part: the whole graph as separate processes, JIMI hopping, then recorded figures.
 
 ``jimi launch robot source:=sim lockstep:=true arm:=true record:=true`` with the ideal-actuator
-overrides (config/overrides/sim_ideal_actuators.yaml): the simulator, ``hyposea_estimator``,
-``robot_state_estimator`` (or the simulator's ground truth with ``state='ground_truth'``),
-``centroidal_controller`` and ``hyposea_torque_controller``, each its own process, exchanging
-typed messages over DDS. The simulator runs in lockstep with the graph (jimi_sim/lockstep.py),
-so the loop is the same on a loaded 2-core machine, only slower than real time. After
-``forward_after_hops`` hops a `cmd_vel` of ``forward_speed`` [m/s] is published (a node of
-this process watching controller/status). Figures come from the recorded bag afterwards.
+overrides (config/overrides/sim_ideal_actuators.yaml), or with ``actuators='hyposea'`` the
+simulated HypoSEAs and their gait (config/overrides/hyposea_gait.yaml): the simulator,
+``hyposea_estimator``, ``robot_state_estimator`` (or the simulator's ground truth with
+``state='ground_truth'``), ``centroidal_controller`` and ``hyposea_torque_controller``, each
+its own process, exchanging typed messages over DDS. The simulator runs in lockstep with the
+graph (jimi_sim/lockstep.py), so the loop is the same on a loaded 2-core machine, only slower
+than real time. After ``forward_after_hops`` hops a `cmd_vel` of ``forward_speed`` [m/s] is
+published (a node of this process watching controller/status). Figures come from the recorded
+bag afterwards.
 """
 
 from __future__ import annotations
@@ -27,6 +29,11 @@ from typing import Any
 import numpy as np
 
 STATES = ('estimated', 'ground_truth')
+ACTUATORS = ('ideal', 'hyposea')
+OVERRIDES = {  # config/overrides/ file of each choice of the simulator's joints
+    'ideal': 'sim_ideal_actuators.yaml',  # torque sources (the default)
+    'hyposea': 'hyposea_gait.yaml',  # simulated HypoSEAs with the gait inside their envelope
+}
 
 
 @dataclass(frozen=True)
@@ -35,6 +42,7 @@ class GraphRun:
 
     seconds: float = 45.0  # wall time from the armed robot's release to Ctrl-C [s]
     state: str = 'ground_truth'  # or 'estimated' (robot_state_estimator in the loop)
+    actuators: str = 'ideal'  # or 'hyposea' (the simulated HypoSEAs and their gait)
     forward_speed: float = 0.5  # cmd_vel linear.x after the in-place hops [m/s]
     forward_after_hops: int = 8
     simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
@@ -43,6 +51,8 @@ class GraphRun:
     def __post_init__(self) -> None:
         if self.state not in STATES:
             raise ValueError(f'graph state {self.state!r}; allowed: {list(STATES)}')
+        if self.actuators not in ACTUATORS:
+            raise ValueError(f'graph actuators {self.actuators!r}; allowed: {list(ACTUATORS)}')
         if not 5.0 <= self.seconds <= 600.0:
             raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
 
@@ -93,16 +103,24 @@ class ForwardCommander:
 
 
 def overrides_file(out: Path, run: GraphRun) -> Path:
-    """The shipped ideal-actuator overrides, plus run.simulator_parameters (written to out/)."""
+    """The shipped overrides of run.actuators, plus run.simulator_parameters (written to out/).
+
+    With HypoSEAs the controller's QP deadline is lifted as the ideal file lifts it: lockstep
+    waits for the controller, so a wall-clock deadline only discards good solutions.
+    """
     import yaml
 
     from jimi_bringup.cli.ament import share_dir
 
-    shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / 'sim_ideal_actuators.yaml'
-    if not run.simulator_parameters:
+    shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / OVERRIDES[run.actuators]
+    if not run.simulator_parameters and run.actuators == 'ideal':
         return shipped
     data = yaml.safe_load(shipped.read_text())
-    data['/**/simulator']['ros__parameters'].update(dict(run.simulator_parameters))
+    if run.actuators == 'hyposea':
+        data['/**/centroidal_controller']['ros__parameters']['qp_time_limit'] = 0.1
+    if run.simulator_parameters:
+        data.setdefault('/**/simulator', {'ros__parameters': {}})
+        data['/**/simulator']['ros__parameters'].update(dict(run.simulator_parameters))
     path = out / 'overrides.yaml'
     path.write_text(yaml.safe_dump(data))
     return path

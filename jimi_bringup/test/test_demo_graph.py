@@ -86,6 +86,24 @@ def test_launch_command_is_the_lockstep_sim_graph_with_the_shipped_overrides() -
     assert overrides.name == 'sim_ideal_actuators.yaml' and overrides.is_file()
 
 
+def test_hyposea_graph_runs_the_hyposea_gait_without_a_qp_deadline(tmp_path: Path) -> None:
+    import yaml
+
+    from jimi_control.scenarios import SEA_GAINS
+
+    run = GraphRun(actuators='hyposea', simulator_parameters=(('status_loss', 0.2),))
+    cmd = launch_command(tmp_path / 'bag', run)
+    overrides = Path(next(a for a in cmd if a.startswith('overrides:=')).split(':=', 1)[1])
+    data = yaml.safe_load(overrides.read_text())
+    controller = data['/**/centroidal_controller']['ros__parameters']
+    assert controller.pop('qp_time_limit') == 0.1
+    assert controller == SEA_GAINS
+    # the simulator keeps its default joints (hyposea); only the asked-for parameter changes
+    assert data['/**/simulator']['ros__parameters'] == {'status_loss': 0.2}
+    with pytest.raises(ValueError, match="graph actuators 'sea'"):
+        GraphRun(actuators='sea')
+
+
 @pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.parametrize(

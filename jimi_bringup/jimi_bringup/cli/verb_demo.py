@@ -42,6 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--graph-forward-after', type=int, default=5, help='DDS part: hops before cmd_vel'
     )
+    parser.add_argument(
+        '--graph-actuators',
+        default='ideal',
+        choices=['ideal', 'hyposea'],
+        help="the simulator's joints in the DDS part: torque sources, or the simulated HypoSEAs "
+        '(with config/overrides/hyposea_gait.yaml)',
+    )
     parser.add_argument('--skip-graph', action='store_true', help='only the hopping part')
 
 
@@ -87,13 +94,15 @@ def _graph(out: Path, args: argparse.Namespace) -> dict[str, Any]:
     run = GraphRun(
         seconds=args.graph_seconds,
         state=args.graph_state,
+        actuators=args.graph_actuators,
         forward_speed=args.speed,
         forward_after_hops=args.graph_forward_after,
     )
     print(
         f'demo: 2/2 graph: jimi launch robot source:=sim lockstep:=true arm:=true for '
-        f'{run.seconds:g} s, state {run.state}, forward {run.forward_speed:g} m/s after '
-        f'{run.forward_after_hops} hops (log {out / "graph_launch.log"})',
+        f'{run.seconds:g} s, state {run.state}, {run.actuators} actuators, forward '
+        f'{run.forward_speed:g} m/s after {run.forward_after_hops} hops '
+        f'(log {out / "graph_launch.log"})',
         flush=True,
     )
     return run_graph(out, run)

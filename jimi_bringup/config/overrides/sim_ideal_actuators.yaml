@@ -1,8 +1,9 @@
 # Overrides for `jimi launch robot source:=sim overrides:=<this file>`: the simulator's joints are
 # ideal torque sources (jimi_sim actuators: ideal) and the torque controllers hand the desired
 # joint torque to the simulated boards (output: joint_torque, the boards' own torque loop), so
-# the centroidal controller is tested without the HypoSEA's torque-tracking limits
-# (docs/CONTROL.md: with HypoSEAs it falls after ~43 hops, motor back-EMF at push-off).
+# the centroidal controller is tested without the HypoSEA's torque-tracking limits (with
+# HypoSEAs use hyposea_gait.yaml: the 10 cm thesis gait exceeds the motors' speed limit;
+# docs/CONTROL.md).
 # `jimi demo` runs its DDS part with it. Keys as in simulator.yaml and controller.yaml.
 /**/simulator:
   ros__parameters:

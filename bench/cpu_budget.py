@@ -151,7 +151,7 @@ def run(seconds: float) -> dict[str, object]:
             torque[n].step(t, float(tau[j]), meas, t)
         t5 = clock()
         for msg_type, raw, msg, per in traffic:
-            reps = 2 if per == 2.0 else (1 if per == 1.0 or k % 2 else 2)  # 1.5: 1, 2, 1, 2
+            reps = int(per) + (per % 1.0 > 0.0 and k % 2 == 0)  # 1.5 per period: 2, 1, 2, 1
             for _ in range(reps):
                 serialize_message(msg)
                 deserialize_message(raw, msg_type)

@@ -34,6 +34,7 @@ from jimi_control.flight import (
     flight_sigma,
     flight_torques,
     foot_placement_angle,
+    leg_from_polar,
     leg_polar_state,
     polar_leg_acceleration,
     swing_trajectory,
@@ -517,14 +518,6 @@ class CentroidalController:
         ref = swing_trajectory(
             sigma, rate, angle_lo, angle_td, length_lo, g.leg_length_touchdown, g.leg_retraction
         )
-        th, th_dot, length, l_dot = leg_polar_state(snap.leg, snap.leg_vel)
-        angle_acc = (
-            ref.angle_acc + g.K_thlP * (ref.angle - th) + g.K_thlD * (ref.angle_rate - th_dot)
-        )
-        length_acc = (
-            ref.length_acc + g.K_lP * (ref.length - length) + g.K_lD * (ref.length_rate - l_dot)
-        )
-        acc = polar_leg_acceleration(snap.leg, snap.leg_vel, angle_acc, length_acc)
         st.desired_grf_x = st.desired_grf_z = st.desired_com_torque = 0.0
         st.qp_status = int(QPStatus.NOT_RUN)
         foot_z, foot_zdot = float(snap.foot[1]), float(snap.foot_vel[1])
@@ -543,6 +536,14 @@ class CentroidalController:
                 return tau
         if g.flight_joint_kp > 0.0:
             return self._flight_joint_pd(snap, ref)
+        th, th_dot, length, l_dot = leg_polar_state(snap.leg, snap.leg_vel)
+        angle_acc = (
+            ref.angle_acc + g.K_thlP * (ref.angle - th) + g.K_thlD * (ref.angle_rate - th_dot)
+        )
+        length_acc = (
+            ref.length_acc + g.K_lP * (ref.length - length) + g.K_lD * (ref.length_rate - l_dot)
+        )
+        acc = polar_leg_acceleration(snap.leg, snap.leg_vel, angle_acc, length_acc)
         return flight_torques(snap, acc, self.torque_limit, g.flight_damping)
 
     def _flight_ik(self, snap: Snapshot, target: FloatArray) -> FloatArray:
@@ -572,14 +573,7 @@ class CentroidalController:
         g = self.gains
         length = min(ref.length, g.flight_ik_max_length)
         length_rate = ref.length_rate if ref.length < g.flight_ik_max_length else 0.0
-        s_a, c_a = math.sin(ref.angle), math.cos(ref.angle)
-        target = np.array([length * s_a, -length * c_a])
-        target_rate = np.array(
-            [
-                length_rate * s_a + length * c_a * ref.angle_rate,
-                -length_rate * c_a + length * s_a * ref.angle_rate,
-            ]
-        )
+        target, target_rate = leg_from_polar(ref.angle, ref.angle_rate, length, length_rate)
         qj_d = self._flight_ik(snap, target)
         J_r = snap.J_foot - snap.J_com
         Jj = J_r[:, [IDX_HIP, IDX_KNEE]]

@@ -130,6 +130,18 @@ def polar_leg_acceleration(
     return np.array([ax, az])
 
 
+def leg_from_polar(
+    angle: float, angle_rate: float, length: float, length_rate: float
+) -> tuple[FloatArray, FloatArray]:
+    """Leg vector r = (l sin th, -l cos th) [m] and dr/dt [m/s]: the inverse of leg_polar_state."""
+    s, c = math.sin(angle), math.cos(angle)
+    r = np.array([length * s, -length * c])
+    r_dot = np.array(
+        [length_rate * s + length * c * angle_rate, -length_rate * c + length * s * angle_rate]
+    )
+    return r, r_dot
+
+
 def leg_polar_state(r: FloatArray, r_dot: FloatArray) -> tuple[float, float, float, float]:
     """(angle, angle_rate, length, length_rate) of the leg vector [rad, rad/s, m, m/s]."""
     length = float(np.hypot(*r))

@@ -8,6 +8,7 @@ from jimi_control.flight import (
     flight_sigma,
     flight_torques,
     foot_placement_angle,
+    leg_from_polar,
     leg_polar_state,
     polar_leg_acceleration,
     swing_trajectory,
@@ -113,3 +114,9 @@ def test_foot_placement_neutral_point_and_correction():
     # faster than commanded -> foot further ahead (decelerates)
     assert foot_placement_angle(1.2, 1.0, 0.2, 0.7, 0.1, 0.5) > a
     assert foot_placement_angle(50.0, 0.0, 0.2, 0.7, 0.1, 0.5) == pytest.approx(0.5)
+
+
+def test_leg_from_polar_inverts_leg_polar_state():
+    for polar in ((0.2, -1.5, 0.68, 0.9), (-0.4, 2.0, 0.55, -1.2)):  # [rad, rad/s, m, m/s]
+        r, r_dot = leg_from_polar(*polar)
+        assert leg_polar_state(r, r_dot) == pytest.approx(polar)

@@ -35,3 +35,4 @@
     foot_speed_std: 0.01       # stance: zero foot velocity pseudo-measurement [m/s] [0.01]
     pose_std: 0.02             # base pose random walk beside the momentum [m/sqrt(s), rad/sqrt(s)] [0.02]
     external_force_std: 20.0   # random walk of a force besides the foot's (a hand, a stand) [N/sqrt(s)] [20.0]
+    joint_accel_std: 10.0      # joint rates from a Kalman filter of the encoder angles, not their difference (0 = joint_states rates) [rad/s^2/sqrt(Hz)] [10.0]

@@ -2,10 +2,11 @@
 # `jimi launch robot --show-args` lists the arguments; `--dry-run` prints every process and its
 # command line without starting anything. Topic names follow CONTRIBUTING.md's topic graph.
 #
-#   source:=sim_udp   board_emulator (one real-time simulation behind emulated motor boards on
-#                     loopback UDP, streaming the Vicon Tracker frames of the same simulation)
-#                     + the real motor_board_driver and vicon_bridge (protocol-level swap).
-#                     Wall-clock time: there is no /clock.
+#   source:=sim_udp   board_emulator (one simulation behind emulated motor boards on loopback
+#                     UDP, streaming the Vicon Tracker frames of the same simulation) + the
+#                     real motor_board_driver and vicon_bridge (protocol-level swap). Real
+#                     time on the wall clock (no /clock), or with lockstep:=true the board
+#                     emulator keeps sim time on /clock and every node follows it.
 #   source:=sim       simulator publishing /clock and the driver's and the bridge's topics
 #                     itself (topic-level swap): no driver, no bridge, no UDP. Sim time.
 #   source:=hardware  motor_board_driver + vicon_bridge against the boards of
@@ -35,22 +36,31 @@ arguments:
   namespace:
     default: ''
     description: namespace of the whole robot graph ('' = the root)
-  use_sim_time:
-    default: $(eq $(var source) sim)
-    choices: ['true', 'false']
-    description: nodes take time from /clock (default true for source:=sim, the only /clock)
   lockstep:
     default: 'false'
     choices: ['true', 'false']
     description: >-
-      source:=sim only: the simulator waits, after every step, until the torque controllers
-      and the centroidal controller have answered it (jimi_sim/lockstep.py), so the closed
-      loop over DDS is the same on any machine; sim time then runs at what the graph allows
-      (at most real time)
+      simulated sources: the simulator (source:=sim) or the board emulator (source:=sim_udp,
+      through the real driver) waits, after every step, until the torque controllers, the
+      centroidal controller and the state estimator have answered it (jimi_sim/lockstep.py),
+      so the closed loop over DDS is the same on any machine; sim time then runs at what the
+      graph allows (at most real time), published on /clock
+  use_sim_time:
+    default: $(or $(eq $(var source) sim) $(and $(eq $(var source) sim_udp) $(var lockstep)))
+    choices: ['true', 'false']
+    description: >-
+      nodes take time from /clock (default true where there is one: source:=sim, and
+      source:=sim_udp with lockstep:=true)
   compose:
     default: 'false'
     choices: ['true', 'false']
     description: run estimators and controllers in ONE process (MultiThreadedExecutor)
+  calibration_file:
+    default: $(select $(eq $(var source) hardware) ~/.ros/jimi_calibration.yaml ~/.ros/jimi_sim_udp_calibration.yaml)
+    description: >-
+      the driver's encoder calibration YAML (written by its ~/calibrate); under
+      source:=sim_udp the board emulator writes its emulated encoders' calibration there
+      first (a file of its own, so a hardware calibration is never overwritten)
   boards_file:
     default: $(find-pkg-share jimi_driver)/config/$(select $(eq $(var source) hardware) boards.yaml boards_sim.yaml)
     description: motor board table of the driver (and of the board emulator under sim_udp)
@@ -123,9 +133,12 @@ actions:
             parameters:
               - $(find-pkg-share jimi_bringup)/config/simulator.yaml
               - $(var overrides)
-              - use_sim_time: $(var use_sim_time)
+              - use_sim_time: false              # free-running: wall time; lockstep: the clock
                 robot: $(var robot)
                 boards_file: $(var boards_file)
+                calibration_file: $(var calibration_file)
+                lockstep: $(var lockstep)
+                start_paused: $(and $(var arm) $(var lockstep))  # arm_robot un-pauses it
         # --- driver and Vicon bridge (real for sim_udp and hardware) ------------------------
         - node:
             unless: $(eq $(var source) sim)
@@ -140,9 +153,17 @@ actions:
               - use_sim_time: $(var use_sim_time)
                 robot_description: $(var robot)
                 boards_file: $(var boards_file)
+                calibration_file: $(var calibration_file)
                 # The emulated boards start with the driver (and take seconds to build their
                 # model on a loaded machine): give discovery longer than on hardware.
                 configure_timeout: $(select $(eq $(var source) sim_udp) 30.0 3.0)
+                # Lockstep: the board clock is sim time, and the boards are silent while the
+                # emulator is paused or waits for the graph (up to lockstep_timeout).
+                stamp_board_time: $(and $(eq $(var source) sim_udp) $(var lockstep))
+                # Lockstep waits for the boards' COMMANDs naming the answered STATUS: pushed.
+                command_push: $(and $(eq $(var source) sim_udp) $(var lockstep))
+                silence_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 10.0 0.05)
+                resession_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 60.0 1.0)
         - node:
             unless: $(eq $(var source) sim)
             package: jimi_driver
@@ -154,6 +175,9 @@ actions:
               - $(find-pkg-share jimi_bringup)/config/driver.yaml
               - $(var overrides)
               - use_sim_time: $(var use_sim_time)
+                # lockstep: the emulated Vicon's frames are 1 / vicon_rate (simulator.yaml) apart
+                # in sim time from 0 s: stamped from their frame number, exactly
+                stamp_frame_period: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 0.002 0.0)
         # --- estimation and control: the same for every source -----------------------------
         - include:
             file: $(dirname)/estimation_control.yaml
@@ -170,9 +194,10 @@ actions:
         - port: $(var foxglove_port)
           use_sim_time: $(var use_sim_time)
           robot: $(var robot)
-  # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm;
-  # under source:=sim the simulator waits paused until then (the robot does not fall while the
-  # other nodes start) and is un-paused right after.
+  # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm
+  # (under source:=sim_udp the driver's boards too); under source:=sim, or sim_udp in lockstep,
+  # the simulation waits paused until then (the robot does not fall while the other nodes
+  # start) and is un-paused right after.
   - node:
       if: $(var arm)
       package: jimi_bringup
@@ -180,7 +205,9 @@ actions:
       name: arm_robot
       namespace: $(var namespace)
       parameters:
-        - unpause_simulator: $(eq $(var source) sim)
+        - unpause_simulator: $(or $(eq $(var source) sim) $(var lockstep))
+          simulator: $(select $(eq $(var source) sim) simulator board_emulator)
+          arm_driver: $(eq $(var source) sim_udp)    # the real driver: arm its boards too
           timeout: 60.0
           # every estimator and controller is up (each topic has its publisher and reader)
           ready_topics: [robot_state, joint_torque_command, actuators/hip/estimate]

@@ -2,7 +2,11 @@
 
 Subscribes robot_state, cmd_vel, apex_height, estop; publishes joint_torque_command and
 controller/status; service ~/arm (std_srvs/SetBool). The 1 kHz step runs in its own callback
-group; a step whose wall time exceeds the period is counted as an overrun.
+group; a step whose wall time exceeds the period is counted as an overrun. No
+joint_torque_command is published before the first robot_state arrives (the torque controllers
+keep their outputs disabled meanwhile): a command computed from no state answers nothing, and
+a lockstep simulation (jimi_sim/lockstep.py) must not take it for the controller's answer and
+let the robot fall while this node's subscription is still being discovered.
 """
 
 from __future__ import annotations
@@ -142,7 +146,8 @@ class CentroidalControllerNode(Node):
         start = time.perf_counter()
         t = self._now()
         tau, status = self.core.step(t, self.state)
-        self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
+        if self.state is not None:
+            self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
         if self.step_count % self.status_every == 0:
             self.status_pub.publish(fill_status(ControllerStatus(), status))
         elapsed = time.perf_counter() - start

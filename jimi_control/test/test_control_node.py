@@ -63,8 +63,11 @@ def test_controller_node_arms_and_publishes_torques_and_status(context):
         msg.header.stamp = ctrl.get_clock().now().to_msg()
         state_pub.publish(msg)
 
-    peer.create_timer(0.002, publish_state)
+    # no state yet: status reports, but no torque command (it would answer no state)
     assert _spin_until(ex, lambda: len(statuses) > 5)
+    assert torques == []
+    peer.create_timer(0.002, publish_state)
+    assert _spin_until(ex, lambda: len(torques) > 5)
     assert statuses[-1].safety_state == ControllerStatus.SAFETY_DISARMED
     client = peer.create_client(SetBool, 'centroidal_controller/arm')
     assert client.wait_for_service(timeout_sec=5.0)

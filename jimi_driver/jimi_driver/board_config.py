@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 import ipaddress
 import math
+import os
 from pathlib import Path
 import time
 from typing import Any
@@ -200,7 +201,7 @@ def save_calibrations(path: str | Path, calibrations: dict[str, Calibration]) ->
         },
     }
     file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_suffix(file.suffix + '.tmp')
+    tmp = file.with_suffix(f'{file.suffix}.{os.getpid()}.tmp')  # two writers never share it
     tmp.write_text(yaml.safe_dump(doc, sort_keys=True))
     tmp.replace(file)  # atomic: a crash never leaves half a calibration file
     return file

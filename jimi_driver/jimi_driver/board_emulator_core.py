@@ -158,6 +158,7 @@ class _Session:
     last_host_time: float = 0.0  # [s] board clock of the last packet from the host
     last_command_time: float = -math.inf  # [s]
     command: proto.Command | None = None
+    answered: int = 0  # newest STATUS sequence a COMMAND of this session named
 
 
 @dataclass
@@ -205,6 +206,7 @@ class EmulatedBoard:
         self.hardware = hardware or HardwareLimits()
         self.counters = BoardCounters()
         self.applied_duty = 0.0  # [-1, 1]
+        self._bus_voltage = 0.0  # [V] of the last sample (a paced board's next duty needs it)
         self.fault_flags = 0
         self._rng = random.Random(self.faults.seed)
         self._held: bytes | None = None
@@ -226,6 +228,17 @@ class EmulatedBoard:
         """(host, port) the board listens on."""
         host, port = self.sock.getsockname()[:2]
         return str(host), int(port)
+
+    @property
+    def answered(self) -> int:
+        """Newest STATUS sequence named by a COMMAND of the open session (0 = none)."""
+        session = self._session
+        return session.answered if session is not None else 0
+
+    def wait_readable(self, timeout: float) -> bool:
+        """Wait up to timeout [s] (wall) for a packet on the socket (paced boards)."""
+        readable, _, _ = select.select([self.sock], [], [], max(timeout, 0.0))
+        return bool(readable)
 
     @property
     def session_open(self) -> bool:
@@ -304,6 +317,36 @@ class EmulatedBoard:
             last_step = now
             self._send_status(session, now, dt)
 
+    # -- paced from outside (lockstep: the caller owns time and the thread) ------------------
+
+    def poll(self) -> None:
+        """Handle every packet waiting on the socket and the session timeout (no thread).
+
+        For a board paced by `emit_status` instead of `start()`: call it before each status and
+        while no status is due (discovery and session set-up need it too).
+        """
+        self._drain()
+        session = self._session
+        if session is not None and (
+            self.clock() - session.last_host_time > session.config.session_timeout_ms * 1e-3
+        ):
+            self.counters.sessions_timed_out += 1
+            self._close_session()
+
+    def emit_status(self, dt: float) -> int | None:
+        """Send one STATUS stamped `clock()`, the physics having run the dt [s] up to it.
+
+        The caller advances the board clock by dt first, and polls just before: the latest
+        command drives this period (applied on receipt). Returns the STATUS sequence number,
+        or None when no session is open (then the physics does not run: as on the
+        free-running board, it advances only inside a session).
+        """
+        session = self._session
+        if session is None:
+            return None
+        self._send_status(session, self.clock(), dt, apply_first=True)
+        return session.sequence
+
     def _drain(self) -> None:
         while True:
             try:
@@ -360,6 +403,7 @@ class EmulatedBoard:
                 if packet.session_id == session.config.session_id:
                     session.command = packet
                     session.last_command_time = now
+                    session.answered = max(session.answered, packet.status_sequence)
             case proto.SessionEnd() if session is not None and sender == session.host:
                 if packet.session_id == session.config.session_id:
                     self._close_session()
@@ -415,9 +459,23 @@ class EmulatedBoard:
             duty = math.copysign(limit, duty)
         return duty, cmd.mode, faults
 
-    def _send_status(self, session: _Session, now: float, dt: float) -> None:
-        sample = self.physics.step(dt, self.applied_duty)
-        duty, mode, faults = self._duty(session, now, sample.bus_voltage)
+    def _send_status(
+        self, session: _Session, now: float, dt: float, apply_first: bool = False
+    ) -> None:
+        """Step the physics dt [s] and send the STATUS of board time `now` [s].
+
+        Free-running, the latest command sets the duty of the NEXT period (the board latches it
+        at its tick) and the STATUS reports that duty. apply_first (paced): the command that
+        arrived before this call drives THIS period, as on a board that applies a command on
+        receipt, and the STATUS reports the duty applied over the period it closes.
+        """
+        if apply_first:
+            duty, mode, faults = self._duty(session, now, self._bus_voltage)
+            sample = self.physics.step(dt, duty)
+        else:
+            sample = self.physics.step(dt, self.applied_duty)
+            duty, mode, faults = self._duty(session, now, sample.bus_voltage)
+        self._bus_voltage = sample.bus_voltage
         self.applied_duty = duty
         self.fault_flags = faults
         session.sequence = (session.sequence + 1) & 0xFFFFFFFF

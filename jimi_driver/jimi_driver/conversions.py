@@ -107,6 +107,7 @@ def command_request(
         max_voltage=float(msg.max_voltage),
         received=received,
         received_wall=received_wall,
+        status_sequence=int(msg.status_sequence),
     )
 
 

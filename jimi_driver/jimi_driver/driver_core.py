@@ -54,6 +54,13 @@ class DriverSettings:
     configure_timeout: float = 3.0  # [s] to discover and open every session
     retry_period: float = 0.2  # [s] between DISCOVER / SESSION_START retries
     realtime_priority: int = 0  # SCHED_FIFO priority of the I/O thread (1..99), 0 = normal
+    # The boards' clock is the node clock (emulated boards on sim time, source:=sim_udp with
+    # lockstep): stamp each sample with its board time, not through the host-clock mapping.
+    stamp_board_time: bool = False
+    # Send each controller command to its board on arrival (push_command), not only with the
+    # decision at the next STATUS: one STATUS period less from the torque loop to the motor.
+    # Every COMMAND then names in status_sequence the STATUS its controller command answers.
+    command_push: bool = False
 
     def __post_init__(self) -> None:
         """Validate every value; the message names the parameter, value and range."""
@@ -218,15 +225,13 @@ class DriverCore:
                 clamp=settings.limit_policy == 'clamp',
             )
             link = BoardLink(cfg, act, SafetyLayer(limits, settings.allow_uncalibrated))
-            cal = calibrations.get(name)
-            if cal is not None and cal.board_id == cfg.board_id:
-                link.calibration = cal
             self.links[name] = link
         self._by_id = {link.config.board_id: link for link in self.links.values()}
         self._by_addr: dict[tuple[str, int], BoardLink] = {}
         self.unknown_senders: Counter[str] = Counter()
         self.decode_errors: Counter[str] = Counter()  # from senders not yet bound to a board
         self._lock = threading.RLock()
+        self.install_calibrations(calibrations)
         self._sock: socket.socket | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -330,6 +335,22 @@ class DriverCore:
         link.commands_received += 1
         return True
 
+    def push_command(self, name: str, command: CommandRequest, node_now: float) -> bool:
+        """command_push: store the latest command of a board and send it now, through the
+        safety layer on the latest STATUS; False if the name is unknown (counted)."""
+        link = self.links.get(name)
+        if link is None:
+            self.unknown_senders[f'command for unknown actuator {name!r}'] += 1
+            return False
+        with self._lock:
+            link.command = command
+            link.commands_received += 1
+            routine = link.routine
+            calibrating = routine is not None and not routine.finished
+            if link.last is not None and link.session_open and not calibrating:
+                self._decide_and_send(link, link.last, node_now)
+        return True
+
     def set_estop(self, active: bool) -> None:
         """E-stop every board; the safe output is sent immediately, not at the next STATUS."""
         with self._lock:
@@ -391,6 +412,21 @@ class DriverCore:
                     self.calibration_settings,
                 )
             return targets
+
+    def install_calibrations(self, calibrations: dict[str, Calibration]) -> list[str]:
+        """Use these calibrations (a file's); returns the boards they apply to.
+
+        An entry for an unknown board, or one whose board_id differs from the boards file's, is
+        not used (a calibration file of another robot).
+        """
+        installed = []
+        with self._lock:
+            for name, cal in calibrations.items():
+                link = self.links.get(name)
+                if link is not None and cal.board_id == link.config.board_id:
+                    link.calibration = cal
+                    installed.append(name)
+        return installed
 
     def calibrate(
         self, names: list[str], timeout: float
@@ -725,8 +761,11 @@ class DriverCore:
         velocity = math.nan
         if last is not None and board_time > last.board_time:
             velocity = (theta_j - last.joint_angle) / (board_time - last.board_time)
-        host_sample = link.clock.host_time(board_time, received)
-        stamp = node_now - (time.monotonic() - host_sample)  # board sampling on the node clock
+        if self.settings.stamp_board_time:
+            stamp = board_time
+        else:
+            host_sample = link.clock.host_time(board_time, received)
+            stamp = node_now - (time.monotonic() - host_sample)  # board sampling, node clock
         rotor_velocity = cfg.rotor_direction * st.rotor_velocity
         sample = BoardSample(
             name=cfg.name,
@@ -783,6 +822,10 @@ class DriverCore:
             if pulled is not None:
                 link.command = pulled
                 link.commands_received += 1
+        sample.fault_flags |= self._decide_and_send(link, sample, node_now)
+
+    def _decide_and_send(self, link: BoardLink, sample: BoardSample, node_now: float) -> int:
+        """Send the safety decision on the latest command and sample (lock held); its faults."""
         decision = link.safety.decide(
             node_now,
             link.command,
@@ -794,17 +837,20 @@ class DriverCore:
             bits = decision.faults | board_faults
             if bits != link.last_fault_flags:
                 self._note_fault(link, bits, decision.reason or 'reported by the board')
-        sample.fault_flags = board_faults | decision.faults
         link.last_reason = decision.reason
         if decision.safe:
             link.safe_outputs += 1
+        answers = sample.sequence  # pull: the STATUS whose receipt sent it
+        if self.settings.command_push:  # push: the STATUS the controller's command answers
+            answers = link.command.status_sequence if link.command is not None else 0
         self._send_command(
             link,
             decision.mode,
             decision.setpoint,
             (decision.max_current, decision.max_duty, decision.max_voltage),
-            sample.sequence,
+            answers,
         )
+        return decision.faults
 
     # -- reporting ---------------------------------------------------------------------------
 

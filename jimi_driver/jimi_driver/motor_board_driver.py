@@ -8,6 +8,7 @@ estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate).
 
 from __future__ import annotations
 
+from functools import partial
 import threading
 import time
 from typing import Any
@@ -66,11 +67,17 @@ class MotorBoardDriver(LifecycleNode):
                 boards,
                 load_robot(p['robot_description']),
                 settings_from_parameters(p),
-                load_calibrations(p['calibration_file']),
                 clock=self.now,
                 on_sample=self._on_sample,
             )
             core.open()
+            # Read once the boards answer: an emulator writes the calibration of its emulated
+            # encoders before its boards come up (jimi_sim board_emulator, calibration_file).
+            try:
+                core.install_calibrations(load_calibrations(p['calibration_file']))
+            except DriverError:
+                core.close()
+                raise
         except (DriverError, ValueError) as exc:
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
@@ -92,10 +99,20 @@ class MotorBoardDriver(LifecycleNode):
                 ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
             )
             for n in boards
+            if not core.settings.command_push
         }
-        core.command_source = self._take_command
+        if not core.settings.command_push:
+            core.command_source = self._take_command
+        push_subs = [  # command_push: each command goes to its board from this callback
+            self.create_subscription(
+                ActuatorCommand, f'actuators/{n}/command', partial(self._push, n), COMMAND_QOS
+            )
+            for n in boards
+            if core.settings.command_push
+        ]
         self._entities = [
             *((self.destroy_publisher, pub) for pub in self._state_pubs.values()),
+            *((self.destroy_subscription, sub) for sub in push_subs),
             (self.destroy_publisher, self._joints_pub),
             (self.destroy_publisher, self._diag_pub),
             (self.destroy_subscription,
@@ -157,6 +174,11 @@ class MotorBoardDriver(LifecycleNode):
             while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
                 latest = taken[0]
         return None if latest is None else conv.command_request(latest, now, time.monotonic())
+
+    def _push(self, name: str, msg: ActuatorCommand) -> None:
+        if self.core is not None:
+            now = self.now()
+            self.core.push_command(name, conv.command_request(msg, now, time.monotonic()), now)
 
     def _on_estop(self, msg: Bool) -> None:
         if self.core is not None:

@@ -21,7 +21,7 @@ DRIVER_PARAMS: dict[str, Spec] = {
     'robot_description': ('as_built', 'jimi_description robot (name or YAML path)', None, True),
     'calibration_file': (
         '~/.ros/jimi_calibration.yaml',
-        'calibration YAML read at configure, written by ~/calibrate',
+        'calibration YAML read at configure once the sessions are open, written by ~/calibrate',
         None,
         True,
     ),
@@ -65,6 +65,18 @@ DRIVER_PARAMS: dict[str, Spec] = {
         True,
     ),
     'autostart': (True, 'configure and activate at start (outputs stay disarmed)', None, True),
+    'command_push': (
+        False,
+        'send each command to its board on arrival, not at the next STATUS (1 period less)',
+        None,
+        True,
+    ),
+    'stamp_board_time': (
+        False,
+        'the boards clock is the node clock (emulated boards on sim time): stamp with it',
+        None,
+        True,
+    ),
 }
 
 VICON_PARAMS: dict[str, Spec] = {
@@ -97,6 +109,12 @@ VICON_PARAMS: dict[str, Spec] = {
         'capture-to-receipt latency when the source gives none [s]',
         (0.0, 1.0),
         False,
+    ),
+    'stamp_frame_period': (
+        0.0,
+        'emulated Vicon on sim time: stamp frame n with (n - 1) x this [s] (0 = receipt - latency)',
+        (0.0, 1.0),
+        True,
     ),
     'stale_timeout': (
         0.05,

@@ -95,6 +95,7 @@ class CommandRequest:
     max_voltage: float = 0.0  # [V], 0 = board default
     received: float = 0.0  # node clock at receipt [s]
     received_wall: float = math.nan  # time.monotonic() at receipt [s]; NaN = not known
+    status_sequence: int = 0  # the STATUS the controller's command answers (0 = none)
 
 
 @dataclass(frozen=True)

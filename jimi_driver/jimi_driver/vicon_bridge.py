@@ -45,6 +45,7 @@ class ViconBridge(Node):
             ViconToWorld(p['backboard_tilt'], p['yaw'], tuple(p['origin'])),
             latency=p['latency'],
             stale_timeout=p['stale_timeout'],
+            frame_period=p['stamp_frame_period'],
         )
         self.frame_id = p['frame_id']
         self.source: PoseSource = make_source(p['source'], p['address'], p['port'])

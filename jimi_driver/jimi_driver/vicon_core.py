@@ -316,8 +316,14 @@ class ViconBridgeCore:
         transform: ViconToWorld,
         latency: float = 0.0,
         stale_timeout: float = 0.05,
+        frame_period: float = 0.0,
     ) -> None:
-        """bodies: published body name -> Vicon object name; latency [s] when unknown."""
+        """bodies: published body name -> Vicon object name; latency [s] when unknown.
+
+        frame_period [s] > 0: the Vicon's frame counter runs on the node clock (an emulated
+        Vicon on sim time, frame 1 captured at 0 s): frame n is stamped (n - 1) frame_period,
+        its exact capture time, instead of receipt minus latency.
+        """
         if not bodies:
             raise ConfigError('bodies: at least one body must be configured')
         if not 0.0 <= latency <= 1.0:
@@ -326,6 +332,9 @@ class ViconBridgeCore:
             raise ConfigError(
                 f'stale_timeout = {stale_timeout} s is out of range: allowed [0.001, 10]'
             )
+        if not 0.0 <= frame_period <= 1.0:
+            raise ConfigError(f'frame_period = {frame_period} s is out of range: allowed [0, 1]')
+        self.frame_period = frame_period
         self.by_vicon_name = {vicon: body for body, vicon in bodies.items()}
         self.transform = transform
         self.latency = latency
@@ -350,8 +359,11 @@ class ViconBridgeCore:
                 self.frames_lost += delta - 1
         self._last_frame = frame.frame_number
         self.frames += 1
-        latency = frame.latency if frame.latency is not None else self.latency
-        stamp = received - latency
+        if self.frame_period > 0.0:
+            stamp = (frame.frame_number - 1) * self.frame_period
+        else:
+            latency = frame.latency if frame.latency is not None else self.latency
+            stamp = received - latency
         poses = []
         for item in frame.items:
             body = self.by_vicon_name.get(item.name)

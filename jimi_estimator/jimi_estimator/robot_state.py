@@ -100,9 +100,16 @@ class StateConfig:
     grf_std: float = 300.0  # stance: unknown ground force (white) [N]
     impulse_std: float = 5.0  # touchdown impulse through the foot [N s]
     foot_speed_std: float = 0.01  # stance: zero foot velocity pseudo-measurement [m/s]
+    # Joint rates from a constant-velocity Kalman filter on the joint angles, with this white
+    # acceleration [rad/s^2/sqrt(Hz)]; 0 = the rates as given (or differentiated). The driver
+    # differentiates encoder angles: the hypocycloid's counts step theta_j by 2 pi / counts
+    # (0.77 mrad at 8192), ~0.3 rad/s rms of rate noise at 1 kHz that the momentum EKF turns
+    # into a noisy body rate. The angle noise is that quantization (uniform: step / sqrt(12)).
+    joint_accel_std: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate."""
+        check_range('joint_accel_std', self.joint_accel_std, 0.0, 1e6)
         check_range('pose_timeout', self.pose_timeout, 1e-4, 10.0)
         check_range('joints_timeout', self.joints_timeout, 1e-4, 10.0)
         check_range('switch_time_constant', self.switch_time_constant, 1e-4, 10.0)
@@ -339,6 +346,14 @@ class RobotStateEstimator:
         self._joint_rates: FloatArray | None = None
         self._joints_t: float | None = None
         self._joint_fd = BackwardDifferentiator(1, 2)
+        self._joint_filters = [  # joint_accel_std > 0: hip, knee rate filters
+            _CvFilter(
+                (2.0 * math.pi / params.actuators[name].encoder_counts)
+                / (math.sqrt(12.0) * params.actuators[name].G_je),
+                c.joint_accel_std,
+            )
+            for name in ('hip', 'knee')
+        ]
         self._history: deque[tuple[float, FloatArray]] = deque()
         self._latest: dict[str, Pose] = {}
         self.source: str = ''
@@ -383,7 +398,11 @@ class RobotStateEstimator:
             self.rejected += 1
             raise MeasurementError(f'joint stamp {t} before {self._joints_t}')
         angles = np.array([hip, knee], dtype=float)
-        if rates is not None:
+        if self.config.joint_accel_std > 0.0:
+            for f, angle in zip(self._joint_filters, angles, strict=True):
+                f.update(t, float(angle))
+            self._joint_rates = np.array([f.x[1] for f in self._joint_filters])
+        elif rates is not None:
             self._joint_rates = np.asarray(rates, dtype=float)
         elif self._joints_t is None or t > self._joints_t:
             fd = self._joint_fd.push(t, angles)

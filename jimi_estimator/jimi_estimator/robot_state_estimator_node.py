@@ -66,6 +66,13 @@ _DOUBLES = {  # name: (default, low, high, description)
     'foot_speed_std': (0.01, 1e-5, 10.0, 'stance: zero foot velocity pseudo-measurement [m/s]'),
     'pose_std': (0.02, 0.0, 100.0, 'base pose random walk beside the momentum [m/sqrt(s)]'),
     'external_force_std': (20.0, 0.0, 1e5, 'random walk of a force besides the foot [N/sqrt(s)]'),
+    'joint_accel_std': (
+        10.0,  # the driver's joint rates differentiate 8192-count encoders (StateConfig)
+        0.0,
+        1e6,
+        'joint rates from a Kalman filter of the angles with this white acceleration '
+        '[rad/s^2/sqrt(Hz)]; 0 = the rates of joint_states',
+    ),
 }
 _INTEGERS = {  # name: (default, low, high, description)
     'contact_samples': (2, 1, 1000, 'joint samples that confirm a contact change [-]'),

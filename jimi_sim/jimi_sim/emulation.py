@@ -16,10 +16,12 @@ from __future__ import annotations
 import math
 import socket
 import threading
+import time
 
 import numpy as np
 
 from jimi_description.params import ACTUATOR_NAMES, RobotParams
+from jimi_driver.board_config import BoardConfig, Calibration
 from jimi_driver.board_emulator_core import MotorSample
 from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
 from jimi_sim.physics.config import SimConfig
@@ -37,15 +39,18 @@ class SharedRobot:
         from dataclasses import replace
 
         config = replace(config, actuators='hyposea', hyposea_input='duty')
+        self.robot = robot
         self.sim = Simulator(robot, config)
         self.sim.reset(initial_state)
         self.sensors = SensorSuite(self.sim, config.sensors, config.seed)
+        # Vicon frame 1 is captured at 0 s, so frame n at (n - 1) / vicon_rate: the frame
+        # counter is a clock (vicon_bridge stamp_frame_period under lockstep)
+        self.vicon_out: list[ViconReading] = list(self.sensors.vicon())
         self.lock = threading.Lock()
         self.duty = dict.fromkeys(ACTUATOR_NAMES, 0.0)
         self.target = 0.0  # latest sim time any board asked for [s]
         self.board_time = dict.fromkeys(ACTUATOR_NAMES, 0.0)  # each board's own time [s]
         self._rng = np.random.default_rng(config.seed + 1)
-        self.vicon_out: list[ViconReading] = []
         self.faults = 0
         self.last_fault = ''
         self.zero = {
@@ -69,19 +74,44 @@ class SharedRobot:
                     break
                 self.vicon_out.extend(self.sensors.vicon())
 
-    def sample(self, name: str, counts_per_rev: int) -> MotorSample:
-        """What board `name` reads now: encoder counts, noisy current, bus, rotor rate."""
+    def sample(
+        self, name: str, counts_per_rev: int, rotor_direction: int = 1, hypo_direction: int = 1
+    ) -> MotorSample:
+        """What board `name` reads now: encoder counts, noisy current, bus, rotor rate.
+
+        The directions (+1/-1) are how the encoders are mounted: the boards file's
+        rotor_direction / hypo_direction, which the driver applies to the counts to get back
+        theta_r and theta_e; the rotor rate is reported in the rotor encoder's sense too.
+        """
         with self.lock:
             truth = self.sim.actuator_truth(name)
             scale = counts_per_rev / _TWO_PI
             noise = self.sensors.config.current_noise_std if self.sensors.config.enabled else 0.0
+            rotor = rotor_direction * (truth.rotor_angle - self.zero[name])
             return MotorSample(
-                rotor_count=math.floor((truth.rotor_angle - self.zero[name]) * scale),
-                hypo_count=math.floor(truth.spring_deflection * scale),
+                rotor_count=math.floor(rotor * scale),
+                hypo_count=math.floor(hypo_direction * truth.spring_deflection * scale),
                 motor_current=truth.motor_current + noise * float(self._rng.standard_normal()),
                 bus_voltage=truth.bus_voltage,
-                rotor_velocity=truth.rotor_velocity,
+                rotor_velocity=rotor_direction * truth.rotor_velocity,
             )
+
+    def calibrations(self, boards: dict[str, BoardConfig]) -> dict[str, Calibration]:
+        """The encoder calibration (8.4.4) the driver's routine would find on these boards.
+
+        The emulated encoders count from the power-up pose (the rotor) and from zero spring
+        torque (the hypocycloid), so the result is exact: spring_zero 0 and the joint offset
+        that maps the power-up rotor angle back through (4.31). Only boards of this robot's
+        actuators are given; board_time 0 (the emulated board clock starts at 0 s).
+        """
+        out = {}
+        for name, cfg in boards.items():
+            if name not in self.zero:
+                continue
+            act = self.robot.actuators[cfg.actuator]
+            offset = self.zero[name] / (act.G_er * act.G_je)  # theta_r = raw + G_er G_je offset
+            out[name] = Calibration(cfg.board_id, 0.0, offset, 0.0, time.time())
+        return out
 
     def take_vicon(self) -> list[ViconReading]:
         """Vicon readings delivered since the last call."""
@@ -97,14 +127,22 @@ class RobotBoardPhysics:
     one board streaming alone still runs the robot.
     """
 
-    def __init__(self, shared: SharedRobot, name: str, counts_per_rev: int = 8192) -> None:
-        """Plug actuator `name` of `shared`."""
+    def __init__(
+        self,
+        shared: SharedRobot,
+        name: str,
+        counts_per_rev: int = 8192,
+        rotor_direction: int = 1,
+        hypo_direction: int = 1,
+    ) -> None:
+        """Plug actuator `name` of `shared`; encoder directions as in the boards file."""
         self.shared, self.name, self.counts = shared, name, counts_per_rev
+        self.directions = (rotor_direction, hypo_direction)
 
     def step(self, dt: float, duty: float) -> MotorSample:
         """Apply `duty` for dt [s] (BoardPhysics protocol) and read the sensors."""
         self.shared.advance(self.name, dt, duty)
-        return self.shared.sample(self.name, self.counts)
+        return self.shared.sample(self.name, self.counts, *self.directions)
 
 
 def tracker_frame(frame_number: int, readings: list[ViconReading]) -> ViconFrame:

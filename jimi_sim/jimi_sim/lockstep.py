@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 TORQUE = 'joint_torque_command'
 STATE = 'robot_state'
@@ -170,3 +171,21 @@ class LockstepGate:
         self._torque_stamp = -math.inf
         self._state_stamp = -math.inf
         self._since = None
+
+
+def gate_from_parameters(p: dict[str, Any], ground_truth_state: bool = False) -> LockstepGate:
+    """The gate of a node's lockstep_* parameters (jimi_sim.settings.PARAMETERS).
+
+    ground_truth_state: the node publishes robot_state itself, so none is waited for.
+    """
+    # the estimator's first state needs the first Vicon frame: one frame period plus one
+    # latency after the start at the latest
+    first_state = 1.0 / p['vicon_rate'] + p['vicon_latency_max'] if p['sensors'] else 0.0
+    return LockstepGate(
+        p['lockstep_max_lag'],
+        p['lockstep_timeout'],
+        bool(p['lockstep_follow_torque_command']),
+        bool(p['lockstep_follow_robot_state']) and not ground_truth_state,
+        p['lockstep_state_max_lag'],
+        first_state,
+    )

@@ -36,14 +36,14 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
     ActuatorState,
     ContactEvent,
-    JointTorqueCommand,
     RobotState,
     SimEnergy,
 )
 from jimi_msgs.srv import Calibrate, Push, Reset, Step  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
-from jimi_sim.lockstep import LockstepGate
+from jimi_sim.lockstep import LockstepGate, gate_from_parameters
+from jimi_sim.lockstep_topics import follow_the_graph
 from jimi_sim.node_params import declare
 from jimi_sim.physics.sensors import VICON_BODIES
 from jimi_sim.runner import SimRunner, StepOutput
@@ -92,21 +92,9 @@ class SimulatorNode(Node):
         self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
         self.gate: LockstepGate | None = None
         if p['lockstep']:
-            follow = bool(p['lockstep_follow_torque_command'])
             # the simulator's own ground-truth robot_state needs no waiting for
-            state = bool(p['lockstep_follow_robot_state']) and not p['ground_truth_state']
-            lag, timeout = p['lockstep_max_lag'], p['lockstep_timeout']
-            # the estimator's first state needs the first Vicon frame: one frame period plus
-            # one latency after the start at the latest
-            first_state = 1.0 / p['vicon_rate'] + p['vicon_latency_max'] if p['sensors'] else 0.0
-            self.gate = LockstepGate(
-                lag, timeout, follow, state, p['lockstep_state_max_lag'], first_state
-            )
-            if follow:
-                topic = 'joint_torque_command'
-                self.create_subscription(JointTorqueCommand, topic, self._on_torque, SENSOR)
-            if state:
-                self.create_subscription(RobotState, 'robot_state', self._on_state, SENSOR)
+            self.gate = gate_from_parameters(p, bool(p['ground_truth_state']))
+            follow_the_graph(self, self.gate, self._pump)
         self.create_service(Reset, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_service(Step, '~/step', self._on_step)
@@ -138,16 +126,6 @@ class SimulatorNode(Node):
         if self.gate is not None:
             self.gate.on_command(name, int(msg.status_sequence))
             self._pump()
-
-    def _on_state(self, msg: RobotState) -> None:
-        assert self.gate is not None  # subscribed only in lockstep
-        self.gate.on_robot_state(cv.from_time(msg.header.stamp))
-        self._pump()
-
-    def _on_torque(self, msg: JointTorqueCommand) -> None:
-        assert self.gate is not None  # subscribed only in lockstep
-        self.gate.on_torque_command(cv.from_time(msg.header.stamp))
-        self._pump()
 
     def _on_estop(self, msg: Bool) -> None:
         self.runner.set_estop(bool(msg.data))

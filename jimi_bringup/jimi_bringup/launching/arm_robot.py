@@ -2,7 +2,9 @@
 
 Started last by ``jimi launch robot arm:=true``. Service names are relative, so they resolve in
 the node's namespace (``namespace:=`` of robot.yaml): ``centroidal_controller/arm``
-(std_srvs/SetBool true), then, with ``unpause_simulator``, ``simulator/pause`` (false). Waits
+(std_srvs/SetBool true), with ``arm_driver`` then ``motor_board_driver/arm`` (true: the real
+driver's boards, source:=sim_udp), then, with ``unpause_simulator``, ``<simulator>/pause``
+(false; ``simulator`` names the node: ``simulator`` or ``board_emulator``). Waits
 up to ``timeout`` s (node clock is not used: this is about processes coming up) for each
 service; exits 0 when both calls succeeded, else 1 with the reason (never silently).
 
@@ -92,6 +94,26 @@ def main(args: list[str] | None = None) -> int:
                 ),
             ).value
         )
+        simulator = str(
+            node.declare_parameter(
+                'simulator',
+                'simulator',
+                ParameterDescriptor(
+                    description='the node un-paused (simulator or board_emulator)',
+                    read_only=True,
+                ),
+            ).value
+        )
+        arm_driver = bool(
+            node.declare_parameter(
+                'arm_driver',
+                False,
+                ParameterDescriptor(
+                    description='also arm motor_board_driver (after the controller)',
+                    read_only=True,
+                ),
+            ).value
+        )
         ready = [
             str(t)
             for t in node.declare_parameter(
@@ -119,8 +141,10 @@ def main(args: list[str] | None = None) -> int:
             node.get_logger().error(problem)
             return 1
         steps = [('centroidal_controller/arm', True)]
+        if arm_driver:
+            steps.append(('motor_board_driver/arm', True))
         if unpause:
-            steps.append(('simulator/pause', False))
+            steps.append((f'{simulator}/pause', False))
         for name, value in steps:
             problem = call(node, name, value, timeout)
             if problem is not None:

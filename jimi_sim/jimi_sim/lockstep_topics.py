@@ -1,0 +1,37 @@
+"""The lockstep gate's ears: the subscriptions that tell it the graph has answered a step.
+
+Shared by the two lockstep sources (simulator_node, board_emulator_node): each also counts its
+actuators' answers itself (it reads actuators/<name>/command for its own reasons).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+from jimi_msgs.msg import JointTorqueCommand, RobotState  # type: ignore[attr-defined]
+from jimi_sim import conversions as cv
+from jimi_sim.lockstep import LockstepGate
+
+
+def follow_the_graph(node: Node, gate: LockstepGate, answered: Callable[[], None]) -> None:
+    """Feed `gate` the joint_torque_command and robot_state stamps it follows [s, sim time].
+
+    `answered` runs after each (the node takes the steps the gate now allows).
+    """
+
+    def on_torque(msg: JointTorqueCommand) -> None:
+        gate.on_torque_command(cv.from_time(msg.header.stamp))
+        answered()
+
+    def on_state(msg: RobotState) -> None:
+        gate.on_robot_state(cv.from_time(msg.header.stamp))
+        answered()
+
+    sensor = qos_profile_sensor_data
+    if gate.follow_torque_command:
+        node.create_subscription(JointTorqueCommand, 'joint_torque_command', on_torque, sensor)
+    if gate.follow_robot_state:
+        node.create_subscription(RobotState, 'robot_state', on_state, sensor)

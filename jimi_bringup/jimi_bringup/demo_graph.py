@@ -2,7 +2,10 @@
 
 ``jimi launch robot source:=sim lockstep:=true arm:=true record:=true`` with the ideal-actuator
 overrides (config/overrides/sim_ideal_actuators.yaml), or with ``actuators='hyposea'`` the
-simulated HypoSEAs and their gait (config/overrides/hyposea_gait.yaml): the simulator,
+simulated HypoSEAs and their gait (config/overrides/hyposea_gait.yaml). With
+``source='sim_udp'`` (``jimi demo``'s default) the HypoSEAs are behind emulated motor boards
+and a Vicon stream on loopback UDP ports of the run's own (``board_emulator`` in lockstep), read
+by the real ``motor_board_driver`` and ``vicon_bridge``. Then: the simulator,
 ``hyposea_estimator``, ``robot_state_estimator`` (or the simulator's ground truth with
 ``state='ground_truth'``), ``centroidal_controller`` and ``hyposea_torque_controller``, each
 its own process, exchanging typed messages over DDS. The simulator runs in lockstep with the
@@ -30,6 +33,8 @@ import numpy as np
 
 STATES = ('estimated', 'ground_truth')
 ACTUATORS = ('ideal', 'hyposea')
+SOURCES = ('sim', 'sim_udp')
+SIMULATION_NODE = {'sim': 'simulator', 'sim_udp': 'board_emulator'}  # publishes ground truth
 OVERRIDES = {  # config/overrides/ file of each choice of the simulator's joints
     'ideal': 'sim_ideal_actuators.yaml',  # torque sources (the default)
     'hyposea': 'hyposea_gait.yaml',  # simulated HypoSEAs with the gait inside their envelope
@@ -43,6 +48,7 @@ class GraphRun:
     seconds: float = 45.0  # wall time from the armed robot's release to Ctrl-C [s]
     state: str = 'ground_truth'  # or 'estimated' (robot_state_estimator in the loop)
     actuators: str = 'ideal'  # or 'hyposea' (the simulated HypoSEAs and their gait)
+    source: str = 'sim'  # or 'sim_udp' (HypoSEA boards behind the real driver, over UDP)
     forward_speed: float = 0.5  # cmd_vel linear.x after the in-place hops [m/s]
     forward_after_hops: int = 8
     simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
@@ -53,6 +59,14 @@ class GraphRun:
             raise ValueError(f'graph state {self.state!r}; allowed: {list(STATES)}')
         if self.actuators not in ACTUATORS:
             raise ValueError(f'graph actuators {self.actuators!r}; allowed: {list(ACTUATORS)}')
+        if self.source not in SOURCES:
+            raise ValueError(f'graph source {self.source!r}; allowed: {list(SOURCES)}')
+        if self.source == 'sim_udp' and (self.actuators, self.state) != ('hyposea', 'estimated'):
+            raise ValueError(
+                f'graph source sim_udp with actuators {self.actuators!r}, state {self.state!r}: '
+                'the emulated boards are HypoSEAs and publish no robot_state (allowed: '
+                "actuators 'hyposea', state 'estimated')"
+            )
         if not 5.0 <= self.seconds <= 600.0:
             raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
 
@@ -119,26 +133,68 @@ def overrides_file(out: Path, run: GraphRun) -> Path:
     if run.actuators == 'hyposea':
         data['/**/centroidal_controller']['ros__parameters']['qp_time_limit'] = 0.1
     if run.simulator_parameters:
-        data.setdefault('/**/simulator', {'ros__parameters': {}})
-        data['/**/simulator']['ros__parameters'].update(dict(run.simulator_parameters))
+        section = f'/**/{SIMULATION_NODE[run.source]}'
+        data.setdefault(section, {'ros__parameters': {}})
+        data[section]['ros__parameters'].update(dict(run.simulator_parameters))
+    if run.source == 'sim_udp':
+        data.update(private_udp_ports(out)[1])
     path = out / 'overrides.yaml'
     path.write_text(yaml.safe_dump(data))
     return path
 
 
+def free_udp_port() -> int:
+    """A UDP port of loopback free now (the kernel's pick)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(('127.0.0.1', 0))
+        return int(sock.getsockname()[1])
+
+
+def private_udp_ports(out: Path) -> tuple[Path, dict[str, Any]]:
+    """A boards file in out/ with free loopback ports, and the overrides of the other ports.
+
+    The board emulator, the driver and the bridge get ports of their own: DDS domains isolate
+    topics, not sockets, so another sim_udp run on the machine must not cross-talk.
+    """
+    import yaml
+
+    from jimi_bringup.cli.ament import share_dir
+
+    boards = yaml.safe_load((share_dir('jimi_driver') / 'config' / 'boards_sim.yaml').read_text())
+    for entry in boards['boards'].values():
+        entry['port'] = free_udp_port()
+    boards_file = out / 'boards.yaml'
+    boards_file.write_text(yaml.safe_dump(boards))
+    vicon = free_udp_port()
+    return boards_file, {
+        '/**/board_emulator': {'ros__parameters': {'vicon_port': vicon}},
+        '/**/vicon_bridge': {'ros__parameters': {'port': vicon}},
+        '/**/motor_board_driver': {'ros__parameters': {'host_port': 0}},
+    }
+
+
 def launch_command(bag: Path, run: GraphRun, overrides: Path | None = None) -> list[str]:
     """The `jimi launch robot ...` command line of the DDS part."""
     overrides = overrides or overrides_file(bag.parent, run)
+    source = [f'source:={run.source}']
+    if run.source == 'sim_udp':  # the boards file overrides_file wrote beside its ports
+        source += [
+            f'boards_file:={bag.parent / "boards.yaml"}',
+            f'calibration_file:={bag.parent / "calibration.yaml"}',
+        ]
+    else:
+        source.append(f'ground_truth:={"true" if run.state == "ground_truth" else "false"}')
     return [
         sys.executable,
         '-m',
         'jimi_bringup.cli.main',
         'launch',
         'robot',
-        'source:=sim',
+        *source,
         'lockstep:=true',
         'arm:=true',
-        f'ground_truth:={"true" if run.state == "ground_truth" else "false"}',
         'record:=true',
         f'bag:={bag}',
         f'overrides:={overrides}',
@@ -200,11 +256,18 @@ STARTUP_TIMEOUT = 120.0  # [s] wall: node start-up (Pinocchio imports) on a load
 RUNNING = 'simulator/pause(False): running'  # arm_robot's line once the robot is released
 
 
-def _wait_until_running(log: Path, proc: subprocess.Popen[bytes], timeout: float) -> bool:
-    """Wait until arm_robot has armed the controller and released the simulator."""
+def running_line(source: str) -> str:
+    """arm_robot's log line once it has released the simulation of `source`."""
+    return f'{SIMULATION_NODE[source]}/pause(False): running'
+
+
+def _wait_until_running(
+    log: Path, proc: subprocess.Popen[bytes], timeout: float, source: str = 'sim'
+) -> bool:
+    """Wait until arm_robot has armed the controller and released the simulation."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if RUNNING in log.read_text(errors='replace'):
+        if running_line(source) in log.read_text(errors='replace'):
             return True
         time.sleep(0.5)
     return False
@@ -222,7 +285,7 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     try:
         with log.open('w') as f:
             proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
-            started = _wait_until_running(log, proc, STARTUP_TIMEOUT)
+            started = _wait_until_running(log, proc, STARTUP_TIMEOUT, run.source)
             start = time.monotonic()
             cpu_start = {n: cpu for n, (_, cpu) in _processes(proc.pid).items()}
             while started and (elapsed := time.monotonic() - start) < run.seconds:
@@ -232,6 +295,7 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
                 if time.monotonic() - start >= run.rss_warmup:
                     rss_last = {n: rss for n, (rss, _) in sample.items()}
                     rss_first = rss_first or rss_last
+            ran_for = time.monotonic() - start  # wall time the robot ran [s]
             proc.send_signal(signal.SIGINT)
             try:
                 code = proc.wait(timeout=60.0)
@@ -244,6 +308,7 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     lost = re.findall(r'total: (\d+) written, (\d+) known lost', text)
     result: dict[str, Any] = {
         'command': ' '.join(cmd[2:]),
+        'source': run.source,
         'state_source': run.state,
         'launch_exit_code': code,
         'robot_started': started,
@@ -258,7 +323,10 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     }
     if not bag.exists():
         return result | {'bag': None, 'error': f'no bag written; see {log}'}
-    summary = summarize_bag(bag, commander.sent_at_hop)
+    summary = summarize_bag(bag, commander.sent_at_hop, SIMULATION_NODE[run.source])
+    if summary['real_time_factor'] is None and started and ran_for > 0.0:
+        # the board emulator reports no achieved factor: sim time over the wall time it ran
+        summary['real_time_factor'] = round(summary['sim_time_s'] / ran_for, 3)
     return result | summary | cpu_budget(cpu_start, cpu_end, summary['sim_time_s'])
 
 
@@ -325,22 +393,21 @@ def occlusion_report(bag: Path, start: float, duration: float) -> dict[str, Any]
     }
 
 
-def summarize_bag(bag: Path, forward_hop: int | None) -> dict[str, Any]:
-    """Hops, falls, apex, speeds, cone violations, loop figures and counts of the recorded run."""
+def summarize_bag(
+    bag: Path, forward_hop: int | None, truth_node: str = 'simulator'
+) -> dict[str, Any]:
+    """Hops, falls, apex, speeds, cone violations, loop figures and counts of the recorded run.
+
+    truth_node: the node publishing ~/ground_truth (simulator, or board_emulator for sim_udp).
+    """
     from jimi_bringup.bag.info import bag_info
 
     info = bag_info(bag)
-    msgs = _read(
-        bag,
-        {
-            '/controller/status',
-            '/simulator/ground_truth/robot_state',
-            '/simulator/ground_truth/contact_events',
-            '/diagnostics',
-        },
-    )
-    status, truth = msgs['/controller/status'], msgs['/simulator/ground_truth/robot_state']
-    events = msgs['/simulator/ground_truth/contact_events']
+    truth_topic = f'/{truth_node}/ground_truth/robot_state'
+    events_topic = f'/{truth_node}/ground_truth/contact_events'
+    msgs = _read(bag, {'/controller/status', truth_topic, events_topic, '/diagnostics'})
+    status, truth = msgs['/controller/status'], msgs[truth_topic]
+    events = msgs[events_topic]
     diag: dict[str, dict[str, str]] = {}
     factors = []  # the simulator's achieved real-time factor, one per second while running
     for array in msgs['/diagnostics']:
@@ -348,7 +415,7 @@ def summarize_bag(bag: Path, forward_hop: int | None) -> dict[str, Any]:
             diag[s.name] = {kv.key: kv.value for kv in s.values}
             if s.name == 'simulator' and s.message == 'running':
                 factors.append(float(diag[s.name].get('real_time_factor_achieved', 0.0)))
-    sim, ctrl = diag.get('simulator', {}), diag.get('centroidal_controller: controller', {})
+    sim, ctrl = diag.get(truth_node, {}), diag.get('centroidal_controller: controller', {})
     last = status[-1] if status else None
     hops_at_forward = forward_hop or 0
     speeds = [float(m.forward_speed) for m in status if m.hop_count > hops_at_forward + 3]

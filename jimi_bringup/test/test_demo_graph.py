@@ -142,6 +142,64 @@ def test_jimi_hops_over_dds_in_place_then_forward(
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
 
 
+@pytest.mark.e2e
+@pytest.mark.slow
+def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
+    ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """source:=sim_udp: the simulated HypoSEAs behind emulated boards and a Vicon stream on
+    loopback UDP, read by the real motor_board_driver and vicon_bridge, the board emulator in
+    lockstep with the graph. JIMI hops in place on the HypoSEA gait (6 cm apex), and the bag
+    holds every contract topic, read back whole by rosbags and mcap."""
+    from test_launch_robot_e2e import check_bag
+
+    from jimi_bringup.demo_graph import run_graph
+
+    for key, value in ros_env.items():
+        monkeypatch.setenv(key, value)
+    run = GraphRun(
+        seconds=45.0, state='estimated', actuators='hyposea', source='sim_udp',
+        forward_after_hops=1000,  # in place only: forward over DDS on HypoSEAs falls (CONTROL.md)
+    )  # fmt: skip
+    result = run_graph(tmp_path, run)
+    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
+    assert result['launch_exit_code'] == 0, log
+    assert result['robot_started'], log
+    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
+    assert result['hops'] >= 8, result
+    assert 0.03 <= result['mean_apex_height_m'] <= 0.09, result  # commanded 0.06 m
+    assert result['lockstep_timeouts'] <= 20, result  # start-up only: each costs 1 s of wall
+    assert result['messages_known_lost'] == 0
+    check_bag(tmp_path / 'graph', log)
+    # the driver's and the bridge's topics came over UDP: their stamps are the board and
+    # Vicon clocks of the emulator (sim time), not wall time
+    assert 'emulated encoder calibration written' in log
+    assert result['sim_time_s'] > 3.0 and result['real_time_factor'] < 1.0
+
+
+def test_sim_udp_graph_runs_hyposeas_on_private_ports(tmp_path: Path) -> None:
+    import yaml
+
+    run = GraphRun(actuators='hyposea', state='estimated', source='sim_udp')
+    cmd = launch_command(tmp_path / 'bag', run)
+    args = cmd[cmd.index('robot') + 1 :]
+    assert {'source:=sim_udp', 'lockstep:=true', 'arm:=true'} <= set(args)
+    assert not any(a.startswith('ground_truth:=') for a in args)
+    boards = yaml.safe_load((tmp_path / 'boards.yaml').read_text())['boards']
+    overrides = yaml.safe_load((tmp_path / 'overrides.yaml').read_text())
+    vicon = overrides['/**/board_emulator']['ros__parameters']['vicon_port']
+    assert overrides['/**/vicon_bridge']['ros__parameters']['port'] == vicon
+    ports = [b['port'] for b in boards.values()] + [vicon]
+    assert len(set(ports)) == 3 and 47011 not in ports  # not the shipped ones
+    assert f'boards_file:={tmp_path / "boards.yaml"}' in args
+    with pytest.raises(ValueError, match="sim_udp with actuators 'ideal'"):
+        GraphRun(source='sim_udp', state='estimated')
+    with pytest.raises(ValueError, match="state 'ground_truth'"):
+        GraphRun(source='sim_udp', actuators='hyposea')
+    with pytest.raises(ValueError, match="graph source 'udp'"):
+        GraphRun(source='udp')
+
+
 def test_occlusion_report_reads_hops_and_the_stale_pose_window_from_a_bag(tmp_path: Path) -> None:
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import StoragePlugin, Writer

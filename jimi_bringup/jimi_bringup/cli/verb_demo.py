@@ -3,10 +3,12 @@
 1. Hopping: the chapter-5 controller on the simulator in lockstep (jimi_bringup.hopping_demo):
    JIMI hops in place, then forward at 0.5 m/s; every step is recorded to ``DIR/hopping``
    (rosbag2 MCAP) and drawn as the thesis' Fig 3.8 dashboard (``DIR/dashboard.png``).
-2. The graph (jimi_bringup.demo_graph): ``jimi launch robot source:=sim lockstep:=true
-   arm:=true record:=true`` -- simulator, estimators and controllers as separate processes
-   over DDS, the simulator in lockstep with them -- JIMI hops in place, then forward; recorded
-   to ``DIR/graph``.
+2. The graph (jimi_bringup.demo_graph): ``jimi launch robot source:=sim_udp lockstep:=true
+   arm:=true record:=true`` -- the simulated HypoSEAs behind emulated motor boards and a Vicon
+   stream on loopback UDP, the real driver and Vicon bridge, estimators and controllers, each
+   its own process over DDS, the board emulator in lockstep with them -- JIMI hops in place,
+   then forward; recorded to ``DIR/graph``. ``--graph-source sim`` runs the topic-level swap
+   (the simulator publishing the driver's topics) instead.
 3. ``DIR/summary.json``: hops, falls, mean apex height, mean forward speed, friction-cone
    violations, loop rates and overruns, messages recorded and known lost, for both parts.
 """
@@ -24,6 +26,7 @@ from typing import Any
 from jimi_bringup.cli.errors import CliError
 
 HELP = 'Run the main demo: JIMI hops (recorded, dashboard), then the whole graph over DDS.'
+HYPOSEA_GRAPH_SPEED = 0.25  # [m/s] forward over DDS on HypoSEAs: 17 hops no fall (0.5: fell)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,11 +46,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--graph-forward-after', type=int, default=5, help='DDS part: hops before cmd_vel'
     )
     parser.add_argument(
+        '--graph-speed',
+        type=float,
+        default=None,
+        help='DDS part: forward speed command [m/s]; default 0.25 on HypoSEAs (over DDS they '
+        'fall at 0.5, docs/CONTROL.md), else --speed',
+    )
+    parser.add_argument(
+        '--graph-source',
+        default='sim_udp',
+        choices=['sim_udp', 'sim'],
+        help='DDS part: HypoSEA boards behind the real driver over UDP, or the simulator '
+        "publishing the driver's topics",
+    )
+    parser.add_argument(
         '--graph-actuators',
-        default='ideal',
+        default=None,
         choices=['ideal', 'hyposea'],
-        help="the simulator's joints in the DDS part: torque sources, or the simulated HypoSEAs "
-        '(with config/overrides/hyposea_gait.yaml)',
+        help='the simulated joints in the DDS part: torque sources, or the simulated HypoSEAs '
+        '(with config/overrides/hyposea_gait.yaml); default hyposea for sim_udp (its only '
+        'choice), ideal for sim',
     )
     parser.add_argument('--skip-graph', action='store_true', help='only the hopping part')
 
@@ -88,18 +106,31 @@ def _hopping(out: Path, args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _graph(out: Path, args: argparse.Namespace) -> dict[str, Any]:
-    from jimi_bringup.demo_graph import GraphRun, run_graph
+def _graph_run(args: argparse.Namespace) -> Any:
+    """The DDS part's GraphRun of the arguments (checked before anything runs)."""
+    from jimi_bringup.demo_graph import GraphRun
 
-    run = GraphRun(
-        seconds=args.graph_seconds,
-        state=args.graph_state,
-        actuators=args.graph_actuators,
-        forward_speed=args.speed,
-        forward_after_hops=args.graph_forward_after,
-    )
+    actuators = args.graph_actuators or ('hyposea' if args.graph_source == 'sim_udp' else 'ideal')
+    try:
+        return GraphRun(
+            seconds=args.graph_seconds,
+            state=args.graph_state,
+            actuators=actuators,
+            source=args.graph_source,
+            forward_speed=args.graph_speed
+            if args.graph_speed is not None
+            else (HYPOSEA_GRAPH_SPEED if actuators == 'hyposea' else args.speed),
+            forward_after_hops=args.graph_forward_after,
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def _graph(out: Path, run: Any) -> dict[str, Any]:
+    from jimi_bringup.demo_graph import run_graph
+
     print(
-        f'demo: 2/2 graph: jimi launch robot source:=sim lockstep:=true arm:=true for '
+        f'demo: 2/2 graph: jimi launch robot source:={run.source} lockstep:=true arm:=true for '
         f'{run.seconds:g} s, state {run.state}, {run.actuators} actuators, forward '
         f'{run.forward_speed:g} m/s after {run.forward_after_hops} hops '
         f'(log {out / "graph_launch.log"})',
@@ -110,14 +141,15 @@ def _graph(out: Path, args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run both parts, write summary.json, print where everything is."""
+    graph = None if args.skip_graph else _graph_run(args)
     root = os.environ.get('JIMI_WORKSPACE', '.')
     out = Path(args.output or Path(root) / 'runs' / 'demo' / f'{datetime.now():%Y%m%d_%H%M%S}')
     if out.exists() and any(out.iterdir()):
         raise CliError(f'output folder exists and is not empty: {out}')
     out.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {'hopping': _hopping(out, args)}
-    if not args.skip_graph:
-        summary['graph'] = _graph(out, args)
+    if graph is not None:
+        summary['graph'] = _graph(out, graph)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     h = summary['hopping']
     print(

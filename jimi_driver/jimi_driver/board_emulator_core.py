@@ -484,7 +484,7 @@ class EmulatedBoard:
             board_id=self.board_id,
             session_id=session.config.session_id,
             sequence=session.sequence,
-            board_time_us=int(now * 1e6),
+            board_time_us=round(now * 1e6),  # int() truncated 1 ms steps to 999 us at times
             rotor_count=sample.rotor_count,
             hypo_count=sample.hypo_count,
             motor_current=sample.motor_current,

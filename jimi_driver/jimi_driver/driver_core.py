@@ -336,8 +336,12 @@ class DriverCore:
         return True
 
     def push_command(self, name: str, command: CommandRequest, node_now: float) -> bool:
-        """command_push: store the latest command of a board and send it now, through the
-        safety layer on the latest STATUS; False if the name is unknown (counted)."""
+        """Store a board's latest command and send it now; False if the name is unknown.
+
+        The command goes through the safety layer on the latest STATUS (an unknown name is
+        counted). For command_push (the node calls it only then): its COMMAND names the STATUS the
+        command answers.
+        """
         link = self.links.get(name)
         if link is None:
             self.unknown_senders[f'command for unknown actuator {name!r}'] += 1
@@ -718,7 +722,7 @@ class DriverCore:
         sample, rotor_raw, hypo_raw = self._convert(link, st, received, node_now)
         with self._lock:
             self._command(link, sample, rotor_raw, hypo_raw, node_now)
-        link.last = sample
+            link.last = sample  # under the lock: push_command decides on the newest sample
         if self.publishing and self.on_sample is not None:
             self.on_sample(sample)
             link.published += 1

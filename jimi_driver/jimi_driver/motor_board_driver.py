@@ -18,12 +18,11 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from jimi_description.executor import spin
+from jimi_description.executor import make_executor, spin, spin_executor
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
 from jimi_driver.board_config import load_boards, load_calibrations, save_calibrations
@@ -50,6 +49,7 @@ class MotorBoardDriver(LifecycleNode):
         self.core: DriverCore | None = None
         self._entities: list[tuple[Any, Any]] = []  # (destroy function, entity)
         self._io_node: Any = None
+        self._estop: tuple[Any, Any, threading.Event, threading.Thread] | None = None
         self._fresh: dict[str, BoardSample] = {}
         if self.p['autostart'] and self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
             self.trigger_activate()
@@ -115,8 +115,6 @@ class MotorBoardDriver(LifecycleNode):
             *((self.destroy_subscription, sub) for sub in push_subs),
             (self.destroy_publisher, self._joints_pub),
             (self.destroy_publisher, self._diag_pub),
-            (self.destroy_subscription,
-             self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)),
             (self.destroy_service, self.create_service(SetBool, '~/arm', self._on_arm)),
             (self.destroy_service,
              self.create_service(Calibrate, '~/calibrate', self._on_calibrate)),
@@ -124,8 +122,39 @@ class MotorBoardDriver(LifecycleNode):
              self.create_timer(p['diagnostics_period'], self._publish_diagnostics)),
         ]  # fmt: skip
         self.core = core
+        self._start_estop()
         self.get_logger().info(f'sessions open with {list(boards)} from {core.address}')
         return TransitionCallbackReturn.SUCCESS
+
+    def _start_estop(self) -> None:
+        """Subscribe the e-stop on a node and thread of its own.
+
+        It acts even while a service callback (a calibration, seconds long) holds the main
+        executor.
+        """
+        node = rclpy.create_node(
+            f'{self.get_name()}_estop', namespace=self.get_namespace(), context=self.context,
+            start_parameter_services=False,
+        )  # fmt: skip
+        node.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        executor = make_executor('single', context=self.context)
+        executor.add_node(node)
+        stop = threading.Event()
+        thread = threading.Thread(
+            target=spin_executor, args=(executor, self.context, stop), name='estop', daemon=True
+        )
+        thread.start()
+        self._estop = (node, executor, stop, thread)
+
+    def _stop_estop(self) -> None:
+        if self._estop is None:
+            return
+        node, executor, stop, thread = self._estop
+        stop.set()
+        thread.join(timeout=2.0)
+        executor.shutdown()
+        node.destroy_node()
+        self._estop = None
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         """Start publishing (boards stay disarmed until ~/arm)."""
@@ -150,6 +179,7 @@ class MotorBoardDriver(LifecycleNode):
         if self._io_node is not None:
             self._io_node.destroy_node()
             self._io_node = None
+        self._stop_estop()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: State) -> TransitionCallbackReturn:
@@ -191,23 +221,22 @@ class MotorBoardDriver(LifecycleNode):
         )
         return response
 
-    async def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
-        """Run the routine in a helper thread: the executor (and e-stop) stays live."""
-        core, done = self.core, Future()
+    def _on_calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Any:
+        """Run the routine, holding this node's executor until it ends (calibration_timeout).
+
+        Synchronous: the EventsExecutor the node spins on cannot run an async service (it
+        handed the coroutine to send_response: TypeError, and the spin thread died; the old
+        MultiThreadedExecutor test rig hid it). The e-stop stays live meanwhile on its own
+        node and thread (on_configure).
+        """
+        core = self.core
         if core is None:
             response.success, response.message = False, 'not configured'
             return response
-
-        def run() -> None:
-            try:
-                done.set_result(
-                    core.calibrate(list(request.actuators), self.p['calibration_timeout'])
-                )
-            except DriverError as exc:
-                done.set_result(exc)
-
-        threading.Thread(target=run, daemon=True).start()
-        outcome = await done
+        try:
+            outcome: Any = core.calibrate(list(request.actuators), self.p['calibration_timeout'])
+        except DriverError as exc:
+            outcome = exc
         if isinstance(outcome, DriverError):
             response.success, response.message = False, str(outcome)
             return response

@@ -112,7 +112,7 @@ VICON_PARAMS: dict[str, Spec] = {
     ),
     'stamp_frame_period': (
         0.0,
-        'emulated Vicon on sim time: stamp frame n with (n - 1) x this [s] (0 = receipt - latency)',
+        'emulated Vicon on sim time: stamp frame n (n - 1) x this [s] (0 = receipt - latency)',
         (0.0, 1.0),
         True,
     ),

@@ -9,7 +9,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -18,6 +17,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 import yaml
 
+from jimi_description.executor import make_executor, spin_executor
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import load_calibrations
 from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard
@@ -90,10 +90,16 @@ class NodeRig:
         )
         self.arm = self.probe.create_client(SetBool, 'motor_board_driver/arm')
         self.calibrate = self.probe.create_client(Calibrate, 'motor_board_driver/calibrate')
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        # The suite's executor (the node's own in production). A MultiThreadedExecutor here
+        # spent so much of the GIL on 2 kHz of probe messages that the emulated boards' threads
+        # starved on this 2-core VM (40 STATUS/s instead of 1000).
+        self.executor = make_executor(context=self.context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(
+            target=spin_executor, args=(self.executor, self.context, self.stop), daemon=True
+        )
         self.thread.start()
 
     def call(self, client, request, timeout: float = 60.0):
@@ -103,7 +109,9 @@ class NodeRig:
         return future.result()
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=2.0)
+        self.stop.set()
+        self.thread.join(timeout=5.0)
+        self.executor.shutdown()
         if self.node.core is not None:
             self.node.core.close()
         self.node.destroy_node()
@@ -164,6 +172,23 @@ def test_uncalibrated_refuses_to_arm_then_calibrate_writes_yaml_and_arms(node_ri
     )
     response = node_rig.call(node_rig.arm, SetBool.Request(data=True))
     assert response.success, response.message
+
+
+def test_estop_during_calibration_fails_it_while_the_service_holds_the_executor(
+    node_rig: NodeRig,
+):
+    """~/calibrate blocks the driver's executor (the EventsExecutor runs no async service);
+    the e-stop, on its own node and thread, must still stop the routine."""
+    future = node_rig.calibrate.call_async(Calibrate.Request(actuators=[], write_file=False))
+    core = node_rig.node.core
+    assert core is not None
+    assert wait_for(lambda: any(link.routine is not None for link in core.links.values()))
+    node_rig.estop.publish(Bool(data=True))
+    assert wait_for(future.done, 30.0)
+    response = future.result()
+    assert not response.success and 'e-stop during calibration' in response.message
+    assert all(link.safety.estop for link in core.links.values())
+    assert not node_rig.calibration_file.exists()
 
 
 def test_commands_drive_the_board_and_estop_topic_stops_it(ros_domain_id: int, tmp_path: Path):

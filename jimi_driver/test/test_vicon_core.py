@@ -157,3 +157,33 @@ def test_datastream_source_without_the_optional_package_is_a_clear_error():
             make_source('datastream', '192.168.10.1', 0).open()
     else:
         pytest.skip('pyvicon-datastream is installed here')
+
+
+def test_frame_period_stamps_frame_n_at_its_capture_time_on_the_node_clock():
+    bridge = core(latency=0.004, frame_period=0.002)
+    body = (item('body', (1, 1, 1)),)
+    # frame 1 is captured at 0 s; the receipt time and any latency do not enter the stamp
+    for number, received in ((1, 50.0), (2, 0.0), (3, 0.0015), (10, 1e3), (11, 7.0)):
+        (pose,) = bridge.process(SourceFrame(number, body, 0.0071), received)
+        assert pose.stamp == pytest.approx((number - 1) * 0.002, abs=1e-12)
+        assert pose.frame_number == number
+    assert bridge.frame_gaps == 1 and bridge.frames_lost == 6  # gaps still counted
+    # frame_period 0 (the default) keeps receipt minus latency
+    bridge = core(latency=0.004, frame_period=0.0)
+    (pose,) = bridge.process(SourceFrame(5, body, None), 100.0)
+    assert pose.stamp == pytest.approx(100.0 - 0.004)
+    (pose,) = bridge.process(SourceFrame(6, body, 0.0071), 100.5)
+    assert pose.stamp == pytest.approx(100.5 - 0.0071)
+
+
+@pytest.mark.parametrize('period', [-0.001, 1.5, math.nan])
+def test_frame_period_out_of_range_is_refused_by_name(period):
+    with pytest.raises(
+        ConfigError, match=r'frame_period = .* s is out of range: allowed \[0, 1\]'
+    ):
+        core(frame_period=period)
+
+
+@pytest.mark.parametrize('period', [0.0, 1.0])
+def test_frame_period_bounds_are_allowed(period):
+    assert core(frame_period=period).frame_period == period

@@ -399,6 +399,9 @@ class RobotStateEstimator:
             raise MeasurementError(f'joint stamp {t} before {self._joints_t}')
         angles = np.array([hip, knee], dtype=float)
         if self.config.joint_accel_std > 0.0:
+            if self._joints_t is not None and t - self._joints_t > _MAX_GAP:
+                for f in self._joint_filters:
+                    f.t = None  # joints were silent: restart from the next angles
             for f, angle in zip(self._joint_filters, angles, strict=True):
                 f.update(t, float(angle))
             self._joint_rates = np.array([f.x[1] for f in self._joint_filters])

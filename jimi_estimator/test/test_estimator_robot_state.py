@@ -1,10 +1,13 @@
 """Robot state from one Vicon body + joint angles: exact reconstruction, switching, momenta."""
 
+import functools
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from jimi_description.model import build_model
+from jimi_description.model import IDX_HIP, IDX_KNEE, build_model
 from jimi_description.params import load_robot
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.robot_state import (
@@ -166,3 +169,52 @@ def test_body_angle_stays_continuous_through_pi():
         out = est.estimate(t)
         assert out.q[2] == pytest.approx(q[2], abs=0.05)
     assert out.q[2] > 2 * np.pi  # more than a full turn, unwrapped
+
+
+RAMP_START = (0.3, 1.0)  # [rad] hip, knee
+RAMP_RATE = (2.0, -3.0)  # [rad/s]
+
+
+@functools.cache
+def _encoder_ramp_rates(joint_accel_std: float) -> np.ndarray:
+    """Joint rates published (estimate().v) for a quantized joint ramp fed at 1 kHz, no rates.
+
+    hip = 0.3 + 2 t, knee = 1.0 - 3 t [rad], each floored to the 8192-count encoder step, for
+    0.5 s (the kinematic base model, started by one pose: the joint rates do not depend on it).
+    Rows of the last 0.3 s, columns hip, knee [rad/s].
+    """
+    step = 2.0 * math.pi / 8192
+    est = RobotStateEstimator(
+        ROBOT, StateConfig(base_model='kinematic', joint_accel_std=joint_accel_std)
+    )
+    rates = []
+    for k in range(500):
+        t = k * 1e-3
+        ramp = zip(RAMP_START, RAMP_RATE, strict=True)
+        hip, knee = (math.floor((a + w * t) / step) * step for a, w in ramp)
+        est.add_joints(t, hip, knee, rates=None)
+        if k == 0:
+            est.add_pose(truth_pose(np.array([0.1, 0.8, 0.0, hip, knee]), 'body', t))
+        out = est.estimate(t)
+        if k >= 200:
+            rates.append(out.v[[IDX_HIP, IDX_KNEE]])
+    return np.array(rates)
+
+
+def _rms_error(joint_accel_std: float) -> np.ndarray:
+    return np.sqrt(np.mean((_encoder_ramp_rates(joint_accel_std) - RAMP_RATE) ** 2, axis=0))
+
+
+def test_joint_rate_filter_follows_an_encoder_ramp_without_bias():
+    filtered = _encoder_ramp_rates(10.0)
+    np.testing.assert_allclose(filtered.mean(axis=0), RAMP_RATE, atol=0.05)
+    differenced = _rms_error(0.0)  # joint_accel_std 0: backward-difference rates
+    assert np.all(differenced > 0.1)  # the quantization noise is really there
+    # the shipped tuning at least halves it on both joints (measured: hip 0.169 against
+    # 0.698 rad/s, knee 0.148 against 0.356: a 3-count step every ~11 ms leaves a spike)
+    assert np.all(_rms_error(10.0) <= differenced / 2.0), (_rms_error(10.0), differenced)
+
+
+def test_negative_joint_accel_std_is_refused_by_name():
+    with pytest.raises(EstimatorParameterError, match='joint_accel_std'):
+        StateConfig(joint_accel_std=-1.0)

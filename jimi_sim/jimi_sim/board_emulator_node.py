@@ -25,6 +25,7 @@ Two ways to keep time:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 import time
@@ -50,7 +51,7 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
 )
 from jimi_sim import conversions as cv
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
-from jimi_sim.lockstep import gate_from_parameters
+from jimi_sim.lockstep import LockstepGate, gate_from_parameters
 from jimi_sim.lockstep_topics import follow_the_graph
 from jimi_sim.node_params import declare
 from jimi_sim.settings import PARAMETERS, Spec, sim_config
@@ -99,7 +100,8 @@ class BoardEmulatorNode(Node):
             self.get_logger().info(f'emulated encoder calibration written to {written}')
         self.lockstep = bool(p['lockstep'])
         self.board_clock = 0.0  # lockstep: the boards' clock = sim time [s]
-        clock = {'clock': self._board_time} if self.lockstep else {}
+        # lockstep: the boards' clock is sim time; free-running: the wall clock (monotonic)
+        clock: Callable[[], float] = self._board_time if self.lockstep else time.monotonic
         self.boards = {
             name: EmulatedBoard(
                 b.board_id,
@@ -109,7 +111,7 @@ class BoardEmulatorNode(Node):
                 ),
                 FaultConfig(loss=float(p['status_loss']), seed=int(p['seed']) + k),
                 counts_per_rev=b.counts_per_rev,
-                **clock,
+                clock=clock,
             )
             for k, (name, b) in enumerate(boards.items())
         }
@@ -125,7 +127,7 @@ class BoardEmulatorNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._on_diagnostics, clock=steady)
-        self.gate = None
+        self.gate: LockstepGate | None = None
         if self.lockstep:
             self._start_lockstep(p, steady)
         else:
@@ -136,8 +138,8 @@ class BoardEmulatorNode(Node):
 
     def _start_lockstep(self, p: dict[str, Any], steady: Clock) -> None:
         self.paused = bool(p['start_paused'])
-        self.gate = gate_from_parameters(p)
-        follow_the_graph(self, self.gate, self._pump)
+        self.gate = gate = gate_from_parameters(p)
+        follow_the_graph(self, gate, self._pump)
         for name in self.boards:
             callback = partial(self._on_command, name)
             topic = f'actuators/{name}/command'

@@ -6,15 +6,21 @@ off no STATUS sequence number and no Vicon frame number may be missing; with los
 missing fraction is the configured probability.
 """
 
+import dataclasses
+import math
 import select
 import socket
+import threading
 import time
 
 import pytest
 
+from jimi_description.hyposea import spring_torque
 from jimi_description.params import load_robot
 from jimi_driver import protocol as proto
+from jimi_driver.board_config import default_path, load_boards
 from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
+from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.vicon_stream import decode_frame
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
 from jimi_sim.physics import SimConfig
@@ -108,3 +114,111 @@ def test_emulated_streams_short():
 @pytest.mark.slow
 def test_emulated_streams_60_s():
     _check(_stream(60.0), 60.0, 0.01)
+
+
+def test_shared_robot_calibrations_give_the_driver_the_true_joints_and_spring_torques():
+    """SharedRobot.calibrations through the real driver: paced boards (clock t), the knee's
+    encoders mounted backwards (rotor_direction = hypo_direction = -1), a few lockstep steps;
+    the driver's joint angles and spring torques are the simulator's within two counts."""
+    robot = load_robot('design')
+    shared = SharedRobot(robot, SimConfig(), 'standing')
+    configs = load_boards(default_path('boards_sim.yaml'))
+    configs['knee'] = dataclasses.replace(configs['knee'], rotor_direction=-1, hypo_direction=-1)
+    calibrations = shared.calibrations(configs)
+    assert set(calibrations) == {'hip', 'knee'}
+    for name, cal in calibrations.items():
+        assert cal.board_id == configs[name].board_id
+        assert cal.spring_zero == 0.0 and cal.board_time == 0.0
+
+    t = [0.0]  # [s] the boards' clock and the node clock
+
+    def clock() -> float:
+        return t[0]
+
+    boards = {
+        name: EmulatedBoard(
+            cfg.board_id,
+            ('127.0.0.1', 0),
+            RobotBoardPhysics(
+                shared, name, cfg.counts_per_rev, cfg.rotor_direction, cfg.hypo_direction
+            ),
+            counts_per_rev=cfg.counts_per_rev,
+            clock=clock,
+            status_log=100,
+        )
+        for name, cfg in configs.items()
+    }
+    configs = {n: dataclasses.replace(c, port=boards[n].address[1]) for n, c in configs.items()}
+    samples: dict[str, dict[int, BoardSample]] = {'hip': {}, 'knee': {}}
+    arrived = threading.Condition()
+
+    def on_sample(sample: BoardSample) -> None:
+        with arrived:
+            samples[sample.name][sample.sequence] = sample
+            arrived.notify_all()
+
+    settings = DriverSettings(
+        host_address='127.0.0.1', host_port=0, resession_timeout=5.0, stamp_board_time=True
+    )
+    core = DriverCore(configs, robot, settings, clock=clock, on_sample=on_sample)
+    stop = threading.Event()
+
+    def pump() -> None:  # discovery and session set-up of the paced boards
+        while not stop.is_set():
+            for board in boards.values():
+                board.poll()
+            time.sleep(0.001)
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+    try:
+        try:
+            core.open()
+        finally:
+            stop.set()
+            thread.join(timeout=5.0)
+        # as motor_board_driver does: the calibration file is read once the sessions are open
+        assert sorted(core.install_calibrations(calibrations)) == ['hip', 'knee']
+        core.activate()
+        joint_tol = 2 * 2 * math.pi / 8192  # [rad] two encoder counts of the joint
+        checked = {'hip': 0, 'knee': 0}
+        for _ in range(40):
+            t[0] += 1e-3
+            sequences = {}
+            for name, board in boards.items():
+                board.poll()
+                sequences[name] = board.emit_status(1e-3)
+            for name, sequence in sequences.items():
+                assert sequence is not None
+                truth = shared.sim.actuator_truth(name)  # the state both boards just sampled
+                with arrived:
+                    assert arrived.wait_for(lambda n=name, s=sequence: s in samples[n], 10.0)
+                    sample = samples[name][sequence]
+                assert sample.calibrated
+                assert sample.joint_angle == pytest.approx(truth.joint_angle, abs=joint_tol)
+                act = robot.actuators[configs[name].actuator]
+                two_counts = (-joint_tol, joint_tol)  # of the hypocycloid encoder (G_je = 1)
+                torque_tol = max(  # the torque of two counts of deflection (~0.12 N m)
+                    abs(
+                        float(spring_torque(truth.spring_deflection + d, act))
+                        - truth.spring_torque
+                    )
+                    for d in two_counts
+                )
+                assert sample.spring_torque == pytest.approx(truth.spring_torque, abs=torque_tol)
+                assert sample.spring_deflection == pytest.approx(
+                    truth.spring_deflection, abs=joint_tol
+                )
+                if abs(truth.spring_deflection) > joint_tol:
+                    checked[name] += 1
+        # the robot sagged: the springs were loaded, not only at the trivial zero deflection
+        assert checked['hip'] > 10 and checked['knee'] > 10
+        # the knee's encoders really counted backwards: the raw counts oppose the truth
+        knee = shared.sim.actuator_truth('knee')
+        status = boards['knee'].status_log()[-1]
+        assert status.rotor_count * (knee.rotor_angle - shared.zero['knee']) < 0
+        assert status.hypo_count * knee.spring_deflection < 0
+    finally:
+        core.close()
+        for board in boards.values():
+            board.stop()

@@ -156,6 +156,11 @@ class MotorBoardDriver(LifecycleNode):
         node.destroy_node()
         self._estop = None
 
+    def destroy_node(self) -> None:
+        """Stop the e-stop thread first: a thread still spinning at exit aborts the process."""
+        self._stop_estop()
+        super().destroy_node()
+
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         """Start publishing (boards stay disarmed until ~/arm)."""
         if self.core is not None:

@@ -393,6 +393,36 @@ def occlusion_report(bag: Path, start: float, duration: float) -> dict[str, Any]
     }
 
 
+ESTIMATOR_TOPICS = {  # summary key -> the topic whose rate it is
+    'robot_state_rate_hz_sim': '/robot_state',
+    'actuator_estimate_rate_hz_sim': '/actuators/hip/estimate',
+}
+
+
+def estimator_figures(
+    topics: list[Any], diag: dict[str, dict[str, str]], sim_time: float
+) -> dict[str, Any]:
+    """The estimators' loop rates (messages per sim second) and rejected inputs.
+
+    They run on their inputs' arrivals, not on a timer, so they have no overruns: what they
+    could not use is counted as rejected (diagnostics of robot_state_estimator and of each
+    hyposea_estimator actuator).
+    """
+    counts = {t.topic: t.count for t in topics}
+    out: dict[str, Any] = {
+        key: round(counts.get(topic, 0) / sim_time, 1) if sim_time > 0 else None
+        for key, topic in ESTIMATOR_TOPICS.items()
+    }
+    rejected = int(diag.get('robot_state_estimator', {}).get('rejected_inputs', 0) or 0)
+    for name, values in diag.items():
+        if name.startswith('hyposea_estimator'):
+            rejected += sum(int(values.get(k, 0) or 0) for k in REJECTED_KEYS)
+    return out | {'estimator_rejected_inputs': rejected}
+
+
+REJECTED_KEYS = ('rejected_nonfinite', 'rejected_backwards')  # hyposea_estimator diagnostics
+
+
 def summarize_bag(
     bag: Path, forward_hop: int | None, truth_node: str = 'simulator'
 ) -> dict[str, Any]:
@@ -437,6 +467,7 @@ def summarize_bag(
         'control_step_overruns': int(ctrl.get('step_overruns', 0) or 0),
         'qp_failures': int(ctrl.get('qp_failures', 0) or 0),
         'control_rate_hz_sim': round(steps / sim_time, 1) if sim_time > 0 else None,
+        **estimator_figures(info.topics, diag, sim_time),
         'lockstep_timeouts': int(sim.get('lockstep_timeouts', 0) or 0),
         'lockstep_wait_mean_ms': round(1e3 * float(sim.get('lockstep_wait_mean_s', 'nan')), 3),
         'messages_recorded': info.message_count,

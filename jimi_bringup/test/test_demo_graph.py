@@ -170,11 +170,34 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     assert 0.03 <= result['mean_apex_height_m'] <= 0.09, result  # commanded 0.06 m
     assert result['lockstep_timeouts'] <= 20, result  # start-up only: each costs 1 s of wall
     assert result['messages_known_lost'] == 0
+    assert result['robot_state_rate_hz_sim'] > 400.0  # 500 Hz in sim time
+    assert result['actuator_estimate_rate_hz_sim'] > 800.0  # one per 1 kHz STATUS
     check_bag(tmp_path / 'graph', log)
     # the driver's and the bridge's topics came over UDP: their stamps are the board and
     # Vicon clocks of the emulator (sim time), not wall time
     assert 'emulated encoder calibration written' in log
     assert result['sim_time_s'] > 3.0 and result['real_time_factor'] < 1.0
+
+
+def test_estimator_figures_are_rates_per_sim_second_and_rejections_summed() -> None:
+    from jimi_bringup.demo_graph import estimator_figures
+
+    topics = [
+        SimpleNamespace(topic='/robot_state', count=5000),
+        SimpleNamespace(topic='/actuators/hip/estimate', count=10_000),
+    ]
+    diag = {
+        'robot_state_estimator': {'rejected_inputs': '2'},
+        'hyposea_estimator: hip': {'rejected_nonfinite': '1', 'rejected_backwards': '3'},
+        'hyposea_estimator: knee': {'rejected_nonfinite': '0', 'rejected_backwards': '0'},
+    }
+    figures = estimator_figures(topics, diag, 10.0)
+    assert figures == {
+        'robot_state_rate_hz_sim': 500.0,
+        'actuator_estimate_rate_hz_sim': 1000.0,
+        'estimator_rejected_inputs': 6,
+    }
+    assert estimator_figures([], {}, 0.0)['robot_state_rate_hz_sim'] is None
 
 
 def test_sim_udp_graph_runs_hyposeas_on_private_ports(tmp_path: Path) -> None:

@@ -7,7 +7,8 @@
    arm:=true record:=true`` -- the simulated HypoSEAs behind emulated motor boards and a Vicon
    stream on loopback UDP, the real driver and Vicon bridge, estimators and controllers, each
    its own process over DDS, the board emulator in lockstep with them -- JIMI hops in place,
-   then forward; recorded to ``DIR/graph``. ``--graph-source sim`` runs the topic-level swap
+   then forward; recorded to ``DIR/graph`` and drawn as ``DIR/dashboard_graph.png`` (from the
+   estimated state). ``--graph-source sim`` runs the topic-level swap
    (the simulator publishing the driver's topics) instead.
 3. ``DIR/summary.json``: hops, falls, mean apex height, mean forward speed, friction-cone
    violations, loop rates and overruns, messages recorded and known lost, for both parts.
@@ -128,6 +129,8 @@ def _graph_run(args: argparse.Namespace) -> Any:
 
 def _graph(out: Path, run: Any) -> dict[str, Any]:
     from jimi_bringup.demo_graph import run_graph
+    from jimi_bringup.plotting.dashboard import dashboard_data
+    from jimi_bringup.plotting.render import render_dashboard
 
     print(
         f'demo: 2/2 graph: jimi launch robot source:={run.source} lockstep:=true arm:=true for '
@@ -136,7 +139,12 @@ def _graph(out: Path, run: Any) -> dict[str, Any]:
         f'(log {out / "graph_launch.log"})',
         flush=True,
     )
-    return run_graph(out, run)
+    result = run_graph(out, run)
+    if result.get('bag'):  # the Fig 3.8 dashboard of the DDS run too (estimated state)
+        dash = dashboard_data(result['bag'], 'design', progress=False)
+        result['dashboard'] = str(render_dashboard(dash, out / 'dashboard_graph.png'))
+        result['empty_dashboard_panels'] = dash.summary().get('empty_panels', [])
+    return result
 
 
 def run(args: argparse.Namespace) -> int:
@@ -164,8 +172,11 @@ def run(args: argparse.Namespace) -> int:
             f'demo: graph: {g.get("hops")} hops, {g.get("falls")} falls in '
             f'{g.get("sim_time_s")} s sim ({g.get("real_time_factor")}x real time), mean apex '
             f'{g.get("mean_apex_height_m")} m, forward {g.get("mean_forward_speed_m_s")} m/s, '
+            f'control {g.get("control_rate_hz_sim")} Hz, robot_state '
+            f'{g.get("robot_state_rate_hz_sim")} Hz (sim time), '
             f'{g.get("messages_recorded")} messages recorded, '
-            f'{g.get("messages_known_lost")} known lost; bag {g.get("bag")}'
+            f'{g.get("messages_known_lost")} known lost; bag {g.get("bag")}; dashboard '
+            f'{g.get("dashboard")}'
         )
     print(
         f'demo: bag {h["bag"]}\ndemo: summary {out / "summary.json"}\n'

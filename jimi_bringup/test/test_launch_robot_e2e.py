@@ -9,7 +9,6 @@ import os
 from pathlib import Path
 import re
 import signal
-import socket
 import statistics
 import threading
 import time
@@ -27,7 +26,6 @@ from jimi_bringup.launching.packages import find_launch_file
 from jimi_bringup.launching.resolve import resolve
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
-BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'boards_sim.yaml'
 TIMEOUT = 90.0  # s
 
 # CONTRIBUTING.md's topic graph, as source:=sim publishes it (no driver: the simulator does).
@@ -57,27 +55,14 @@ UDP_TOPICS = {t: ty for t, ty in SIM_TOPICS.items() if t != '/clock'} | {
 }
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(('127.0.0.1', 0))
-        return int(sock.getsockname()[1])
-
-
 def private_ports(tmp_path: Path) -> list[str]:
     """Launch arguments giving this test's sim_udp graph UDP ports of its own (the DDS domain
     isolates topics, not sockets: another sim_udp run on the machine must not cross-talk)."""
-    boards = yaml.safe_load((BOARDS_SIM).read_text())
-    for entry in boards['boards'].values():
-        entry['port'] = free_udp_port()
-    boards_file = tmp_path / 'boards.yaml'
-    boards_file.write_text(yaml.safe_dump(boards))
-    vicon = free_udp_port()
+    from jimi_bringup.demo_graph import private_udp_ports
+
+    boards_file, ports = private_udp_ports(tmp_path)
     overrides = tmp_path / 'ports.yaml'
-    overrides.write_text(yaml.safe_dump({
-        '/**/board_emulator': {'ros__parameters': {'vicon_port': vicon}},
-        '/**/vicon_bridge': {'ros__parameters': {'port': vicon}},
-        '/**/motor_board_driver': {'ros__parameters': {'host_port': 0}},
-    }))  # fmt: skip
+    overrides.write_text(yaml.safe_dump(ports))
     return [f'boards_file:={boards_file}', f'overrides:={overrides}']
 
 

@@ -19,7 +19,8 @@ truncation, bad CRC, a foreign protocol version, and `silent` (nothing is sent a
 from __future__ import annotations
 
 from collections import Counter, deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 import math
 import random
@@ -552,6 +553,29 @@ class BoardFleet:
     def __exit__(self, *exc: object) -> None:
         for board in self.boards:
             board.stop()
+
+    @contextmanager
+    def serving(self, period: float = 1e-3) -> Iterator[None]:
+        """Poll paced boards (no threads of their own) from a helper thread meanwhile.
+
+        For the discovery and session set-up a host does while it blocks (DriverCore.open);
+        after it the caller paces the boards itself. period [s] between polls.
+        """
+        stop = threading.Event()
+
+        def serve() -> None:
+            while not stop.is_set():
+                for board in self.boards:
+                    board.poll()
+                time.sleep(period)
+
+        thread = threading.Thread(target=serve, name='paced-boards', daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join(timeout=5.0)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -35,6 +35,14 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
     return predicate()
 
 
+RIG_SETTINGS = {  # DriverSettings of the test rigs (test_driver_lockstep.py too)
+    'host_address': '127.0.0.1',
+    'host_port': 0,
+    'allow_uncalibrated': True,
+    'resession_timeout': 5.0,  # a loaded 2-core machine can stall a process for > 1 s
+}
+
+
 class Rig:
     """Two emulated boards (hip id 1, knee id 2) and a driver core on loopback."""
 
@@ -58,16 +66,10 @@ class Rig:
         }
         self.offset = 0.0  # added to the node clock: lets a test age commands instantly
         self.samples: dict[str, list[BoardSample]] = {'hip': [], 'knee': []}
-        base = {
-            'host_address': '127.0.0.1',
-            'host_port': 0,
-            'allow_uncalibrated': True,
-            'resession_timeout': 5.0,  # a loaded 2-core machine can stall a process for > 1 s
-        }
         self.core = DriverCore(
             self.configs,
             ROBOT,
-            DriverSettings(**{**base, **(settings or {})}),
+            DriverSettings(**{**RIG_SETTINGS, **(settings or {})}),
             calibrations,
             clock=lambda: time.monotonic() + self.offset,
             on_sample=lambda s: self.samples[s.name].append(s),

@@ -14,11 +14,12 @@ import threading
 import time
 
 import pytest
+from test_driver_core import RIG_SETTINGS
 
 from jimi_description.params import load_robot
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import load_boards
-from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard
+from jimi_driver.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.safety import CommandRequest
 
@@ -45,16 +46,10 @@ class PacedRig:
         }
         self.samples: dict[str, dict[int, BoardSample]] = {'hip': {}, 'knee': {}}
         self._arrived = threading.Condition()
-        base = {
-            'host_address': '127.0.0.1',
-            'host_port': 0,
-            'allow_uncalibrated': True,
-            'resession_timeout': 5.0,  # a loaded 2-core machine can stall a process for > 1 s
-        }
         self.core = DriverCore(
             configs,
             ROBOT,
-            DriverSettings(**{**base, **(settings or {})}),
+            DriverSettings(**{**RIG_SETTINGS, **(settings or {})}),
             clock=self.clock,
             on_sample=self._on_sample,
         )
@@ -69,22 +64,8 @@ class PacedRig:
 
     def open(self) -> 'PacedRig':
         """core.open() while a helper thread serves the boards' sockets (discovery, sessions)."""
-        stop = threading.Event()
-
-        def pump() -> None:
-            while not stop.is_set():
-                for board in self.boards.values():
-                    board.poll()
-                time.sleep(0.001)
-
-        thread = threading.Thread(target=pump, daemon=True)
-        thread.start()
-        try:
+        with BoardFleet(list(self.boards.values())).serving():
             self.core.open()
-        finally:
-            stop.set()
-            thread.join(timeout=5.0)
-        assert not thread.is_alive()
         assert all(board.session_open for board in self.boards.values())
         self.core.activate()
         return self

@@ -161,22 +161,9 @@ def test_shared_robot_calibrations_give_the_driver_the_true_joints_and_spring_to
         host_address='127.0.0.1', host_port=0, resession_timeout=5.0, stamp_board_time=True
     )
     core = DriverCore(configs, robot, settings, clock=clock, on_sample=on_sample)
-    stop = threading.Event()
-
-    def pump() -> None:  # discovery and session set-up of the paced boards
-        while not stop.is_set():
-            for board in boards.values():
-                board.poll()
-            time.sleep(0.001)
-
-    thread = threading.Thread(target=pump, daemon=True)
-    thread.start()
     try:
-        try:
+        with BoardFleet(list(boards.values())).serving():  # discovery and sessions
             core.open()
-        finally:
-            stop.set()
-            thread.join(timeout=5.0)
         # as motor_board_driver does: the calibration file is read once the sessions are open
         assert sorted(core.install_calibrations(calibrations)) == ['hip', 'knee']
         core.activate()

@@ -64,6 +64,15 @@ class CentroidalControllerNode(Node):
                 read_only=True,
             ),
         ).value
+        dynamics = self.declare_parameter(
+            'dynamics',
+            'compiled',
+            ParameterDescriptor(
+                description='rigid-body evaluation: compiled (jimi_description.planar) or '
+                'pinocchio (the reference, ~3x the CPU per step)',
+                read_only=True,
+            ),
+        ).value
         values = {
             name: self.declare_parameter(
                 name,
@@ -79,7 +88,9 @@ class CentroidalControllerNode(Node):
             'status_every', 10, int_descriptor(text, 1, 1000, True)
         ).value
         self.robot = load_robot(robot_name)
-        self.core = CentroidalController(self.robot, ControlGains.from_dict(values))
+        self.core = CentroidalController(
+            self.robot, ControlGains.from_dict(values), dynamics=str(dynamics)
+        )
         self.state: EstimatedState | None = None
         self.rejected_states = 0
         self.rejected_commands = 0  # cmd_vel / apex_height refused

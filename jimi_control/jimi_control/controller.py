@@ -25,7 +25,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-import pinocchio as pin
 
 from jimi_control.dynamics import RobotDynamics, Snapshot
 from jimi_control.errors import ControlParameterError, QPError, StateError
@@ -154,13 +153,15 @@ class CentroidalController:
         robot: RobotParams,
         gains: ControlGains | None = None,
         model: RobotParams | None = None,
+        dynamics: str = 'compiled',
     ):
         """robot: the description (friction, limits); model: the dynamics model (default robot).
 
         Pass a different `model` (e.g. robot.with_scaled_inertia(1.1)) to study model error.
+        dynamics: 'compiled' (jimi_description.planar) or 'pinocchio' (the reference).
         """
         self.robot = robot
-        self.dyn = RobotDynamics(model if model is not None else robot)
+        self.dyn = RobotDynamics(model if model is not None else robot, dynamics)
         self.gravity = robot.gravity
         self.mu = robot.ground.friction
         self._hyposea_limits = hyposea_torque_limits(robot)
@@ -349,7 +350,7 @@ class CentroidalController:
 
     def _com_height(self, q: FloatArray) -> float:
         """CoM height [m] at configuration q."""
-        return float(pin.centerOfMass(self.dyn.model, self.dyn.data, q)[2])
+        return self.dyn.com_height(q)
 
     def _safe_torque(self, state: EstimatedState | None) -> FloatArray:
         """Joint damping -safe_damping * rate, within +-safe_torque_limit [N m]."""
@@ -471,7 +472,10 @@ class CentroidalController:
             tau_previous=self._tau_previous,
         )
         try:
-            res: QPResult = self.qp.solve_qp(build_qp(qp_snap, targets))
+            if self.dyn.backend == 'compiled':
+                res: QPResult = self.qp.solve_snapshot(qp_snap, targets)
+            else:
+                res = self.qp.solve_qp(build_qp(qp_snap, targets))
         except QPError:
             res = QPResult(ok=False, status='failed')
         st.qp_status = int(_QP_CODES[res.status])

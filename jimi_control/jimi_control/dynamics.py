@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 import pinocchio as pin
 
-from jimi_control.errors import StateError
+from jimi_control.errors import ControlParameterError, StateError
+from jimi_description import planar
 from jimi_description.model import IDX_BODY, IDX_HIP, IDX_KNEE, NQ, JimiModel, build_model
 from jimi_description.params import RobotParams
 
@@ -85,12 +86,25 @@ class Snapshot:
         return float(r[0] * grf[1] - r[1] * grf[0])
 
 
-class RobotDynamics:
-    """Pinocchio model + one data workspace; `snapshot(q, v)` evaluates a control step."""
+BACKENDS = ('compiled', 'pinocchio')
+"""How a snapshot is evaluated: jimi_description.planar (numba, default) or Pinocchio."""
 
-    def __init__(self, params: RobotParams):
+
+class RobotDynamics:
+    """Pinocchio model + one data workspace; `snapshot(q, v)` evaluates a control step.
+
+    backend 'compiled' evaluates the same quantities with jimi_description.planar (one
+    compiled call, ~50x cheaper than the dozen Pinocchio calls of the 'pinocchio' reference;
+    test_control_dynamics.py holds the two equal).
+    """
+
+    def __init__(self, params: RobotParams, backend: str = 'compiled'):
         """Build the model from the robot description (joint damping b_j from the actuators)."""
+        if backend not in BACKENDS:
+            raise ControlParameterError(f'dynamics = {backend!r}: allowed {list(BACKENDS)}')
+        self.backend = backend
         self.params = params
+        self._planar = planar.Planar(params)
         self.jimi: JimiModel = build_model(params)
         self.model = self.jimi.model
         self.data = self.model.createData()
@@ -107,6 +121,8 @@ class RobotDynamics:
 
         A fraction of `snapshot`'s cost (no inertia, no velocities), for iterating on q (IK).
         """
+        if self.backend == 'compiled':
+            return self._planar.leg(np.asarray(q, dtype=float))
         model, data = self.model, self._kinematics
         pin.computeJointJacobians(model, data, q)  # also the forward kinematics
         pin.updateFramePlacements(model, data)
@@ -125,6 +141,8 @@ class RobotDynamics:
             raise StateError(f'q and v must have shape ({NQ},); got {q.shape}, {v.shape}')
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise StateError(f'non-finite state: q = {q}, v = {v}')
+        if self.backend == 'compiled':
+            return self._snapshot_compiled(q, v)
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)  # M, nle, joint Jacobians, com, vcom, Jcom, hg
         M = np.array(data.M)
@@ -160,3 +178,31 @@ class RobotDynamics:
             L_c=-float(hg.angular[1]),
             mass=self.mass,
         )
+
+    def _snapshot_compiled(self, q: FloatArray, v: FloatArray) -> Snapshot:
+        """`snapshot` by jimi_description.planar: views into one output array."""
+        out = self._planar.evaluate(q, v)
+        view = planar.block
+        return Snapshot(
+            q=q.copy(),
+            v=v.copy(),
+            M=planar.mass_matrix(out),
+            h=view(out, planar.O_NLE, NQ) + self.damping * v,
+            foot=view(out, planar.O_FOOT, 2),
+            foot_vel=view(out, planar.O_FOOT_VEL, 2),
+            J_foot=view(out, planar.O_J_FOOT, 2, NQ),
+            Jdot_v_foot=view(out, planar.O_JDV_FOOT, 2),
+            com=view(out, planar.O_COM, 2),
+            com_vel=view(out, planar.O_COM_VEL, 2),
+            J_com=view(out, planar.O_J_COM, 2, NQ),
+            Jdot_v_com=view(out, planar.O_JDV_COM, 2),
+            L_c=float(out[planar.O_L_C]),
+            mass=self.mass,
+        )
+
+    def com_height(self, q: FloatArray) -> float:
+        """CoM height [m] at configuration q."""
+        q = np.asarray(q, dtype=float)
+        if self.backend == 'compiled':
+            return float(self._planar.evaluate(q, self._zero)[planar.O_COM + 1])
+        return float(pin.centerOfMass(self.model, self.data, q)[2])

@@ -18,14 +18,20 @@ The thesis solves (5.1) for one GRF and clamps F_x into the cone (5.10); the QP 
 the two tracking goals optimally inside the cone and the torque limits.
 
 `build_qp` fills the matrices (fixed sparsity, so OSQP's factorization pattern is reused),
-`solve_qp` updates OSQP (warm-started from the previous solution) and solves.
+`solve_qp` updates OSQP (warm-started from the previous solution) and solves. `solve_snapshot`
+is the 1 kHz path: the same QP's OSQP vectors filled by one compiled call (`_fill_values`)
+instead of dense matrices (test_control_stance_qp.py holds the two equal), and OSQP's update
+and solve called without the Python wrapper's per-call bookkeeping.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 import time
+from typing import Any
 
+from numba import njit
 import numpy as np
 from numpy.typing import NDArray
 import osqp
@@ -159,6 +165,87 @@ def build_qp(snap: Snapshot, targets: StanceTargets) -> QPData:
     return QPData(P=P, q=qv, A=A, lower=lower, upper=upper)
 
 
+@njit(cache=True)
+def _fill_values(
+    M: np.ndarray,
+    J: np.ndarray,
+    h: np.ndarray,
+    jdv: np.ndarray,
+    leg: np.ndarray,
+    scalars: np.ndarray,
+    tau_previous: np.ndarray,
+    lim: np.ndarray,
+    P_index: np.ndarray,
+    A_index: np.ndarray,
+    out_P: np.ndarray,
+    out_q: np.ndarray,
+    out_A: np.ndarray,
+    out_l: np.ndarray,
+    out_u: np.ndarray,
+) -> bool:
+    """`build_qp`'s OSQP vectors in the patterns' CSC order; False if any is non-finite.
+
+    scalars = [grf_z, com_torque, mu, w_grf, w_com_torque, w_reg, w_torque_rate];
+    P_index, A_index: (row, col) of each CSC entry (the `_FixedPattern` order).
+    """
+    fz, tc, mu, wg, wt, wr, wrate = (
+        scalars[0], scalars[1], scalars[2], scalars[3], scalars[4], scalars[5], scalars[6]
+    )  # fmt: skip
+    a0, a1 = -leg[1], leg[0]  # tau_c = a . f
+    P = np.zeros((N_X, N_X))
+    for k in range(N_QDD):
+        P[k, k] = 2.0 * wr
+    for k in range(N_QDD + N_F, N_X):
+        P[k, k] = 2.0 * (wr + wrate)
+    f0 = N_QDD
+    P[f0, f0] = 2.0 * (wt * a0 * a0 + wr)
+    P[f0, f0 + 1] = 2.0 * (wt * a0 * a1)
+    P[f0 + 1, f0 + 1] = 2.0 * (wg + wt * a1 * a1 + wr)
+    A = np.zeros((N_CON, N_X))
+    for r in range(N_QDD):
+        for c in range(N_QDD):
+            A[r, c] = M[r, c]
+        A[r, f0] = -J[0, r]
+        A[r, f0 + 1] = -J[1, r]
+    A[3, N_QDD + N_F] = -1.0  # -S^T: hip torque drives the hip coordinate
+    A[4, N_QDD + N_F + 1] = -1.0
+    for r in range(2):
+        for c in range(N_QDD):
+            A[5 + r, c] = J[r, c]
+    A[7, f0 + 1] = 1.0
+    A[8, f0] = 1.0
+    A[8, f0 + 1] = -mu
+    A[9, f0] = -1.0
+    A[9, f0 + 1] = -mu
+    A[10, N_QDD + N_F] = 1.0
+    A[11, N_QDD + N_F + 1] = 1.0
+    finite = True
+    for k in range(P_index.shape[0]):
+        out_P[k] = P[P_index[k, 0], P_index[k, 1]]
+        finite = finite and math.isfinite(out_P[k])
+    for k in range(A_index.shape[0]):
+        out_A[k] = A[A_index[k, 0], A_index[k, 1]]
+        finite = finite and math.isfinite(out_A[k])
+    for k in range(N_X):
+        out_q[k] = 0.0
+    out_q[f0] = -2.0 * (wt * tc * a0)
+    out_q[f0 + 1] = -2.0 * (wg * fz + wt * tc * a1)
+    out_q[N_QDD + N_F] = -2.0 * wrate * tau_previous[0]
+    out_q[N_QDD + N_F + 1] = -2.0 * wrate * tau_previous[1]
+    for k in range(N_X):
+        finite = finite and math.isfinite(out_q[k])
+    for k in range(N_QDD):
+        out_l[k] = out_u[k] = -h[k]
+    out_l[5] = out_u[5] = -jdv[0]
+    out_l[6] = out_u[6] = -jdv[1]
+    out_l[7], out_u[7] = 0.0, F_MAX
+    out_l[8], out_u[8] = -INF, 0.0
+    out_l[9], out_u[9] = -INF, 0.0
+    out_l[10], out_u[10] = -lim[0], lim[0]
+    out_l[11], out_u[11] = -lim[1], lim[1]
+    return finite
+
+
 class StanceQP:
     """OSQP workspace for the stance QP; set up once, then updated and warm-started."""
 
@@ -168,16 +255,29 @@ class StanceQP:
         P_pat, A_pat = _pattern()
         self._P = _FixedPattern(P_pat)
         self._A = _FixedPattern(A_pat)
+        self._P_index = np.stack([self._P.rows, self._P.cols], axis=1).astype(np.int64)
+        self._A_index = np.stack([self._A.rows, self._A.cols], axis=1).astype(np.int64)
+        self._Px = np.empty(len(self._P.rows))
+        self._Ax = np.empty(len(self._A.rows))
+        self._qv = np.empty(N_X)
+        self._lower = np.empty(N_CON)
+        self._upper = np.empty(N_CON)
+        self._scalars = np.empty(7)
         self._solver: osqp.OSQP | None = None
+        self._core: Any = None  # the solver's compiled object (see _setup)
 
-    def _setup(self, qp: QPData) -> None:
+    def _setup(self, Px: FloatArray, qv: FloatArray, Ax: FloatArray, lower, upper) -> None:
+        P = self._P.csc.copy()
+        P.data = np.array(Px, dtype=float)
+        A = self._A.csc.copy()
+        A.data = np.array(Ax, dtype=float)
         solver = osqp.OSQP()
         solver.setup(
-            self._P.matrix(np.triu(qp.P)),
-            qp.q,
-            self._A.matrix(qp.A),
-            qp.lower,
-            qp.upper,
+            P,
+            qv,
+            A,
+            lower,
+            upper,
             verbose=False,
             warm_starting=True,
             polishing=True,
@@ -188,26 +288,64 @@ class StanceQP:
             check_termination=5,
         )
         self._solver = solver
+        # osqp.OSQP.update and .solve wrap the compiled solver with per-call bookkeeping
+        # (bound clipping, a derivative cache, an info namespace): ~40 us a solve here. The
+        # 1 kHz path calls the compiled object directly (osqp pinned in requirements/); the
+        # bounds are within OSQP_INFTY already.
+        self._core = getattr(solver, '_solver', None)
 
     def solve_qp(self, qp: QPData) -> QPResult:
         """Solve one built QP; failures and late solves are reported in the result, not raised."""
+        return self._solve(
+            self._P.values(np.triu(qp.P)),
+            qp.q,
+            self._A.values(qp.A),
+            np.maximum(qp.lower, -INF),
+            np.minimum(qp.upper, INF),
+        )
+
+    def solve_snapshot(self, snap: Snapshot, targets: StanceTargets) -> QPResult:
+        """`solve_qp(build_qp(snap, targets))`, with the vectors filled by one compiled call."""
+        if not (math.isfinite(targets.grf_z) and math.isfinite(targets.com_torque)):
+            raise QPError(
+                f'non-finite QP target: grf_z = {targets.grf_z}, com_torque = {targets.com_torque}'
+            )
+        sc = self._scalars
+        sc[0], sc[1], sc[2], sc[3] = targets.grf_z, targets.com_torque, targets.mu, targets.w_grf
+        sc[4], sc[5], sc[6] = targets.w_com_torque, targets.w_reg, targets.w_torque_rate
+        finite = _fill_values(
+            snap.M, snap.J_foot, snap.h, snap.Jdot_v_foot, snap.foot - snap.com, sc,
+            np.asarray(targets.tau_previous, dtype=float),
+            np.asarray(targets.torque_limit, dtype=float),
+            self._P_index, self._A_index, self._Px, self._qv, self._Ax, self._lower, self._upper,
+        )  # fmt: skip
+        if not finite:
+            raise QPError('non-finite entry in the stance QP matrices')
+        return self._solve(self._Px, self._qv, self._Ax, self._lower, self._upper)
+
+    def _solve(
+        self, Px: FloatArray, qv: FloatArray, Ax: FloatArray, lower: FloatArray, upper: FloatArray
+    ) -> QPResult:
         start = time.perf_counter()
         fresh = self._solver is None
         if self._solver is None:
-            self._setup(qp)  # one-off factorization: not held to the time limit
+            self._setup(Px, qv, Ax, lower, upper)  # one-off factorization: no time limit
+        elif self._core is not None:
+            self._core.update_data_vec(q=qv, l=lower, u=upper)
+            self._core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
         else:
-            self._solver.update(
-                q=qp.q,
-                l=qp.lower,
-                u=qp.upper,
-                Px=self._P.values(np.triu(qp.P)),
-                Ax=self._A.values(qp.A),
-            )
+            self._solver.update(q=qv, l=lower, u=upper, Px=Px, Ax=Ax)
         assert self._solver is not None
-        res = self._solver.solve(raise_error=False)
+        if self._core is not None:
+            self._core.solve()
+            status_val = int(self._core.info.status_val)
+            iterations = int(self._core.info.iter)
+            solution = self._core.solution.x
+        else:
+            res = self._solver.solve(raise_error=False)
+            status_val, iterations, solution = int(res.info.status_val), int(res.info.iter), res.x
         elapsed = time.perf_counter() - start
-        status_val = int(res.info.status_val)
-        x = np.asarray(res.x, dtype=float) if res.x is not None else np.full(N_X, np.nan)
+        x = np.array(solution, dtype=float) if solution is not None else np.full(N_X, np.nan)
         if status_val == osqp.SolverStatus.OSQP_SOLVED:
             status = 'solved'
         elif status_val == osqp.SolverStatus.OSQP_SOLVED_INACCURATE:
@@ -229,7 +367,7 @@ class StanceQP:
             grf=x[I_F].copy(),
             tau=x[I_TAU].copy(),
             solve_time=elapsed,
-            iterations=int(res.info.iter),
+            iterations=iterations,
         )
 
 

@@ -8,9 +8,9 @@ from jimi_control.dynamics import RobotDynamics
 from jimi_description.params import load_robot
 
 
-@pytest.fixture(scope='module')
-def dyn():
-    return RobotDynamics(load_robot('design'))
+@pytest.fixture(scope='module', params=['compiled', 'pinocchio'])
+def dyn(request):
+    return RobotDynamics(load_robot('design'), request.param)
 
 
 def _configs(n=12, seed=3):
@@ -106,3 +106,24 @@ def test_leg_kinematics_is_the_snapshot_leg_and_its_jacobian(dyn):
         np.testing.assert_allclose(
             J_leg, _fd_jacobian(lambda x: dyn.leg_kinematics(x)[0], q), atol=1e-7
         )
+
+
+def test_compiled_snapshot_equals_the_pinocchio_reference():
+    robot = load_robot('as_built')
+    fast, ref = RobotDynamics(robot, 'compiled'), RobotDynamics(robot, 'pinocchio')
+    fields = ('M', 'h', 'foot', 'foot_vel', 'J_foot', 'Jdot_v_foot', 'com', 'com_vel', 'J_com')
+    for q, v in _configs(n=30, seed=11):
+        a, b = fast.snapshot(q, v), ref.snapshot(q, v)
+        for name in (*fields, 'Jdot_v_com'):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11)
+        assert a.L_c == pytest.approx(b.L_c, rel=1e-9, abs=1e-11)
+        assert fast.com_height(q) == pytest.approx(ref.com_height(q), rel=1e-12)
+        for x, y in zip(fast.leg_kinematics(q), ref.leg_kinematics(q), strict=True):
+            np.testing.assert_allclose(x, y, atol=1e-12)
+
+
+def test_unknown_backend_is_refused_with_the_allowed_ones():
+    from jimi_control.errors import ControlParameterError
+
+    with pytest.raises(ControlParameterError, match=r"dynamics = 'fast'.*compiled.*pinocchio"):
+        RobotDynamics(load_robot('design'), 'fast')

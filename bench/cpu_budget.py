@@ -1,22 +1,28 @@
-"""CPU the 1 kHz loop needs per control period, component by component, in one process.
+"""CPU the 1 kHz loop needs per control period: the reference and the fast path, side by side.
 
-    python bench/cpu_budget.py [--seconds 4] [--json]
+    python bench/cpu_budget.py [--seconds 4] [--estimator-rate 500] [--json]
 
-The whole loop of the hardware graph runs here in one Python thread, without DDS or executors,
-so the figures are a lower bound on what the separate nodes spend: per 1 ms period, thread CPU
+The hardware graph's per-period work runs here in one Python thread, without DDS or executors,
+twice on the same inputs in the same periods: the reference implementations (filterpy EKF,
+numpy/Pinocchio state estimator and controller, rclpy serialization at every hop) and the fast
+path the nodes run (compiled EKF and tracker, `backend: compiled` estimator and controller,
+messages handed between co-located nodes without serialization). Per 1 ms period, thread CPU
 time (CLOCK_THREAD_CPUTIME_ID: not inflated when other processes preempt this one) of
 
-- hyposea_estimator: two HypoSEA EKF steps (a simulated hopping record of each actuator);
-- robot_state_estimator: its core on jimi_sim's sensor streams (Vicon poses, joint samples);
+- hyposea_estimator: two HypoSEA EKF steps and R_m tracker updates (a simulated hopping record
+  of each actuator);
+- robot_state_estimator: its core on jimi_sim's sensor streams (Vicon poses at 500 Hz, joint
+  samples at 1 kHz, the state estimated at `--estimator-rate`, as the node publishes it);
 - centroidal_controller: `CentroidalController.step` on that estimate (it hops: ideal plant);
 - hyposea_torque_controller: two torque-loop steps;
-- messages: rclpy serialize + deserialize of every message one period sends between the nodes
-  (2 ActuatorState, 2 HypoSeaEstimate, JointState, RobotState, JointTorqueCommand,
-  2 ActuatorCommand, 1.5 PoseStamped): the floor of the transport, without DDS itself;
+- messages: every message of one period filled and read back field by field (the conversion
+  each hop costs, 2 ActuatorState, 2 HypoSeaEstimate, JointState, RobotState at the estimator
+  rate, JointTorqueCommand, 2 ActuatorCommand, 1.5 PoseStamped); the reference also serializes
+  and deserializes each (the transport floor between processes, without DDS itself);
 - simulator: jimi_sim's step and sensors (absent on hardware; reported apart).
 
-Their sum, without the simulator, is the core-seconds per second the loop needs at 1 kHz before
-any middleware: compare it with the machine's cores (issue 8's real-time targets).
+The plant is driven by the reference controller; the fast chain sees the same sensor data
+(its outputs equal the reference's to 1e-9, jimi_*/test/*compiled*, *fast_path*).
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from typing import Any
 
 from common import emit, machine
 import numpy as np
@@ -36,23 +43,27 @@ from jimi_control.scenarios import _offline_gains
 from jimi_control.sim_plant import JimiSimPlant
 from jimi_description.params import load_robot
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
-from jimi_estimator.robot_state import RobotStateEstimator, pose_from_quaternion
+from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
+from jimi_estimator.online_id import CompiledElectricalTracker, ElectricalTracker
+from jimi_estimator.robot_state import RobotStateEstimator, StateConfig, pose_from_quaternion
 from jimi_estimator.simulate import simulate
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
 
 PERIOD = 1e-3  # control period [s]
-COMPONENTS = (
+WARMUP = 100  # periods not counted [-]
+NODES = (
     'hyposea_estimator',
     'robot_state_estimator',
     'centroidal_controller',
     'hyposea_torque_controller',
     'messages',
-    'simulator',
 )
+IMPLEMENTATIONS = ('reference', 'fast')
+NAMES = ('hip', 'knee')
 
 
-def _messages() -> list[tuple[object, float]]:
+def _traffic(estimator_rate: float) -> list[tuple[Any, float]]:
     """(message, how many per period) of one period's traffic between the nodes."""
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
@@ -67,78 +78,92 @@ def _messages() -> list[tuple[object, float]]:
 
     joints = JointState(name=['hip', 'knee'], position=[0.1, -1.0], velocity=[0.0, 0.0])
     joints.effort = [0.0, 0.0]
+    estimate = HypoSeaEstimate(parameter_names=['R_m', 'L_m'], parameters=[2.6, 2.7e-3])
     return [
         (ActuatorState(), 2.0),
-        (HypoSeaEstimate(), 2.0),
+        (estimate, 2.0),
         (joints, 1.0),
-        (RobotState(), 1.0),
-        (JointTorqueCommand(), 1.0),
+        (RobotState(), estimator_rate * PERIOD),
+        (JointTorqueCommand(name=['hip', 'knee'], torque=[0.0, 0.0]), 1.0),
         (ActuatorCommand(), 2.0),
         (PoseStamped(), 1.5),  # 3 bodies at 500 Hz
     ]
 
 
-def run(seconds: float) -> dict[str, object]:
-    """Run the loop for `seconds` of simulated time; CPU per period of each component."""
-    robot = load_robot('design')
-    plant = JimiSimPlant(robot)
-    sensors = SensorSuite(plant.sim, SensorConfig(enabled=True), seed=1)
-    sensors.reset()
-    estimator = RobotStateEstimator(robot)
-    controller = CentroidalController(robot, _offline_gains('jimi_sim'))
-    controller.arm(True)
-    steps = round(seconds / PERIOD)
-    names = ('hip', 'knee')
-    records = {
-        n: simulate(robot.actuators[n], seconds + 0.1, 'hopping', seed=k + 2)
-        for k, n in enumerate(names)
-    }
-    filters = {n: HypoSeaFilter(robot.actuators[n], FilterConfig(kind='ekf')) for n in names}
-    torque = {n: HypoSeaTorqueController(robot.actuators[n]) for n in names}
-    traffic = [(type(m), serialize_message(m), m, per) for m, per in _messages()]
-    cpu = dict.fromkeys(COMPONENTS, 0)  # [ns]
-    clock = time.thread_time_ns
-    hops = 0
-    fallen = ''
-    for k in range(steps):
-        t = plant.sim.t
-        t0 = clock()
-        readings = sensors.vicon()
-        t1 = clock()
-        for n in names:
-            r = records[n]
-            filters[n].step(
-                Measurement(
-                    r.stamp[k], r.meas_current[k], r.meas_theta_r[k], r.meas_theta_e[k],
-                    r.meas_voltage[k],
-                )
-            )  # fmt: skip
-        t2 = clock()
-        for reading in readings:
-            if not reading.occluded:
-                quat = pin.Quaternion(reading.rotation).coeffs()
-                pose = pose_from_quaternion(
-                    reading.body, reading.capture_time, reading.position, quat
-                )
-                estimator.add_pose(pose)
-        hip, knee = plant.sim.actuator_truth('hip'), plant.sim.actuator_truth('knee')
-        estimator.add_joints(
-            t,
-            hip.joint_angle,
-            knee.joint_angle,
-            np.array([hip.joint_velocity, knee.joint_velocity]),
-            np.array([hip.joint_torque, knee.joint_torque]),
-        )
-        est = estimator.estimate(t)
-        t3 = clock()
-        if est is None:
-            state = plant.state()
+def _flat_fields(msg: Any) -> list[tuple[Any, str]]:
+    """(owner, field) of every leaf field of a message, nested ones included."""
+    out = []
+    for name in msg.get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(value, 'get_fields_and_field_types'):
+            out.extend(_flat_fields(value))
         else:
-            state = EstimatedState(stamp=t, q=est.q, v=est.v, contact=est.contact, grf=est.grf)
-        tau, status = controller.step(t, state)
-        t4 = clock()
-        for j, n in enumerate(names):
-            r = records[n]
+            out.append((msg, name))
+    return out
+
+
+def _convert(fields: list[tuple[Any, str]]) -> None:
+    """Fill every field and read it back: the conversion work of one hop."""
+    for owner, name in fields:
+        setattr(owner, name, getattr(owner, name))
+
+
+class _Chain:
+    """One implementation of the 1 kHz chain (estimators, controllers)."""
+
+    def __init__(self, fast: bool, robot: Any, records: dict[str, Any], rate: float):
+        backend = 'compiled' if fast else 'pinocchio'
+        self.fast = fast
+        self.records = records
+        config = FilterConfig(kind='ekf')
+        self.filters: dict[str, Any] = {
+            n: (CompiledHypoSeaEkf if fast else HypoSeaFilter)(robot.actuators[n], config)
+            for n in NAMES
+        }
+        tracker = CompiledElectricalTracker if fast else ElectricalTracker
+        self.trackers = {
+            n: tracker(robot.actuators[n].R_m, robot.actuators[n].K_T, robot.actuators[n].L_m)
+            for n in NAMES
+        }
+        self.state_estimator = RobotStateEstimator(
+            robot, StateConfig(joint_accel_std=10.0, backend=backend)
+        )
+        self.controller = CentroidalController(robot, _offline_gains('jimi_sim'), backend=backend)
+        self.controller.arm(True)
+        self.torque = {n: HypoSeaTorqueController(robot.actuators[n]) for n in NAMES}
+        self.estimate_every = max(1, round(1.0 / (rate * PERIOD)))
+        self.state: EstimatedState | None = None
+        self.cpu = dict.fromkeys(NODES, 0)  # [ns]
+
+    def hyposea(self, k: int) -> None:
+        for n in NAMES:
+            r = self.records[n]
+            args = (r.stamp[k], r.meas_current[k], r.meas_theta_r[k], r.meas_theta_e[k])
+            v = r.meas_voltage[k]
+            if self.fast:
+                out = self.filters[n].step_values(*args, v)
+                i_m, w_r = out[20], out[21]  # hyposea_ekf.O_PSI: i_m, thetadot_r
+            else:
+                est = self.filters[n].step(Measurement(*args, v))
+                i_m, w_r = est.psi[0], est.psi[1]
+            self.trackers[n].update(r.stamp[k], v, i_m, w_r)
+
+    def robot_state(self, k: int, t: float, poses: list[Any], joints: tuple[Any, ...]) -> None:
+        est = self.state_estimator
+        for pose in poses:
+            est.add_pose(pose_from_quaternion(*pose))
+        est.add_joints(*joints)
+        if k % self.estimate_every == 0:
+            e = est.estimate(t)
+            if e is not None:
+                self.state = EstimatedState(stamp=t, q=e.q, v=e.v, contact=e.contact, grf=e.grf)
+
+    def control(self, t: float, truth: EstimatedState) -> tuple[np.ndarray, Any]:
+        return self.controller.step(t, self.state if self.state is not None else truth)
+
+    def torque_loops(self, k: int, t: float, tau: np.ndarray) -> None:
+        for j, n in enumerate(NAMES):
+            r = self.records[n]
             meas = ActuatorMeasurement(
                 stamp=t,
                 joint_angle=float(r.theta_j[k]),
@@ -148,39 +173,100 @@ def run(seconds: float) -> dict[str, object]:
                 motor_current=float(r.meas_current[k]),
                 bus_voltage=float(r.meas_bus_voltage[k]),
             )
-            torque[n].step(t, float(tau[j]), meas, t)
-        t5 = clock()
-        for msg_type, raw, msg, per in traffic:
-            reps = int(per) + (per % 1.0 > 0.0 and k % 2 == 0)  # 1.5 per period: 2, 1, 2, 1
-            for _ in range(reps):
-                serialize_message(msg)
-                deserialize_message(raw, msg_type)
-        t6 = clock()
-        hops = status.hop_count
-        if status.safety_state != Safety.ARMED:
-            fallen = status.safety_reason
+            self.torque[n].step(t, float(tau[j]), meas, t)
+
+
+def run(seconds: float, estimator_rate: float) -> dict[str, object]:
+    """Both chains for `seconds` of simulated time; CPU per period of each part."""
+    robot = load_robot('design')
+    plant = JimiSimPlant(robot)
+    sensors = SensorSuite(plant.sim, SensorConfig(enabled=True), seed=1)
+    sensors.reset()
+    steps = round(seconds / PERIOD)
+    records = {
+        n: simulate(robot.actuators[n], seconds + 0.1, 'hopping', seed=k + 2)
+        for k, n in enumerate(NAMES)
+    }
+    chains = {
+        impl: _Chain(impl == 'fast', robot, records, estimator_rate) for impl in IMPLEMENTATIONS
+    }
+    traffic = [
+        (type(m), serialize_message(m), m, _flat_fields(m), per)
+        for m, per in _traffic(estimator_rate)
+    ]
+    sim_ns = 0
+    clock = time.thread_time_ns
+    fallen: str | bool = False
+    hops = 0
+    for k in range(steps):
+        t = plant.sim.t
+        t0 = clock()
+        readings = sensors.vicon()
+        hip, knee = plant.sim.actuator_truth('hip'), plant.sim.actuator_truth('knee')
+        sim_ns += clock() - t0
+        poses = [
+            (r.body, r.capture_time, r.position, pin.Quaternion(r.rotation).coeffs())
+            for r in readings
+            if not r.occluded
+        ]
+        joints = (
+            t,
+            hip.joint_angle,
+            knee.joint_angle,
+            np.array([hip.joint_velocity, knee.joint_velocity]),
+            np.array([hip.joint_torque, knee.joint_torque]),
+        )
+        truth = plant.state()
+        tau_ref = np.zeros(2)
+        for impl, chain in chains.items():
+            c = chain.cpu
+            t1 = clock()
+            chain.hyposea(k)
+            t2 = clock()
+            chain.robot_state(k, t, poses, joints)
+            t3 = clock()
+            tau, status = chain.control(t, truth)
+            t4 = clock()
+            chain.torque_loops(k, t, tau)
+            t5 = clock()
+            for msg_type, raw, msg, fields, per in traffic:
+                reps = int(per) + (per % 1.0 > 0.0 and k % 2 == 0)  # 1.5 per period: 2, 1, ...
+                for _ in range(reps):
+                    _convert(fields)
+                    if impl == 'reference':
+                        serialize_message(msg)
+                        deserialize_message(raw, msg_type)
+            t6 = clock()
+            if k >= WARMUP:  # the first calls load (or compile) the numba caches
+                for name, ns in zip(
+                    NODES, (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True
+                ):
+                    c[name] += ns
+            if impl == 'reference':
+                tau_ref, hops = tau, status.hop_count
+                if status.safety_state != Safety.ARMED:
+                    fallen = status.safety_reason
+        if fallen:
             break
-        plant.apply(tau, PERIOD)
         t7 = clock()
-        for name, ns in zip(
-            COMPONENTS,
-            (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, (t1 - t0) + (t7 - t6)),
-            strict=True,
-        ):
-            cpu[name] += ns
-    periods = k + 1
-    per_period_us = {name: cpu[name] * 1e-3 / periods for name in COMPONENTS}
-    loop_us = sum(v for name, v in per_period_us.items() if name != 'simulator')
+        plant.apply(tau_ref, PERIOD)
+        sim_ns += clock() - t7
+    periods = k + 1 - WARMUP
+    table = {
+        impl: {n: round(chain.cpu[n] * 1e-3 / periods, 1) for n in NODES}
+        for impl, chain in chains.items()
+    }
+    totals = {impl: round(sum(v.values()), 1) for impl, v in table.items()}
     return {
         'periods': periods,
         'hops': hops,
-        'fallen': fallen or False,
-        'cpu_us_per_period': {k: round(v, 1) for k, v in per_period_us.items()},
-        'loop_without_simulator_us': round(loop_us, 1),
-        'cores_needed_at_1khz': round(loop_us * 1e-6 / PERIOD, 3),
-        'cores_needed_with_simulator': round(
-            (loop_us + per_period_us['simulator']) * 1e-6 / PERIOD, 3
-        ),
+        'fallen': fallen,
+        'estimator_rate_hz': estimator_rate,
+        'cpu_us_per_period': table,
+        'total_us_per_period': totals,
+        'fast_over_reference': round(totals['fast'] / totals['reference'], 3),
+        'cores_needed_at_1khz': {impl: round(v * 1e-6 / PERIOD, 3) for impl, v in totals.items()},
+        'simulator_us_per_period': round(sim_ns * 1e-3 / periods, 1),
         'machine': machine(),
     }
 
@@ -189,9 +275,12 @@ def main() -> None:
     """Command line."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=4.0, help='simulated time [s]')
+    parser.add_argument(
+        '--estimator-rate', type=float, default=500.0, help='robot_state rate [Hz] (node: rate)'
+    )
     parser.add_argument('--json', action='store_true', help='one JSON object')
     args = parser.parse_args()
-    emit('cpu_budget', run(args.seconds), args.json)
+    emit('cpu_budget', run(args.seconds, args.estimator_rate), args.json)
 
 
 if __name__ == '__main__':

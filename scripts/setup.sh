@@ -102,12 +102,12 @@ export PYTHONPATH
 # Executables of every package (ros2 run style lives in lib/<pkg>; 'jimi' is also on PATH).
 export PATH="$root/install/jimi_bringup/lib/jimi_bringup:\$PATH"
 ENV
-# Compile the simulator's numba derivative once now (its on-disk cache then loads in ~0.1 s),
-# so that the first simulator node or test does not spend ~5 s compiling under a timeout.
-warm_hash="$(cat jimi_sim/jimi_sim/physics/compiled.py "$venv/.requirements.sha256" | sha256sum | cut -d' ' -f1)"
+# Compile every numba function once now (the on-disk caches then load in ~0.1 s), so that the
+# first node or test does not spend seconds compiling its 1 kHz path under a timeout.
+warm_hash="$(cat $(grep -l '@njit' jimi_*/jimi_*/*.py jimi_*/jimi_*/*/*.py 2>/dev/null | sort) "$venv/.requirements.sha256" | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$venv/.numba-cache.sha256" 2>/dev/null)" != "$warm_hash" ]; then
-  say "numba cache of jimi_sim.physics.compiled"
-  ( . ./env.sh && python -m jimi_sim.physics.warm_cache ) || { say "error: numba compile failed"; exit 1; }
+  say "numba caches (python -m jimi_bringup.warm_cache)"
+  ( . ./env.sh && python -m jimi_bringup.warm_cache ) || { say "error: numba compile failed"; exit 1; }
   echo "$warm_hash" > "$venv/.numba-cache.sha256"
 fi
 say "ready: source env.sh"

@@ -6,7 +6,7 @@
 /**/centroidal_controller:
   ros__parameters:
     rate: 1000.0               # control loop rate [Hz] [1000.0]
-    dynamics: compiled         # rigid-body evaluation: compiled (numba) | pinocchio (reference) [compiled]
+    backend: compiled          # rigid-body evaluation: compiled (numba) | pinocchio (reference) [compiled]
     stance_time: 0.2           # T_Sd, desired stance time (Table 5.1) [s] [0.2]
     flight_time: 0.25          # T_Fd, desired flight time (Table 5.1) [s] [0.25]
     K_cP: 50.0                 # centroidal angle gain of (5.9) [N m/rad] [50.0]

@@ -6,6 +6,7 @@
 /**/hyposea_estimator:
   ros__parameters:
     filter: ekf                # ekf | ukf: the HypoSEA observer of chapter 6 [ekf]
+    backend: compiled          # EKF implementation: compiled (numba) | filterpy (reference) [compiled]
     track_resistance: true     # track R_m online (forgetting, chapter 6 item 5) [true]
     current_std: 0.05          # motor current sensor noise [A] [0.05]
     tau_ext_rate_std: 1000.0   # random walk of the external torque [N m/sqrt(s)] [1000.0]
@@ -14,6 +15,7 @@
 /**/robot_state_estimator:
   ros__parameters:
     joint_source: joint_states # joint angles from joint_states [joint_states]
+    backend: compiled          # rigid-body and EKF evaluation: compiled | pinocchio (reference) [compiled]
     rate: 500.0                # robot_state publication rate [Hz] [500.0]
     pose_timeout: 0.03         # a body pose older than this is stale [s] [0.03]
     joints_timeout: 0.02       # joint angles older than this are stale [s] [0.02]

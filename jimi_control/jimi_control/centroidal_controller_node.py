@@ -64,8 +64,8 @@ class CentroidalControllerNode(Node):
                 read_only=True,
             ),
         ).value
-        dynamics = self.declare_parameter(
-            'dynamics',
+        backend = self.declare_parameter(
+            'backend',
             'compiled',
             ParameterDescriptor(
                 description='rigid-body evaluation: compiled (jimi_description.planar) or '
@@ -89,7 +89,7 @@ class CentroidalControllerNode(Node):
         ).value
         self.robot = load_robot(robot_name)
         self.core = CentroidalController(
-            self.robot, ControlGains.from_dict(values), dynamics=str(dynamics)
+            self.robot, ControlGains.from_dict(values), backend=str(backend)
         )
         self.state: EstimatedState | None = None
         self.rejected_states = 0

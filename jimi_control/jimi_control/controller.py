@@ -153,15 +153,15 @@ class CentroidalController:
         robot: RobotParams,
         gains: ControlGains | None = None,
         model: RobotParams | None = None,
-        dynamics: str = 'compiled',
+        backend: str = 'compiled',
     ):
         """robot: the description (friction, limits); model: the dynamics model (default robot).
 
         Pass a different `model` (e.g. robot.with_scaled_inertia(1.1)) to study model error.
-        dynamics: 'compiled' (jimi_description.planar) or 'pinocchio' (the reference).
+        backend: 'compiled' (jimi_description.planar) or 'pinocchio' (the reference).
         """
         self.robot = robot
-        self.dyn = RobotDynamics(model if model is not None else robot, dynamics)
+        self.dyn = RobotDynamics(model if model is not None else robot, backend)
         self.gravity = robot.gravity
         self.mu = robot.ground.friction
         self._hyposea_limits = hyposea_torque_limits(robot)

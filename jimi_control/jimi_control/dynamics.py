@@ -101,7 +101,7 @@ class RobotDynamics:
     def __init__(self, params: RobotParams, backend: str = 'compiled'):
         """Build the model from the robot description (joint damping b_j from the actuators)."""
         if backend not in BACKENDS:
-            raise ControlParameterError(f'dynamics = {backend!r}: allowed {list(BACKENDS)}')
+            raise ControlParameterError(f'backend = {backend!r}: allowed {list(BACKENDS)}')
         self.backend = backend
         self.params = params
         self._planar = planar.Planar(params)

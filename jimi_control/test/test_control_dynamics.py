@@ -125,5 +125,5 @@ def test_compiled_snapshot_equals_the_pinocchio_reference():
 def test_unknown_backend_is_refused_with_the_allowed_ones():
     from jimi_control.errors import ControlParameterError
 
-    with pytest.raises(ControlParameterError, match=r"dynamics = 'fast'.*compiled.*pinocchio"):
+    with pytest.raises(ControlParameterError, match=r"backend = 'fast'.*compiled.*pinocchio"):
         RobotDynamics(load_robot('design'), 'fast')

@@ -20,7 +20,7 @@ from jimi_description.params import load_robot
 def recorded():
     robot = load_robot('design')
     plant = JimiSimPlant(robot)
-    ref = CentroidalController(robot, _offline_gains('jimi_sim'), dynamics='pinocchio')
+    ref = CentroidalController(robot, _offline_gains('jimi_sim'), backend='pinocchio')
     ref.arm(True)
     steps = []
     for _ in range(1500):  # 1.5 s: the drop, three stances and flights
@@ -35,7 +35,7 @@ def recorded():
 
 def test_compiled_controller_answers_the_references_torques(recorded):
     robot, steps = recorded
-    fast = CentroidalController(robot, _offline_gains('jimi_sim'), dynamics='compiled')
+    fast = CentroidalController(robot, _offline_gains('jimi_sim'), backend='compiled')
     fast.arm(True)
     stance_steps = 0
     for t, state, tau_ref, phase, qp_status in steps:

@@ -9,6 +9,7 @@ track_resistance the stator resistance is tracked online (online_id) and fed to 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -20,8 +21,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from jimi_description.executor import spin
 from jimi_estimator.conversions import fill_estimate, measurement_from_state
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError
-from jimi_estimator.filters import FilterConfig, HypoSeaFilter
-from jimi_estimator.online_id import ElectricalTracker
+from jimi_estimator.filters import FilterConfig
+from jimi_estimator.hyposea_ekf import FILTER_BACKENDS, CompiledHypoSeaEkf, make_filter
+from jimi_estimator.online_id import CompiledElectricalTracker, ElectricalTracker
 from jimi_estimator.params_io import load_actuators
 from jimi_estimator.phs import with_parameters
 from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
@@ -54,6 +56,15 @@ class HypoSeaEstimatorNode(Node):
         kind = self.declare_parameter(
             'filter', 'ekf', ParameterDescriptor(description='ekf or ukf', **ro)
         ).value
+        backend = self.declare_parameter(
+            'backend',
+            'compiled',
+            ParameterDescriptor(
+                description=f'EKF implementation: {" or ".join(FILTER_BACKENDS)} (the '
+                'reference; the UKF is always filterpy)',
+                **ro,
+            ),
+        ).value
         self.track = self.declare_parameter(
             'track_resistance', True, ParameterDescriptor(description='track R_m online', **ro)
         ).value
@@ -72,8 +83,12 @@ class HypoSeaEstimatorNode(Node):
         )
         actuators = load_actuators(str(robot), str(params_file))
         self.kind = 0 if config.kind == 'ekf' else 1
-        self.filters: dict[str, HypoSeaFilter] = {}
-        self.trackers: dict[str, ElectricalTracker] = {}
+        if backend not in FILTER_BACKENDS:
+            raise EstimatorParameterError(
+                f'backend = {backend!r}: allowed {list(FILTER_BACKENDS)}'
+            )
+        self.filters: dict[str, Any] = {}
+        self.trackers: dict[str, ElectricalTracker | CompiledElectricalTracker] = {}
         self.pubs = {}
         for name in names:
             if name not in actuators:
@@ -81,8 +96,10 @@ class HypoSeaEstimatorNode(Node):
                     f'actuators = {list(names)}: {name!r} not in {robot} ({sorted(actuators)})'
                 )
             p = actuators[name]
-            self.filters[name] = HypoSeaFilter(p, config)
-            self.trackers[name] = ElectricalTracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
+            self.filters[name] = make_filter(p, config, str(backend))
+            compiled = isinstance(self.filters[name], CompiledHypoSeaEkf)
+            tracker = CompiledElectricalTracker if compiled else ElectricalTracker
+            self.trackers[name] = tracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
             self.pubs[name] = self.create_publisher(
                 HypoSeaEstimate, f'actuators/{name}/estimate', qos_profile_sensor_data
             )
@@ -142,7 +159,7 @@ class HypoSeaEstimatorNode(Node):
         self.diag_pub.publish(array)
 
 
-def tracker_base(f: HypoSeaFilter) -> float:
+def tracker_base(f: Any) -> float:
     """The configured (not tracked) R_m of a filter [ohm], the centre of the clamp."""
     return float(f.base_params.R_m)
 

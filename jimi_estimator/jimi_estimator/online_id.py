@@ -8,14 +8,17 @@ estimates,
 
 so the stator resistance (which rises with winding temperature, Table 6.1: 2.5-4 ohm) and the
 torque constant are tracked; the tracked R_m is fed back to the filter (hyposea_estimator).
+CompiledElectricalTracker is the same tracker as one compiled (numba) call per sample, for the
+1 kHz node (test_estimator_online_id.py holds the two equal).
 """
 
 from __future__ import annotations
 
+from numba import njit
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from jimi_estimator.errors import EstimatorParameterError, check_range
+from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
 from jimi_estimator.finite_diff import BackwardDifferentiator
 
 FloatArray = NDArray[np.float64]
@@ -87,3 +90,111 @@ class ElectricalTracker:
     def reset_derivative(self) -> None:
         """After a gap the current derivative must restart."""
         self._di.reset()
+
+
+# CompiledElectricalTracker's state array
+S_T, S_I = 0, 3  # the last 3 stamps [s] and currents [A] (oldest first)
+S_COUNT, S_THETA, S_P, S_UPDATES = 6, 7, 9, 13  # samples held, [R_m, K_T], P (2x2), updates
+S_L, S_MIN_CURRENT, S_WEIGHT, S_FORGETTING = 14, 15, 16, 17
+N_STATE = 18
+
+
+@njit(cache=True)
+def _tracker_update(s: np.ndarray, t: float, v_a: float, i_m: float, w_r: float) -> int:
+    """ElectricalTracker.update on the state array.
+
+    Returns 1 after an update, 0 if none, -1 if t is not after the last stamp.
+    """
+    count = int(s[S_COUNT])
+    if count > 0 and t <= s[S_T + 2]:
+        return -1
+    for k in range(2):
+        s[S_T + k] = s[S_T + k + 1]
+        s[S_I + k] = s[S_I + k + 1]
+    s[S_T + 2] = t
+    s[S_I + 2] = i_m
+    s[S_COUNT] = min(count + 1, 3)
+    if count + 1 < 3 or abs(i_m) < s[S_MIN_CURRENT]:
+        return 0
+    # backward first derivative on the 3 (irregular) stamps: the Lagrange weights at t
+    a = s[S_T] - t
+    b = s[S_T + 1] - t
+    di = -b / ((a - b) * a) * s[S_I] - a / ((b - a) * b) * s[S_I + 1] - (a + b) / (a * b) * i_m
+    y = v_a * i_m - s[S_L] * i_m * di
+    phi0, phi1 = i_m * i_m, i_m * w_r
+    P00, P01, P10, P11 = s[S_P], s[S_P + 1], s[S_P + 2], s[S_P + 3]
+    q0 = P00 * phi0 + P01 * phi1
+    q1 = P10 * phi0 + P11 * phi1
+    lam = s[S_FORGETTING]
+    denom = lam / s[S_WEIGHT] + (phi0 * q0 + phi1 * q1)
+    g0, g1 = q0 / denom, q1 / denom
+    err = y - (phi0 * s[S_THETA] + phi1 * s[S_THETA + 1])
+    s[S_THETA] += g0 * err
+    s[S_THETA + 1] += g1 * err
+    n00 = (P00 - g0 * q0) / lam
+    n01 = (P01 - g0 * q1) / lam
+    n10 = (P10 - g1 * q0) / lam
+    n11 = (P11 - g1 * q1) / lam
+    s[S_P] = 0.5 * (n00 + n00)
+    s[S_P + 1] = s[S_P + 2] = 0.5 * (n01 + n10)
+    s[S_P + 3] = 0.5 * (n11 + n11)
+    s[S_UPDATES] += 1.0
+    return 1
+
+
+class _CompiledRls:
+    """The RecursiveWLS view of a CompiledElectricalTracker (theta, P, updates, std)."""
+
+    def __init__(self, state: FloatArray):
+        self._s = state
+
+    @property
+    def theta(self) -> FloatArray:
+        return self._s[S_THETA : S_THETA + 2].copy()
+
+    @property
+    def P(self) -> FloatArray:  # noqa: N802 (RecursiveWLS.P)
+        return self._s[S_P : S_P + 4].reshape(2, 2).copy()
+
+    @property
+    def updates(self) -> int:
+        return int(self._s[S_UPDATES])
+
+    @property
+    def std(self) -> FloatArray:
+        return np.sqrt(np.maximum(np.diag(self.P), 0.0))
+
+
+class CompiledElectricalTracker:
+    """ElectricalTracker with its per-sample work in one compiled call (same arguments)."""
+
+    def __init__(
+        self,
+        R_m: float,
+        K_T: float,
+        L_m: float,
+        time_constant: float = 10.0,
+        rate: float = 1000.0,
+        min_current: float = 0.5,
+        power_std: float = 2.0,
+    ):
+        """As ElectricalTracker (which validates the arguments)."""
+        ref = ElectricalTracker(R_m, K_T, L_m, time_constant, rate, min_current, power_std)
+        s = np.zeros(N_STATE)
+        s[S_THETA : S_THETA + 2] = ref.rls.theta
+        s[S_P : S_P + 4] = ref.rls.P.ravel()
+        s[S_L], s[S_MIN_CURRENT] = L_m, ref.min_current
+        s[S_WEIGHT], s[S_FORGETTING] = ref.weight, ref.rls.forgetting
+        self._s = s
+        self.rls = _CompiledRls(s)
+
+    def update(self, t: float, v_a: float, i_m: float, w_r: float) -> FloatArray | None:
+        """Feed one sample; returns [R_m, K_T] after an informative update, else None."""
+        code = _tracker_update(self._s, t, v_a, i_m, w_r)
+        if code < 0:
+            raise MeasurementError(f'stamp {t!r} does not follow {self._s[S_T + 2]!r}') from None
+        return self.rls.theta if code else None
+
+    def reset_derivative(self) -> None:
+        """After a gap the current derivative must restart."""
+        self._s[S_COUNT] = 0.0

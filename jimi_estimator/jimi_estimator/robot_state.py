@@ -35,10 +35,14 @@ its capture time.
   deliver joint_states later than Vicon).
 - CoM and centroidal momenta (5.6) from Pinocchio (computeCentroidalMomentum); virtual leg
   (5.4-5.5); grf_x, grf_z: that contact force in stance (0 in flight, NaN without torques).
+- backend 'compiled' (default) evaluates the rigid-body quantities with jimi_description.planar
+  and the EKF steps with momentum_kernels (numba); 'pinocchio' is the numpy/Pinocchio
+  reference, equal to it to round-off (test_estimator_robot_state_compiled.py).
 """
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from collections import deque
 from dataclasses import dataclass, field
 import math
@@ -47,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 import pinocchio as pin
 
+from jimi_description import planar
 from jimi_description.model import (
     IDX_BODY,
     IDX_HIP,
@@ -57,6 +62,7 @@ from jimi_description.model import (
     thesis_velocity_map,
 )
 from jimi_description.params import RobotParams
+from jimi_estimator import momentum_kernels as mk
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
 from jimi_estimator.finite_diff import BackwardDifferentiator
 
@@ -68,12 +74,15 @@ _NX = 8  # momentum EKF states
 _MAX_GAP = 0.1  # a longer silence of the joints restarts the momentum EKF [s]
 _MAX_EARLY = 64  # poses kept that were captured after the newest joint sample
 _START_SPAN = 0.01  # poses this far apart give the starting base velocity [s]
+_NO_FOOT = np.zeros(2)  # flight: no foot force map
+_LINK_COM = {'body': 0, 'thigh': 1, 'shank': 2}  # planar.O_LINK_COM order
 
 STATUS_OK = 0
 STATUS_POSE_STALE = 1
 STATUS_JOINTS_STALE = 2
 STATUS_BODY_SWITCHED = 4
 CONTACT_UNKNOWN, CONTACT_FLIGHT, CONTACT_STANCE = 0, 1, 2
+BACKENDS = ('compiled', 'pinocchio')
 
 
 @dataclass(frozen=True)
@@ -106,9 +115,14 @@ class StateConfig:
     # (0.77 mrad at 8192), ~0.3 rad/s rms of rate noise at 1 kHz that the momentum EKF turns
     # into a noisy body rate. The angle noise is that quantization (uniform: step / sqrt(12)).
     joint_accel_std: float = 0.0
+    backend: str = 'compiled'  # rigid-body and EKF evaluation: 'compiled' or 'pinocchio'
 
     def __post_init__(self) -> None:
         """Validate."""
+        if self.backend not in BACKENDS:
+            raise EstimatorParameterError(
+                f'backend = {self.backend!r}: allowed {", ".join(BACKENDS)}'
+            )
         check_range('joint_accel_std', self.joint_accel_std, 0.0, 1e6)
         check_range('pose_timeout', self.pose_timeout, 1e-4, 10.0)
         check_range('joints_timeout', self.joints_timeout, 1e-4, 10.0)
@@ -159,8 +173,9 @@ def pose_from_quaternion(body: str, t: float, position: FloatArray, quat_xyzw: F
     norm = float(np.linalg.norm(quat_xyzw))
     if norm < 0.5:  # the Tracker sends zeros for an occluded body
         raise MeasurementError(f'{body!r}: invalid (occluded) orientation')
-    R = pin.Quaternion(*(np.asarray(quat_xyzw, float) / norm)).toRotationMatrix()
-    theta = math.atan2(-R[0, 2], R[2, 2])
+    x, y, z, w = (float(c) / norm for c in quat_xyzw)
+    # the rotation matrix's R[0, 2] and R[2, 2] (unit quaternion)
+    theta = math.atan2(-2.0 * (x * z + w * y), 1.0 - 2.0 * (x * x + y * y))
     return Pose(body, float(t), float(position[0]), float(position[2]), theta)
 
 
@@ -228,6 +243,56 @@ class _CvFilter:
     def shift(self, offset: float) -> None:
         self.x[0] += offset
 
+    @property
+    def rate(self) -> float:
+        return float(self.x[1])
+
+
+class _ScalarCvFilter:
+    """_CvFilter in scalar arithmetic (backend 'compiled'): the same equations, no numpy."""
+
+    def __init__(self, meas_std: float, accel_std: float):
+        self.r = meas_std**2
+        self.q = accel_std**2
+        self.x0, self.x1 = 0.0, 0.0
+        self.p00, self.p01, self.p11 = 1.0, 0.0, 100.0
+        self.t: float | None = None
+
+    @property
+    def x(self) -> FloatArray:
+        return np.array([self.x0, self.x1])
+
+    @property
+    def rate(self) -> float:
+        return self.x1
+
+    def update(self, t: float, z: float) -> None:
+        if self.t is None:
+            self.x0, self.x1 = z, 0.0
+            self.t = t
+            return
+        dt = t - self.t
+        if dt <= 0:
+            return
+        q = self.q
+        x0 = self.x0 + dt * self.x1
+        a00, a01 = self.p00 + dt * self.p01, self.p01 + dt * self.p11  # F P
+        p00 = a00 + a01 * dt + q * (dt**3 / 3)
+        p01 = a01 + q * (dt**2 / 2)
+        p11 = self.p11 + q * dt
+        s = p00 + self.r
+        k0, k1 = p00 / s, p01 / s
+        innovation = z - x0
+        self.x0, self.x1 = x0 + k0 * innovation, self.x1 + k1 * innovation
+        # Joseph form with I - K H = [[1 - k0, 0], [-k1, 1]]
+        m00, m10 = 1.0 - k0, -k1
+        b00, b01 = m00 * p00, m00 * p01
+        b10, b11 = m10 * p00 + p01, m10 * p01 + p11
+        self.p00 = b00 * m00 + self.r * k0 * k0
+        self.p01 = b00 * m10 + b01 + self.r * k0 * k1
+        self.p11 = b10 * m10 + b11 + self.r * k1 * k1
+        self.t = t
+
 
 class _MomentumEkf:
     """EKF on x = [x_h, z_h, theta_b (model), p_x, p_z, L_y, f_x, f_z] (world, L about the CoM).
@@ -240,6 +305,11 @@ class _MomentumEkf:
 
     def __init__(self, config: StateConfig):
         self.c = config
+        self.compiled = config.backend == 'compiled'
+        self._noise = np.array(
+            [config.pose_std, config.momentum_std, config.grf_std, config.external_force_std]
+        )
+        self._times: deque[float] = deque()  # history times, for bisection
         self.x = np.zeros(_NX)
         self.P = np.diag([1e-4, 1e-4, 1e-3, 1e2, 1e2, 1e1, 1.0, 1.0])  # f: ~1 N at start
         self.t: float | None = None
@@ -250,7 +320,9 @@ class _MomentumEkf:
         self.x = np.concatenate([pose, h, np.zeros(2)])
         self.t = t
         self.history.clear()
+        self._times.clear()
         self.history.append((t, self.disp.copy()))
+        self._times.append(t)
 
     def predict(
         self,
@@ -268,11 +340,17 @@ class _MomentumEkf:
         dt = t - self.t
         if dt <= 0.0:
             return
+        if self.compiled:
+            mk.predict(
+                self.x, self.P, dt, vb, gravity_force, dvb_dh, foot_r is not None,
+                _NO_FOOT if foot_r is None else foot_r, self._noise,
+            )  # fmt: skip
+            self._record(t, dt * vb)
+            return
         step = dt * vb
         self.x[:3] += step
         self.x[3:5] += dt * self.x[6:8]
         self.x[4] -= dt * gravity_force
-        self.disp += step
         F = np.eye(_NX)
         F[:3, 3:6] = dt * dvb_dh
         F[3:5, 6:8] = dt * np.eye(2)
@@ -286,10 +364,17 @@ class _MomentumEkf:
         else:
             Q[6:8, 6:8] = np.eye(2) * self.c.external_force_std**2 * dt
         self.P = F @ self.P @ F.T + Q
+        self._record(t, step)
+
+    def _record(self, t: float, step: FloatArray) -> None:
+        """Advance the clock and the predicted displacement; keep _HISTORY of it."""
+        self.disp += step
         self.t = t
         self.history.append((t, self.disp.copy()))
+        self._times.append(t)
         while self.history and t - self.history[0][0] > _HISTORY:
             self.history.popleft()
+            self._times.popleft()
 
     @staticmethod
     def _force_map(foot_r: FloatArray) -> FloatArray:
@@ -303,6 +388,9 @@ class _MomentumEkf:
         self.P[3:6, 3:6] += G @ G.T * self.c.impulse_std**2
 
     def update(self, H: FloatArray, residual: FloatArray, R: FloatArray) -> None:
+        if self.compiled:  # R is diagonal at every caller
+            mk.update(self.x, self.P, H, residual, np.ascontiguousarray(np.diag(R)))
+            return
         S = H @ self.P @ H.T + R
         K = np.linalg.solve(S, H @ self.P).T
         self.x += K @ residual
@@ -317,8 +405,7 @@ class _MomentumEkf:
             return np.zeros(3)
         if t <= hist[0][0]:
             return self.disp - hist[0][1]
-        times = np.fromiter((h[0] for h in hist), dtype=float, count=len(hist))
-        k = int(np.searchsorted(times, t))
+        k = bisect_left(self._times, t)
         t0, d0 = hist[k - 1]
         t1, d1 = hist[k]
         d = d0 + (d1 - d0) * (t - t0) / (t1 - t0)
@@ -337,6 +424,12 @@ class RobotStateEstimator:
         self.data = self.model.createData()
         self.frames = {b: self.model.getFrameId(f) for b, f in _FRAMES.items()}
         c = self.config
+        self.compiled = c.backend == 'compiled'
+        self._planar = planar.Planar(params)
+        self._planar_out = np.empty(planar.N_OUT)
+        self._Ab_inv = np.empty((3, 3))
+        self._kin = np.empty(mk.N_K)
+        cv = _ScalarCvFilter if self.compiled else _CvFilter
         self._base = [
             _CvFilter(c.position_std, c.accel_std),
             _CvFilter(c.position_std, c.accel_std),
@@ -347,7 +440,7 @@ class RobotStateEstimator:
         self._joints_t: float | None = None
         self._joint_fd = BackwardDifferentiator(1, 2)
         self._joint_filters = [  # joint_accel_std > 0: hip, knee rate filters
-            _CvFilter(
+            cv(
                 (2.0 * math.pi / params.actuators[name].encoder_counts)
                 / (math.sqrt(12.0) * params.actuators[name].G_je),
                 c.joint_accel_std,
@@ -355,6 +448,7 @@ class RobotStateEstimator:
             for name in ('hip', 'knee')
         ]
         self._history: deque[tuple[float, FloatArray]] = deque()
+        self._history_times: deque[float] = deque()  # the same times, for bisection
         self._latest: dict[str, Pose] = {}
         self.source: str = ''
         self._offset = np.zeros(3)
@@ -404,7 +498,7 @@ class RobotStateEstimator:
                     f.t = None  # joints were silent: restart from the next angles
             for f, angle in zip(self._joint_filters, angles, strict=True):
                 f.update(t, float(angle))
-            self._joint_rates = np.array([f.x[1] for f in self._joint_filters])
+            self._joint_rates = np.array([f.rate for f in self._joint_filters])
         elif rates is not None:
             self._joint_rates = np.asarray(rates, dtype=float)
         elif self._joints_t is None or t > self._joints_t:
@@ -413,8 +507,10 @@ class RobotStateEstimator:
         self._joints = angles
         self._joints_t = t
         self._history.append((t, angles))
+        self._history_times.append(t)
         while self._history and t - self._history[0][0] > _HISTORY:
             self._history.popleft()
+            self._history_times.popleft()
         self._efforts = None if efforts is None else np.asarray(efforts, dtype=float)
         if self.momentum and self._ekf.t is not None:
             if t - self._ekf.t > _MAX_GAP:
@@ -427,6 +523,14 @@ class RobotStateEstimator:
     # --- momentum EKF -------------------------------------------------------------------
     def _kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Centroidal map rows (p_x, p_z, L_y) 3x5, CoM (x, z), foot (x, z), foot J 2x5."""
+        if self.compiled:
+            out = self._planar.evaluate(q, np.zeros(self.model.nv))
+            return (
+                planar.block(out, planar.O_A_G, 3, 5),
+                planar.block(out, planar.O_COM, 2),
+                planar.block(out, planar.O_FOOT, 2),
+                planar.block(out, planar.O_J_FOOT, 2, 5),
+            )
         model, data = self.model, self.data
         Ag = pin.computeCentroidalMap(model, data, q)[[0, 2, 4], :]
         com = np.array([data.com[0][0], data.com[0][2]])
@@ -450,6 +554,9 @@ class RobotStateEstimator:
 
     def _step(self, t: float) -> None:
         """Contact decision, then EKF prediction to the joint sample t and stance constraint."""
+        if self.compiled:
+            self._step_compiled(t)
+            return
         ekf, c = self._ekf, self.config
         q, vj = self._q_now(), self._joint_v()
         Ag, com, foot, J = self._kinematics(q)
@@ -474,6 +581,28 @@ class RobotStateEstimator:
             H = np.zeros((2, _NX))
             H[:, 3:6] = Hh
             ekf.update(H, -foot_v, np.eye(2) * c.foot_speed_std**2)
+
+    def _step_compiled(self, t: float) -> None:
+        """`_step` with momentum_kernels and jimi_description.planar (same equations)."""
+        ekf, c = self._ekf, self.config
+        q, vj = self._q_now(), self._joint_v()
+        efforts = self._efforts
+        kin, out, Ab_inv = self._kin, self._planar_out, self._Ab_inv
+        mk.kinematics(
+            q, vj, ekf.x[3:6], _NO_FOOT if efforts is None else efforts, efforts is not None,
+            self._stance, c.contact_height, self._planar.P, out, Ab_inv, kin,
+        )  # fmt: skip
+        A_g = planar.block(out, planar.O_A_G, 3, 5).copy()
+        self._Ag = A_g
+        foot = kin[mk.K_FOOT : mk.K_FOOT + 2].copy()
+        com = kin[mk.K_COM : mk.K_COM + 2].copy()
+        self._grf = kin[mk.K_GRF : mk.K_GRF + 2].copy()
+        self._update_contact(t, float(foot[1]), float(kin[mk.K_FOOT_VZ]), com, foot)
+        vb = kin[mk.K_VB : mk.K_VB + 3].copy()
+        J = planar.block(out, planar.O_J_FOOT, 2, 5).copy()
+        ekf.predict(t, vb, self.mass * self.gravity, Ab_inv, foot - com if self._stance else None)
+        if self._stance:
+            mk.stance_update(ekf.x, ekf.P, J, Ab_inv, A_g, vj, c.foot_speed_std**2)
 
     def _contact_force(self, q: FloatArray, v: FloatArray, J: FloatArray) -> FloatArray:
         """Ground force on the foot [N] (x, z) that keeps it fixed, or NaN without torques.
@@ -540,9 +669,13 @@ class RobotStateEstimator:
         hist = self._history
         if len(hist) < 2 or t >= hist[-1][0]:
             return self._joints
-        times = np.fromiter((h[0] for h in hist), dtype=float, count=len(hist))
-        values = np.array([h[1] for h in hist])
-        return np.array([np.interp(t, times, values[:, j]) for j in range(2)])
+        k = bisect_right(self._history_times, t)
+        if k == 0:
+            return hist[0][1].copy()
+        (t0, a0), (t1, a1) = hist[k - 1], hist[k]
+        if t1 == t0:
+            return a1.copy()
+        return (a1 - a0) / (t1 - t0) * (t - t0) + a0  # np.interp's formula
 
     def _base_from_pose(self, pose: Pose, joints: FloatArray) -> FloatArray:
         """[x_h, z_h, theta_b] that puts the body's CoM frame at the measured pose."""
@@ -552,6 +685,11 @@ class RobotStateEstimator:
         )
         q = np.zeros(self.model.nq)
         q[IDX_BODY], q[IDX_HIP], q[IDX_KNEE] = theta_b, hip, knee
+        if self.compiled:
+            out = self._planar_out
+            planar.evaluate(q, np.zeros(self.model.nv), self._planar.P, out)
+            k = planar.O_LINK_COM + 2 * _LINK_COM[pose.body]
+            return np.array([pose.x - out[k], pose.z - out[k + 1], theta_b])
         pin.framesForwardKinematics(self.model, self.data, q)
         p = self.data.oMf[self.frames[pose.body]].translation
         return np.array([pose.x - p[0], pose.z - p[2], theta_b])
@@ -701,7 +839,11 @@ class RobotStateEstimator:
             assert ekf.t is not None
             q[:3] = ekf.x[:3]
             Ag = self._Ag if self._Ag is not None else self._kinematics(q)[0]
-            vb = np.linalg.solve(Ag[:, :3], ekf.x[3:6] - Ag[:, 3:] @ v[3:])
+            if self.compiled:
+                vb = np.empty(3)
+                mk.base_velocity(Ag, ekf.x[3:6], v[3:], vb)
+            else:
+                vb = np.linalg.solve(Ag[:, :3], ekf.x[3:6] - Ag[:, 3:] @ v[3:])
             # from the newest joint sample to the output time (DDS delivers it 1-3 ms late);
             # the joint angles too, with their measured rates, within the staleness limit
             ahead = min(max(t - ekf.t, 0.0), self.config.joints_timeout)
@@ -717,6 +859,8 @@ class RobotStateEstimator:
     def _derived(
         self, t: float, q: FloatArray, v: FloatArray, flags: int, pose_age: float
     ) -> RobotStateEstimate:
+        if self.compiled:
+            return self._derived_compiled(t, q, v, flags, pose_age)
         model, data = self.model, self.data
         pin.computeCentroidalMomentum(model, data, q, v)
         hg = data.hg
@@ -759,6 +903,64 @@ class RobotStateEstimator:
             com_rate=com_rate,
             p_c=np.array([hg.linear[0], hg.linear[2]]),
             l_c=float(-hg.angular[1]),  # thesis CCW = about world -y
+            leg_angle=angle,
+            leg_length=length,
+            leg_angle_rate=angle_rate,
+            leg_length_rate=length_rate,
+            contact=contact,
+            source_body=self.source,
+            pose_age=pose_age,
+            status_flags=flags,
+            grf=grf,
+        )
+
+    def _derived_compiled(
+        self, t: float, q: FloatArray, v: FloatArray, flags: int, pose_age: float
+    ) -> RobotStateEstimate:
+        """`_derived` from one jimi_description.planar evaluation (same quantities)."""
+        out = self._planar.evaluate(q, v)
+        mass = self._planar.mass
+        A_g = planar.block(out, planar.O_A_G, 3, 5)
+        p_c = A_g[:2] @ v
+        com = out[planar.O_COM : planar.O_COM + 2].copy()
+        com_rate = p_c / mass
+        fx, fz = float(out[planar.O_FOOT]), float(out[planar.O_FOOT + 1])
+        fvx, fvz = float(out[planar.O_FOOT_VEL]), float(out[planar.O_FOOT_VEL + 1])
+        dx, dz = fx - float(com[0]), fz - float(com[1])
+        ddx, ddz = fvx - float(com_rate[0]), fvz - float(com_rate[1])
+        length = math.hypot(dx, dz)
+        angle = math.atan2(dx, -dz)
+        length_rate = (dx * ddx + dz * ddz) / length if length > 0 else 0.0
+        angle_rate = (-dz * ddx + dx * ddz) / length**2 if length > 0 else 0.0
+        c = self.config
+        grf = np.full(2, np.nan)
+        if self.momentum:
+            contact = CONTACT_STANCE if self._stance else CONTACT_FLIGHT
+            grf = self._grf.copy() if self._stance else np.where(np.isnan(self._grf), np.nan, 0.0)
+        else:
+            contact = (
+                CONTACT_STANCE
+                if fz <= c.contact_height and abs(fvz) <= c.contact_speed
+                else CONTACT_FLIGHT
+            )
+        if flags & STATUS_POSE_STALE:
+            contact = CONTACT_UNKNOWN
+        theta_b = float(q[IDX_BODY])
+        theta_t = theta_b + float(q[IDX_HIP])
+        w_b = float(v[IDX_BODY])
+        w_t = w_b + float(v[IDX_HIP])
+        # thesis q = [theta_s, theta_t, theta_b, x_f, z_f]: the link angles and the foot
+        return RobotStateEstimate(
+            t=t,
+            q=q,
+            v=v,
+            thesis_q=np.array([theta_t + float(q[IDX_KNEE]), theta_t, theta_b, fx, fz]),
+            thesis_v=np.array([w_t + float(v[IDX_KNEE]), w_t, w_b, fvx, fvz]),
+            total_mass=mass,
+            com=com,
+            com_rate=com_rate,
+            p_c=p_c,
+            l_c=float(out[planar.O_L_C]),
             leg_angle=angle,
             leg_length=length,
             leg_angle_rate=angle_rate,

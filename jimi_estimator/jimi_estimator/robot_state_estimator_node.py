@@ -111,13 +111,23 @@ class RobotStateEstimatorNode(Node):
                 **ro,
             ),
         ).value
+        backend = self.declare_parameter(
+            'backend',
+            'compiled',
+            ParameterDescriptor(
+                description='rigid-body and EKF evaluation: compiled (numba) or pinocchio '
+                '(the reference)',
+                **ro,
+            ),
+        ).value
         if self.joint_source not in ('joint_states', 'actuators'):
             raise EstimatorParameterError(
                 f'joint_source = {self.joint_source!r}: allowed joint_states, actuators'
             )
         rate = values.pop('rate')
         self.core = RobotStateEstimator(
-            load_robot(robot), StateConfig(base_model=str(base_model), **values)
+            load_robot(robot),
+            StateConfig(base_model=str(base_model), backend=str(backend), **values),
         )
         self.rejected = 0
         sensor = qos_profile_sensor_data

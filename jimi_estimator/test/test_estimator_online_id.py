@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_estimator.errors import EstimatorParameterError
+from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
 from jimi_estimator.online_id import ElectricalTracker, RecursiveWLS
 from jimi_estimator.phs import with_parameters
@@ -60,3 +60,32 @@ def test_electrical_tracker_follows_resistance_heating_through_the_filter():
     true_final = p.R_m * (1.0 + 0.25 * (12.0 - 2.0) / 12.0)
     assert estimate[0] == pytest.approx(true_final, rel=0.05)
     assert abs(estimate[0] - p.R_m) > 0.15 * p.R_m  # really moved away from the prior
+
+
+def test_compiled_tracker_equals_the_reference_on_the_filters_estimates():
+    from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
+    from jimi_estimator.online_id import CompiledElectricalTracker
+
+    p = load_robot('as_built').actuators['knee']
+    r = simulate(p, 3.0, 'hopping', seed=4)
+    f = CompiledHypoSeaEkf(p, FilterConfig())
+    ref = ElectricalTracker(p.R_m, p.K_T, p.L_m, time_constant=2.0)
+    fast = CompiledElectricalTracker(p.R_m, p.K_T, p.L_m, time_constant=2.0)
+    updates = 0
+    for k in np.flatnonzero(r.received):
+        e = f.step(
+            Measurement(
+                r.stamp[k], r.meas_current[k], r.meas_theta_r[k], r.meas_theta_e[k],
+                r.meas_voltage[k],
+            )
+        )  # fmt: skip
+        a = ref.update(e.t, r.meas_voltage[k], e.psi[0], e.psi[1])
+        b = fast.update(e.t, r.meas_voltage[k], e.psi[0], e.psi[1])
+        assert (a is None) == (b is None)
+        if a is not None:
+            updates += 1
+            np.testing.assert_allclose(b, a, rtol=1e-9)
+    assert updates > 1000 and fast.rls.updates == ref.rls.updates
+    np.testing.assert_allclose(fast.rls.std, ref.rls.std, rtol=1e-9)
+    with pytest.raises(MeasurementError, match='does not follow'):
+        fast.update(e.t, 1.0, 1.0, 1.0)

@@ -1,8 +1,9 @@
 # Estimation and control of JIMI, identical for every source (included by robot.yaml; can be
 # launched alone against a running simulator or driver: `jimi launch estimation_control`).
-# compose:=true runs the four nodes in ONE process on a MultiThreadedExecutor (container
-# `jimi_core`), the Python counterpart of ROS composition: each node module exposes its Node
-# class (`plugin:`), which takes **kwargs for rclpy.node.Node (the container passes cli_args).
+# compose:=true (default) runs the four nodes in ONE process (container `jimi_robot`, which
+# robot.yaml also gives the driver and the Vicon bridge), the Python counterpart of ROS
+# composition with intra-process communication: each node module exposes its Node class
+# (`plugin:`), which takes **kwargs for rclpy.node.Node (the container passes cli_args).
 description: JIMI estimators and controllers (HypoSEA observers, robot state, centroidal + torque control)
 arguments:
   robot:
@@ -18,17 +19,25 @@ arguments:
     default: 'false'
     choices: ['true', 'false']
     description: nodes take time from /clock (true with source:=sim)
+  lockstep:
+    default: 'false'
+    choices: ['true', 'false']
+    description: >-
+      the simulation waits for the graph (robot.yaml's lockstep:=): the controller then keeps
+      its 1 kHz timer, whose steps the lockstep gate waits for
   state_estimator:
     default: 'true'
     choices: ['true', 'false']
     description: start robot_state_estimator (false when the simulator publishes robot_state)
   compose:
-    default: 'false'
+    default: 'true'
     choices: ['true', 'false']
-    description: run the four nodes in one process (MultiThreadedExecutor)
+    description: >-
+      run the four nodes in ONE process (container jimi_robot, intra-process topics; robot.yaml
+      adds the driver and the Vicon bridge to it); false: a process per node
 actions:
   - container:
-      name: jimi_core
+      name: jimi_robot
       compose: $(var compose)
       required: true
       nodes:
@@ -70,6 +79,10 @@ actions:
               - $(var overrides)
               - use_sim_time: $(var use_sim_time)
                 robot: $(var robot)
+                # composed in real time: a step at each robot_state (500 Hz, estimator.yaml
+                # rate), in the thread that estimated it, instead of a 1 kHz timer of its own
+                trigger: $(select $(and $(var compose) $(not $(var lockstep))) state timer)
+                rate: $(select $(and $(var compose) $(not $(var lockstep))) 500.0 1000.0)
         - node:
             package: jimi_control
             executable: hyposea_torque_controller

@@ -52,9 +52,13 @@ arguments:
       nodes take time from /clock (default true where there is one: source:=sim, and
       source:=sim_udp with lockstep:=true)
   compose:
-    default: 'false'
+    default: 'true'
     choices: ['true', 'false']
-    description: run estimators and controllers in ONE process (MultiThreadedExecutor)
+    description: >-
+      run the hardware-side graph (driver, Vicon bridge, estimators, controllers) in ONE
+      process, container jimi_robot, whose nodes hand their 1 kHz topics to each other
+      in-process (jimi_description/intra_process.py; DDS only for outside subscribers, and a
+      recorder takes them in batches on /jimi_robot/telemetry); false: a process per node
   calibration_file:
     default: $(select $(eq $(var source) hardware) ~/.ros/jimi_calibration.yaml ~/.ros/jimi_sim_udp_calibration.yaml)
     description: >-
@@ -139,45 +143,54 @@ actions:
                 calibration_file: $(var calibration_file)
                 lockstep: $(var lockstep)
                 start_paused: $(and $(var arm) $(var lockstep))  # arm_robot un-pauses it
-        # --- driver and Vicon bridge (real for sim_udp and hardware) ------------------------
-        - node:
-            unless: $(eq $(var source) sim)
-            package: jimi_driver
-            executable: motor_board_driver
-            name: motor_board_driver
-            required: true             # no driver: no safe state for the boards -> stop all
-            sigint_timeout: 3.0
-            parameters:
-              - $(find-pkg-share jimi_bringup)/config/driver.yaml
-              - $(var overrides)
-              - use_sim_time: $(var use_sim_time)
-                robot_description: $(var robot)
-                boards_file: $(var boards_file)
-                calibration_file: $(var calibration_file)
-                # The emulated boards start with the driver (and take seconds to build their
-                # model on a loaded machine): give discovery longer than on hardware.
-                configure_timeout: $(select $(eq $(var source) sim_udp) 30.0 3.0)
-                # Lockstep: the board clock is sim time, and the boards are silent while the
-                # emulator is paused or waits for the graph (up to lockstep_timeout).
-                stamp_board_time: $(and $(eq $(var source) sim_udp) $(var lockstep))
-                # Lockstep waits for the boards' COMMANDs naming the answered STATUS: pushed.
-                command_push: $(and $(eq $(var source) sim_udp) $(var lockstep))
-                silence_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 10.0 0.05)
-                resession_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 60.0 1.0)
-        - node:
-            unless: $(eq $(var source) sim)
-            package: jimi_driver
-            executable: vicon_bridge
-            name: vicon_bridge
-            respawn: true              # stateless: a restart loses nothing
-            respawn_delay: 1.0
-            parameters:
-              - $(find-pkg-share jimi_bringup)/config/driver.yaml
-              - $(var overrides)
-              - use_sim_time: $(var use_sim_time)
-                # lockstep: the emulated Vicon's frames are 1 / vicon_rate (simulator.yaml) apart
-                # in sim time from 0 s: stamped from their frame number, exactly
-                stamp_frame_period: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 0.002 0.0)
+        # --- driver and Vicon bridge (real for sim_udp and hardware), composed with the
+        # estimators and controllers of estimation_control.yaml (same container name) -------
+        - container:
+            name: jimi_robot
+            compose: $(var compose)
+            required: true
+            sigint_timeout: 5.0
+            nodes:
+            - node:
+                unless: $(eq $(var source) sim)
+                package: jimi_driver
+                executable: motor_board_driver
+                name: motor_board_driver
+                plugin: jimi_driver.motor_board_driver:MotorBoardDriver
+                required: true             # no driver: no safe state for the boards -> stop all
+                sigint_timeout: 3.0
+                parameters:
+                  - $(find-pkg-share jimi_bringup)/config/driver.yaml
+                  - $(var overrides)
+                  - use_sim_time: $(var use_sim_time)
+                    robot_description: $(var robot)
+                    boards_file: $(var boards_file)
+                    calibration_file: $(var calibration_file)
+                    # The emulated boards start with the driver (and take seconds to build their
+                    # model on a loaded machine): give discovery longer than on hardware.
+                    configure_timeout: $(select $(eq $(var source) sim_udp) 30.0 3.0)
+                    # Lockstep: the board clock is sim time, and the boards are silent while the
+                    # emulator is paused or waits for the graph (up to lockstep_timeout).
+                    stamp_board_time: $(and $(eq $(var source) sim_udp) $(var lockstep))
+                    # Lockstep waits for the boards' COMMANDs naming the answered STATUS: pushed.
+                    command_push: $(and $(eq $(var source) sim_udp) $(var lockstep))
+                    silence_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 10.0 0.05)
+                    resession_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 60.0 1.0)
+            - node:
+                unless: $(eq $(var source) sim)
+                package: jimi_driver
+                executable: vicon_bridge
+                name: vicon_bridge
+                plugin: jimi_driver.vicon_bridge:ViconBridge
+                respawn: true              # alone: stateless, a restart loses nothing
+                respawn_delay: 1.0
+                parameters:
+                  - $(find-pkg-share jimi_bringup)/config/driver.yaml
+                  - $(var overrides)
+                  - use_sim_time: $(var use_sim_time)
+                    # lockstep: the emulated Vicon's frames are 1 / vicon_rate (simulator.yaml) apart
+                    # in sim time from 0 s: stamped from their frame number, exactly
+                    stamp_frame_period: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 0.002 0.0)
         # --- estimation and control: the same for every source -----------------------------
         - include:
             file: $(dirname)/estimation_control.yaml
@@ -209,6 +222,6 @@ actions:
           simulator: $(select $(eq $(var source) sim) simulator board_emulator)
           arm_driver: $(eq $(var source) sim_udp)    # the real driver: arm its boards too
           timeout: 60.0
-          # every estimator and controller is up (each topic has its publisher and reader)
-          ready_topics: [robot_state, joint_torque_command, actuators/hip/estimate]
+          # every estimator and controller is up (each publishes one of these)
+          ready_topics: [robot_state, joint_torque_command, actuators/hip/estimate, actuators/hip/command]
           recorder_node: $(select $(var record) jimi_bag_recorder)   # the bag from the first step

@@ -93,18 +93,17 @@ def test_waits_for_the_ready_topics_and_names_the_missing_one(
         ros_env, 'unpause_simulator:=true', 'timeout:=1.0', "ready_topics:=['nobody_here']"
     )
     assert result.returncode == 1
-    assert "within 1 s on ['nobody_here']" in result.stderr
+    assert "not up within 1 s: ['nobody_here']" in result.stderr
     assert services.calls == []  # neither armed nor un-paused
 
 
-def test_ready_topics_with_a_publisher_and_a_subscriber_let_it_go_on(
+def test_ready_topics_with_a_publisher_let_it_go_on(
     ros_env: dict[str, str], services: FakeServices
 ) -> None:
     from std_msgs.msg import Bool
 
     node = services.node
-    node.create_publisher(Bool, '/jimi/ready_probe', 1)
-    node.create_subscription(Bool, '/jimi/ready_probe', lambda _m: None, 1)
+    node.create_publisher(Bool, '/jimi/ready_probe', 1)  # composed readers are not DDS readers
     result = arm_robot(
         ros_env, 'unpause_simulator:=true', 'timeout:=30.0', "ready_topics:=['ready_probe']"
     )
@@ -128,5 +127,5 @@ def test_with_a_recorder_node_waits_until_that_node_reads_the_topics(
         'recorder_node:=jimi_bag_recorder',
     )
     assert result.returncode == 1
-    assert "(and the reader 'jimi_bag_recorder')" in result.stderr
+    assert 'not up within 1 s: ["reader \'jimi_bag_recorder\'"]' in result.stderr
     assert services.calls == []

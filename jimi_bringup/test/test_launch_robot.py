@@ -3,6 +3,7 @@ shipped parameter files (config/*.yaml): the sim/hardware swap changes only the 
 """
 
 import argparse
+import json
 from pathlib import Path
 import re
 
@@ -26,8 +27,10 @@ SENSORS = {
 
 
 def plan_for(check_installed: bool = False, **arguments: str) -> LaunchPlan:
+    """The plan with a process per node (compose:=false) unless compose:= is given."""
     path = find_launch_file('robot')
     assert path is not None and path.parent == BRINGUP / 'launch'
+    arguments.setdefault('compose', 'false')
     return resolve(load_description(path), arguments, check_installed=check_installed)
 
 
@@ -96,16 +99,28 @@ def test_required_and_respawn_policy() -> None:
         assert procs[name].respawn and not procs[name].required, name
 
 
-def test_compose_runs_the_core_in_one_container() -> None:
-    plan = plan_for(source='sim', compose='true')
-    assert [p.label for p in plan.processes] == ['simulator', 'jimi_core']
-    # The plugin modules exist (the node packages are in the workspace).
-    checked = plan_for(check_installed=True, source='sim', compose='true')
+@pytest.mark.parametrize('source', ['sim_udp', 'sim', 'hardware'])
+def test_by_default_the_hardware_side_graph_is_one_container(source: str) -> None:
+    # The default layout (compose:=true): driver, bridge, estimators and controllers in ONE
+    # process, the container jimi_robot that robot.yaml and estimation_control.yaml both
+    # declare (their nodes are merged), with the intra-process bus.
+    path = find_launch_file('robot')
+    assert path is not None
+    plan = resolve(load_description(path), {'source': source})
+    sensors = {'sim_udp': ['board_emulator'], 'sim': ['simulator'], 'hardware': []}[source]
+    assert [p.label for p in plan.processes] == [*sensors, 'jimi_robot']
+    robot = by_label(plan)['jimi_robot']
+    assert robot.kind == 'container' and robot.required
+    composed = [n for n in SENSORS[source] if n not in sensors] + CORE
+    assert [n.name for n in robot.nodes] == composed
+    assert all(n.plugin is not None and ':' in n.plugin for n in robot.nodes)
+    spec = json.loads(robot.cmd[-1])
+    assert spec['name'] == 'jimi_robot' and spec['intra_process'] is True
+    assert [e['name'] for e in spec['nodes']] == composed
+    controller = next(n for n in robot.nodes if n.name == 'centroidal_controller')
+    assert dict(controller.inline_params)['trigger'] == 'state'  # stepped at each robot_state
+    checked = resolve(load_description(path), {'source': source}, check_installed=True)
     assert not [p for p in checked.problems if '.plugin' in p]
-    core = by_label(plan)['jimi_core']
-    assert core.kind == 'container' and core.required
-    assert [n.name for n in core.nodes] == CORE
-    assert all(n.plugin is not None and ':' in n.plugin for n in core.nodes)
 
 
 def test_overrides_file_follows_the_shipped_file_for_every_node(tmp_path: Path) -> None:

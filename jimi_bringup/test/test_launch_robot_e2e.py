@@ -48,6 +48,14 @@ SIM_TOPICS = {
 }
 
 
+# Published in-process by the composed graph (jimi_robot) under source:=sim: the recorder
+# takes them from its telemetry batches.
+COMPOSED_TOPICS = {
+    '/actuators/hip/command', '/actuators/knee/command', '/actuators/hip/estimate',
+    '/actuators/knee/estimate', '/robot_state', '/joint_torque_command', '/controller/status',
+}  # fmt: skip
+
+
 # source:=sim_udp: the driver and the bridge publish the same topics (wall-clock time, no
 # /clock); the board emulator publishes its ground truth.
 UDP_TOPICS = {t: ty for t, ty in SIM_TOPICS.items() if t != '/clock'} | {
@@ -112,8 +120,14 @@ class Graph:
         self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def recorded(self, topic: str) -> bool:
-        infos = self.node.get_subscriptions_info_by_topic(topic)
-        return any(i.node_name == 'jimi_bag_recorder' for i in infos)
+        """The recorder reads the topic, or the container's telemetry that carries it."""
+        readers = {i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)}
+        if 'jimi_bag_recorder' in readers:
+            return True
+        if topic in COMPOSED_TOPICS:
+            telemetry = self.node.get_subscriptions_info_by_topic('/jimi_robot/telemetry')
+            return any(i.node_name == 'jimi_bag_recorder' for i in telemetry)
+        return False
 
     def topics(self) -> dict[str, list[str]]:
         return dict(self.node.get_topic_names_and_types())
@@ -144,7 +158,7 @@ def test_robot_brings_up_the_whole_topic_graph(
     extra = ['record:=true', f'bag:={bag}'] if source == 'sim' else private_ports(tmp_path)
     launch = Launch(ros_env, 'robot', f'source:={source}', *extra)
     try:
-        pids = [launch.pid_of(n) for n in (first, 'centroidal_controller')]
+        pids = [launch.pid_of(n) for n in (first, 'jimi_robot')]  # the composed graph
         deadline = time.monotonic() + TIMEOUT
         missing: dict[str, str] = dict(expected)
         while missing and time.monotonic() < deadline:

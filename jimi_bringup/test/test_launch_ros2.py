@@ -58,7 +58,7 @@ def test_nothing_imports_launch_at_import_time() -> None:
 
 
 def test_plan_to_actions_keeps_parameters_order_and_policies() -> None:
-    plan = resolve_for_ros2_launch('robot', {'source': 'sim_udp', 'compose': UNSET})
+    plan = resolve_for_ros2_launch('robot', {'source': 'sim_udp', 'compose': 'false'})
     actions = plan_to_actions(plan)
     assert [a.label for a in actions] == [p.label for p in plan.processes]
     driver = next(a for a in actions if a.label == 'motor_board_driver')
@@ -73,7 +73,11 @@ def test_plan_to_actions_keeps_parameters_order_and_policies() -> None:
 def test_composed_core_becomes_one_execute_process() -> None:
     plan = resolve_for_ros2_launch('robot', {'source': 'sim', 'compose': 'true'})
     kinds = [(a.label, a.kind) for a in plan_to_actions(plan)]
-    assert kinds == [('simulator', 'node'), ('jimi_core', 'execute')]
+    assert kinds == [('simulator', 'node'), ('jimi_robot', 'execute')]
+    default = resolve_for_ros2_launch('robot', {'source': 'sim_udp', 'compose': UNSET})
+    assert [(a.label, a.kind) for a in plan_to_actions(default)] == [
+        ('board_emulator', 'node'), ('jimi_robot', 'execute'),
+    ]  # fmt: skip
 
 
 def test_arguments_are_validated_like_jimi_launch() -> None:
@@ -90,7 +94,7 @@ def test_robot_launch_py_builds_declarations_and_nodes() -> None:
     assert names[0] == 'source' and 'params' in names and 'compose' in names
     assert all(d.kwargs['default_value'] == UNSET for d in declared)
     assert 'choices: sim_udp | sim | hardware' in declared[0].kwargs['description']
-    actions = opaque.kwargs['function'](Context({'source': 'hardware'}))
+    actions = opaque.kwargs['function'](Context({'source': 'hardware', 'compose': 'false'}))
     nodes = [a for a in actions if type(a).__name__ == 'Node']
     assert [n.kwargs['name'] for n in nodes] == [
         'motor_board_driver', 'vicon_bridge', 'hyposea_estimator', 'robot_state_estimator',

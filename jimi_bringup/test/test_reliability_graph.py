@@ -171,7 +171,8 @@ def test_estimator_killed_mid_hop_controller_safe_within_20ms_respawned_and_rear
     ros_env: dict[str, str], tmp_path: Path, probe: Probe
 ) -> None:
     overrides = hopping_overrides(tmp_path / 'overrides.yaml')
-    args = ['launch', 'robot', 'source:=sim', 'lockstep:=true', 'arm:=true',
+    # a process per node (compose:=false): the estimator alone is killed and respawned
+    args = ['launch', 'robot', 'source:=sim', 'lockstep:=true', 'arm:=true', 'compose:=false',
             f'overrides:={overrides}', '--log-dir', str(tmp_path / 'logs')]  # fmt: skip
     log = tmp_path / 'launch.out'
     launch = start_jimi(args, ros_env, log)

@@ -37,6 +37,8 @@ from jimi_control.conversions import fill_status, fill_torque_command, robot_sta
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor, int_descriptor
+from jimi_description import intra_process as ipc
+from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
@@ -46,6 +48,7 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
 )
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+TRIGGERS = ('timer', 'state')
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
@@ -83,6 +86,18 @@ class CentroidalControllerNode(Node):
             ).value
             for name, spec in PARAMETERS.items()
         }
+        self.trigger = self.declare_parameter(
+            'trigger',
+            'timer',
+            ParameterDescriptor(
+                description='when a control step runs: timer (every 1/rate s) or state (at '
+                'each robot_state, in its thread: one wake-up less per period when composed '
+                'with the state estimator; a slow timer then keeps safety)',
+                read_only=True,
+            ),
+        ).value
+        if self.trigger not in TRIGGERS:
+            raise ControlError(f'trigger = {self.trigger!r}: allowed {list(TRIGGERS)}')
         text = 'publish controller/status every N control steps (1 = every step)'
         self.status_every = self.declare_parameter(
             'status_every', 10, int_descriptor(text, 1, 1000, True)
@@ -97,24 +112,31 @@ class CentroidalControllerNode(Node):
         self.step_count = 0
         self.step_times: deque[float] = deque(maxlen=10000)  # wall time per step [s]
         self.add_on_set_parameters_callback(self._on_parameters)
-        self.torque_pub = self.create_publisher(
-            JointTorqueCommand, 'joint_torque_command', qos_profile_sensor_data
+        self.torque_pub = ipc.create_publisher(
+            self, JointTorqueCommand, 'joint_torque_command', qos_profile_sensor_data
         )
-        self.status_pub = self.create_publisher(ControllerStatus, 'controller/status', RELIABLE)
+        self.status_pub = ipc.create_publisher(
+            self, ControllerStatus, 'controller/status', RELIABLE
+        )
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
         sensor = qos_profile_sensor_data
-        self.create_subscription(RobotState, 'robot_state', self._on_state, sensor)
+        ipc.create_subscription(self, RobotState, 'robot_state', self._on_state, sensor)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, RELIABLE)
         self.create_subscription(Float64, 'apex_height', self._on_apex, RELIABLE)
         self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.period = 1.0 / values['rate']
         group = MutuallyExclusiveCallbackGroup()
-        self.create_timer(self.period, self._step, callback_group=group)
-        self.create_timer(1.0, self._diagnostics)
+        if self.trigger == 'timer':
+            ipc.create_timer(self, self.period, self._step, callback_group=group)
+        else:  # no state: step anyway, so a stale state still makes it go safe and say so
+            timeout = values['state_timeout']
+            ipc.create_timer(self, timeout, self._step_if_silent, callback_group=group)
+        self._torque_msg = JointTorqueCommand()  # refilled each step
+        ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return now_seconds(self)
 
     def _on_parameters(self, params: list[Parameter]) -> SetParametersResult:
         updates = {p.name: p.value for p in params if p.name in PARAMETERS}
@@ -132,6 +154,14 @@ class CentroidalControllerNode(Node):
         except ControlError as exc:
             self.rejected_states += 1
             self.get_logger().warn(f'robot_state rejected: {exc}', throttle_duration_sec=1.0)
+            return
+        if self.trigger == 'state':
+            self._step()
+
+    def _step_if_silent(self) -> None:
+        t = self._now()
+        if self.state is None or t - self.state.stamp > self.core.gains.state_timeout:
+            self._step()
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         self._command('cmd_vel', self.core.set_speed_target, msg.linear.x)
@@ -158,7 +188,7 @@ class CentroidalControllerNode(Node):
         t = self._now()
         tau, status = self.core.step(t, self.state)
         if self.state is not None:
-            self.torque_pub.publish(fill_torque_command(JointTorqueCommand(), t, tau))
+            self.torque_pub.publish(fill_torque_command(self._torque_msg, t, tau))
         if self.step_count % self.status_every == 0:
             self.status_pub.publish(fill_status(ControllerStatus(), status))
         elapsed = time.perf_counter() - start

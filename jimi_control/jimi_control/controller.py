@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from jimi_control.dynamics import RobotDynamics, Snapshot
+from jimi_control.dynamics import RobotDynamics, Snapshot, finite
 from jimi_control.errors import ControlParameterError, QPError, StateError
 from jimi_control.flight import (
     SwingPoint,
@@ -287,8 +287,9 @@ class CentroidalController:
             return self._safe_torque(None), st
         st.safety_state, st.safety_reason = int(Safety.ARMED), ''
         grf = state.grf
-        st.estimated_grf_x = float(grf[0]) if np.isfinite(grf[0]) else 0.0
-        st.estimated_grf_z = float(grf[1]) if np.isfinite(grf[1]) else 0.0
+        grf_x, grf_z = float(grf[0]), float(grf[1])
+        st.estimated_grf_x = grf_x if math.isfinite(grf_x) else 0.0
+        st.estimated_grf_z = grf_z if math.isfinite(grf_z) else 0.0
         loaded = foot_loaded(
             ContactEvidence(state.contact, float(grf[1]), snap.foot[1], snap.foot_vel[1]),
             self.gains.contact_force_threshold,
@@ -331,7 +332,7 @@ class CentroidalController:
         if self._fallen_reason:
             return Safety.FALLEN, self._fallen_reason
         q = state.q
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(state.v))):
+        if not (finite(q) and finite(state.v)):
             self.status.bad_states += 1
             return Safety.FAULT, 'non-finite robot_state'
         com_z = self._com_height(q)
@@ -355,7 +356,7 @@ class CentroidalController:
     def _safe_torque(self, state: EstimatedState | None) -> FloatArray:
         """Joint damping -safe_damping * rate, within +-safe_torque_limit [N m]."""
         self.status.sigma = 0.0
-        if state is None or not np.all(np.isfinite(state.v)):
+        if state is None or not finite(state.v):
             tau = np.zeros(2)
         else:
             rates = np.array([state.v[IDX_HIP], state.v[IDX_KNEE]])
@@ -488,7 +489,7 @@ class CentroidalController:
             st.qp_failures += 1
             fx = min(max(fx_wanted, -mu * fz_d), mu * fz_d)  # (5.10)
             tau, _ = analytic_stance_torques(qp_snap, np.array([fx, fz_d]), self.torque_limit)
-            if not np.all(np.isfinite(tau)):
+            if not finite(tau):
                 tau = np.zeros(2)
             st.desired_grf_x = fx
         return tau, liftoff
@@ -536,7 +537,7 @@ class CentroidalController:
             after = self.dyn.snapshot(snap.q, v_plus)
             light = np.array([0.0, g.cone_ramp_force])
             tau, _ = analytic_stance_torques(after, light, self.torque_limit)
-            if np.all(np.isfinite(tau)):
+            if finite(tau):
                 return tau
         if g.flight_joint_kp > 0.0:
             return self._flight_joint_pd(snap, ref)
@@ -558,6 +559,9 @@ class CentroidalController:
             q[[IDX_HIP, IDX_KNEE]] = self._ik_prev
         elif q[IDX_KNEE] * sign < 0.3:
             q[IDX_KNEE] = 0.8 * sign
+        if self.dyn.backend == 'compiled':  # the same iteration in one compiled call
+            self._ik_prev = self.dyn.leg_ik(q, np.asarray(target, dtype=float), sign)
+            return self._ik_prev
         for _ in range(4):
             leg, J_leg = self.dyn.leg_kinematics(q)
             Jj = J_leg[:, [IDX_HIP, IDX_KNEE]]

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from jimi_control.controller import ControlStatus, EstimatedState
 from jimi_control.errors import StateError
 from jimi_control.hyposea_torque import ActuatorMeasurement, TorqueCommand
-from jimi_description.model import model_to_thesis, thesis_to_model, thesis_velocity_map
+from jimi_description.model import model_to_thesis, thesis_velocity_map
 from jimi_description.params import RobotParams
 
 FloatArray = NDArray[np.float64]
@@ -43,23 +43,30 @@ def seconds_to_stamp(t: float, stamp: Any) -> Any:
 def robot_state_to_estimate(msg: Any, params: RobotParams) -> EstimatedState:
     """jimi_msgs/RobotState -> EstimatedState in model coordinates (jimi_description.model).
 
-    q from the thesis coordinates [theta_s, theta_t, theta_b, x_f, z_f]; v by solving
-    qdot_thesis = T(q) v with T = thesis_velocity_map. Raises StateError on non-finite input.
+    q from the thesis coordinates [theta_s, theta_t, theta_b, x_f, z_f] (the hip up the leg from
+    the foot, as thesis_to_model), v their closed-form rates (qdot_thesis = T(q) v solved, T =
+    thesis_velocity_map; scalar math at 1 kHz). Raises StateError on non-finite input.
     """
-    th = np.array([msg.theta_shank, msg.theta_thigh, msg.theta_body, msg.foot_x, msg.foot_z])
-    th_dot = np.array(
+    th_s, th_t, th_b = msg.theta_shank, msg.theta_thigh, msg.theta_body
+    w_s, w_t, w_b = msg.theta_shank_rate, msg.theta_thigh_rate, msg.theta_body_rate
+    x_f, z_f, vx_f, vz_f = msg.foot_x, msg.foot_z, msg.foot_x_rate, msg.foot_z_rate
+    if not math.isfinite(th_s + th_t + th_b + x_f + z_f + w_s + w_t + w_b + vx_f + vz_f):
+        th = [th_s, th_t, th_b, x_f, z_f]
+        raise StateError(f'non-finite RobotState: q = {th}, qdot = {[w_s, w_t, w_b, vx_f, vz_f]}')
+    ls, lt = params.shank.length, params.thigh.length
+    ss, cs, st, ct = math.sin(th_s), math.cos(th_s), math.sin(th_t), math.cos(th_t)
+    q = np.array(
+        [x_f - ls * ss - lt * st, z_f + ls * cs + lt * ct, th_b, th_t - th_b, th_s - th_t]
+    )
+    v = np.array(
         [
-            msg.theta_shank_rate,
-            msg.theta_thigh_rate,
-            msg.theta_body_rate,
-            msg.foot_x_rate,
-            msg.foot_z_rate,
+            vx_f - ls * cs * w_s - lt * ct * w_t,
+            vz_f - ls * ss * w_s - lt * st * w_t,
+            w_b,
+            w_t - w_b,
+            w_s - w_t,
         ]
     )
-    if not (np.all(np.isfinite(th)) and np.all(np.isfinite(th_dot))):
-        raise StateError(f'non-finite RobotState: q = {th}, qdot = {th_dot}')
-    q = thesis_to_model(th[0], th[1], th[2], th[3], th[4], params)
-    v = np.linalg.solve(thesis_velocity_map(params, q), th_dot)
     grf = np.array([msg.grf_x, msg.grf_z], dtype=float)
     return EstimatedState(
         stamp=stamp_to_seconds(msg.header.stamp), q=q, v=v, contact=int(msg.contact), grf=grf
@@ -146,10 +153,12 @@ def actuator_measurement(state: Any, estimate: Any | None, gear_je: float, gear_
     rate = math.nan
     rotor_velocity = float(state.rotor_velocity)
     if estimate is not None:
-        psi = list(estimate.effort)
-        if len(psi) == 4 and all(math.isfinite(x) for x in psi[1:3]):
-            rotor_velocity = float(psi[1])
-            rate = psi[1] / gear_er - gear_je * psi[2]
+        psi = estimate.effort
+        if len(psi) == 4:
+            w_r, w_j = float(psi[1]), float(psi[2])
+            if math.isfinite(w_r + w_j):
+                rotor_velocity = w_r
+                rate = w_r / gear_er - gear_je * w_j
     return ActuatorMeasurement(
         stamp=stamp_to_seconds(state.header.stamp),
         joint_angle=float(state.joint_angle),

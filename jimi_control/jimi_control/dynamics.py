@@ -12,6 +12,7 @@ jimi_msgs/RobotState convention, the thesis' theta_l has the opposite sign), leg
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,16 @@ from jimi_description.model import IDX_BODY, IDX_HIP, IDX_KNEE, NQ, JimiModel, b
 from jimi_description.params import RobotParams
 
 FloatArray = NDArray[np.float64]
+
+
+def finite(a: FloatArray) -> bool:
+    """Every element of a small vector is finite (a NaN or inf makes the sum non-finite).
+
+    Pure Python on the list: a few us less than np.all(np.isfinite(a)) per call, and the
+    1 kHz step checks several vectors.
+    """
+    return math.isfinite(sum(np.asarray(a, dtype=float).tolist()))
+
 
 XZ = np.array([0, 2])
 """Rows of a 3-D linear quantity that lie in the sagittal plane (world x and z)."""
@@ -139,7 +150,7 @@ class RobotDynamics:
         v = np.asarray(v, dtype=float)
         if q.shape != (NQ,) or v.shape != (NQ,):
             raise StateError(f'q and v must have shape ({NQ},); got {q.shape}, {v.shape}')
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (finite(q) and finite(v)):
             raise StateError(f'non-finite state: q = {q}, v = {v}')
         if self.backend == 'compiled':
             return self._snapshot_compiled(q, v)
@@ -199,6 +210,12 @@ class RobotDynamics:
             L_c=float(out[planar.O_L_C]),
             mass=self.mass,
         )
+
+    def leg_ik(self, q: FloatArray, target: FloatArray, knee_sign: float) -> FloatArray:
+        """[hip, knee] putting the leg at `target` (x, z) [m]: jimi_description.planar.leg_ik."""
+        out = np.empty(2)
+        planar.leg_ik(np.asarray(q, dtype=float), target, float(knee_sign), self._planar.P, out)
+        return out
 
     def com_height(self, q: FloatArray) -> float:
         """CoM height [m] at configuration q."""

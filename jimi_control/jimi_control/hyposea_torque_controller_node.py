@@ -24,6 +24,8 @@ from jimi_control.conversions import (
 from jimi_control.errors import ControlError
 from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor
+from jimi_description import intra_process as ipc
+from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
@@ -66,18 +68,22 @@ class HypoSeaTorqueControllerNode(Node):
         self.estimates: dict[str, HypoSeaEstimate] = {}
         self.rejected = 0
         self.disabled_reason: dict[str, str] = {}
+        # One message per actuator, refilled: in-process subscribers read it in their callback
+        self._commands = {n: ActuatorCommand() for n in names}
         self.pubs = {
-            n: self.create_publisher(ActuatorCommand, f'actuators/{n}/command', COMMAND_QOS)
+            n: ipc.create_publisher(self, ActuatorCommand, f'actuators/{n}/command', COMMAND_QOS)
             for n in names
         }
-        self.create_subscription(
-            JointTorqueCommand, 'joint_torque_command', self._on_torque, qos_profile_sensor_data
+        sensor = qos_profile_sensor_data
+        ipc.create_subscription(
+            self, JointTorqueCommand, 'joint_torque_command', self._on_torque, sensor
         )
         for n in names:
-            self.create_subscription(
-                ActuatorState, f'actuators/{n}/state', self._state_cb(n), qos_profile_sensor_data
+            ipc.create_subscription(
+                self, ActuatorState, f'actuators/{n}/state', self._state_cb(n), sensor
             )
-            self.create_subscription(
+            ipc.create_subscription(
+                self,
                 HypoSeaEstimate,
                 f'actuators/{n}/estimate',
                 self._estimate_cb(n),
@@ -85,7 +91,7 @@ class HypoSeaTorqueControllerNode(Node):
             )
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
-        self.create_timer(1.0, self._diagnostics)
+        ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _state_cb(self, name: str) -> Callable[[ActuatorState], None]:
         return lambda msg: self._on_state(name, msg)
@@ -112,7 +118,7 @@ class HypoSeaTorqueControllerNode(Node):
 
     def _on_state(self, name: str, msg: ActuatorState) -> None:
         loop = self.loops[name]
-        t = self.get_clock().now().nanoseconds * 1e-9
+        t = now_seconds(self)
         meas = actuator_measurement(msg, self.estimates.get(name), loop.p.G_je, loop.p.G_er)
         if name not in self.desired:
             cmd = loop.disabled('no joint_torque_command yet')
@@ -121,7 +127,7 @@ class HypoSeaTorqueControllerNode(Node):
             cmd = loop.step(t, tau, meas, tau_stamp=stamp)
         self.disabled_reason[name] = cmd.reason
         out = fill_actuator_command(
-            ActuatorCommand(), t, name, cmd, loop.current_limit, loop.gains.max_duty
+            self._commands[name], t, name, cmd, loop.current_limit, loop.gains.max_duty
         )
         out.status_sequence = msg.sequence  # the state this answers (bench/closed_loop.py)
         self.pubs[name].publish(out)

@@ -69,3 +69,24 @@ def test_compiled_qp_vectors_equal_the_dense_build():
         np.testing.assert_allclose(fast_qp._upper, dense.upper, rtol=1e-15)
         assert a.status == b.status
         np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-12)
+
+
+def test_compiled_controller_equals_the_reference_on_the_hyposea_gait():
+    # The HypoSEA gait flies in joint space: the compiled flight IK is compared too.
+    robot = load_robot('design')
+    plant = JimiSimPlant(robot, actuators='hyposea')
+    gains = _offline_gains('jimi_sim_hyposea')
+    ref = CentroidalController(robot, gains, backend='pinocchio')
+    fast = CentroidalController(robot, gains, backend='compiled')
+    ref.arm(True)
+    fast.arm(True)
+    flight_steps = 0
+    for _ in range(1200):
+        state = plant.state()
+        tau_ref, status = ref.step(plant.t, state)
+        tau, fast_status = fast.step(plant.t, state)
+        np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
+        assert fast_status.phase == status.phase
+        flight_steps += status.phase == 0
+        plant.apply(tau_ref, 1e-3)
+    assert ref.status.hop_count >= 1 and flight_steps > 200

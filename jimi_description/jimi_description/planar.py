@@ -225,6 +225,39 @@ def leg(q: np.ndarray, P: np.ndarray, out: np.ndarray, J: np.ndarray) -> None:
                 J[r, a] -= f * Jl[r, a]
 
 
+@njit(cache=True)
+def leg_ik(
+    q: np.ndarray, target: np.ndarray, knee_sign: float, P: np.ndarray, out: np.ndarray
+) -> None:
+    """[hip, knee] placing the leg (foot - CoM) at `target` (x, z) [m]: damped Newton.
+
+    At most 4 steps from q's joints (jimi_control's flight IK, the same updates): each solves
+    (Jj' Jj + 1e-4 I) dq = Jj' err on the joint columns of the leg Jacobian, and keeps the
+    knee on its branch at least 0.05 rad from straight. Writes [hip, knee] into out.
+    """
+    x = q.copy()
+    r = np.empty(2)
+    J = np.zeros((2, 5))
+    for _ in range(4):
+        J[:, :] = 0.0
+        leg(x, P, r, J)
+        e0, e1 = target[0] - r[0], target[1] - r[1]
+        a, b, c, d = J[0, 3], J[0, 4], J[1, 3], J[1, 4]  # Jj = [[a, b], [c, d]]
+        m00 = a * a + c * c + 1e-4
+        m01 = a * b + c * d
+        m11 = b * b + d * d + 1e-4
+        g0, g1 = a * e0 + c * e1, b * e0 + d * e1
+        det = m00 * m11 - m01 * m01
+        x[3] += (m11 * g0 - m01 * g1) / det
+        x[4] += (m00 * g1 - m01 * g0) / det
+        if x[4] * knee_sign < 0.05:  # never across (or onto) the straight leg
+            x[4] = 0.05 * knee_sign
+        if math.hypot(e0, e1) < 1e-5:
+            break
+    out[0] = x[3]
+    out[1] = x[4]
+
+
 class Planar:
     """One robot's packed parameters and a workspace; named results of `evaluate`."""
 

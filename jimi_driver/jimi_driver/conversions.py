@@ -145,10 +145,13 @@ def diagnostics(prefix: str, reports: Iterable[BoardReport], stamp: float) -> Di
     return msg
 
 
-def pose_stamped(pose: BodyPose, frame_id: str) -> PoseStamped:
-    """PoseStamped of a body in the robot frame: position [m], orientation quaternion."""
-    msg = PoseStamped()
-    msg.header.stamp = to_time(pose.stamp)
+def pose_stamped(pose: BodyPose, frame_id: str, msg: PoseStamped | None = None) -> PoseStamped:
+    """PoseStamped of a body in the robot frame: position [m], orientation quaternion.
+
+    Fills `msg` when given (the bridge refills one per body at 500 Hz).
+    """
+    msg = PoseStamped() if msg is None else msg
+    set_stamp(msg.header.stamp, pose.stamp)
     msg.header.frame_id = frame_id
     p = msg.pose.position
     p.x, p.y, p.z = (float(v) for v in pose.position)

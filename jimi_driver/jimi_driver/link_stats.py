@@ -165,25 +165,34 @@ class BoardClock:
     """Maps board time to host time: offset = min over recent samples of (host - board).
 
     The minimum tracks the fastest transport seen; it is relaxed upwards by `drift` [s/s] so
-    that a board clock running slow relative to the host is followed.
+    that a board clock running slow relative to the host is followed. A new, lower minimum is
+    slewed in at `slew` [s/s] of board time instead of stepped, so the mapped times stay
+    increasing (an estimator rejects a stamp that goes back; steps of 1.7 ms seen under load
+    made it drop samples). While it slews, a mapped time can be later than its receipt by at
+    most the correction still to go.
     """
 
-    def __init__(self, drift: float = 1e-4) -> None:
-        """`drift` [s/s]: how fast the offset may grow without a new minimum."""
+    def __init__(self, drift: float = 1e-4, slew: float = 0.1) -> None:
+        """`drift` [s/s]: how fast the offset may grow; `slew` [s/s]: how fast it may fall."""
         self.drift = drift
+        self.slew = slew
         self.offset: float | None = None
         self._last_host = 0.0
+        self._last_board = 0.0
 
     def reset(self) -> None:
         """Forget the mapping (board restarted)."""
         self.offset = None
 
     def host_time(self, board_time: float, host_time: float) -> float:
-        """Host time [s] at which the board took the sample (<= host_time)."""
+        """Host time [s] at which the board took the sample (increasing with board_time)."""
         sample = host_time - board_time
         if self.offset is None:
             self.offset = sample
         else:
-            self.offset = min(self.offset + self.drift * (host_time - self._last_host), sample)
+            target = min(self.offset + self.drift * (host_time - self._last_host), sample)
+            floor = self.offset - self.slew * max(board_time - self._last_board, 0.0)
+            self.offset = max(target, floor)
         self._last_host = host_time
+        self._last_board = board_time
         return board_time + self.offset

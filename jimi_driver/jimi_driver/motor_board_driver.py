@@ -22,6 +22,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from jimi_description import intra_process as ipc
+from jimi_description.clock import now_seconds
 from jimi_description.executor import make_executor, spin, spin_executor
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
@@ -56,7 +58,7 @@ class MotorBoardDriver(LifecycleNode):
 
     def now(self) -> float:
         """Node clock [s] (use_sim_time aware)."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return now_seconds(self)
 
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         """Load the YAMLs, open the sessions, create the ROS interfaces."""
@@ -84,36 +86,47 @@ class MotorBoardDriver(LifecycleNode):
         self._state_msgs = {n: ActuatorState() for n in boards}
         self._joint_msg = JointState()
         self._state_pubs = {
-            n: self.create_publisher(ActuatorState, f'actuators/{n}/state', SENSOR) for n in boards
+            n: ipc.create_publisher(self, ActuatorState, f'actuators/{n}/state', SENSOR)
+            for n in boards
         }
-        self._joints_pub = self.create_publisher(JointState, 'joint_states', SENSOR)
+        self._joints_pub = ipc.create_publisher(self, JointState, 'joint_states', SENSOR)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        # Commands are taken by the I/O thread right before each decision (latest wins), from
-        # a helper node no executor spins: no executor wake-up per 1 kHz command.
-        self._io_node = rclpy.create_node(
-            f'{self.get_name()}_io', namespace=self.get_namespace(), context=self.context,
-            start_parameter_services=False,
-        )  # fmt: skip
-        self._cmd_subs = {
-            n: self._io_node.create_subscription(
-                ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
-            )
-            for n in boards
-            if not core.settings.command_push
-        }
-        if not core.settings.command_push:
+        composed = ipc.bus_for(self.context) is not None
+        push = core.settings.command_push
+        self._cmd_subs = {}
+        self._latest_commands: dict[str, ActuatorCommand] = {}
+        if not push and not composed:
+            # Commands are taken by the I/O thread right before each decision (latest wins),
+            # from a helper node no executor spins: no executor wake-up per 1 kHz command.
+            self._io_node = rclpy.create_node(
+                f'{self.get_name()}_io', namespace=self.get_namespace(), context=self.context,
+                start_parameter_services=False,
+            )  # fmt: skip
+            self._cmd_subs = {
+                n: self._io_node.create_subscription(
+                    ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
+                )
+                for n in boards
+            }
+        if not push:
             core.command_source = self._take_command
-        push_subs = [  # command_push: each command goes to its board from this callback
-            self.create_subscription(
-                ActuatorCommand, f'actuators/{n}/command', partial(self._push, n), COMMAND_QOS
+        # command_push: each command goes to its board from this callback; composed
+        # (intra-process) without push, it is kept for the next decision.
+        command_subs = [
+            ipc.create_subscription(
+                self,
+                ActuatorCommand,
+                f'actuators/{n}/command',
+                partial(self._push if push else self._keep, n),
+                COMMAND_QOS,
             )
             for n in boards
-            if core.settings.command_push
+            if push or composed
         ]
         self._entities = [
-            *((self.destroy_publisher, pub) for pub in self._state_pubs.values()),
-            *((self.destroy_subscription, sub) for sub in push_subs),
-            (self.destroy_publisher, self._joints_pub),
+            *((partial(ipc.destroy_publisher, self), p) for p in self._state_pubs.values()),
+            *((partial(ipc.destroy_subscription, self), sub) for sub in command_subs),
+            (partial(ipc.destroy_publisher, self), self._joints_pub),
             (self.destroy_publisher, self._diag_pub),
             (self.destroy_service, self.create_service(SetBool, '~/arm', self._on_arm)),
             (self.destroy_service,
@@ -203,12 +216,18 @@ class MotorBoardDriver(LifecycleNode):
             self._fresh = {}
 
     def _take_command(self, name: str, now: float) -> CommandRequest | None:  # I/O thread
-        sub = self._cmd_subs[name]
-        latest = None
-        with sub.handle:
-            while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
-                latest = taken[0]
+        sub = self._cmd_subs.get(name)
+        if sub is None:  # composed: the newest command handed over in-process
+            latest = self._latest_commands.pop(name, None)
+        else:
+            latest = None
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
+                    latest = taken[0]
         return None if latest is None else conv.command_request(latest, now, time.monotonic())
+
+    def _keep(self, name: str, msg: ActuatorCommand) -> None:
+        self._latest_commands[name] = msg
 
     def _push(self, name: str, msg: ActuatorCommand) -> None:
         if self.core is not None:

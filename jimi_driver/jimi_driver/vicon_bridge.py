@@ -18,6 +18,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
+from jimi_description import intra_process as ipc
+from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_driver import conversions as conv
 from jimi_driver.errors import DriverError
@@ -51,9 +53,11 @@ class ViconBridge(Node):
         self.source: PoseSource = make_source(p['source'], p['address'], p['port'])
         self.source.open()  # SourceUnavailableError names what is missing
         self.pubs = {
-            b: self.create_publisher(PoseStamped, f'vicon/{b}/pose', qos_profile_sensor_data)
+            b: ipc.create_publisher(self, PoseStamped, f'vicon/{b}/pose', qos_profile_sensor_data)
             for b in bodies
         }
+        # one message per body, refilled: in-process readers use it in their callback
+        self._msgs = {b: PoseStamped() for b in bodies}
         self.tf_pub = self._make_tf_publisher() if p['publish_tf'] else None
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
@@ -64,7 +68,7 @@ class ViconBridge(Node):
 
     def now(self) -> float:
         """Node clock [s]."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return now_seconds(self)
 
     def _make_tf_publisher(self) -> Any:
         try:
@@ -84,7 +88,7 @@ class ViconBridge(Node):
                 self._publish(pose)
 
     def _publish(self, pose: BodyPose) -> None:
-        msg = conv.pose_stamped(pose, self.frame_id)
+        msg = conv.pose_stamped(pose, self.frame_id, self._msgs[pose.body])
         self.pubs[pose.body].publish(msg)
         if self.tf_pub is not None:
             self.tf_pub.publish(conv.tf_message(msg, f'vicon/{pose.body}'))

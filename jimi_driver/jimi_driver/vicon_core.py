@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 import math
 import socket
 from typing import Any, Protocol
@@ -58,35 +59,44 @@ def rot_z(a: float) -> FloatArray:
 
 
 def euler_xyz(rx: float, ry: float, rz: float) -> FloatArray:
-    """Vicon's Euler XYZ [rad]: R = Rx(rx) Ry(ry) Rz(rz)."""
-    return rot_x(rx) @ rot_y(ry) @ rot_z(rz)
+    """Vicon's Euler XYZ [rad]: R = Rx(rx) Ry(ry) Rz(rz) (written out: 1.5 kHz of poses)."""
+    cx, sx, cy, sy = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry)
+    cz, sz = math.cos(rz), math.sin(rz)
+    return np.array(
+        [
+            [cy * cz, -cy * sz, sy],
+            [cx * sz + sx * sy * cz, cx * cz - sx * sy * sz, -sx * cy],
+            [sx * sz - cx * sy * cz, sx * cz + cx * sy * sz, cx * cy],
+        ]
+    )
 
 
 def quaternion_xyzw(R: FloatArray) -> tuple[float, float, float, float]:
     """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
-    m = R
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    # Python floats throughout: numpy's per-element cost made this 10 % of the robot
+    # process's CPU at 1500 poses/s (py-spy)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(R, dtype=float).tolist()
+    trace = m00 + m11 + m22
     if trace > 0.0:
         s = 2.0 * math.sqrt(1.0 + trace)
-        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
-        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
-        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
-        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+        w, x = 0.25 * s, (m21 - m12) / s
+        y, z = (m02 - m20) / s, (m10 - m01) / s
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        w, x = (m21 - m12) / s, 0.25 * s
+        y, z = (m01 + m10) / s, (m02 + m20) / s
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        w, x = (m02 - m20) / s, (m01 + m10) / s
+        y, z = 0.25 * s, (m12 + m21) / s
     else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
-        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    if q[3] < 0.0:
-        q = -q
-    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        w, x = (m10 - m01) / s, (m02 + m20) / s
+        y, z = (m12 + m21) / s, 0.25 * s
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        norm = -norm
+    return x / norm, y / norm, z / norm, w / norm
 
 
 @dataclass(frozen=True)
@@ -106,16 +116,20 @@ class ViconToWorld:
         if len(self.origin) != 3 or not all(math.isfinite(v) for v in self.origin):
             raise ConfigError(f'origin = {self.origin}: expected 3 finite values [m]')
 
-    @property
+    @cached_property
     def world_rotation(self) -> FloatArray:
         """Rotation taking Vicon-frame vectors into world: (Rz(yaw) Rx(-tilt))^T."""
         return (rot_z(self.yaw) @ rot_x(-self.tilt)).T
 
+    @cached_property
+    def _origin(self) -> FloatArray:
+        return np.asarray(self.origin, dtype=float)
+
     def apply(self, item: ViconItem) -> tuple[FloatArray, FloatArray]:
         """(world position [m], world_R_body) of a Tracker item (mm, Euler XYZ rad)."""
         R = self.world_rotation
-        p_vicon = np.asarray(item.translation_mm) * 1e-3
-        position = R @ (p_vicon - np.asarray(self.origin))
+        p_vicon = np.asarray(item.translation_mm, dtype=float) * 1e-3
+        position = R @ (p_vicon - self._origin)
         return position, R @ euler_xyz(*item.rotation_xyz)
 
 

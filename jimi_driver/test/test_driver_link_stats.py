@@ -2,6 +2,7 @@
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
 import pytest
 
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
@@ -83,10 +84,8 @@ def test_board_clock_maps_to_the_fastest_transport():
     # board time 0..; host sees it 1000 s later plus 0.2..0.5 ms of jitter
     jitter = [0.0005, 0.0002, 0.0004, 0.0003]
     mapped = [clock.host_time(k * 0.001, 1000.0 + k * 0.001 + j) for k, j in enumerate(jitter)]
-    assert mapped[-1] == pytest.approx(1000.0 + 0.003 + 0.0002)
-    assert all(
-        m <= 1000.0 + k * 0.001 + j for k, (m, j) in enumerate(zip(mapped, jitter, strict=True))
-    )
+    assert mapped[-1] == pytest.approx(1000.0 + 0.003 + 0.0002)  # the 0.3 ms slewed off
+    assert mapped[0] == pytest.approx(1000.0005)
 
 
 def test_rate_can_be_read_while_another_thread_ticks():
@@ -110,3 +109,20 @@ def test_rate_can_be_read_while_another_thread_ticks():
     finally:
         stop.set()
         thread.join()
+
+
+def test_board_clock_stays_increasing_when_the_transport_gets_faster():
+    clock = BoardClock(drift=1e-4, slew=0.1)
+    rng = np.random.default_rng(1)
+    mapped, receipts = [], []
+    for k in range(400):
+        delay = 0.002 if k < 100 else 0.0003  # a loaded host, then a quiet one [s]
+        receipt = 50.0 + k * 0.001 + delay + rng.uniform(0.0, 1e-4)
+        mapped.append(clock.host_time(k * 0.001, receipt))
+        receipts.append(receipt)
+    steps = np.diff(mapped)
+    assert steps.min() >= 0.0009 - 1e-12  # at most the 10 % slew, never backwards
+    late = np.array(mapped) - np.array(receipts)
+    assert late.max() <= 0.0017 + 1e-9  # the correction still to go, at most
+    assert late[-100:].max() <= 0.0  # slewed in (17 ms): not later than receipt again
+    assert mapped[-1] - 0.399 == pytest.approx(50.0003, abs=1e-4)  # converged to the new delay

@@ -91,6 +91,62 @@ def fill_estimate(
     return msg
 
 
+_POWER_MSG_FIELDS = (
+    'power_electrical',
+    'power_resistance',
+    'power_inductance',
+    'power_electromechanical',
+    'power_rotor_kinetic',
+    'power_rotor_friction',
+    'power_spring',
+    'power_differential_friction',
+    'power_joint_kinetic',
+    'power_joint_friction',
+    'power_external',
+)  # fmt: skip  (the order of hyposea_ekf.POWER_FIELDS)
+
+
+def fill_estimate_values(
+    msg: Any,
+    name: str,
+    t: float,
+    out: np.ndarray,
+    parameters: array,
+    parameter_std: array,
+    counters: Counters,
+) -> Any:
+    """fill_estimate from a CompiledHypoSeaEkf output array (layout hyposea_ekf.O_*).
+
+    `parameters` / `parameter_std`: the values of PHI_NAMES, as array('d'). Returns msg.
+    """
+    from jimi_estimator import hyposea_ekf as k
+
+    seconds_to_stamp(t, msg.header.stamp)
+    msg.name = name
+    msg.filter = 0  # FILTER_EKF
+    msg.state = out[k.O_X : k.O_X + 4].copy()
+    msg.state_covariance = out[k.O_P : k.O_P + 16].copy()
+    msg.effort = out[k.O_PSI : k.O_PSI + 4].copy()
+    msg.effort_variance = out[k.O_PSI_VAR : k.O_PSI_VAR + 4].copy()
+    values = out.tolist()
+    msg.joint_torque = values[k.O_JOINT_TORQUE]
+    msg.joint_torque_variance = values[k.O_JOINT_TORQUE_VAR]
+    msg.parameter_names = _NAMES
+    msg.parameters = parameters
+    msg.parameter_std = parameter_std
+    have = values[k.O_HAS_POWER] > 0.0
+    nan = float('nan')
+    for j, field in enumerate(_POWER_MSG_FIELDS):
+        setattr(msg, field, values[k.O_POWER + j] if have else nan)
+    msg.power_unmodelled = values[k.O_UNMODELLED] if have else nan
+    msg.energy_unmodelled = values[k.O_ENERGY_UNMODELLED]
+    msg.samples_fused = counters.fused % (1 << 32)
+    msg.samples_rejected = counters.rejected % (1 << 32)
+    msg.covariance_repairs = counters.covariance_repairs % (1 << 32)
+    msg.reinitializations = counters.reinitializations % (1 << 32)
+    return msg
+
+
 def pose_from_msg(body: str, msg: Any) -> Pose:
     """geometry_msgs/PoseStamped (frame world) -> robot_state.Pose (capture-time stamp)."""
     p, o = msg.pose.position, msg.pose.orientation
@@ -132,23 +188,26 @@ def fill_robot_state(msg: Any, est: RobotStateEstimate) -> Any:
     """Fill a jimi_msgs/RobotState from a RobotStateEstimate; returns msg."""
     seconds_to_stamp(est.t, msg.header.stamp)
     msg.header.frame_id = 'world'
-    th, thd = est.thesis_q, est.thesis_v
-    msg.theta_shank, msg.theta_thigh, msg.theta_body = (float(v) for v in th[:3])
-    msg.foot_x, msg.foot_z = float(th[3]), float(th[4])
-    msg.theta_shank_rate, msg.theta_thigh_rate, msg.theta_body_rate = (float(v) for v in thd[:3])
-    msg.foot_x_rate, msg.foot_z_rate = float(thd[3]), float(thd[4])
-    msg.hip_angle, msg.knee_angle = float(est.q[3]), float(est.q[4])
-    msg.hip_rate, msg.knee_rate = float(est.v[3]), float(est.v[4])
+    # Python floats from each array in one call (this runs at the estimator's rate)
+    th_s, th_t, th_b, x_f, z_f = est.thesis_q.tolist()
+    w_s, w_t, w_b, vx_f, vz_f = est.thesis_v.tolist()
+    q, v = est.q.tolist(), est.v.tolist()
+    msg.theta_shank, msg.theta_thigh, msg.theta_body = th_s, th_t, th_b
+    msg.foot_x, msg.foot_z = x_f, z_f
+    msg.theta_shank_rate, msg.theta_thigh_rate, msg.theta_body_rate = w_s, w_t, w_b
+    msg.foot_x_rate, msg.foot_z_rate = vx_f, vz_f
+    msg.hip_angle, msg.knee_angle = q[3], q[4]
+    msg.hip_rate, msg.knee_rate = v[3], v[4]
     msg.total_mass = float(est.total_mass)
-    msg.com_x, msg.com_z = float(est.com[0]), float(est.com[1])
-    msg.com_x_rate, msg.com_z_rate = float(est.com_rate[0]), float(est.com_rate[1])
-    msg.p_cx, msg.p_cz = float(est.p_c[0]), float(est.p_c[1])
+    msg.com_x, msg.com_z = est.com.tolist()
+    msg.com_x_rate, msg.com_z_rate = est.com_rate.tolist()
+    msg.p_cx, msg.p_cz = est.p_c.tolist()
     msg.l_c = float(est.l_c)
     msg.leg_angle, msg.leg_length = float(est.leg_angle), float(est.leg_length)
     msg.leg_angle_rate, msg.leg_length_rate = float(est.leg_angle_rate), float(est.leg_length_rate)
     msg.contact = int(est.contact)
     # torque-implied ground force in stance (0 in flight), NaN without joint torques
-    msg.grf_x, msg.grf_z = float(est.grf[0]), float(est.grf[1])
+    msg.grf_x, msg.grf_z = est.grf.tolist()
     msg.source_body = est.source_body
     msg.pose_age = float(est.pose_age)
     msg.status_flags = int(est.status_flags)

@@ -392,11 +392,13 @@ class CompiledHypoSeaEkf:
 
         Raises MeasurementError (counted) for a non-finite or backwards sample.
         """
-        m = Measurement(t, current, rotor_angle, deflection, voltage, rotor_velocity)
-        self._ref._t = self._t
-        self._ref.validate(m)
+        finite = math.isfinite(t + current + rotor_angle + deflection + voltage)
+        if not finite or (self._t is not None and t <= self._t):
+            self._ref._t = self._t  # the reference's checks: its message, its counters
+            self._ref.validate(Measurement(t, current, rotor_angle, deflection, voltage))
         v_held = voltage if self._v_prev is None else self._v_prev
         if self._t is None or t - self._t > self.config.max_gap:
+            m = Measurement(t, current, rotor_angle, deflection, voltage, rotor_velocity)
             if self._t is not None:
                 self.counters.long_gaps += 1
                 self.counters.reinitializations += 1

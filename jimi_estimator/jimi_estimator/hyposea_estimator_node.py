@@ -8,6 +8,7 @@ track_resistance the stator resistance is tracked online (online_id) and fed to 
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable
 from typing import Any
 
@@ -18,17 +19,25 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from jimi_description import intra_process as ipc
 from jimi_description.executor import spin
-from jimi_estimator.conversions import fill_estimate, measurement_from_state
+from jimi_description.params import PHI_NAMES
+from jimi_estimator.conversions import (
+    fill_estimate,
+    fill_estimate_values,
+    measurement_from_state,
+    stamp_to_seconds,
+)
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.filters import FilterConfig
-from jimi_estimator.hyposea_ekf import FILTER_BACKENDS, CompiledHypoSeaEkf, make_filter
+from jimi_estimator.hyposea_ekf import FILTER_BACKENDS, O_PSI, CompiledHypoSeaEkf, make_filter
 from jimi_estimator.online_id import CompiledElectricalTracker, ElectricalTracker
 from jimi_estimator.params_io import load_actuators
 from jimi_estimator.phs import with_parameters
 from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+_R_M = PHI_NAMES.index('R_m')
 _DOUBLES = {  # name: (default, low, high, description)
     'current_std': (0.05, 1e-6, 10.0, 'motor current sensor noise [A]'),
     'tau_ext_rate_std': (1000.0, 1e-3, 1e6, 'random walk of the external torque [N m/sqrt(s)]'),
@@ -88,6 +97,11 @@ class HypoSeaEstimatorNode(Node):
                 f'backend = {backend!r}: allowed {list(FILTER_BACKENDS)}'
             )
         self.filters: dict[str, Any] = {}
+        self._parameter_values: dict[str, tuple[Any, array]] = {}  # name -> (params, values)
+        # one message per actuator, refilled (in-process subscribers read it in the callback;
+        # the torque loop keeps the newest, which it is)
+        self._estimates = {n: HypoSeaEstimate() for n in names}
+        self._parameter_std = {n: array('d', [0.0] * len(PHI_NAMES)) for n in names}
         self.trackers: dict[str, ElectricalTracker | CompiledElectricalTracker] = {}
         self.pubs = {}
         for name in names:
@@ -100,17 +114,18 @@ class HypoSeaEstimatorNode(Node):
             compiled = isinstance(self.filters[name], CompiledHypoSeaEkf)
             tracker = CompiledElectricalTracker if compiled else ElectricalTracker
             self.trackers[name] = tracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
-            self.pubs[name] = self.create_publisher(
-                HypoSeaEstimate, f'actuators/{name}/estimate', qos_profile_sensor_data
+            self.pubs[name] = ipc.create_publisher(
+                self, HypoSeaEstimate, f'actuators/{name}/estimate', qos_profile_sensor_data
             )
-            self.create_subscription(
+            ipc.create_subscription(
+                self,
                 ActuatorState,
                 f'actuators/{name}/state',
                 self._callback(name),
                 qos_profile_sensor_data,
             )
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
-        self.create_timer(1.0, self._diagnostics)
+        ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _callback(self, name: str) -> Callable[[ActuatorState], None]:
         def on_state(msg: ActuatorState) -> None:
@@ -120,6 +135,9 @@ class HypoSeaEstimatorNode(Node):
 
     def _on_state(self, name: str, msg: ActuatorState) -> None:
         f = self.filters[name]
+        if isinstance(f, CompiledHypoSeaEkf):
+            self._on_state_compiled(name, f, msg)
+            return
         m = measurement_from_state(msg)
         try:
             est = f.step(m)
@@ -136,6 +154,38 @@ class HypoSeaEstimatorNode(Node):
             std['R_m'] = float(tracker.rls.std[0])
         out = fill_estimate(HypoSeaEstimate(), name, self.kind, est, f.params, std, f.counters)
         self.pubs[name].publish(out)
+
+    def _on_state_compiled(self, name: str, f: CompiledHypoSeaEkf, msg: ActuatorState) -> None:
+        """_on_state on the compiled EKF's output array (no intermediate Estimate)."""
+        t = stamp_to_seconds(msg.header.stamp)
+        voltage = msg.applied_voltage
+        try:
+            out = f.step_values(
+                t, msg.motor_current, msg.rotor_angle, msg.spring_deflection, voltage,
+                msg.rotor_velocity,
+            )  # fmt: skip
+        except MeasurementError as exc:  # counted by the filter, reported on diagnostics
+            self.get_logger().warn(f'{name}: {exc}', throttle_duration_sec=1.0)
+            return
+        r_m_std = 0.0
+        if self.track:
+            tracker = self.trackers[name]
+            theta = tracker.update(t, voltage, float(out[O_PSI]), float(out[O_PSI + 1]))
+            if theta is not None and tracker.rls.updates % 100 == 0:
+                r_m = min(max(float(theta[0]), 0.5 * tracker_base(f)), 2.0 * tracker_base(f))
+                f.set_params(with_parameters(f.base_params, {'R_m': r_m}))
+            r_m_std = tracker.rls.std_of(0)
+        params = f.params
+        cached = self._parameter_values.get(name)
+        if cached is None or cached[0] is not params:
+            values = array('d', [getattr(params, n) for n in PHI_NAMES])
+            cached = self._parameter_values[name] = (params, values)
+        std = self._parameter_std[name]  # refilled, as the message it goes into
+        std[_R_M] = r_m_std
+        estimate = fill_estimate_values(
+            self._estimates[name], name, t, out, cached[1], std, f.counters
+        )
+        self.pubs[name].publish(estimate)
 
     def _diagnostics(self) -> None:
         array = DiagnosticArray()

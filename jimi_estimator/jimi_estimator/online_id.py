@@ -14,6 +14,8 @@ CompiledElectricalTracker is the same tracker as one compiled (numba) call per s
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,6 +53,10 @@ class RecursiveWLS:
     def std(self) -> FloatArray:
         """Standard deviations of theta (from P; meaningful when weights are 1/variances)."""
         return np.sqrt(np.maximum(np.diag(self.P), 0.0))
+
+    def std_of(self, k: int) -> float:
+        """std[k] alone [unit of theta[k]]."""
+        return math.sqrt(max(float(self.P[k, k]), 0.0))
 
 
 class ElectricalTracker:
@@ -163,6 +169,10 @@ class _CompiledRls:
     @property
     def std(self) -> FloatArray:
         return np.sqrt(np.maximum(np.diag(self.P), 0.0))
+
+    def std_of(self, k: int) -> float:
+        """std[k] without building the arrays (1 kHz)."""
+        return math.sqrt(max(float(self._s[S_P + 3 * k]), 0.0))
 
 
 class CompiledElectricalTracker:

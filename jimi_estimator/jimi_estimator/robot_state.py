@@ -427,6 +427,7 @@ class RobotStateEstimator:
         self.compiled = c.backend == 'compiled'
         self._planar = planar.Planar(params)
         self._planar_out = np.empty(planar.N_OUT)
+        self._kin_planar = np.empty(planar.N_OUT)
         self._Ab_inv = np.empty((3, 3))
         self._kin = np.empty(mk.N_K)
         cv = _ScalarCvFilter if self.compiled else _CvFilter
@@ -482,10 +483,11 @@ class RobotStateEstimator:
         efforts: FloatArray | None = None,
     ) -> None:
         """Joint angles [rad] (rates [rad/s], torques [N m] if measured) at time t [s]."""
-        values = [t, hip, knee] + ([] if rates is None else list(rates))
-        if efforts is not None and not np.all(np.isfinite(efforts)):
+        # (sums: a NaN or inf in any term makes the sum non-finite; scalar math at 1 kHz)
+        if efforts is not None and not math.isfinite(float(efforts[0]) + float(efforts[1])):
             efforts = None  # a torque reading is optional evidence: drop it, keep the angles
-        if not all(math.isfinite(float(v)) for v in values):
+        finite = t + hip + knee + (0.0 if rates is None else float(rates[0]) + float(rates[1]))
+        if not math.isfinite(finite):
             self.rejected += 1
             raise MeasurementError('non-finite joint angles')
         if self._joints_t is not None and t < self._joints_t:
@@ -587,19 +589,20 @@ class RobotStateEstimator:
         ekf, c = self._ekf, self.config
         q, vj = self._q_now(), self._joint_v()
         efforts = self._efforts
-        kin, out, Ab_inv = self._kin, self._planar_out, self._Ab_inv
+        # a buffer of its own: its A_g and J are used until the next joint sample
+        kin, out, Ab_inv = self._kin, self._kin_planar, self._Ab_inv
         mk.kinematics(
             q, vj, ekf.x[3:6], _NO_FOOT if efforts is None else efforts, efforts is not None,
             self._stance, c.contact_height, self._planar.P, out, Ab_inv, kin,
         )  # fmt: skip
-        A_g = planar.block(out, planar.O_A_G, 3, 5).copy()
+        A_g = planar.block(out, planar.O_A_G, 3, 5)
         self._Ag = A_g
-        foot = kin[mk.K_FOOT : mk.K_FOOT + 2].copy()
-        com = kin[mk.K_COM : mk.K_COM + 2].copy()
+        foot = kin[mk.K_FOOT : mk.K_FOOT + 2]
+        com = kin[mk.K_COM : mk.K_COM + 2]
         self._grf = kin[mk.K_GRF : mk.K_GRF + 2].copy()
         self._update_contact(t, float(foot[1]), float(kin[mk.K_FOOT_VZ]), com, foot)
-        vb = kin[mk.K_VB : mk.K_VB + 3].copy()
-        J = planar.block(out, planar.O_J_FOOT, 2, 5).copy()
+        vb = kin[mk.K_VB : mk.K_VB + 3]
+        J = planar.block(out, planar.O_J_FOOT, 2, 5)
         ekf.predict(t, vb, self.mass * self.gravity, Ab_inv, foot - com if self._stance else None)
         if self._stance:
             mk.stance_update(ekf.x, ekf.P, J, Ab_inv, A_g, vj, c.foot_speed_std**2)

@@ -21,6 +21,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+from jimi_description import intra_process as ipc
+from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_estimator.conversions import (
@@ -132,29 +134,35 @@ class RobotStateEstimatorNode(Node):
         self.rejected = 0
         sensor = qos_profile_sensor_data
         for body in BODIES:
-            self.create_subscription(
-                PoseStamped, f'vicon/{body}/pose', self._on_pose(body), sensor
+            ipc.create_subscription(
+                self, PoseStamped, f'vicon/{body}/pose', self._on_pose(body), sensor
             )
         self.joint_pub = None
         self._actuator_angles: dict[str, tuple[float, float]] = {}
         if self.joint_source == 'joint_states':
-            self.create_subscription(JointState, 'joint_states', self._on_joints, sensor)
+            ipc.create_subscription(self, JointState, 'joint_states', self._on_joints, sensor)
         else:
-            self.joint_pub = self.create_publisher(JointState, 'joint_states', sensor)
+            self.joint_pub = ipc.create_publisher(self, JointState, 'joint_states', sensor)
             for name in ('hip', 'knee'):
-                self.create_subscription(
-                    ActuatorState, f'actuators/{name}/state', self._on_actuator(name), sensor
+                ipc.create_subscription(
+                    self, ActuatorState, f'actuators/{name}/state', self._on_actuator(name), sensor
                 )
-        self.pub = self.create_publisher(RobotState, 'robot_state', sensor)
+        self.pub = ipc.create_publisher(self, RobotState, 'robot_state', sensor)
+        self._state_msg = (
+            RobotState()
+        )  # refilled: in-process subscribers read it in their callback
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
         # Published right after a joint sample (lowest latency, and independent of how the
-        # executor schedules timers under load), at most `rate`; the timer only covers silent
-        # joints (then STATUS_JOINTS_STALE).
+        # executor schedules timers under load), at most `rate`; the timer only publishes
+        # while the joints are silent (then STATUS_JOINTS_STALE).
         self._period = 1.0 / rate
         self._last_pub = -float('inf')
+        self._last_joints = -float('inf')  # node time of the newest joint sample [s]
+        # the timer publishes once the joints are silent for half their staleness limit
+        self._silent_after = max(self._period, 0.5 * values['joints_timeout'])
         # the node's default (mutually exclusive) group: the core is not thread-safe
-        self.create_timer(self._period, self._publish)
-        self.create_timer(1.0, self._diagnostics)
+        ipc.create_timer(self, self._period, self._publish_if_silent)
+        ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _reject(self, what: str, exc: Exception) -> None:
         self.rejected += 1
@@ -178,7 +186,7 @@ class RobotStateEstimatorNode(Node):
         except MeasurementError as exc:
             self._reject('joint_states', exc)
             return
-        self._publish()
+        self._after_joints()
 
     def _on_actuator(self, name: str) -> Callable[[ActuatorState], None]:
         def callback(msg: ActuatorState) -> None:
@@ -196,18 +204,28 @@ class RobotStateEstimatorNode(Node):
                 js = JointState(name=['hip', 'knee'], position=[hip, float(msg.joint_angle)])
                 seconds_to_stamp(t, js.header.stamp)
                 self.joint_pub.publish(js)
-            self._publish()
+            self._after_joints()
 
         return callback
 
+    def _publish_if_silent(self) -> None:
+        """Timer: publish only while no joint sample came for a period (they publish)."""
+        t = now_seconds(self)
+        if t - self._last_joints > self._silent_after or t < self._last_joints:
+            self._publish()
+
+    def _after_joints(self) -> None:
+        self._last_joints = now_seconds(self)
+        self._publish()
+
     def _publish(self) -> None:
-        t = self.get_clock().now().nanoseconds * 1e-9
+        t = now_seconds(self)
         if t - self._last_pub < 0.9 * self._period and t >= self._last_pub:
             return  # published recently (a sim clock reset makes t go back: publish)
         est = self.core.estimate(t)
         if est is not None:
             self._last_pub = t
-            self.pub.publish(fill_robot_state(RobotState(), est))
+            self.pub.publish(fill_robot_state(self._state_msg, est))
 
     def _diagnostics(self) -> None:
         array = DiagnosticArray()

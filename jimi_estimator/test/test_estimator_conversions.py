@@ -85,3 +85,21 @@ def test_robot_state_message_carries_the_estimate():
     assert (msg.hip_angle, msg.knee_angle, msg.theta_body) == pytest.approx((-0.4, 0.8, 0.05))
     assert msg.theta_thigh == pytest.approx(0.05 - 0.4) and msg.theta_shank == pytest.approx(0.45)
     assert msg.total_mass == pytest.approx(out.total_mass) and math.isnan(msg.grf_z)
+
+
+def test_estimate_from_the_compiled_filters_array_is_the_same_message():
+    from array import array
+
+    from jimi_estimator.conversions import fill_estimate_values
+    from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
+
+    p = load_robot('design').actuators['hip']
+    f = CompiledHypoSeaEkf(p, FilterConfig())
+    for k in range(5):  # the power flows exist from the second sample on
+        m = Measurement(k * 1e-3, 0.5 + 0.1 * k, 0.01 * k, 0.002 * k, 3.0)
+        est = f.step(m)
+    params = array('d', [getattr(f.params, n) for n in PHI_NAMES])
+    std = array('d', [0.1 if n == 'R_m' else 0.0 for n in PHI_NAMES])
+    a = fill_estimate(HypoSeaEstimate(), 'hip', 0, est, f.params, {'R_m': 0.1}, f.counters)
+    b = fill_estimate_values(HypoSeaEstimate(), 'hip', m.t, f._out, params, std, f.counters)
+    assert a == b

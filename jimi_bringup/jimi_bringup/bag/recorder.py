@@ -11,6 +11,16 @@ Lost messages the recorder can know about are counted per topic: the middleware'
 ``message_lost`` events (e.g. best-effort samples dropped) and QoS-incompatible publishers,
 taken every ``rescan_period`` and once more at stop (bag/qos_events.py: the recorder spins on
 rclpy's EventsExecutor, which does not deliver QoS events).
+Telemetry batches: a composition container (jimi_bringup/launching/telemetry.py) sends every
+message its nodes publish in-process as jimi_msgs/MessageBatch on ``<container>/telemetry``.
+The recorder subscribes to such topics (reliable) and writes each message of a batch under
+its own topic and type, with its publish time, instead of subscribing to those topics one by
+one (~12 000 DDS messages a second for the robot graph against ~100 batches). Topics a batch
+names are not subscribed individually; while a telemetry topic's first batch is awaited (at
+most ``BATCH_WAIT`` s) no other topic is subscribed, so none is recorded twice. Batches lost
+between the processes (sequence gaps) and messages the container could not batch count as
+lost on the telemetry topic's row.
+
 Usable as a library (``start()`` / ``stop()`` or ``with BagRecorder(...)``) and by
 ``jimi bag record``.
 """
@@ -27,7 +37,7 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_policy_name_from_kind
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import TypesysError
 
@@ -38,7 +48,12 @@ from jimi_bringup.bag.typestore import ensure_type, workspace_typestore
 from jimi_bringup.cli.conversions import resolve_type
 from jimi_bringup.cli.errors import CliError, OutputExistsError, UnknownTypeError
 from jimi_bringup.cli.graph import CliNode, absolute, qos_for
+from jimi_bringup.launching import batch_cdr
 from jimi_description.executor import executor_kind
+
+BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'
+BATCH_WAIT = 2.0  # longest wait for a telemetry topic's first batch [s]
+BATCH_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass
@@ -52,6 +67,7 @@ class TopicRecord:
     lost: int = 0  # messages the middleware reported lost (message_lost events)
     incompatible_qos: int = 0  # publishers that could not be matched (QoS incompatible)
     not_written: int = 0  # received but not written because the bag failed (see failure)
+    batches: int = 0  # telemetry batches received (a container's MessageBatch topic)
 
 
 @dataclass
@@ -85,6 +101,8 @@ class RecordSummary:
             note = (
                 f'  incompatible QoS pubs: {rec.incompatible_qos}' if rec.incompatible_qos else ''
             )
+            if rec.batches:
+                note += f'  ({rec.batches} batches unpacked into their topics)'
             lines.append(
                 f'  {name:<{width}}  {rec.written:>8}  {rec.lost:>6}  {rec.msgtype} / {rec.qos}'
                 + note
@@ -142,6 +160,9 @@ class BagRecorder:
         self._events: dict[str, tuple[PolledSubscriptionEvents, TopicRecord]] = {}
         self._summary = RecordSummary(self.path)
         self._started = 0.0
+        self._batched: set[str] = set()  # topics that come in telemetry batches
+        self._awaiting: dict[str, float] = {}  # telemetry topic -> when subscribed [monotonic]
+        self._batch_sequence: dict[str, int] = {}  # telemetry topic -> next expected
         self.failure = ''  # set when the bag cannot be written any more (then nothing is)
 
     # -- public API ---------------------------------------------------------------------------
@@ -210,8 +231,17 @@ class BagRecorder:
             return
         self._take_events()
         node = self._cli.node
-        for topic, types in node.get_topic_names_and_types():
+        graph = node.get_topic_names_and_types()
+        for topic, types in graph:  # telemetry first: it may carry the other topics
+            if BATCH_TYPE in types and topic not in self._subscriptions:
+                self._subscribe_batches(topic)
+        now = time.monotonic()
+        if any(now - since < BATCH_WAIT for since in self._awaiting.values()):
+            return  # their first batches will say which topics they carry
+        for topic, types in graph:
             if topic in self._subscriptions or topic in self._summary.skipped:
+                continue
+            if topic in self._batched or BATCH_TYPE in types:
                 continue
             if not self.wanted(topic) or node.count_publishers(topic) == 0:
                 continue
@@ -245,21 +275,7 @@ class BagRecorder:
         clock = node.get_clock()
 
         def on_message(data: bytes) -> None:
-            stamp = clock.now().nanoseconds
-            with self._lock:
-                if self._writer is None:
-                    return
-                if self.failure:
-                    record.not_written += 1
-                    return
-                try:
-                    self._writer.write(self._connections[topic], stamp, data)
-                except (WriterError, OSError) as exc:  # e.g. disk full: stop, do not hide
-                    self.failure = f'writing {topic} failed: {exc}'
-                    record.not_written += 1
-                    node.get_logger().error(self.failure)
-                    return
-                record.written += 1
+            self._write(topic, record, clock.now().nanoseconds, data)
 
         # No event handlers in the wait set (not even rclpy's default ones): polled instead.
         no_handlers = SubscriptionEventCallbacks(use_default_callbacks=False)
@@ -268,6 +284,112 @@ class BagRecorder:
         )
         self._subscriptions[topic] = subscription
         self._events[topic] = (PolledSubscriptionEvents(subscription), record)
+
+    def _subscribe_batches(self, topic: str) -> None:
+        """Subscribe a container's telemetry (MessageBatch) and unpack it into the bag."""
+        assert self._cli is not None
+        from jimi_msgs.msg import MessageBatch  # type: ignore[attr-defined]
+
+        node = self._cli.node
+        record = TopicRecord(topic, BATCH_TYPE, 'reliable (telemetry batches)')
+        self._summary.topics[topic] = record
+        self._awaiting[topic] = time.monotonic()
+
+        def on_batch(raw: bytes) -> None:
+            self._awaiting.pop(topic, None)
+            try:
+                batch = batch_cdr.decode(raw)
+            except ValueError as exc:
+                record.lost += 1
+                node.get_logger().error(f'{topic}: {exc}', throttle_duration_sec=1.0)
+                return
+            self._on_batch(topic, record, batch)
+
+        no_handlers = SubscriptionEventCallbacks(use_default_callbacks=False)
+        subscription = node.create_subscription(  # raw: decoded by batch_cdr (fast)
+            MessageBatch, topic, on_batch, BATCH_QOS, raw=True, event_callbacks=no_handlers
+        )
+        self._subscriptions[topic] = subscription
+        self._events[topic] = (PolledSubscriptionEvents(subscription), record)
+
+    def _on_batch(self, telemetry: str, batch_record: TopicRecord, batch: batch_cdr.Batch) -> None:
+        expected = self._batch_sequence.get(telemetry)
+        if expected is not None and batch.sequence != expected:
+            batch_record.lost += (batch.sequence - expected) & 0xFFFFFFFF  # batches missed
+        self._batch_sequence[telemetry] = (batch.sequence + 1) & 0xFFFFFFFF
+        batch_record.lost += batch.dropped
+        batch_record.batches += 1
+        for name in batch.topics:  # now carried here: not one by one (any more)
+            if name not in self._batched:
+                self._batched.add(name)
+                self._unsubscribe(name)
+        data = batch.data
+        start = 0
+        for index, stamp, end in zip(
+            batch.topic_index.tolist(), batch.stamps.tolist(), batch.ends.tolist(), strict=True
+        ):
+            name = batch.topics[index]
+            chunk = data[start:end]
+            start = end
+            if not self.wanted(name):
+                continue
+            record = self._summary.topics.get(name)
+            if record is None:
+                record = self._batched_connection(name, batch.types[index])
+                if record is None:
+                    continue
+            self._write(name, record, stamp, bytes(chunk))
+
+    def _batched_connection(self, topic: str, type_name: str) -> TopicRecord | None:
+        """The bag connection of a topic that arrives in batches (None: not recordable)."""
+        assert self._cli is not None
+        node = self._cli.node
+        try:
+            ensure_type(self._store, type_name)
+        except (UnknownTypeError, TypesysError) as exc:
+            self._summary.skipped[topic] = str(exc)
+            return None
+        infos = node.get_publishers_info_by_topic(topic)
+        offered = [qos_to_bag(info.qos_profile) for info in infos]
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        record = TopicRecord(topic, type_name, 'reliable' if reliable else 'best_effort')
+        with self._lock:
+            if self._writer is None:
+                return None
+            self._connections[topic] = self._writer.add_connection(
+                topic, type_name, typestore=self._store, offered_qos_profiles=offered
+            )
+            self._summary.topics[topic] = record
+        return record
+
+    def _write(self, topic: str, record: TopicRecord, stamp: int, data: bytes) -> None:
+        """Write one message (stamp [ns]); a bag that fails stops taking any (counted)."""
+        with self._lock:
+            if self._writer is None:
+                return
+            if self.failure:
+                record.not_written += 1
+                return
+            try:
+                self._writer.write(self._connections[topic], stamp, data)
+            except (WriterError, OSError) as exc:  # e.g. disk full: stop, do not hide
+                self.failure = f'writing {topic} failed: {exc}'
+                record.not_written += 1
+                if self._cli is not None:
+                    self._cli.node.get_logger().error(self.failure)
+                return
+            record.written += 1
+
+    def _unsubscribe(self, topic: str) -> None:
+        """Drop an individual subscription (the topic now comes in batches)."""
+        subscription = self._subscriptions.pop(topic, None)
+        if subscription is None or self._cli is None:
+            return
+        events = self._events.pop(topic, None)
+        if events is not None:
+            events[1].lost += events[0].take()[0]
+            events[0].destroy()
+        self._cli.node.destroy_subscription(subscription)
 
     def _take_events(self) -> None:
         """Add the middleware's lost / incompatible counts since the last take."""

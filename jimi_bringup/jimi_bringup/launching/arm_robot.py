@@ -8,9 +8,9 @@ driver's boards, source:=sim_udp), then, with ``unpause_simulator``, ``<simulato
 up to ``timeout`` s (node clock is not used: this is about processes coming up) for each
 service; exits 0 when both calls succeeded, else 1 with the reason (never silently).
 
-Before anything, it waits until each of ``ready_topics`` has a publisher and a subscriber, so
-the estimators and controllers are all up: un-paused earlier, the simulated robot would fall
-while the last of them was still importing Pinocchio (seen: no robot_state for 0.4 s).
+Before anything, it waits until each of ``ready_topics`` has a publisher, so the estimators
+and controllers are all up: un-paused earlier, the simulated robot would fall while the last
+of them was still importing Pinocchio (seen: no robot_state for 0.4 s).
 """
 
 import sys
@@ -20,6 +20,8 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
 from rclpy.node import Node
 from std_srvs.srv import SetBool
+
+BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'  # a container's telemetry (launching/telemetry.py)
 
 
 def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
@@ -45,28 +47,34 @@ def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
 def wait_for_graph(
     node: Node, topics: list[str], timeout: float, recorder: str = ''
 ) -> str | None:
-    """Wait until every topic has a publisher and a subscriber (and `recorder` among them).
+    """Wait until every topic has a publisher (and `recorder` reads the graph's data).
 
-    None when ready, else what is missing. `recorder`: the bag recorder's node name, so a
-    record:=true bag starts with the robot's first step, not after its discovery re-scan.
+    None when ready, else what is missing. Each ready topic's publisher is a node that made
+    its subscriptions in the same constructor; composed nodes' readers are in-process and not
+    DDS readers, so the publishers are the evidence. `recorder`: the bag recorder's node
+    name, so a record:=true bag starts with the robot's first step, not after its discovery
+    re-scan: it must read one of the topics, or a container's telemetry batches.
     """
     deadline = time.monotonic() + timeout
     missing = list(topics)
 
-    def ready(name: str) -> bool:
-        if not (node.count_publishers(name) and node.count_subscribers(name)):
-            return False
-        readers = node.get_subscriptions_info_by_topic(name)
-        return not recorder or any(r.node_name == recorder for r in readers)
+    def readers_of(name: str) -> set[str]:
+        return {r.node_name for r in node.get_subscriptions_info_by_topic(name)}
+
+    def recorder_reads() -> bool:
+        names = [node.resolve_topic_name(t) for t in topics]
+        names += [t for t, types in node.get_topic_names_and_types() if BATCH_TYPE in types]
+        return any(recorder in readers_of(t) for t in names)
 
     while time.monotonic() < deadline:
-        missing = [t for t in topics if not ready(node.resolve_topic_name(t))]
+        missing = [t for t in topics if not node.count_publishers(node.resolve_topic_name(t))]
+        if recorder and not missing and not recorder_reads():
+            missing = [f'reader {recorder!r}']
         if not missing:
             node.get_logger().info(f'graph ready: {", ".join(topics)}')
             return None
         time.sleep(0.1)
-    also = f' (and the reader {recorder!r})' if recorder else ''
-    return f'no publisher and subscriber{also} within {timeout:g} s on {missing}'
+    return f'not up within {timeout:g} s: {missing}'
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,8 +9,13 @@ suite's executor, jimi_description.executor, by default the EventsExecutor).
 Plugin contract: ``Class(**kwargs)`` forwards its keyword arguments to ``rclpy.node.Node``
 (``super().__init__('default_name', **kwargs)``). The container passes ``cli_args`` (the node's
 own ``--ros-args -r __node:=... --params-file ... -p ... -r ...``), so each node keeps its name,
-namespace, parameters and remappings exactly as when it runs alone. Messages between composed
-nodes still go through the RMW (no intra-process shortcut in rclpy) but skip the process hop.
+namespace, parameters and remappings exactly as when it runs alone.
+
+With ``"intra_process": true`` (the default) the container installs the intra-process bus
+(jimi_description/intra_process.py) before building its nodes: their high-rate topics are then
+handed from node to node in the publishing thread, and reach DDS only for subscribers outside
+the process. The container's own node (named after it) sends every such message in batches
+on ``<name>/telemetry`` for a recorder (telemetry.py) and reports the bus on ``diagnostics``.
 """
 
 from collections.abc import Sequence
@@ -20,6 +25,11 @@ import sys
 from typing import Any
 
 from jimi_bringup.launching.errors import ResolutionError
+
+# With two threads wanting the GIL, CPython hands it over every switch interval (5 ms by
+# default): a board STATUS arriving while the executor thread runs Python would wait that long
+# for the I/O thread. 0.5 ms bounds the wait at a small cost per switch.
+GIL_SWITCH_INTERVAL = 5e-4  # [s]
 
 
 def load_plugin(plugin: str) -> type:
@@ -71,8 +81,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     rclpy.init()
     threads = int(spec.get('threads', 0))
+    intra = bool(spec.get('intra_process', True))
     nodes: list[Any] = []
     try:
+        if intra:
+            from jimi_description import intra_process
+
+            sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+            bus = intra_process.install(rclpy.get_default_context())
         for entry, cls in zip(spec['nodes'], classes, strict=True):
             node = cls(cli_args=list(entry['ros_args']))
             nodes.append(node)
@@ -80,6 +96,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f'container {spec.get("name", "")}: loaded {entry["plugin"]} as '
                 f'{node.get_fully_qualified_name()}',
                 flush=True,
+            )
+        if intra:
+            intra_process.finalize(rclpy.get_default_context())
+            nodes.append(
+                _container_node(spec.get('name') or 'container', spec.get('namespace', '/'), bus)
             )
         if threads:  # asked for: a MultiThreadedExecutor of that many threads
             executor = make_executor('multi', threads=threads)
@@ -91,10 +112,49 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if intra:
+            bus.close()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _container_node(name: str, namespace: str, bus: Any) -> Any:
+    """The container's own node: telemetry batches and the bus's diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.node import Node
+
+    from jimi_bringup.launching.telemetry import Telemetry
+
+    class ContainerNode(Node):
+        def __init__(self) -> None:
+            super().__init__(name, namespace=namespace)
+            self.telemetry = Telemetry(self, bus)
+            self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+            self.create_timer(1.0, self.diagnostics)
+
+        def diagnostics(self) -> None:
+            array = DiagnosticArray()
+            array.header.stamp = self.get_clock().now().to_msg()
+            errors = 0
+            status = DiagnosticStatus(name=f'{name}: intra-process bus', hardware_id=name)
+            for topic, counts in bus.report().items():
+                errors += counts['errors']
+                value = ', '.join(f'{k} {v}' for k, v in counts.items())
+                status.values.append(KeyValue(key=topic, value=value))
+            for key, value in self.telemetry.report().items():
+                status.values.append(KeyValue(key=f'telemetry {key}', value=str(value)))
+            status.level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.OK
+            status.message = f'{errors} callback errors' if errors else 'ok'
+            array.status.append(status)
+            self.diag_pub.publish(array)
+
+        def destroy_node(self) -> None:
+            self.telemetry.close()  # its thread first
+            super().destroy_node()
+
+    return ContainerNode()
 
 
 if __name__ == '__main__':

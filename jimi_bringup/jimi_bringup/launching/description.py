@@ -94,6 +94,7 @@ _CONTAINER_KEYS = (
     'name',
     'namespace',
     'compose',
+    'intra_process',
     'threads',
     'nodes',
     'respawn',
@@ -174,6 +175,7 @@ class ContainerDecl:
     name: str
     namespace: str
     compose: Scalar
+    intra_process: Scalar
     threads: Scalar
     nodes: tuple[NodeDecl, ...]
     respawn: Scalar
@@ -400,6 +402,7 @@ def _actions(raw: Any, where: str) -> tuple[Action, ...]:
                     name=_scalar_str(m['name'], f'{w}.name'),
                     namespace=_opt_str(m, 'namespace', w) or '',
                     compose=_opt_scalar(m, 'compose', True, w),
+                    intra_process=_opt_scalar(m, 'intra_process', True, w),
                     threads=_opt_scalar(m, 'threads', 0, w),
                     nodes=tuple(nodes),
                     respawn=_opt_scalar(m, 'respawn', False, w),

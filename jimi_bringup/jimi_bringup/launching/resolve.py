@@ -7,7 +7,7 @@ collected in ``LaunchPlan.problems`` (a dry run shows them as warnings; ``run`` 
 """
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime
 import json
 import os
@@ -210,6 +210,8 @@ class _Resolver:
         self.files: list[Path] = []
         self._fqns: dict[str, str] = {}
         self._labels: dict[str, str] = {}
+        # containers by name: (index in processes, spec fields, node entries, node specs)
+        self._containers: dict[str, tuple[int, dict[str, Any], list[Any], list[NodeSpec]]] = {}
         self._checked_files: dict[Path, Path] = {}  # parameter files already validated
 
     # -- values ---------------------------------------------------------------------------
@@ -476,10 +478,18 @@ class _Resolver:
         threads = self.integer(decl.threads, ctx, f'{w}.threads')
         if threads < 0:
             raise ResolutionError(f'{w}.threads: {threads} is negative (0 = the suite executor)')
-        spec_json = json.dumps(
-            {'name': name, 'threads': threads, 'nodes': entries},
-            separators=(',', ':'),
-        )
+        intra = self.boolean(decl.intra_process, ctx, f'{w}.intra_process')
+        if name in self._containers:
+            # A container declared again (e.g. by an include) adds its nodes to the first
+            # declaration's process, as ROS's load_composable_node does.
+            required = self.boolean(decl.required, ctx, f'{w}.required') or any(
+                self.boolean(n.required, ctx, f'{n.where}.required') for n, _ in members
+            )
+            self._merge_container(name, entries, [spec for _, spec in members], env, required)
+            return
+        fields = {'name': name, 'namespace': inner_ns, 'threads': threads, 'intra_process': intra}
+        spec_json = json.dumps({**fields, 'nodes': entries}, separators=(',', ':'))
+        self._containers[name] = (len(self.processes), fields, entries, [s for _, s in members])
         self.add_process(
             ProcessSpec(
                 label=name,
@@ -497,6 +507,27 @@ class _Resolver:
                 nodes=tuple(spec for _, spec in members),
             ),
             w,
+        )
+
+    def _merge_container(
+        self,
+        name: str,
+        entries: list[Any],
+        specs: list[NodeSpec],
+        env: list[tuple[str, str]],
+        required: bool,
+    ) -> None:
+        index, fields, old_entries, old_specs = self._containers[name]
+        old_entries.extend(entries)
+        old_specs.extend(specs)
+        first = self.processes[index]
+        spec_json = json.dumps({**fields, 'nodes': old_entries}, separators=(',', ':'))
+        self.processes[index] = replace(
+            first,
+            cmd=(sys.executable, '-m', CONTAINER_MODULE, spec_json),
+            env=(*first.env, *env),
+            required=first.required or required,
+            nodes=tuple(old_specs),
         )
 
     def actions(

@@ -21,6 +21,7 @@ def test_now_seconds_follows_the_node_clock_in_both_modes():
         assert abs(t - node.get_clock().now().nanoseconds * 1e-9) < 1e-2
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         node.get_clock().set_ros_time_override(Time(seconds=12.5))
+        time.sleep(0.15)  # the switch is seen within 0.1 s
         assert now_seconds(node) == 12.5
         node.destroy_node()
     finally:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, fields
 import math
 import os
 import random
+import select
 import socket
 import threading
 import time
@@ -176,6 +177,11 @@ class BoardReport:
     level: int  # 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs levels)
     message: str
     values: dict[str, str]
+
+
+DRAIN_MAX = 64  # datagrams taken from the socket at once when the host fell behind [-]
+MAX_BACKLOG_US = 5000  # STATUS older than this behind its board's newest is skipped [us]
+CLOCK_PAIR_TOLERANCE = 5e-5  # node and monotonic clock read this close count as one instant [s]
 
 
 def fault_names(bits: int) -> str:
@@ -616,8 +622,37 @@ class DriverCore:
             return
         except OSError:  # ICMP errors surface here on some stacks; the socket stays usable
             return
-        received = time.monotonic()
-        sender = (str(sender[0]), int(sender[1]))
+        arrived = [(data, sender, time.monotonic())]
+        # When the host falls behind, packets queue in the socket: take all that are there and
+        # drop each board's STATUS older than MAX_BACKLOG behind its newest (counted
+        # 'superseded'), so the loop catches up at once instead of running on seconds-old
+        # states; a burst of a few periods (scheduling jitter) is still handled whole.
+        # (select, not MSG_DONTWAIT: a socket with a timeout waits that long even then)
+        while len(arrived) < DRAIN_MAX and select.select([sock], [], [], 0.0)[0]:
+            try:
+                data, sender = sock.recvfrom(proto.MAX_PACKET_SIZE)
+            except OSError:
+                break
+            arrived.append((data, sender, time.monotonic()))
+        statuses = []
+        newest: dict[str, int] = {}  # board -> newest board time in this batch [us]
+        for data, sender, received in arrived:
+            status = self._handle(data, (str(sender[0]), int(sender[1])), received)
+            if status is not None:
+                statuses.append(status)
+                name, t = status[0].config.name, status[1].board_time_us
+                newest[name] = max(newest.get(name, t), t)
+        for link, packet, received in statuses:
+            if newest[link.config.name] - packet.board_time_us > MAX_BACKLOG_US:
+                link.drops['superseded (host behind)'] += 1
+                link.seq.classify(packet.sequence)  # received: not a lost packet
+                continue
+            self._on_status(link, packet, received)
+
+    def _handle(
+        self, data: bytes, sender: tuple[str, int], received: float
+    ) -> tuple[BoardLink, proto.Status, float] | None:
+        """Decode one datagram and act on it; a board's STATUS is returned, not acted on."""
         link = self._by_addr.get(sender)
         try:
             packet = proto.decode(data)
@@ -628,13 +663,13 @@ class DriverCore:
                 self.decode_errors[err.reason] += 1
             else:
                 self.unknown_senders[sender[0]] += 1
-            return
+            return None
         if isinstance(packet, proto.Status):
             if link is None:
                 self.unknown_senders[sender[0]] += 1
-                return
-            self._on_status(link, packet, received)
-        elif isinstance(packet, proto.Announce):
+                return None
+            return link, packet, received
+        if isinstance(packet, proto.Announce):
             self._on_announce(packet, sender)
         elif isinstance(packet, proto.SessionAck):
             self._on_ack(packet, sender)
@@ -642,6 +677,7 @@ class DriverCore:
             self.unknown_senders[sender[0]] += 1
         elif not isinstance(packet, proto.Heartbeat):
             link.drops[f'unexpected {type(packet).__name__}'] += 1
+        return None
 
     def _expected_sender(self, sender: tuple[str, int]) -> bool:
         return any(
@@ -718,8 +754,8 @@ class DriverCore:
         link.last_status = received
         link.rate.tick(received)
         link.silent = False
-        node_now = self.clock()  # one node-clock read per packet (stamp and command age)
-        sample, rotor_raw, hypo_raw = self._convert(link, st, received, node_now)
+        node_now, mono_now = self._clocks()  # one read per packet (stamp and command age)
+        sample, rotor_raw, hypo_raw = self._convert(link, st, received, node_now, mono_now)
         with self._lock:
             self._command(link, sample, rotor_raw, hypo_raw, node_now)
             link.last = sample  # under the lock: push_command decides on the newest sample
@@ -730,8 +766,28 @@ class DriverCore:
         else:
             link.unpublished += 1  # node not active (yet): counted, commands still sent
 
+    def _clocks(self) -> tuple[float, float]:
+        """(node clock, monotonic clock) at one instant [s].
+
+        Read as a tight pair, again when a thread switch fell between the reads: the sample
+        stamp maps monotonic time onto the node clock with them, and a pair read a GIL wait
+        apart put stamps milliseconds back (the estimators then reject them).
+        """
+        for _ in range(3):
+            before = time.monotonic()
+            node_now = self.clock()
+            after = time.monotonic()
+            if after - before < CLOCK_PAIR_TOLERANCE:
+                break
+        return node_now, 0.5 * (before + after)
+
     def _convert(
-        self, link: BoardLink, st: proto.Status, received: float, node_now: float
+        self,
+        link: BoardLink,
+        st: proto.Status,
+        received: float,
+        node_now: float,
+        mono_now: float,
     ) -> tuple[BoardSample, float, float]:
         """The SI sample, and the raw rotor / hypocycloid angles [rad] (directions applied)."""
         cfg, act = link.config, link.actuator
@@ -769,7 +825,9 @@ class DriverCore:
             stamp = board_time
         else:
             host_sample = link.clock.host_time(board_time, received)
-            stamp = node_now - (time.monotonic() - host_sample)  # board sampling, node clock
+            # board sampling on the node clock; both clocks read at one instant (a monotonic
+            # read after a wait for the GIL put stamps milliseconds back)
+            stamp = node_now - (mono_now - host_sample)
         rotor_velocity = cfg.rotor_direction * st.rotor_velocity
         sample = BoardSample(
             name=cfg.name,

@@ -7,6 +7,7 @@ machine: no wall-clock bound is asserted here (those are in bench/driver_latency
 
 from collections.abc import Callable, Iterator
 import dataclasses
+import itertools
 from pathlib import Path
 import socket
 import time
@@ -508,3 +509,28 @@ def test_a_failing_sample_consumer_makes_the_boards_safe_and_is_reported():
         assert socket_report.level == 2 and 'publisher gone' in socket_report.message
     finally:
         r.stop()
+
+
+def test_a_host_behind_its_boards_acts_on_the_newest_status_only(rig: Rig):
+    # A stalled I/O thread (here: one slow consumer call) lets STATUS packets queue in the
+    # socket. The driver then takes them all at once and skips each board's STATUS more than
+    # 5 ms behind its newest: the samples after the stall are current, not a worked-through
+    # backlog, and the skipped ones are counted (not as lost packets).
+    assert wait_for(lambda: len(rig.samples['knee']) > 50)
+    stalled: list[int] = []
+
+    def slow_once(sample: BoardSample) -> None:
+        if not stalled:
+            stalled.append(len(rig.samples['knee']))
+            time.sleep(0.1)  # 100 periods of the boards' 1 kHz
+        rig.samples[sample.name].append(sample)
+
+    rig.core.on_sample = slow_once
+    assert wait_for(lambda: bool(stalled) and len(rig.samples['knee']) > stalled[0] + 60)
+    link = rig.core.links['knee']
+    assert link.drops['superseded (host behind)'] >= 40  # the skipped backlog, counted
+    assert link.seq.lost == 0  # received, so not lost
+    after = [s.sequence for s in rig.samples['knee'][stalled[0] :]]
+    jumps = [b - a for a, b in itertools.pairwise(after)]
+    assert sum(j - 1 for j in jumps) >= 40  # jumped over the backlog behind 5 ms
+    assert min(jumps) >= 1  # never twice, never backwards

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from array import array
+import math
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,7 @@ def stamp_to_seconds(stamp: Any) -> float:
 
 def seconds_to_stamp(t: float, stamp: Any) -> Any:
     """Fill a builtin_interfaces/Time from float seconds (t >= 0); returns it."""
-    sec = int(np.floor(t))
+    sec = math.floor(t)
     nsec = round((t - sec) * 1e9)
     if nsec >= 1_000_000_000:
         sec, nsec = sec + 1, nsec - 1_000_000_000
@@ -122,8 +123,10 @@ def fill_estimate_values(
     from jimi_estimator import hyposea_ekf as k
 
     seconds_to_stamp(t, msg.header.stamp)
-    msg.name = name
-    msg.filter = 0  # FILTER_EKF
+    if msg.name != name:  # a refilled message keeps what does not change
+        msg.name = name
+        msg.filter = 0  # FILTER_EKF
+        msg.parameter_names = _NAMES
     msg.state = out[k.O_X : k.O_X + 4].copy()
     msg.state_covariance = out[k.O_P : k.O_P + 16].copy()
     msg.effort = out[k.O_PSI : k.O_PSI + 4].copy()
@@ -131,8 +134,8 @@ def fill_estimate_values(
     values = out.tolist()
     msg.joint_torque = values[k.O_JOINT_TORQUE]
     msg.joint_torque_variance = values[k.O_JOINT_TORQUE_VAR]
-    msg.parameter_names = _NAMES
-    msg.parameters = parameters
+    if msg.parameters is not parameters:
+        msg.parameters = parameters
     msg.parameter_std = parameter_std
     have = values[k.O_HAS_POWER] > 0.0
     nan = float('nan')

@@ -167,16 +167,18 @@ def pose_from_quaternion(body: str, t: float, position: FloatArray, quat_xyzw: F
     """
     if body not in BODIES:
         raise MeasurementError(f'unknown Vicon body {body!r}; allowed {list(BODIES)}')
-    values = np.concatenate([np.asarray(position, float), np.asarray(quat_xyzw, float)])
-    if not np.all(np.isfinite(values)) or not math.isfinite(t):
+    # Python floats (1.5 kHz of poses): a NaN or inf anywhere makes the sum non-finite
+    px, py, pz = (float(c) for c in position)
+    qx, qy, qz, qw = (float(c) for c in quat_xyzw)
+    if not math.isfinite(px + py + pz + qx + qy + qz + qw + float(t)):
         raise MeasurementError(f'non-finite pose of {body!r}')
-    norm = float(np.linalg.norm(quat_xyzw))
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if norm < 0.5:  # the Tracker sends zeros for an occluded body
         raise MeasurementError(f'{body!r}: invalid (occluded) orientation')
-    x, y, z, w = (float(c) / norm for c in quat_xyzw)
+    x, y, z, w = qx / norm, qy / norm, qz / norm, qw / norm
     # the rotation matrix's R[0, 2] and R[2, 2] (unit quaternion)
     theta = math.atan2(-2.0 * (x * z + w * y), 1.0 - 2.0 * (x * x + y * y))
-    return Pose(body, float(t), float(position[0]), float(position[2]), theta)
+    return Pose(body, float(t), px, pz, theta)
 
 
 @dataclass
@@ -471,6 +473,9 @@ class RobotStateEstimator:
         self._pending = 0  # consecutive samples disagreeing with the contact state
         self._grf = np.full(2, np.nan)  # torque-implied ground force on the foot [N]
         self.mass = float(pin.computeTotalMass(self.model))
+        self._pose_H = np.zeros((3, _NX))  # a pose measures the base pose
+        self._pose_H[:, :3] = np.eye(3)
+        self._pose_R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
         self.gravity = float(-self.model.gravity.linear[2])
 
     # --- inputs -------------------------------------------------------------------------
@@ -762,11 +767,7 @@ class RobotStateEstimator:
                 f.update(pose.t, float(z))
             return
         # latency: innovation against the filter's trajectory at the capture time
-        c = self.config
-        H = np.zeros((3, _NX))
-        H[:, :3] = np.eye(3)
-        R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
-        self._ekf.update(H, base - self._filtered_at(pose.t), R)
+        self._ekf.update(self._pose_H, base - self._filtered_at(pose.t), self._pose_R)
 
     def _start(self, pose: Pose, base: FloatArray, vb: FloatArray) -> None:
         """Start the momentum EKF at the newest joint sample with base velocity vb."""

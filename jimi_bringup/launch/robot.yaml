@@ -142,7 +142,7 @@ actions:
                 boards_file: $(var boards_file)
                 calibration_file: $(var calibration_file)
                 lockstep: $(var lockstep)
-                start_paused: $(and $(var arm) $(var lockstep))  # arm_robot un-pauses it
+                start_paused: $(var arm)         # frozen until armed: arm_robot un-pauses it
         # --- driver and Vicon bridge (real for sim_udp and hardware), composed with the
         # estimators and controllers of estimation_control.yaml (same container name) -------
         - container:
@@ -208,9 +208,9 @@ actions:
           use_sim_time: $(var use_sim_time)
           robot: $(var robot)
   # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm
-  # (under source:=sim_udp the driver's boards too); under source:=sim, or sim_udp in lockstep,
-  # the simulation waits paused until then (the robot does not fall while the other nodes
-  # start) and is un-paused right after.
+  # (under source:=sim_udp the driver's boards too); in simulation (sim, sim_udp) the robot
+  # waits frozen until then (it does not fall while the other nodes start) and is un-paused
+  # right after.
   - node:
       if: $(var arm)
       package: jimi_bringup
@@ -218,7 +218,7 @@ actions:
       name: arm_robot
       namespace: $(var namespace)
       parameters:
-        - unpause_simulator: $(or $(eq $(var source) sim) $(var lockstep))
+        - unpause_simulator: $(not $(eq $(var source) hardware))
           simulator: $(select $(eq $(var source) sim) simulator board_emulator)
           arm_driver: $(eq $(var source) sim_udp)    # the real driver: arm its boards too
           timeout: 60.0

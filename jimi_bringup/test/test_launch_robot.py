@@ -329,9 +329,10 @@ def test_arm_starts_arm_robot_last_and_pauses_the_simulator_until_then(source: s
     last = plan.processes[-1]
     assert last.label == 'jimi/arm_robot' and not last.required and not last.respawn
     assert last.nodes[0].namespace == '/jimi'  # its relative service names follow the graph
-    assert params(last)['unpause_simulator'] == ('true' if source == 'sim' else 'false')
-    if source == 'sim':
-        assert params(by_label(plan)['jimi/simulator'])['start_paused'] == 'true'
+    # the simulated robot waits frozen until armed, whether in lockstep or in real time
+    assert params(last)['unpause_simulator'] == 'true'
+    simulated = 'jimi/simulator' if source == 'sim' else 'jimi/board_emulator'
+    assert params(by_label(plan)[simulated])['start_paused'] == 'true'
     assert params(by_label(plan_for(source='sim'))['simulator'])['start_paused'] == 'false'
 
 

@@ -25,6 +25,7 @@ import select
 import socket
 import threading
 import time
+from typing import Any
 
 from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver import protocol as proto
@@ -180,6 +181,7 @@ class BoardReport:
 
 
 DRAIN_MAX = 64  # datagrams taken from the socket at once when the host fell behind [-]
+HOUSEKEEPING_PERIOD = 0.005  # silence, heartbeat and session duties on a shared I/O loop [s]
 MAX_BACKLOG_US = 5000  # STATUS older than this behind its board's newest is skipped [us]
 CLOCK_PAIR_TOLERANCE = 5e-5  # node and monotonic clock read this close count as one instant [s]
 
@@ -201,9 +203,16 @@ class DriverCore:
         clock: Callable[[], float] = time.monotonic,
         on_sample: Callable[[BoardSample], None] | None = None,
         calibration_settings: CalibrationSettings | None = None,
+        io_loop: Any = None,
     ) -> None:
-        """Validate the configuration against the robot description; open nothing yet."""
+        """Validate the configuration against the robot description; open nothing yet.
+
+        io_loop: a composed process's jimi_description.io_loop.IoLoop to serve the socket on
+        (None: a thread of the driver's own).
+        """
         self.settings = settings
+        self.io_loop = io_loop
+        self._housekeeping_duty: Any = None
         self.clock = clock
         self.on_sample = on_sample
         self.calibration_settings = calibration_settings or CalibrationSettings()
@@ -296,8 +305,22 @@ class DriverCore:
                 f'no session with board(s) {missing} within {s.configure_timeout:g} s '
                 f'(check address/port in the boards file, or discovery)'
             )
+        if self.io_loop is not None:
+            self.io_loop.request_priority(s.realtime_priority)
+            self.io_loop.add_reader(sock, self._receive_once, self._on_io_error)
+            self._housekeeping_duty = self.io_loop.add_periodic(
+                HOUSEKEEPING_PERIOD, self._housekeeping
+            )
+            self.io_thread_policy = f'the container I/O loop ({self.io_loop.name})'
+            return
         self._thread = threading.Thread(target=self._run, name='motor-board-io', daemon=True)
         self._thread.start()
+
+    def _on_io_error(self, exc: BaseException) -> None:
+        """The shared I/O loop's report of a failure in this driver's handler: made safe."""
+        self.io_error = f'{type(exc).__name__}: {exc}'
+        for link in self.links.values():
+            self._send_safe(link)
 
     def activate(self) -> None:
         """Start handing samples to on_sample."""
@@ -322,6 +345,11 @@ class DriverCore:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
+        if self.io_loop is not None and self._sock is not None:
+            self.io_loop.remove_reader(self._sock)
+        if self.io_loop is not None and self._housekeeping_duty is not None:
+            self.io_loop.remove_periodic(self._housekeeping_duty)
+            self._housekeeping_duty = None
         self._close_socket()
 
     def _close_socket(self) -> None:

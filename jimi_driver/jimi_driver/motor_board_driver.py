@@ -23,6 +23,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from jimi_description import intra_process as ipc
+from jimi_description import io_loop
 from jimi_description.clock import now_seconds
 from jimi_description.executor import make_executor, spin, spin_executor
 from jimi_description.params import load_robot
@@ -71,6 +72,7 @@ class MotorBoardDriver(LifecycleNode):
                 settings_from_parameters(p),
                 clock=self.now,
                 on_sample=self._on_sample,
+                io_loop=io_loop.loop_for(self.context),  # composed: the container's loop
             )
             core.open()
             # Read once the boards answer: an emulator writes the calibration of its emulated

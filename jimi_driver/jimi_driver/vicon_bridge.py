@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
 from jimi_description import intra_process as ipc
+from jimi_description import io_loop
 from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_driver import conversions as conv
@@ -62,8 +63,17 @@ class ViconBridge(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._read_loop, name='vicon-reader', daemon=True)
-        self._thread.start()
+        self._loop = io_loop.loop_for(self.context)
+        sock = getattr(self.source, 'sock', None)
+        if self._loop is not None and sock is not None:  # composed: the container's I/O loop
+            sock.setblocking(False)
+            self._loop.add_reader(sock, self._read_ready)
+            self._thread: threading.Thread | None = None
+        else:
+            self._thread = threading.Thread(
+                target=self._read_loop, name='vicon-reader', daemon=True
+            )
+            self._thread.start()
         self.get_logger().info(f'{p["source"]} source open; publishing {list(bodies)}')
 
     def now(self) -> float:
@@ -87,6 +97,12 @@ class ViconBridge(Node):
             for pose in self.core.process(frame, self.now()):
                 self._publish(pose)
 
+    def _read_ready(self) -> None:
+        frame = self.source.read_ready()  # type: ignore[attr-defined]
+        if frame is not None:
+            for pose in self.core.process(frame, self.now()):
+                self._publish(pose)
+
     def _publish(self, pose: BodyPose) -> None:
         msg = conv.pose_stamped(pose, self.frame_id, self._msgs[pose.body])
         self.pubs[pose.body].publish(msg)
@@ -100,7 +116,11 @@ class ViconBridge(Node):
     def destroy_node(self) -> None:
         """Stop the reader thread and close the source."""
         self._stop.set()
-        self._thread.join(timeout=2.0)
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        sock = getattr(self.source, 'sock', None)
+        if self._loop is not None and sock is not None:
+            self._loop.remove_reader(sock)
         self.source.close()
         super().destroy_node()
 

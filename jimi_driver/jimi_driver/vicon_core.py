@@ -222,6 +222,19 @@ class TrackerUdpSource:
             data = self.sock.recv(65535)
         except TimeoutError:
             return None
+        return self._decode(data)
+
+    def read_ready(self) -> SourceFrame | None:
+        """The datagram a select() said is there (a shared I/O loop); None if undecodable."""
+        if self.sock is None:
+            raise SourceUnavailableError('Tracker UDP source is not open')
+        try:
+            data = self.sock.recv(65535, socket.MSG_DONTWAIT)
+        except (BlockingIOError, InterruptedError):
+            return None
+        return self._decode(data)
+
+    def _decode(self, data: bytes) -> SourceFrame | None:
         try:
             frame = decode_frame(data)
         except DecodeError as err:

@@ -131,6 +131,9 @@ class BoardEmulatorNode(Node):
         if self.lockstep:
             self._start_lockstep(p, steady)
         else:
+            # free-running: start_paused freezes the robot until ~/pause false (arm_robot)
+            self.paused = self.shared.paused = bool(p['start_paused'])
+            self.create_service(SetBool, '~/pause', self._on_pause)
             self.create_timer(0.002, self._on_vicon)
             self.create_timer(1.0 / p['truth_rate'], self._on_truth)
 
@@ -175,8 +178,9 @@ class BoardEmulatorNode(Node):
         self._pump()
 
     def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-        self.paused = bool(req.data)
-        self._restart_pacing()
+        self.paused = self.shared.paused = bool(req.data)
+        if self.lockstep:
+            self._restart_pacing()
         res.success, res.message = True, 'paused' if req.data else 'running'
         return res
 

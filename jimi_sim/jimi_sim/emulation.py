@@ -53,6 +53,9 @@ class SharedRobot:
         self._rng = np.random.default_rng(config.seed + 1)
         self.faults = 0
         self.last_fault = ''
+        # frozen: the boards keep answering with this state, time does not run (free-running
+        # emulator started paused until the controller is armed)
+        self.paused = False
         self.zero = {
             n: self.sim.actuator_truth(n).rotor_angle for n in ACTUATOR_NAMES
         }  # power-up rotor angles: the incremental encoders count from here [rad]
@@ -61,6 +64,8 @@ class SharedRobot:
         """Board `name` applied `duty` for dt [s]: run the physics up to the newest time."""
         with self.lock:
             self.duty[name] = max(-1.0, min(1.0, duty))
+            if self.paused:
+                return
             self.board_time[name] += dt
             self.target = max(self.board_time.values())
             step = self.sim.config.dt

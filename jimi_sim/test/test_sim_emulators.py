@@ -209,3 +209,20 @@ def test_shared_robot_calibrations_give_the_driver_the_true_joints_and_spring_to
         core.close()
         for board in boards.values():
             board.stop()
+
+
+def test_a_paused_shared_robot_is_frozen_and_resumes_where_it_was():
+    # The free-running emulator starts paused until the controller is armed: the boards keep
+    # answering, the simulated robot does not move (it would collapse before arming).
+    shared = SharedRobot(load_robot('design'), SimConfig(), 'standing')
+    shared.paused = True
+    q0 = shared.sim.q.copy()
+    for _ in range(200):
+        shared.advance('hip', 1e-3, 0.3)
+        shared.advance('knee', 1e-3, -0.3)
+    assert shared.sim.t == 0.0 and (shared.sim.q == q0).all()
+    assert shared.duty == {'hip': 0.3, 'knee': -0.3}  # commands still taken
+    shared.paused = False
+    for _ in range(50):
+        shared.advance('hip', 1e-3, 0.0)
+    assert shared.sim.t == pytest.approx(0.05, abs=1e-9)  # from 0, not the paused time

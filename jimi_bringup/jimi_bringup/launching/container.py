@@ -85,10 +85,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: list[Any] = []
     try:
         if intra:
-            from jimi_description import intra_process
+            from jimi_description import intra_process, io_loop
 
             sys.setswitchinterval(GIL_SWITCH_INTERVAL)
             bus = intra_process.install(rclpy.get_default_context())
+            loop = io_loop.install(rclpy.get_default_context())
         for entry, cls in zip(spec['nodes'], classes, strict=True):
             node = cls(cli_args=list(entry['ros_args']))
             nodes.append(node)
@@ -114,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if intra:
             bus.close()
+            loop.stop()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

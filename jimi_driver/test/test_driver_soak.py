@@ -144,8 +144,13 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
         assert int(values['lost']) == 0 and int(values['sequence_gaps']) == 0, values
         assert int(values['received']) == board_sent, (values, sent[board_id])
         published = int(values['published'])
-        # every status published once, except those that arrived before activate (counted)
-        assert published + int(values['received_while_inactive']) == board_sent, values
+        # every status published once, except those that arrived before activate and those
+        # skipped after a host stall of > 5 ms (the driver acts on the newest): all counted
+        superseded = int(values.get('dropped: superseded (host behind)', '0'))
+        assert superseded < 0.01 * board_sent, values
+        assert published + int(values['received_while_inactive']) + superseded == board_sent, (
+            values
+        )
         assert published > board_sent - 2000  # configure took < 1 s of the 60
         # The subscriber side is best-effort DDS into a Python callback on a shared 2-core
         # machine (load ~10 while measured) it drops up to ~8 % of what the driver published.

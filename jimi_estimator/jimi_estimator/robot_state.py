@@ -883,19 +883,7 @@ class RobotStateEstimator:
         angle = math.atan2(d[0], -d[1])
         length_rate = float(d @ dd) / length if length > 0 else 0.0
         angle_rate = float(-d[1] * dd[0] + d[0] * dd[1]) / length**2 if length > 0 else 0.0
-        c = self.config
-        grf = np.full(2, np.nan)
-        if self.momentum:
-            contact = CONTACT_STANCE if self._stance else CONTACT_FLIGHT
-            grf = self._grf.copy() if self._stance else np.where(np.isnan(self._grf), np.nan, 0.0)
-        else:
-            contact = (
-                CONTACT_STANCE
-                if foot[2] <= c.contact_height and abs(foot_v[2]) <= c.contact_speed
-                else CONTACT_FLIGHT
-            )
-        if flags & STATUS_POSE_STALE:
-            contact = CONTACT_UNKNOWN
+        contact, grf = self._contact(float(foot[2]), float(foot_v[2]), flags)
         return RobotStateEstimate(
             t=t,
             q=q,
@@ -918,6 +906,23 @@ class RobotStateEstimator:
             grf=grf,
         )
 
+    def _contact(self, foot_z: float, foot_vz: float, flags: int) -> tuple[int, FloatArray]:
+        """RobotState contact and ground force of the output (foot height [m], rate [m/s])."""
+        c = self.config
+        grf = np.full(2, np.nan)
+        if self.momentum:
+            contact = CONTACT_STANCE if self._stance else CONTACT_FLIGHT
+            grf = self._grf.copy() if self._stance else np.where(np.isnan(self._grf), np.nan, 0.0)
+        else:
+            contact = (
+                CONTACT_STANCE
+                if foot_z <= c.contact_height and abs(foot_vz) <= c.contact_speed
+                else CONTACT_FLIGHT
+            )
+        if flags & STATUS_POSE_STALE:
+            contact = CONTACT_UNKNOWN
+        return contact, grf
+
     def _derived_compiled(
         self, t: float, q: FloatArray, v: FloatArray, flags: int, pose_age: float
     ) -> RobotStateEstimate:
@@ -936,19 +941,7 @@ class RobotStateEstimator:
         angle = math.atan2(dx, -dz)
         length_rate = (dx * ddx + dz * ddz) / length if length > 0 else 0.0
         angle_rate = (-dz * ddx + dx * ddz) / length**2 if length > 0 else 0.0
-        c = self.config
-        grf = np.full(2, np.nan)
-        if self.momentum:
-            contact = CONTACT_STANCE if self._stance else CONTACT_FLIGHT
-            grf = self._grf.copy() if self._stance else np.where(np.isnan(self._grf), np.nan, 0.0)
-        else:
-            contact = (
-                CONTACT_STANCE
-                if fz <= c.contact_height and abs(fvz) <= c.contact_speed
-                else CONTACT_FLIGHT
-            )
-        if flags & STATUS_POSE_STALE:
-            contact = CONTACT_UNKNOWN
+        contact, grf = self._contact(fz, fvz, flags)
         theta_b = float(q[IDX_BODY])
         theta_t = theta_b + float(q[IDX_HIP])
         w_b = float(v[IDX_BODY])

@@ -209,9 +209,17 @@ class RobotStateEstimatorNode(Node):
         return callback
 
     def _publish_if_silent(self) -> None:
-        """Timer: publish only while no joint sample came for a period (they publish)."""
+        """Timer: on sim time at the rate; on wall time only while the joints are silent.
+
+        Joint samples publish (at most `rate`). Under sim time (lockstep) the rate check reads
+        a /clock that can lag the samples, and a lockstep simulation waits for robot_state
+        before it steps: the timer keeps it published each period. On wall time it would only
+        compete with the composed I/O loop for the interpreter.
+        """
         t = now_seconds(self)
-        if t - self._last_joints > self._silent_after or t < self._last_joints:
+        if self.get_clock().ros_time_is_active:
+            self._publish()
+        elif t - self._last_joints > self._silent_after or t < self._last_joints:
             self._publish()
 
     def _after_joints(self) -> None:

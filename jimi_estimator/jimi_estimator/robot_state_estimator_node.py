@@ -217,7 +217,7 @@ class RobotStateEstimatorNode(Node):
         compete with the composed I/O loop for the interpreter.
         """
         t = now_seconds(self)
-        if self.get_clock().ros_time_is_active:
+        if getattr(self.get_clock(), 'ros_time_is_active', False):  # a ROSClock on /clock
             self._publish()
         elif t - self._last_joints > self._silent_after or t < self._last_joints:
             self._publish()

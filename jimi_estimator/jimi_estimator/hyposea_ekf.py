@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jimi_description.params import HypoSeaParams
+from jimi_estimator import kalman_kernels as kk
 from jimi_estimator.filters import (
     NS,
     Counters,
@@ -83,19 +84,6 @@ def _jac(x, A6, col, C, J):
 
 
 @njit(cache=True)
-def _matmul(A, B, out):
-    n = A.shape[0]
-    m = B.shape[1]
-    inner = A.shape[1]
-    for r in range(n):
-        for c in range(m):
-            acc = 0.0
-            for k in range(inner):
-                acc += A[r, k] * B[k, c]
-            out[r, c] = acc
-
-
-@njit(cache=True)
 def _propagate(x, v_start, v_end, dt, A6, col, C, F):
     """RK4 over dt in sub-steps <= max_substep; F = d x'/d x (filters.propagate)."""
     n = max(1, math.ceil(dt / C[C_MAX_SUBSTEP] - 1e-9))
@@ -116,11 +104,11 @@ def _propagate(x, v_start, v_end, dt, A6, col, C, F):
         for r in range(NS):
             for c in range(NS):
                 J[r, c] *= h
-        _matmul(J, J, Jh2)
+        kk.matmul(J, J, Jh2)
         for r in range(NS):
             for c in range(NS):
                 T[r, c] = (0.5 if r == c else 0.0) + J[r, c] / 6.0 + Jh2[r, c] / 24.0
-        _matmul(Jh2, T, prod)
+        kk.matmul(Jh2, T, prod)
         for r in range(NS):
             for c in range(NS):
                 step[r, c] = (1.0 if r == c else 0.0) + J[r, c] + prod[r, c]
@@ -129,7 +117,7 @@ def _propagate(x, v_start, v_end, dt, A6, col, C, F):
                 for c in range(NS):
                     F[r, c] = step[r, c]
         else:
-            _matmul(step, F, prod)
+            kk.matmul(step, F, prod)
             for r in range(NS):
                 for c in range(NS):
                     F[r, c] = prod[r, c]
@@ -155,21 +143,10 @@ def _predict_update(x, P, z, nz, Rdiag, Qc, v_start, v_end, dt, A6, col, C):
     """
     F = np.empty((NS, NS))
     _propagate(x, v_start, v_end, dt, A6, col, C, F)
-    FP = np.empty((NS, NS))
-    _matmul(F, P, FP)
+    kk.predict_covariance(F, P)
     for r in range(NS):
-        for c in range(NS):
-            acc = 0.0
-            for k in range(NS):
-                acc += FP[r, k] * F[c, k]
-            P[r, c] = acc + (Qc[r] * dt if r == c else 0.0)
-    for r in range(NS):
-        for c in range(r + 1, NS):
-            s = 0.5 * (P[r, c] + P[c, r])
-            P[r, c] = s
-            P[c, r] = s
-    for r in range(NS):
-        P[r, r] = 0.5 * (P[r, r] + P[r, r])
+        P[r, r] += Qc[r] * dt
+    kk.symmetrize(P)
     # H rows: i = Phi / L_m, theta_r, theta_e, (thetadot_r = h_r / I_r)
     H = np.zeros((nz, NS))
     H[0, 0] = 1.0 / C[C_LM]
@@ -177,71 +154,14 @@ def _predict_update(x, P, z, nz, Rdiag, Qc, v_start, v_end, dt, A6, col, C):
     H[2, 3] = 1.0
     if nz == 4:
         H[3, 1] = 1.0 / C[C_IR]
-    PHT = np.empty((NS, nz))
-    for r in range(NS):
-        for c in range(nz):
-            acc = 0.0
-            for k in range(NS):
-                acc += P[r, k] * H[c, k]
-            PHT[r, c] = acc
-    S = np.empty((nz, nz))
-    for r in range(nz):
-        for c in range(nz):
-            acc = 0.0
-            for k in range(NS):
-                acc += H[r, k] * PHT[k, c]
-            S[r, c] = acc + (Rdiag[r] if r == c else 0.0)
-    K = np.linalg.solve(S, np.ascontiguousarray(PHT.T)).T  # S symmetric positive definite
     y = np.empty(nz)
     for r in range(nz):
         acc = 0.0
         for k in range(NS):
             acc += H[r, k] * x[k]
         y[r] = z[r] - acc
-    for r in range(NS):
-        acc = 0.0
-        for k in range(nz):
-            acc += K[r, k] * y[k]
-        x[r] = x[r] + acc
-    IKH = np.empty((NS, NS))
-    for r in range(NS):
-        for c in range(NS):
-            acc = 0.0
-            for k in range(nz):
-                acc += K[r, k] * H[k, c]
-            IKH[r, c] = (1.0 if r == c else 0.0) - acc
-    tmp = np.empty((NS, NS))
-    _matmul(IKH, P, tmp)
-    for r in range(NS):
-        for c in range(NS):
-            acc = 0.0
-            for k in range(NS):
-                acc += tmp[r, k] * IKH[c, k]
-            krk = 0.0
-            for k in range(nz):
-                krk += K[r, k] * Rdiag[k] * K[c, k]
-            P[r, c] = acc + krk
-    for r in range(NS):
-        for c in range(r + 1, NS):
-            s = 0.5 * (P[r, c] + P[c, r])
-            P[r, c] = s
-            P[c, r] = s
-    # positive definite? (Cholesky succeeds)
-    L = np.zeros((NS, NS))
-    for j in range(NS):
-        d = P[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, NS):
-            acc = P[i, j]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / d
-    return True
+    kk.joseph_update(x, P, H, y, Rdiag[:nz].copy())
+    return kk.positive_definite(P)
 
 
 @njit(cache=True)

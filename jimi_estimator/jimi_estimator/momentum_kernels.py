@@ -18,6 +18,7 @@ from numba import njit
 import numpy as np
 
 from jimi_description import planar
+from jimi_estimator import kalman_kernels as kk
 
 NX = 8
 
@@ -155,73 +156,16 @@ def predict(
                 Q[3 + r, 3 + c] += (G[r, 0] * G[c, 0] + G[r, 1] * G[c, 1]) * noise[N_GRF] ** 2 * dt
     else:
         Q[6, 6] = Q[7, 7] = noise[N_EXTERNAL] ** 2 * dt
-    FP = np.empty((NX, NX))
+    kk.predict_covariance(F, P)
     for r in range(NX):
         for c in range(NX):
-            acc = 0.0
-            for k in range(NX):
-                acc += F[r, k] * P[k, c]
-            FP[r, c] = acc
-    for r in range(NX):
-        for c in range(NX):
-            acc = 0.0
-            for k in range(NX):
-                acc += FP[r, k] * F[c, k]
-            P[r, c] = acc + Q[r, c]
+            P[r, c] += Q[r, c]
 
 
 @njit(cache=True)
 def update(x: np.ndarray, P: np.ndarray, H: np.ndarray, residual: np.ndarray, Rdiag: np.ndarray):
     """_MomentumEkf.update: Joseph-form update with a diagonal R, then symmetrization."""
-    m = H.shape[0]
-    HP = np.empty((m, NX))
-    for r in range(m):
-        for c in range(NX):
-            acc = 0.0
-            for k in range(NX):
-                acc += H[r, k] * P[k, c]
-            HP[r, c] = acc
-    S = np.empty((m, m))
-    for r in range(m):
-        for c in range(m):
-            acc = 0.0
-            for k in range(NX):
-                acc += HP[r, k] * H[c, k]
-            S[r, c] = acc + (Rdiag[r] if r == c else 0.0)
-    K = np.linalg.solve(S, HP).T
-    for r in range(NX):
-        acc = 0.0
-        for k in range(m):
-            acc += K[r, k] * residual[k]
-        x[r] += acc
-    IKH = np.empty((NX, NX))
-    for r in range(NX):
-        for c in range(NX):
-            acc = 0.0
-            for k in range(m):
-                acc += K[r, k] * H[k, c]
-            IKH[r, c] = (1.0 if r == c else 0.0) - acc
-    T = np.empty((NX, NX))
-    for r in range(NX):
-        for c in range(NX):
-            acc = 0.0
-            for k in range(NX):
-                acc += IKH[r, k] * P[k, c]
-            T[r, c] = acc
-    for r in range(NX):
-        for c in range(NX):
-            acc = 0.0
-            for k in range(NX):
-                acc += T[r, k] * IKH[c, k]
-            krk = 0.0
-            for k in range(m):
-                krk += K[r, k] * Rdiag[k] * K[c, k]
-            P[r, c] = acc + krk
-    for r in range(NX):
-        for c in range(r + 1, NX):
-            s = 0.5 * (P[r, c] + P[c, r])
-            P[r, c] = s
-            P[c, r] = s
+    kk.joseph_update(x, P, H, residual, Rdiag)
 
 
 @njit(cache=True)

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 import math
+import select
 import socket
 from typing import Any, Protocol
 
@@ -155,6 +156,9 @@ class BodyPose:
         return math.atan2(R[0, 2], R[2, 2])
 
 
+MAX_DRAIN = 512  # datagrams taken in one read: ~1 s of a 500 Hz Vicon
+
+
 @dataclass(frozen=True)
 class SourceFrame:
     """One frame from any pose source."""
@@ -162,6 +166,7 @@ class SourceFrame:
     frame_number: int
     items: tuple[ViconItem, ...]
     latency: float | None  # [s] reported by the source (DataStream SDK); None = unknown
+    superseded: int = 0  # older frames that were queued with it and skipped (reader behind)
 
 
 class PoseSource(Protocol):
@@ -214,7 +219,7 @@ class TrackerUdpSource:
         return int(self.sock.getsockname()[1])
 
     def read(self, timeout: float) -> SourceFrame | None:
-        """Next decodable datagram; undecodable ones are counted by reason and skipped."""
+        """The newest decodable frame (see `_newest`), or None after timeout [s]."""
         if self.sock is None:
             raise SourceUnavailableError('Tracker UDP source is not open')
         self.sock.settimeout(timeout)
@@ -222,17 +227,40 @@ class TrackerUdpSource:
             data = self.sock.recv(65535)
         except TimeoutError:
             return None
-        return self._decode(data)
+        return self._newest(data)
 
     def read_ready(self) -> SourceFrame | None:
-        """The datagram a select() said is there (a shared I/O loop); None if undecodable."""
+        """The newest frame once a select() said one is there (a shared I/O loop)."""
         if self.sock is None:
             raise SourceUnavailableError('Tracker UDP source is not open')
         try:
             data = self.sock.recv(65535, socket.MSG_DONTWAIT)
         except (BlockingIOError, InterruptedError):
             return None
-        return self._decode(data)
+        return self._newest(data)
+
+    def _newest(self, data: bytes) -> SourceFrame | None:
+        """Of `data` and the datagrams queued behind it, the newest that decodes.
+
+        A reader that fell behind (a host stall: the Vicon sends 500 frames a second) must not
+        work through the queue: each frame would be stamped at its late receipt, the pose
+        hundreds of milliseconds old, and the socket would stay full. The older frames are
+        counted on the frame (`superseded`), not lost. Undecodable ones are counted by reason.
+        """
+        assert self.sock is not None
+        queued = [data]
+        # select, not MSG_DONTWAIT: a socket with a timeout (read) waits that long even then
+        while len(queued) < MAX_DRAIN and select.select([self.sock], [], [], 0.0)[0]:
+            try:
+                queued.append(self.sock.recv(65535, socket.MSG_DONTWAIT))
+            except (BlockingIOError, InterruptedError):
+                break
+        for newer, data in enumerate(reversed(queued)):
+            frame = self._decode(data)
+            if frame is not None:
+                older = len(queued) - 1 - newer
+                return replace(frame, superseded=older) if older else frame
+        return None
 
     def _decode(self, data: bytes) -> SourceFrame | None:
         try:
@@ -372,6 +400,7 @@ class ViconBridgeCore:
         self.frame_gaps = 0
         self.frames_lost = 0
         self.out_of_order = 0
+        self.superseded = 0  # frames skipped for a newer one queued behind them
         self._last_frame: int | None = None
 
     def process(self, frame: SourceFrame, received: float) -> list[BodyPose]:
@@ -381,11 +410,13 @@ class ViconBridgeCore:
             if delta <= 0:
                 self.out_of_order += 1
                 return []  # an old or repeated frame would make the pose go back in time
-            if delta > 1:
+            missing = delta - 1 - frame.superseded  # skipped by the reader: not lost
+            if missing > 0:
                 self.frame_gaps += 1
-                self.frames_lost += delta - 1
+                self.frames_lost += missing
         self._last_frame = frame.frame_number
         self.frames += 1
+        self.superseded += frame.superseded
         if self.frame_period > 0.0:
             stamp = (frame.frame_number - 1) * self.frame_period
         else:
@@ -440,6 +471,7 @@ class ViconBridgeCore:
             'frame_gaps': str(self.frame_gaps),
             'frames_lost': str(self.frames_lost),
             'out_of_order': str(self.out_of_order),
+            'frames_superseded (reader behind)': str(self.superseded),
             'unknown_bodies': str(sum(dict(self.unknown).values())),
         }
         unknown, errors = dict(self.unknown), dict(decode_errors)  # the reader thread writes

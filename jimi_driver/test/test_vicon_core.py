@@ -2,6 +2,8 @@
 
 from collections import Counter
 import math
+import socket
+import time
 
 import numpy as np
 import pytest
@@ -19,7 +21,7 @@ from jimi_driver.vicon_core import (
     quaternion_xyzw,
     rot_y,
 )
-from jimi_driver.vicon_stream import ViconItem
+from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
 
 SIN_B = 37.0 / 140.0  # sin(theta_B) = cos(acos(37/140)), from the triangle of 7.2
 COS_B = math.sqrt(1.0 - SIN_B**2)
@@ -125,6 +127,41 @@ def test_old_and_repeated_frames_are_dropped_and_gaps_counted():
     assert bridge.process(SourceFrame(9, body, None), 1.0) == []
     assert bridge.process(SourceFrame(14, body, None), 1.0)
     assert (bridge.out_of_order, bridge.frame_gaps, bridge.frames_lost) == (2, 1, 3)
+
+
+@pytest.mark.parametrize('reader', ['read', 'read_ready'])
+def test_a_reader_behind_takes_the_newest_frame_and_counts_the_rest_superseded(reader):
+    """A stalled host must not work through seconds of queued 500 Hz frames, each stamped at
+    its late receipt: it takes the newest, and the skipped ones are counted, not lost."""
+    source = make_source('tracker_udp', '127.0.0.1', 0)
+    source.open()
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        target = ('127.0.0.1', source.bound_port)
+        for number in range(1, 41):  # 80 ms of Vicon queued while the host was away
+            mm = (float(number), 0.0, 900.0)
+            sender.sendto(encode_frame(ViconFrame(number, (item('body', mm),))), target)
+        sender.sendto(b'short', target)  # an undecodable newest falls back to the one before
+        time.sleep(0.05)
+        if reader == 'read_ready':
+            source.sock.setblocking(False)
+            frame = source.read_ready()
+        else:
+            frame = source.read(timeout=1.0)
+        assert frame.frame_number == 40 and frame.superseded == 39
+        assert sum(source.decode_errors.values()) == 1
+        bridge = core()
+        assert bridge.process(SourceFrame(1, frame.items, None), 1.0)
+        (pose,) = bridge.process(frame, 1.1)
+        assert pose.frame_number == 40
+        assert np.linalg.norm(pose.position) == pytest.approx(np.linalg.norm([0.040, 0, 0.9]))
+        assert (bridge.frames_lost, bridge.superseded) == (0, 39)
+        stream = {r.name: r for r in bridge.reports(1.1, Counter())}['stream']
+        assert stream.values['frames_superseded (reader behind)'] == '39'
+        assert stream.values['frames_lost'] == '0'
+    finally:
+        sender.close()
+        source.close()
 
 
 def test_stale_and_never_seen_bodies_on_diagnostics():

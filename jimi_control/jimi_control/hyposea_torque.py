@@ -18,7 +18,8 @@ theta_e) / G_je, the spring torque pushes the joint positive for theta_e > 0). T
 would drive the deflection away from its target; (4.28) prints K_T theta_r where the back-EMF is
 K_T thetadot_r. The PD acts on the elastic deflection (what makes the torque); its gains are in
 rotor torque per elastic radian. L_m di/dt uses the derivative of the desired current (the
-measured one is too noisy to differentiate); K_i is an optional current-error term.
+measured one is too noisy to differentiate), low-passed with `rate_filter`; K_i is an optional
+current-error term.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from jimi_description.hyposea import SpringTable
 from jimi_description.params import HypoSeaParams
 
 MODE_DISABLED, MODE_DUTY, MODE_VOLTAGE, MODE_JOINT_TORQUE = 0, 1, 2, 4  # ActuatorCommand MODE_*
+MAX_SAMPLE_GAP = 5e-3  # L_m di/dt restarts after a longer gap between samples [s]
 
 
 @dataclass(frozen=True)
@@ -132,7 +134,8 @@ class HypoSeaTorqueController:
         self._ed_rate = _RateFilter(self.gains.rate_filter)
         self._e_rate = _RateFilter(self.gains.rate_filter)
         self._r_rate = _RateFilter(self.gains.rate_filter)
-        self._i_prev: tuple[float, float] | None = None
+        self._di_rate = _RateFilter(self.gains.rate_filter)  # d i_md / dt [A/s]
+        self._i_prev: tuple[float, float] | None = None  # (stamp [s], i_md [A]) of the last step
         self.rejected = 0  # measurements refused (non-finite, bad bus voltage)
         self.limited = 0  # commands clamped by a limit
 
@@ -150,12 +153,17 @@ class HypoSeaTorqueController:
     def disabled(self, reason: str) -> TorqueCommand:
         """The safe output."""
         self._i_prev = None
+        self._di_rate = _RateFilter(self.gains.rate_filter)
         return TorqueCommand(mode=MODE_DISABLED, setpoint=0.0, reason=reason)
 
     def step(
         self, t: float, tau_jd: float, meas: ActuatorMeasurement, tau_stamp: float | None = None
     ) -> TorqueCommand:
-        """One loop step at node time t [s] for the desired joint torque tau_jd [N m]."""
+        """One loop step at node time t [s] for the desired joint torque tau_jd [N m].
+
+        `t` decides staleness (state or command older than the timeout: disabled); the
+        derivatives use the measurement's stamp, the time the board sampled it.
+        """
         p, g = self.p, self.gains
         values = (
             tau_jd,
@@ -183,14 +191,18 @@ class HypoSeaTorqueController:
             return TorqueCommand(MODE_JOINT_TORQUE, clipped, limited=clipped != tau_jd)
         theta_ed = float(self.table.deflection(tau_jd / p.G_je))
         theta_rd = p.G_er * (p.G_je * meas.joint_angle + theta_ed)  # (4.25)
-        ed_rate = self._ed_rate.update(t, theta_ed)
+        # Derivatives run on the sample's time, not on when this step runs: two samples taken
+        # 1 ms apart but handled 50 us apart (a host that caught up) would make L_m di/dt
+        # twenty times too large and the voltage bang between its limits.
+        ts = meas.stamp
+        ed_rate = self._ed_rate.update(ts, theta_ed)
         if math.isfinite(meas.deflection_rate):
             e_rate = meas.deflection_rate
         else:
-            e_rate = self._e_rate.update(t, meas.spring_deflection)
+            e_rate = self._e_rate.update(ts, meas.spring_deflection)
         r_rate = meas.rotor_velocity
         if not math.isfinite(r_rate):
-            r_rate = self._r_rate.update(t, meas.rotor_angle)
+            r_rate = self._r_rate.update(ts, meas.rotor_angle)
         tau_md = (
             g.K_P * (theta_ed - meas.spring_deflection)
             + g.K_D * (ed_rate - e_rate)
@@ -200,10 +212,12 @@ class HypoSeaTorqueController:
         i_md = tau_md / p.K_T  # (4.27)
         limited = abs(i_md) > i_lim
         i_md = max(min(i_md, i_lim), -i_lim)
-        di = 0.0
-        if self._i_prev is not None and t > self._i_prev[0]:
-            di = (i_md - self._i_prev[1]) / (t - self._i_prev[0])
-        self._i_prev = (t, i_md)
+        # L_m di/dt amplifies the desired current's sample-to-sample noise by L_m / dt (2.8 V
+        # per A at 1 kHz): low-passed like the other derivatives, restarted after a gap
+        if self._i_prev is not None and not 0.0 < ts - self._i_prev[0] <= MAX_SAMPLE_GAP:
+            self._di_rate = _RateFilter(g.rate_filter)
+        self._i_prev = (ts, i_md)
+        di = self._di_rate.update(ts, i_md)
         v_md = (
             p.R_m * i_md + p.L_m * di + p.K_T * r_rate + g.K_i * (i_md - meas.motor_current)
         )  # (4.28)

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from jimi_control.errors import ControlParameterError
@@ -28,8 +29,11 @@ def _meas(t, th_j=0.0, th_e=0.0, w_r=0.0, i=0.0, vb=42.0, p=None):
     return ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, vb)
 
 
-def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0):
-    """Locked (or driven) joint; motor RL circuit, rotor inertia, spring (4.4), 1 kHz loop."""
+def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0, handled=lambda k, t: t):
+    """Locked (or driven) joint; motor RL circuit, rotor inertia, spring (4.4), 1 kHz loop.
+
+    `handled(n, t)`: when the loop runs the n-th sample, taken at t [s] (the host's lag).
+    """
     ctrl = HypoSeaTorqueController(p, gains)
     dt, i, th_r, w_r, v = 1e-5, 0.0, 0.0, 0.0, 0.0
     taus, cmds = [], []
@@ -38,7 +42,8 @@ def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0):
         th_j = joint(t)
         th_e = th_r / p.G_er - p.G_je * th_j
         if k % 100 == 0:
-            cmd = ctrl.step(t, tau_d, ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, 42.0))
+            meas = ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, 42.0)
+            cmd = ctrl.step(handled(k // 100, t), tau_d, meas)
             v = cmd.v_md
             cmds.append(cmd)
         tau_e = float(spring_torque(th_e, p))
@@ -55,6 +60,31 @@ def test_closed_loop_reaches_the_desired_joint_torque(p, tau_d):
     assert taus[-1] == pytest.approx(tau_d, abs=0.02 * abs(tau_d) + 0.2)
     assert all(abs(c.v_md) <= 0.95 * 42.0 + 1e-9 for c in cmds)
     assert all(abs(c.i_md) <= p.max_current + 1e-9 for c in cmds)
+
+
+def test_a_host_that_handles_samples_late_and_irregularly_commands_the_same(p):
+    """Derivatives run on the sample stamps: the lag of the host does not enter the output.
+
+    (On wall time, two samples handled 50 us apart made L_m di/dt twenty times too large and
+    the voltage banged between its limits.)
+    """
+    rng = np.random.default_rng(3)
+    lags = rng.uniform(0.0, 0.009, 1000)  # [s] within the 20 ms timeout
+    lags[1::7] = lags[::7][: len(lags[1::7])] + 0.00095  # bursts: caught up 50 us after
+    on_time = _simulate(p, 40.0, TorqueGains(), duration=0.3)[1]
+    late = _simulate(p, 40.0, TorqueGains(), duration=0.3, handled=lambda n, t: t + lags[n])[1]
+    assert [c.v_md for c in late] == [c.v_md for c in on_time]
+    steady = [c.v_md for c in late[150:]]
+    assert max(steady) - min(steady) < 0.1  # [V] holds still, no chatter
+
+
+def test_a_gap_in_the_samples_restarts_the_di_dt_feed_forward(p):
+    ctrl = HypoSeaTorqueController(p, TorqueGains())
+    ctrl.step(0.0, 0.0, _meas(0.0, p=p))
+    ctrl.step(0.001, 0.0, _meas(0.001, p=p))
+    after_gap = ctrl.step(0.05, 30.0, _meas(0.05, p=p))  # 49 ms without samples
+    fresh = HypoSeaTorqueController(p, TorqueGains()).step(0.05, 30.0, _meas(0.05, p=p))
+    assert after_gap.v_md == pytest.approx(fresh.v_md, rel=1e-12)  # no L_m di/dt across it
 
 
 def test_beyond_the_stall_torque_the_voltage_limit_holds_it_there(p):

@@ -32,6 +32,7 @@ from rclpy.qos import (
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool
 
+from jimi_control import warm_up
 from jimi_control.controller import CentroidalController, EstimatedState
 from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
 from jimi_control.errors import ControlError
@@ -103,9 +104,9 @@ class CentroidalControllerNode(Node):
             'status_every', 10, int_descriptor(text, 1, 1000, True)
         ).value
         self.robot = load_robot(robot_name)
-        self.core = CentroidalController(
-            self.robot, ControlGains.from_dict(values), backend=str(backend)
-        )
+        gains = ControlGains.from_dict(values)
+        warm_up.controller(self.robot, gains, str(backend))
+        self.core = CentroidalController(self.robot, gains, backend=str(backend))
         self.state: EstimatedState | None = None
         self.rejected_states = 0
         self.rejected_commands = 0  # cmd_vel / apex_height refused

@@ -22,6 +22,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from jimi_description import intra_process as ipc
 from jimi_description.executor import spin
 from jimi_description.params import PHI_NAMES
+from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
     fill_estimate,
     fill_estimate_values,
@@ -112,6 +113,8 @@ class HypoSeaEstimatorNode(Node):
             p = actuators[name]
             self.filters[name] = make_filter(p, config, str(backend))
             compiled = isinstance(self.filters[name], CompiledHypoSeaEkf)
+            if compiled:
+                warm_up.hyposea(p, config)
             tracker = CompiledElectricalTracker if compiled else ElectricalTracker
             self.trackers[name] = tracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
             self.pubs[name] = ipc.create_publisher(

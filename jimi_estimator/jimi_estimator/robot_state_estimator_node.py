@@ -25,6 +25,7 @@ from jimi_description import intra_process as ipc
 from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_description.params import load_robot
+from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
     fill_robot_state,
     joint_efforts_from_joint_state,
@@ -127,10 +128,11 @@ class RobotStateEstimatorNode(Node):
                 f'joint_source = {self.joint_source!r}: allowed joint_states, actuators'
             )
         rate = values.pop('rate')
-        self.core = RobotStateEstimator(
-            load_robot(robot),
-            StateConfig(base_model=str(base_model), backend=str(backend), **values),
-        )
+        params = load_robot(robot)
+        config = StateConfig(base_model=str(base_model), backend=str(backend), **values)
+        if config.backend == 'compiled':
+            warm_up.robot_state(params, config)
+        self.core = RobotStateEstimator(params, config)
         self.rejected = 0
         sensor = qos_profile_sensor_data
         for body in BODIES:

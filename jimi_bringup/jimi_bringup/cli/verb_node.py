@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 from jimi_bringup.cli.ament import close_matches
 from jimi_bringup.cli.errors import UnknownTopicError
@@ -16,7 +17,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Sub-commands of ``jimi node``."""
     sub = parser.add_subparsers(dest='node_command', metavar='<command>', required=True)
     p = sub.add_parser('list', help='fully qualified names of the nodes')
-    p.add_argument('--spin-time', type=float, default=1.0, help='discovery wait [s]')
+    p.add_argument('--spin-time', type=float, default=1.0, help='least discovery wait [s]')
+    p.add_argument(
+        '--timeout', type=float, default=5.0, help='longest wait for a first node to appear [s]'
+    )
     p = sub.add_parser('info', help="a node's publishers, subscribers, services")
     p.add_argument('node', help='e.g. /talker')
     p.add_argument('--timeout', type=float, default=5.0, help='wait for the node [s]')
@@ -26,14 +30,36 @@ def _qualified(name: str, namespace: str) -> str:
     return f'{namespace.rstrip("/")}/{name}'
 
 
+SETTLE = 0.3  # the node list is final once it has not changed for this long [s]
+
+
+def _discovered(node: Any, own: str, spin_time: float, timeout: float) -> set[str]:
+    """The other nodes of the graph, once discovery has settled.
+
+    A new participant usually learns the graph in ~0.2 s, but Fast DDS sometimes needs the next
+    periodic announcement (~3 s): the list waits at least `spin_time`, then until it has not
+    changed for SETTLE s, and while it is still empty up to `timeout`.
+    """
+    start = time.monotonic()
+    names: set[str] = set()
+    changed = start
+    while True:
+        now = time.monotonic()
+        current = {_qualified(n, ns) for n, ns in node.get_node_names_and_namespaces()} - {own}
+        if current != names:
+            names, changed = current, now
+        settled = now - start >= spin_time and now - changed >= SETTLE
+        if (settled and names) or now - start >= max(spin_time, timeout):
+            return names
+        time.sleep(0.05)
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch to the sub-command."""
     with cli_node('jimi_node') as node:
         own = node.get_fully_qualified_name()
         if args.node_command == 'list':
-            time.sleep(args.spin_time)
-            names = {_qualified(n, ns) for n, ns in node.get_node_names_and_namespaces()}
-            for name in sorted(names - {own}):
+            for name in sorted(_discovered(node, own, args.spin_time, args.timeout)):
                 print(name, flush=True)
             return 0
         target = absolute(args.node)

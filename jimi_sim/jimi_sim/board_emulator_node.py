@@ -116,9 +116,11 @@ class BoardEmulatorNode(Node):
             for k, (name, b) in enumerate(boards.items())
         }
         self.fleet = BoardFleet(list(self.boards.values()))
+        self.vicon = ViconStreamer((p['vicon_host'], int(p['vicon_port']))) if p['vicon'] else None
+        if self.vicon is not None and not self.lockstep:
+            self.shared.on_vicon = self.vicon.send  # from the boards' physics threads
         if not self.lockstep:
             self.fleet.__enter__()  # each board on its own wall-clock thread
-        self.vicon = ViconStreamer((p['vicon_host'], int(p['vicon_port']))) if p['vicon'] else None
         self.pub_truth = self.create_publisher(RobotState, '~/ground_truth/robot_state', 10)
         self.pub_events = self.create_publisher(
             ContactEvent, '~/ground_truth/contact_events', RELIABLE
@@ -134,6 +136,7 @@ class BoardEmulatorNode(Node):
             # free-running: start_paused freezes the robot until ~/pause false (arm_robot)
             self.paused = self.shared.paused = bool(p['start_paused'])
             self.create_service(SetBool, '~/pause', self._on_pause)
+            self._frozen_vicon_due = 0.0  # wall time of the next frame while paused [s]
             self.create_timer(0.002, self._on_vicon)
             self.create_timer(1.0 / p['truth_rate'], self._on_truth)
 
@@ -237,6 +240,12 @@ class BoardEmulatorNode(Node):
 
     def _on_vicon(self) -> None:
         readings = self.shared.take_vicon()
+        now = time.monotonic()
+        if self.paused and not self.lockstep and now >= self._frozen_vicon_due:
+            # Frozen until armed, the robot is still seen at the Vicon rate: the estimator
+            # settles on it, and arming does not start a 500 Hz pose stream at the worst time.
+            self._frozen_vicon_due = now + 1.0 / self.shared.sensors.config.vicon_rate
+            readings += self.shared.frozen_vicon()
         if self.vicon is not None and readings:
             self.vicon.send(readings)
 

@@ -13,6 +13,7 @@ The codecs are jimi_driver's (protocol.py, vicon_stream.py): no wire format is w
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 import socket
 import threading
@@ -27,6 +28,7 @@ from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
 from jimi_sim.physics.config import SimConfig
 from jimi_sim.physics.sensors import VICON_BODIES, SensorSuite, ViconReading
 from jimi_sim.physics.simulator import Simulator
+from jimi_sim.physics.warm_cache import warm_up
 
 _TWO_PI = 2.0 * math.pi
 
@@ -40,6 +42,7 @@ class SharedRobot:
 
         config = replace(config, actuators='hyposea', hyposea_input='duty')
         self.robot = robot
+        warm_up(robot, config)  # not at the first step after unpausing: see warm_cache
         self.sim = Simulator(robot, config)
         self.sim.reset(initial_state)
         self.sensors = SensorSuite(self.sim, config.sensors, config.seed)
@@ -47,6 +50,9 @@ class SharedRobot:
         # counter is a clock (vicon_bridge stamp_frame_period under lockstep)
         self.vicon_out: list[ViconReading] = list(self.sensors.vicon())
         self.lock = threading.Lock()
+        # Free-running, the frames go out from the physics' own thread as they are delivered:
+        # an executor timer sending them fell to ~40 Hz when the emulator was busy.
+        self.on_vicon: Callable[[list[ViconReading]], object] | None = None
         self.duty = dict.fromkeys(ACTUATOR_NAMES, 0.0)
         self.target = 0.0  # latest sim time any board asked for [s]
         self.board_time = dict.fromkeys(ACTUATOR_NAMES, 0.0)  # each board's own time [s]
@@ -61,7 +67,12 @@ class SharedRobot:
         }  # power-up rotor angles: the incremental encoders count from here [rad]
 
     def advance(self, name: str, dt: float, duty: float) -> None:
-        """Board `name` applied `duty` for dt [s]: run the physics up to the newest time."""
+        """Board `name` applied `duty` for dt [s]: run the physics up to the newest time.
+
+        The Vicon readings the steps deliver go to `on_vicon` (in this thread, after the lock)
+        when it is set, else they wait for `take_vicon`.
+        """
+        delivered: list[ViconReading] = []
         with self.lock:
             self.duty[name] = max(-1.0, min(1.0, duty))
             if self.paused:
@@ -77,7 +88,12 @@ class SharedRobot:
                     self.last_fault = str(exc)
                     self.target = self.sim.t
                     break
-                self.vicon_out.extend(self.sensors.vicon())
+                delivered.extend(self.sensors.vicon())
+            if self.on_vicon is None:
+                self.vicon_out.extend(delivered)
+                return
+        if delivered:
+            self.on_vicon(delivered)
 
     def sample(
         self, name: str, counts_per_rev: int, rotor_direction: int = 1, hypo_direction: int = 1
@@ -117,6 +133,14 @@ class SharedRobot:
             offset = self.zero[name] / (act.G_er * act.G_je)  # theta_r = raw + G_er G_je offset
             out[name] = Calibration(cfg.board_id, 0.0, offset, 0.0, time.time())
         return out
+
+    def frozen_vicon(self) -> list[ViconReading]:
+        """One Vicon frame of the robot while paused; none while it runs (the physics makes them).
+
+        Its time stands still, the cameras do not.
+        """
+        with self.lock:
+            return self.sensors.vicon_now() if self.paused else []
 
     def take_vicon(self) -> list[ViconReading]:
         """Vicon readings delivered since the last call."""

@@ -13,6 +13,7 @@ import socket
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from jimi_description.hyposea import spring_torque
@@ -24,6 +25,7 @@ from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.vicon_stream import decode_frame
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
 from jimi_sim.physics import SimConfig
+from jimi_sim.physics.sensors import VICON_BODIES
 
 LOSS = 0.1
 
@@ -226,3 +228,27 @@ def test_a_paused_shared_robot_is_frozen_and_resumes_where_it_was():
     for _ in range(50):
         shared.advance('hip', 1e-3, 0.0)
     assert shared.sim.t == pytest.approx(0.05, abs=1e-9)  # from 0, not the paused time
+
+
+def test_a_paused_robot_is_still_seen_by_the_vicon_and_the_stream_goes_on_after():
+    # The cameras do not stop with the simulation's time: the frozen robot streams frames of
+    # its one pose (the estimator settles before arming), numbered on; none while running.
+    shared = SharedRobot(load_robot('design'), SimConfig(), 'standing')
+    shared.take_vicon()
+    shared.paused = True
+    frames = [shared.frozen_vicon() for _ in range(5)]
+    bodies = sorted(VICON_BODIES)
+    assert all(sorted(r.body for r in f) == bodies for f in frames)
+    numbers = [f[0].frame_number for f in frames]
+    assert numbers == list(range(numbers[0], numbers[0] + 5))
+    truth = {r.body: r.position for r in frames[0]}
+    for f in frames[1:]:  # the same pose, up to the Vicon's noise
+        for r in f:
+            assert np.linalg.norm(r.position - truth[r.body]) < 0.01  # [m]
+    assert shared.sim.t == 0.0
+    shared.paused = False
+    assert shared.frozen_vicon() == []
+    for _ in range(40):
+        shared.advance('hip', 1e-3, 0.0)
+    later = shared.take_vicon()
+    assert later and min(r.frame_number for r in later) > numbers[-1]

@@ -213,6 +213,18 @@ class SensorSuite:
                 )
             )
 
+    def vicon_now(self) -> list[ViconReading]:
+        """Capture a frame now and deliver it at once, whatever the time.
+
+        For a simulation whose time stands still (an emulator paused until the robot is
+        armed): the cameras keep streaming the frozen robot.
+        """
+        before = len(self._pending)
+        self._capture()
+        out = [self._pending.pop() for _ in range(len(self._pending) - before)]
+        out.reverse()
+        return out
+
     def vicon(self) -> list[ViconReading]:
         """Capture a frame if one is due now and return every reading whose latency passed."""
         if self.sim.t + 1e-12 >= self._next_vicon:

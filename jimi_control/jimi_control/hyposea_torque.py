@@ -135,7 +135,6 @@ class HypoSeaTorqueController:
         self._e_rate = _RateFilter(self.gains.rate_filter)
         self._r_rate = _RateFilter(self.gains.rate_filter)
         self._di_rate = _RateFilter(self.gains.rate_filter)  # d i_md / dt [A/s]
-        self._i_prev: tuple[float, float] | None = None  # (stamp [s], i_md [A]) of the last step
         self.rejected = 0  # measurements refused (non-finite, bad bus voltage)
         self.limited = 0  # commands clamped by a limit
 
@@ -152,7 +151,6 @@ class HypoSeaTorqueController:
 
     def disabled(self, reason: str) -> TorqueCommand:
         """The safe output."""
-        self._i_prev = None
         self._di_rate = _RateFilter(self.gains.rate_filter)
         return TorqueCommand(mode=MODE_DISABLED, setpoint=0.0, reason=reason)
 
@@ -214,9 +212,9 @@ class HypoSeaTorqueController:
         i_md = max(min(i_md, i_lim), -i_lim)
         # L_m di/dt amplifies the desired current's sample-to-sample noise by L_m / dt (2.8 V
         # per A at 1 kHz): low-passed like the other derivatives, restarted after a gap
-        if self._i_prev is not None and not 0.0 < ts - self._i_prev[0] <= MAX_SAMPLE_GAP:
+        last = self._di_rate.t
+        if last is not None and not 0.0 < ts - last <= MAX_SAMPLE_GAP:
             self._di_rate = _RateFilter(g.rate_filter)
-        self._i_prev = (ts, i_md)
         di = self._di_rate.update(ts, i_md)
         v_md = (
             p.R_m * i_md + p.L_m * di + p.K_T * r_rate + g.K_i * (i_md - meas.motor_current)

@@ -15,12 +15,20 @@ def _wait(predicate, timeout=5.0):
     return predicate()
 
 
+def _bound_pair():
+    """Two non-blocking UDP sockets on free localhost ports."""
+    pair = []
+    for _ in range(2):
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.bind(('127.0.0.1', 0))
+        sock.setblocking(False)
+        pair.append(sock)
+    return pair
+
+
 def test_readers_and_periodic_duties_run_on_the_loops_one_thread():
     loop = IoLoop('test-loop')
-    a, b = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
-    for s in (a, b):
-        s.bind(('127.0.0.1', 0))
-        s.setblocking(False)
+    a, b = _bound_pair()
     got, threads, ticks = [], set(), []
 
     def reader(sock):
@@ -54,10 +62,7 @@ def test_readers_and_periodic_duties_run_on_the_loops_one_thread():
 
 def test_a_raising_handler_is_removed_and_reported_the_others_go_on():
     loop = IoLoop('test-loop-errors')
-    bad, good = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
-    for s in (bad, good):
-        s.bind(('127.0.0.1', 0))
-        s.setblocking(False)
+    bad, good = _bound_pair()
     errors, good_got = [], []
 
     def broken():

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field, fields
 import math
 import os
 import random
-import select
 import socket
 import threading
 import time
@@ -34,6 +33,7 @@ from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Pha
 from jimi_driver.errors import ConfigError, DecodeError, SessionError
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
 from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
+from jimi_driver.udp_queue import take_queued
 
 TWO_PI = 2.0 * math.pi
 
@@ -650,18 +650,12 @@ class DriverCore:
             return
         except OSError:  # ICMP errors surface here on some stacks; the socket stays usable
             return
-        arrived = [(data, sender, time.monotonic())]
         # When the host falls behind, packets queue in the socket: take all that are there and
         # drop each board's STATUS older than MAX_BACKLOG behind its newest (counted
         # 'superseded'), so the loop catches up at once instead of running on seconds-old
         # states; a burst of a few periods (scheduling jitter) is still handled whole.
-        # (select, not MSG_DONTWAIT: a socket with a timeout waits that long even then)
-        while len(arrived) < DRAIN_MAX and select.select([sock], [], [], 0.0)[0]:
-            try:
-                data, sender = sock.recvfrom(proto.MAX_PACKET_SIZE)
-            except OSError:
-                break
-            arrived.append((data, sender, time.monotonic()))
+        first = (data, sender, time.monotonic())
+        arrived = take_queued(sock, first, DRAIN_MAX, proto.MAX_PACKET_SIZE)
         statuses = []
         newest: dict[str, int] = {}  # board -> newest board time in this batch [us]
         for data, sender, received in arrived:

@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 import math
-import select
 import socket
 from typing import Any, Protocol
 
@@ -33,6 +32,7 @@ from numpy.typing import NDArray
 
 from jimi_driver.errors import ConfigError, DecodeError, SourceUnavailableError
 from jimi_driver.link_stats import RateMeter
+from jimi_driver.udp_queue import take_queued
 from jimi_driver.vicon_stream import DEFAULT_PORT, ViconItem, decode_frame
 
 BACKBOARD_TILT = math.pi / 2.0 - math.acos(37.0 / 140.0)
@@ -248,15 +248,9 @@ class TrackerUdpSource:
         counted on the frame (`superseded`), not lost. Undecodable ones are counted by reason.
         """
         assert self.sock is not None
-        queued = [data]
-        # select, not MSG_DONTWAIT: a socket with a timeout (read) waits that long even then
-        while len(queued) < MAX_DRAIN and select.select([self.sock], [], [], 0.0)[0]:
-            try:
-                queued.append(self.sock.recv(65535, socket.MSG_DONTWAIT))
-            except (BlockingIOError, InterruptedError):
-                break
-        for newer, data in enumerate(reversed(queued)):
-            frame = self._decode(data)
+        queued = [d for d, _, _ in take_queued(self.sock, (data, None, 0.0), MAX_DRAIN, 65535)]
+        for newer, datagram in enumerate(reversed(queued)):
+            frame = self._decode(datagram)
             if frame is not None:
                 older = len(queued) - 1 - newer
                 return replace(frame, superseded=older) if older else frame

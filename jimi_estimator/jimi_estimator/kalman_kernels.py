@@ -26,17 +26,23 @@ def matmul(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def matmul_bt(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
+    """Out = A B^T (out must not alias A or B)."""
+    for r in range(A.shape[0]):
+        for c in range(B.shape[0]):
+            acc = 0.0
+            for k in range(A.shape[1]):
+                acc += A[r, k] * B[c, k]
+            out[r, c] = acc
+
+
+@njit(cache=True)
 def predict_covariance(F: np.ndarray, P: np.ndarray) -> None:
     """P = F P F^T in place (the caller adds the process noise)."""
     n = P.shape[0]
     FP = np.empty((n, n))
     matmul(F, P, FP)
-    for r in range(n):
-        for c in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += FP[r, k] * F[c, k]
-            P[r, c] = acc
+    matmul_bt(FP, F, P)
 
 
 @njit(cache=True)
@@ -61,12 +67,7 @@ def joseph_update(
     """
     n, m = P.shape[0], H.shape[0]
     PHT = np.empty((n, m))
-    for r in range(n):
-        for c in range(m):
-            acc = 0.0
-            for k in range(n):
-                acc += P[r, k] * H[c, k]
-            PHT[r, c] = acc
+    matmul_bt(P, H, PHT)
     S = np.empty((m, m))
     for r in range(m):
         for c in range(m):
@@ -89,15 +90,13 @@ def joseph_update(
             IKH[r, c] = (1.0 if r == c else 0.0) - acc
     T = np.empty((n, n))
     matmul(IKH, P, T)
+    matmul_bt(T, IKH, P)
     for r in range(n):
         for c in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += T[r, k] * IKH[c, k]
             krk = 0.0
             for k in range(m):
                 krk += K[r, k] * Rdiag[k] * K[c, k]
-            P[r, c] = acc + krk
+            P[r, c] += krk
     symmetrize(P)
 
 

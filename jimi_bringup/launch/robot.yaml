@@ -148,6 +148,9 @@ actions:
         - container:
             name: jimi_robot
             compose: $(var compose)
+            # real time: the torque loops answer each board sample first, the estimators and
+            # the controller run after them on the newest sample; lockstep waits for them all
+            lanes: $(not $(var lockstep))
             required: true
             sigint_timeout: 5.0
             nodes:
@@ -172,8 +175,9 @@ actions:
                     # Lockstep: the board clock is sim time, and the boards are silent while the
                     # emulator is paused or waits for the graph (up to lockstep_timeout).
                     stamp_board_time: $(and $(eq $(var source) sim_udp) $(var lockstep))
-                    # Lockstep waits for the boards' COMMANDs naming the answered STATUS: pushed.
-                    command_push: $(and $(eq $(var source) sim_udp) $(var lockstep))
+                    # Each command goes out as the torque loop answers (the composed fast path),
+                    # not one period later; lockstep waits for the COMMAND naming its STATUS.
+                    command_push: true
                     silence_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 10.0 0.05)
                     resession_timeout: $(select $(and $(eq $(var source) sim_udp) $(var lockstep)) 60.0 1.0)
             - node:

@@ -1,4 +1,4 @@
-"""`arm_robot` (robot.yaml arm:=true): arms the controller, then un-pauses the simulator."""
+"""`arm_robot` (robot.yaml arm:=true): arms the boards, then the controller, then un-pauses."""
 
 from collections.abc import Iterator
 import subprocess
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.e2e
 class FakeServices:
     """centroidal_controller/arm and simulator/pause in /jimi, recording the requests."""
 
-    def __init__(self, arm_ok: bool = True) -> None:
+    def __init__(self, arm_ok: bool = True, driver: bool = True) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('fake', namespace='/jimi', context=self.context)
@@ -25,6 +25,8 @@ class FakeServices:
         self.arm_ok = arm_ok
         self.node.create_service(SetBool, 'centroidal_controller/arm', self._arm)
         self.node.create_service(SetBool, 'simulator/pause', self._pause)
+        if driver:
+            self.node.create_service(SetBool, 'motor_board_driver/arm', self._arm_driver)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -33,6 +35,11 @@ class FakeServices:
     def _arm(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
         self.calls.append(('arm', req.data))
         res.success, res.message = self.arm_ok, 'armed' if self.arm_ok else 'fallen'
+        return res
+
+    def _arm_driver(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.calls.append(('arm_driver', req.data))
+        res.success, res.message = True, 'hip: armed; knee: armed'
         return res
 
     def _pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
@@ -48,7 +55,8 @@ class FakeServices:
 
 @pytest.fixture
 def services(ros_env: dict[str, str], request: pytest.FixtureRequest) -> Iterator[FakeServices]:
-    fake = FakeServices(arm_ok=getattr(request, 'param', True))
+    arm_ok, driver = getattr(request, 'param', (True, True))
+    fake = FakeServices(arm_ok=arm_ok, driver=driver)
     yield fake
     fake.close()
 
@@ -65,12 +73,31 @@ def test_arms_then_unpauses(ros_env: dict[str, str], services: FakeServices) -> 
     assert services.calls == [('arm', True), ('pause', False)]  # in this order
 
 
+def test_the_boards_are_armed_before_the_controller_and_the_robot_runs_right_after(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    # an armed controller on a frozen robot would run its phases on a state that does not move
+    result = arm_robot(ros_env, 'unpause_simulator:=true', 'arm_driver:=true', 'timeout:=60.0')
+    assert result.returncode == 0, result.stderr
+    assert services.calls == [('arm_driver', True), ('arm', True), ('pause', False)]
+
+
+@pytest.mark.parametrize('services', [(True, False)], indirect=True)
+def test_a_missing_service_means_no_call_at_all(
+    ros_env: dict[str, str], services: FakeServices
+) -> None:
+    result = arm_robot(ros_env, 'unpause_simulator:=true', 'arm_driver:=true', 'timeout:=2.0')
+    assert result.returncode == 1
+    assert 'motor_board_driver/arm not available within 2 s' in result.stderr
+    assert services.calls == []  # not the controller armed on boards that stay disarmed
+
+
 def test_without_unpause_only_arms(ros_env: dict[str, str], services: FakeServices) -> None:
     assert arm_robot(ros_env, 'timeout:=60.0').returncode == 0
     assert services.calls == [('arm', True)]
 
 
-@pytest.mark.parametrize('services', [False], indirect=True)
+@pytest.mark.parametrize('services', [(False, True)], indirect=True)
 def test_refused_arming_exits_1_and_leaves_the_simulator_paused(
     ros_env: dict[str, str], services: FakeServices
 ) -> None:

@@ -121,7 +121,9 @@ class CentroidalControllerNode(Node):
         )
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
         sensor = qos_profile_sensor_data
-        ipc.create_subscription(self, RobotState, 'robot_state', self._on_state, sensor)
+        ipc.create_subscription(
+            self, RobotState, 'robot_state', self._on_state, sensor, lane=ipc.CONTROL
+        )
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, RELIABLE)
         self.create_subscription(Float64, 'apex_height', self._on_apex, RELIABLE)
         self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)

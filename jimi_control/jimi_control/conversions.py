@@ -18,6 +18,8 @@ from jimi_control.hyposea_torque import ActuatorMeasurement, TorqueCommand
 from jimi_description.model import model_to_thesis, thesis_velocity_map
 from jimi_description.params import RobotParams
 
+SAME_SAMPLE = 1e-4  # an estimate stamped this close to the state is of that sample [s]
+
 FloatArray = NDArray[np.float64]
 
 JOINT_NAMES = ('hip', 'knee')
@@ -147,12 +149,17 @@ def fill_status(msg: Any, status: ControlStatus) -> Any:
 def actuator_measurement(state: Any, estimate: Any | None, gear_je: float, gear_er: float):
     """ActuatorState (+ optional HypoSeaEstimate) -> ActuatorMeasurement.
 
-    With an estimate, the deflection rate is thetadot_e = thetadot_r / G_er - G_je thetadot_j
-    from its efforts psi = [i_m, thetadot_r, thetadot_j, tau_ee] (4.20-4.24, 4.31).
+    With an estimate of this very sample (its stamp is the state's), the deflection rate is
+    thetadot_e = thetadot_r / G_er - G_je thetadot_j from its efforts psi = [i_m, thetadot_r,
+    thetadot_j, tau_ee] (4.20-4.24, 4.31). An estimate of an earlier sample is not used: the
+    torque loop answers each sample before the estimator has fused it (composed, the estimator
+    runs after the fast path), and a rotor speed a few ms old is wrong by tens of rad/s when
+    the voltage saturates; the board's rotor speed and the loop's own deflection rate are.
     """
     rate = math.nan
     rotor_velocity = float(state.rotor_velocity)
-    if estimate is not None:
+    stamp = stamp_to_seconds(state.header.stamp)
+    if estimate is not None and abs(stamp_to_seconds(estimate.header.stamp) - stamp) < SAME_SAMPLE:
         psi = estimate.effort
         if len(psi) == 4:
             w_r, w_j = float(psi[1]), float(psi[2])
@@ -160,7 +167,7 @@ def actuator_measurement(state: Any, estimate: Any | None, gear_je: float, gear_
                 rotor_velocity = w_r
                 rate = w_r / gear_er - gear_je * w_j
     return ActuatorMeasurement(
-        stamp=stamp_to_seconds(state.header.stamp),
+        stamp=stamp,
         joint_angle=float(state.joint_angle),
         spring_deflection=float(state.spring_deflection),
         rotor_velocity=rotor_velocity,

@@ -3,6 +3,7 @@ import pytest
 
 from jimi_control.controller import ControlStatus
 from jimi_control.conversions import (
+    actuator_measurement,
     estimate_to_thesis,
     fill_status,
     fill_torque_command,
@@ -14,7 +15,9 @@ from jimi_control.conversions import (
 from jimi_control.errors import StateError
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
+    ActuatorState,
     ControllerStatus,
+    HypoSeaEstimate,
     JointTorqueCommand,
     RobotState,
 )
@@ -79,3 +82,20 @@ def test_status_fills_every_field():
     assert (msg.phase, msg.hop_count, msg.qp_status, msg.safety_state) == (1, 7, 4, 3)
     assert msg.safety_reason == 'stale' and msg.desired_grf_z == 321.0
     assert stamp_to_seconds(msg.last_liftoff) == 3.25
+
+
+def test_an_estimate_is_used_for_its_own_sample_only():
+    knee = load_robot('as_built').actuators['knee']
+    state = ActuatorState(rotor_velocity=50.0, spring_deflection=0.1, joint_angle=-1.0)
+    seconds_to_stamp(10.000, state.header.stamp)
+    estimate = HypoSeaEstimate()
+    estimate.effort = [1.0, 34.0, 1.5, 4.0]  # [i_m, thetadot_r, thetadot_j, tau_ee]
+    seconds_to_stamp(10.000, estimate.header.stamp)
+    same = actuator_measurement(state, estimate, knee.G_je, knee.G_er)
+    assert same.rotor_velocity == 34.0
+    assert same.deflection_rate == pytest.approx(34.0 / knee.G_er - knee.G_je * 1.5)
+    # one sample older (the estimator has not fused this one yet): the board's own values
+    seconds_to_stamp(9.999, estimate.header.stamp)
+    older = actuator_measurement(state, estimate, knee.G_je, knee.G_er)
+    assert older.rotor_velocity == 50.0 and np.isnan(older.deflection_rate)
+    assert older.stamp == pytest.approx(10.0)

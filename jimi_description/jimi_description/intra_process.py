@@ -17,6 +17,17 @@ ros2_control with one loop over shared state; this module is the former for rclp
   delivers; nodes take it in their own timers too (`create_timer`). The publish graph of the
   suite is acyclic (sensor -> estimator -> controller -> driver), so the nested locks cannot
   deadlock.
+- A subscription made with `lane=CONTROL` or `lane=MONITOR` (a heavy callback: a state
+  estimator, a controller; an estimator only logged) is not run in the publishing call: the
+  message waits in the subscription's slot, a newer one replaces it (counted `superseded`:
+  KEEP_LAST 1), and the container's I/O loop runs the slots, one callback between two passes
+  over its sockets (io_loop.IoLoop.set_background): the CONTROL slots first, in the order they
+  filled, then the MONITOR ones. So the fast path (driver -> torque loop -> driver, lane
+  IN_CALL) answers each board sample within one heavy callback, the control chain comes next,
+  and when the host falls behind the heavy nodes skip to the newest sample instead of
+  queueing. Without a runner (`set_runner`) every lane is delivered in the call.
+- Until `finalize` (the container still building its nodes) a publish reaches no co-located
+  subscription (counted `unready`): a half-built node must not run its callbacks.
 - A subscriber callback that raises does not reach the publisher (a driver's I/O thread must
   not die of an estimator's bug): it is counted on the subscription (`errors`), logged
   (throttled) and the delivery goes on.
@@ -41,6 +52,7 @@ _BUSES: weakref.WeakKeyDictionary[Any, IntraProcessBus] = weakref.WeakKeyDiction
 _LOCKS: weakref.WeakKeyDictionary[Any, threading.RLock] = weakref.WeakKeyDictionary()
 _LOCKS_GUARD = threading.Lock()
 COUNT_REFRESH = 0.5  # how often a publisher re-reads its DDS subscriber count [s]
+IN_CALL, CONTROL, MONITOR = 0, 1, 2  # subscription lanes (module docstring)
 
 
 def node_lock(node: Any) -> threading.RLock:
@@ -62,7 +74,9 @@ class LocalSubscription:
     callback: Callable[[Any], None]
     qos: Any
     lock: threading.RLock
+    lane: int = 0  # IN_CALL, CONTROL or MONITOR (module docstring)
     delivered: int = 0
+    superseded: int = 0  # waiting messages replaced by a newer one before they ran
     errors: int = 0
     last_error: str = ''
     dds: Any = None  # the rclpy subscription, when no co-located node publishes the topic
@@ -104,8 +118,14 @@ class IntraProcessPublisher:
         if self.bus.closed:  # the container is tearing its nodes down
             return
         self.published += 1
-        for sub in self.bus.subscriptions(self.topic_name):
-            sub.deliver(msg)
+        bus = self.bus
+        if not bus.finalized:  # the container is still building its nodes: none is ready
+            bus.unready += 1
+        for sub in bus.subscriptions(self.topic_name) if bus.finalized else ():
+            if sub.lane and bus.runner is not None:
+                bus.defer(sub, msg)
+            else:
+                sub.deliver(msg)
         tap = self.bus.tap
         if tap is not None:
             tap.record(self.topic_name, self.msg_type, msg)
@@ -136,8 +156,39 @@ class IntraProcessBus:
         self._pubs: dict[str, list[IntraProcessPublisher]] = {}
         self._lock = threading.Lock()
         self.finalized = False
+        self.unready = 0  # publishes before finalize, not handed to half-built nodes
         self.closed = False  # set by close(): publishing does nothing any more
         self.tap: Any = None  # a Telemetry recorder of every publish, or None
+        self.runner: Callable[[], None] | None = None  # wakes whoever runs deferred slots
+        # one slot dict per deferred lane (CONTROL, MONITOR), in fill order
+        self._pending: tuple[dict[int, tuple[LocalSubscription, Any]], ...] = ({}, {})
+        self._pending_lock = threading.Lock()
+
+    def set_runner(self, wake: Callable[[], None]) -> None:
+        """Let CONTROL and MONITOR slots wait for `run_pending`; `wake()` runs on each fill."""
+        self.runner = wake
+
+    def defer(self, sub: LocalSubscription, msg: Any) -> None:
+        """Put `msg` in the subscription's slot (a newer message replaces a waiting one)."""
+        with self._pending_lock:
+            key, slots = id(sub), self._pending[sub.lane - 1]
+            if key in slots:
+                sub.superseded += 1
+            slots[key] = (sub, msg)  # an existing slot keeps its place in the order
+        wake = self.runner
+        if wake is not None:
+            wake()
+
+    def run_pending(self) -> bool:
+        """Run the oldest filled slot of the first lane that has one; True while more wait."""
+        with self._pending_lock:
+            slots = next((lane for lane in self._pending if lane), None)
+            if slots is None:
+                return False
+            sub, msg = slots.pop(next(iter(slots)))
+        if not self.closed:
+            sub.deliver(msg)
+        return any(self._pending)
 
     def subscriptions(self, topic: str) -> list[LocalSubscription]:
         """The co-located subscriptions of a resolved topic name."""
@@ -190,6 +241,9 @@ class IntraProcessBus:
         """Forget a subscription (and its DDS reader, if it had one)."""
         with self._lock:
             self._subs[sub.topic] = [s for s in self._subs.get(sub.topic, []) if s is not sub]
+        with self._pending_lock:
+            for slots in self._pending:
+                slots.pop(id(sub), None)
         if sub.dds is not None:
             sub.node.destroy_subscription(sub.dds)
             sub.dds = None
@@ -221,6 +275,7 @@ class IntraProcessBus:
             out[topic] = {
                 'subscriptions': len(subs),
                 'delivered': sum(s.delivered for s in subs),
+                'superseded': sum(s.superseded for s in subs),
                 'errors': sum(s.errors for s in subs),
                 'dds': sum(s.dds is not None for s in subs),
             }
@@ -258,12 +313,22 @@ def create_publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> Any:
 
 
 def create_subscription(
-    node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any
+    node: Any,
+    msg_type: Any,
+    topic: str,
+    callback: Callable[[Any], None],
+    qos: Any,
+    lane: int = 0,
 ) -> Any:
     """Rclpy's create_subscription, intra-process when the node's context has a bus.
 
+    `lane`: IN_CALL (0), or composed, CONTROL / MONITOR: the callback runs after the fast path
+    on the newest message (see the module docstring); alone it changes nothing (the executor
+    runs every callback).
     Returns the rclpy subscription (alone) or the LocalSubscription (composed).
     """
+    if lane not in (IN_CALL, CONTROL, MONITOR):
+        raise ValueError(f'lane = {lane!r}: allowed IN_CALL (0), CONTROL (1), MONITOR (2)')
     bus = bus_for(node.context)
     lock = node_lock(node)
     if bus is None:
@@ -273,7 +338,9 @@ def create_subscription(
                 callback(msg)
 
         return node.create_subscription(msg_type, topic, locked, qos)
-    sub = LocalSubscription(node, node.resolve_topic_name(topic), msg_type, callback, qos, lock)
+    sub = LocalSubscription(
+        node, node.resolve_topic_name(topic), msg_type, callback, qos, lock, lane
+    )
     bus.add_subscription(sub)
     return sub
 

@@ -9,6 +9,10 @@ robot's two cores that contention cost more than the work. A container therefore
 periodic duties (`add_periodic`), and one thread waits on all of them with select() and runs
 each handler to completion, so the 1 kHz chain never waits for another thread.
 
+Work that may wait (the intra-process bus's deferred callbacks: estimators, controllers) is
+the loop's background (`set_background`): one unit of it runs between two passes over the
+sockets, so a socket's handler waits at most one background callback.
+
 A handler that raises is removed and its `on_error` called with the exception (the driver makes
 its boards safe and reports it); the loop goes on serving the others.
 """
@@ -20,6 +24,7 @@ from dataclasses import dataclass
 import functools
 import os
 import select
+import socket
 import threading
 import time
 from typing import Any
@@ -59,6 +64,28 @@ class IoLoop:
         self._priority = 0
         self.policy = 'normal'  # the thread's scheduling, as applied
         self.errors: list[str] = []
+        self._background: Callable[[], bool] | None = None
+        self._background_due = False
+        self._wake_rx, self._wake_tx = socket.socketpair()  # wakes select() from other threads
+        self._wake_rx.setblocking(False)
+        self._wake_tx.setblocking(False)
+
+    def set_background(self, run_one: Callable[[], bool]) -> None:
+        """Run `run_one()` between socket passes while work waits (see `wake`).
+
+        `run_one` returns whether more waits (intra_process.IntraProcessBus.run_pending).
+        """
+        self._background = run_one
+
+    def wake(self) -> None:
+        """Background work is waiting (any thread)."""
+        self._background_due = True
+        if threading.current_thread() is not self._thread:
+            self.start()
+            try:
+                self._wake_tx.send(b'\0')
+            except (BlockingIOError, OSError):  # a wake-up is already pending
+                pass
 
     def add_reader(
         self,
@@ -109,6 +136,10 @@ class IoLoop:
     def stop(self) -> None:
         """End the thread (handlers in progress finish)."""
         self._stop.set()
+        try:
+            self._wake_tx.send(b'\0')
+        except (BlockingIOError, OSError):
+            pass
         thread = self._thread
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=2.0)
@@ -127,24 +158,40 @@ class IoLoop:
                 readers = dict(self._readers)
                 periodic = list(self._periodic)
             now = time.monotonic()
-            wait = MAX_WAIT
+            wait = 0.0 if self._background_due else MAX_WAIT
             for duty in periodic:
                 wait = min(wait, max(duty.due - now, 0.0))
-            if readers:
-                try:
-                    ready, _, _ = select.select(list(readers), [], [], wait)
-                except (OSError, ValueError):  # a socket closed under us: next round
-                    ready = []
-                for fd in ready:
+            wake_fd = self._wake_rx.fileno()
+            try:
+                ready, _, _ = select.select([*readers, wake_fd], [], [], wait)
+            except (OSError, ValueError):  # a socket closed under us: next round
+                ready = []
+            for fd in ready:
+                if fd == wake_fd:
+                    self._drain_wake()
+                else:
                     reader = readers[fd]
                     self._call(reader.handler, reader)
-            else:
-                self._stop.wait(wait)
             now = time.monotonic()
             for duty in periodic:
                 if now >= duty.due:
                     duty.due = max(duty.due + duty.period, now)
                     self._call(functools.partial(duty.fn, now), None)
+            if self._background_due and self._background is not None:
+                self._background_due = False  # before the run: a wake() during it stands
+                more = False
+                try:
+                    more = self._background()
+                except Exception as exc:  # noqa: BLE001 (reported, the loop goes on)
+                    self.errors.append(f'{type(exc).__name__}: {exc}')
+                self._background_due = self._background_due or more
+
+    def _drain_wake(self) -> None:
+        try:
+            while self._wake_rx.recv(64):
+                pass
+        except (BlockingIOError, OSError):
+            pass
 
     def _call(self, fn: Callable[[], None], reader: _Reader | None) -> None:
         try:

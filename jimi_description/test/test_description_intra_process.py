@@ -104,7 +104,13 @@ def test_a_raising_callback_is_counted_and_does_not_reach_the_publisher(context)
         pub.publish(Int32(data=k))  # does not raise
     assert seen == [0, 1, 3]
     assert (sub.errors, sub.delivered) == (1, 3) and 'ValueError: bad sample' in sub.last_error
-    assert bus.report()['/x'] == {'subscriptions': 1, 'delivered': 3, 'errors': 1, 'dds': 0}
+    assert bus.report()['/x'] == {
+        'subscriptions': 1,
+        'delivered': 3,
+        'superseded': 0,
+        'errors': 1,
+        'dds': 0,
+    }
     bus.close()
     pub.publish(Int32(data=9))
     assert seen == [0, 1, 3]  # a closing container delivers nothing more
@@ -116,3 +122,69 @@ def test_alone_the_helpers_are_rclpys_own(context):
     assert type(pub).__name__ == 'Publisher'
     sub = ipc.create_subscription(node, Int32, 'plain', lambda m: None, 10)
     assert type(sub).__name__ == 'Subscription'
+
+
+def _lanes_graph(context, runner):
+    """One publisher and a subscriber in each lane; returns (bus, pub, subs, order)."""
+    bus = ipc.install(context)
+    if runner is not None:
+        bus.set_runner(runner)
+    node = _node(context, 'lanes')
+    order = []
+
+    def record(lane):
+        return lambda m: order.append((lane, m.data))
+
+    subs = {
+        lane: ipc.create_subscription(node, Int32, 'x', record(lane), 10, lane=value)
+        for lane, value in (('in_call', ipc.IN_CALL), ('monitor', ipc.MONITOR),
+                            ('control', ipc.CONTROL))
+    }  # fmt: skip
+    pub = ipc.create_publisher(node, Int32, 'x', 10)
+    ipc.finalize(context)
+    return bus, pub, subs, order
+
+
+def test_heavy_lanes_wait_for_the_runner_newest_message_control_before_monitor(context):
+    wakes = []
+    bus, pub, subs, order = _lanes_graph(context, lambda: wakes.append(1))
+    for k in range(3):
+        pub.publish(Int32(data=k))
+    # the publishing call ran only the in-call subscriber; each fill woke the runner
+    assert order == [('in_call', 0), ('in_call', 1), ('in_call', 2)]
+    assert len(wakes) == 6
+    assert bus.run_pending() is True  # the monitor slot still waits
+    pub.publish(Int32(data=3))  # refills the control slot: it runs before the older monitor
+    assert bus.run_pending() is True
+    assert bus.run_pending() is False
+    assert bus.run_pending() is False  # nothing left
+    assert order[3:] == [('control', 2), ('in_call', 3), ('control', 3), ('monitor', 3)]
+    # KEEP_LAST 1: the replaced messages are counted, never run
+    assert (subs['control'].superseded, subs['monitor'].superseded) == (2, 3)
+    assert bus.report()['/x']['superseded'] == 5
+
+
+def test_without_a_runner_every_lane_is_delivered_in_the_call(context):
+    bus, pub, _, order = _lanes_graph(context, None)
+    pub.publish(Int32(data=7))
+    assert sorted(order) == [('control', 7), ('in_call', 7), ('monitor', 7)]
+    assert bus.run_pending() is False
+
+
+def test_nothing_reaches_a_node_before_the_container_finalized_it(context):
+    bus = ipc.install(context)
+    node = _node(context, 'early')
+    got = []
+    ipc.create_subscription(node, Int32, 'x', lambda m: got.append(m.data), 10)
+    pub = ipc.create_publisher(node, Int32, 'x', 10)
+    pub.publish(Int32(data=1))  # e.g. a driver streaming while the estimator is being built
+    assert got == [] and bus.unready == 1
+    ipc.finalize(context)
+    pub.publish(Int32(data=2))
+    assert got == [2]
+
+
+def test_an_unknown_lane_is_refused_with_the_allowed_ones(context):
+    node = _node(context, 'bad_lane')
+    with pytest.raises(ValueError, match=r'lane = 5: allowed IN_CALL \(0\), CONTROL \(1\)'):
+        ipc.create_subscription(node, Int32, 'x', lambda m: None, 10, lane=5)

@@ -85,3 +85,31 @@ def test_a_raising_handler_is_removed_and_reported_the_others_go_on():
         loop.stop()
         for s in (bad, good):
             s.close()
+
+
+def test_background_work_runs_between_socket_passes_a_reader_waits_one_unit_at_most():
+    loop = IoLoop('test-loop-background')
+    sock, _ = _bound_pair()
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    log, left = [], [3]
+
+    def unit():  # one heavy callback; the first one sees a datagram arrive meanwhile
+        log.append('unit')
+        if len(log) == 1:
+            sender.sendto(b'x', sock.getsockname())
+            time.sleep(0.01)
+        left[0] -= 1
+        return left[0] > 0
+
+    loop.set_background(unit)
+    loop.add_reader(sock, lambda: log.append(sock.recv(100)))
+    try:
+        loop.wake()  # from this (another) thread
+        assert _wait(lambda: left[0] == 0)
+        assert log == ['unit', b'x', 'unit', 'unit']  # the reader between two units
+        loop.wake()  # woken again later: runs again (returns False: done)
+        assert _wait(lambda: log.count('unit') == 4)
+    finally:
+        loop.stop()
+        sock.close()
+        sender.close()

@@ -159,6 +159,7 @@ class BoardLink:
     fault_history: deque[str] = field(default_factory=lambda: deque(maxlen=16))
     last_reason: str = ''
     last: BoardSample | None = None
+    pushed: bool = False  # command_push: a command was pushed since the last STATUS
     routine: CalibrationRoutine | None = None
     routine_done: threading.Event = field(default_factory=threading.Event)
 
@@ -387,6 +388,7 @@ class DriverCore:
             calibrating = routine is not None and not routine.finished
             if link.last is not None and link.session_open and not calibrating:
                 self._decide_and_send(link, link.last, node_now)
+                link.pushed = True
         return True
 
     def set_estop(self, active: bool) -> None:
@@ -906,10 +908,19 @@ class DriverCore:
             if pulled is not None:
                 link.command = pulled
                 link.commands_received += 1
-        sample.fault_flags |= self._decide_and_send(link, sample, node_now)
+        # command_push: when the previous STATUS was answered by a push, the board has its
+        # command; this STATUS's answer comes the same way. A safe decision (timeout, fault,
+        # e-stop) is sent at once all the same.
+        answered, link.pushed = link.pushed and self.settings.command_push, False
+        sample.fault_flags |= self._decide_and_send(link, sample, node_now, unless_ok=answered)
 
-    def _decide_and_send(self, link: BoardLink, sample: BoardSample, node_now: float) -> int:
-        """Send the safety decision on the latest command and sample (lock held); its faults."""
+    def _decide_and_send(
+        self, link: BoardLink, sample: BoardSample, node_now: float, unless_ok: bool = False
+    ) -> int:
+        """Send the safety decision on the latest command and sample (lock held); its faults.
+
+        `unless_ok`: send only a safe decision (the board already has the command).
+        """
         decision = link.safety.decide(
             node_now,
             link.command,
@@ -924,6 +935,8 @@ class DriverCore:
         link.last_reason = decision.reason
         if decision.safe:
             link.safe_outputs += 1
+        elif unless_ok:
+            return decision.faults
         answers = sample.sequence  # pull: the STATUS whose receipt sent it
         if self.settings.command_push:  # push: the STATUS the controller's command answers
             answers = link.command.status_sequence if link.command is not None else 0

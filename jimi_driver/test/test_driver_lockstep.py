@@ -168,19 +168,67 @@ def test_pushed_commands_answer_their_status_and_apply_from_the_next_period(pace
         received = rig.commands(name)
         named = [c.status_sequence for _, c in received]
         assert named == sorted(named)
-        # per status k two COMMANDs: the driver's decision on receipt of k, naming the status
-        # the stored (pushed) command answers, k - 1 (none yet at k = 1), then the push naming k
-        # (pull mode would name k in both)
-        assert named == [n for k in sorted(pushed[name]) for n in (k - 1, k)]
+        # one COMMAND per status: the push naming it. Only status 1 (no push before it) is
+        # also answered by the driver's own decision on receipt, naming 0.
+        assert named == [0, *sorted(pushed[name])]
         setpoints = [c.setpoint for _, c in received]
-        assert setpoints[1::2] == pytest.approx(list(pushed[name].values()), abs=1e-6)
-        assert setpoints[2::2] == pytest.approx(list(pushed[name].values())[:-1], abs=1e-6)
+        assert setpoints[1:] == pytest.approx(list(pushed[name].values()), abs=1e-6)
         assert max(named) == max(pushed[name])
         assert set(named) <= {0, *pushed[name]}
         for arrival, command in received:
             emitted = [s.sequence for s in statuses.values() if s.board_time_us * 1e-6 <= arrival]
             assert command.status_sequence <= max(emitted, default=0)
         assert board.answered == max(pushed[name])
+
+
+def _push_and_answer(rig: PacedRig, name: str, duty: float) -> int:
+    sequence = rig.step()[name]
+    assert sequence is not None
+    rig.wait_sample(name, sequence)
+    request = CommandRequest(proto.Mode.DUTY, duty, received=rig.t, status_sequence=sequence)
+    rig.core.push_command(name, request, rig.t)
+    assert rig.wait_answered(name, sequence) == sequence
+    return sequence
+
+
+def _statuses_without_push(rig: PacedRig, name: str, n: int) -> list[int]:
+    """n more statuses nobody pushes an answer to; their sequences."""
+    sequences = []
+    for _ in range(n):
+        sequence = rig.step()[name]
+        assert sequence is not None
+        rig.wait_sample(name, sequence)  # the driver decided on it before publishing it
+        sequences.append(sequence)
+    rig.boards[name].poll()
+    return sequences
+
+
+def test_a_late_controller_leaves_the_driver_answering_each_status_itself(paced):
+    rig = paced(command_push=True, stamp_board_time=True)
+    assert rig.core.arm(True)[0]
+    for _ in range(5):
+        last = _push_and_answer(rig, 'knee', 0.02)
+    before = len(rig.commands('knee'))
+    late = _statuses_without_push(rig, 'knee', 3)
+    received = [c for _, c in rig.commands('knee')][before:]
+    # the first status still had its answer (the push to the one before it); from the second
+    # on the driver sends its own decision on each, on the newest pushed command
+    assert len(received) == 2
+    assert [c.status_sequence for c in received] == [last, last]
+    assert [c.setpoint for c in received] == pytest.approx([0.02, 0.02], abs=1e-6)
+    assert late[0] == last + 1
+
+
+def test_a_safe_decision_goes_out_at_once_even_when_the_push_answered(paced):
+    rig = paced(command_push=True, stamp_board_time=True)
+    assert rig.core.arm(True)[0]
+    _push_and_answer(rig, 'hip', 0.03)
+    ok, _ = rig.core.arm(False)  # disarmed: every decision is the safe output
+    assert ok
+    before = len(rig.commands('hip'))
+    _statuses_without_push(rig, 'hip', 2)
+    received = [c for _, c in rig.commands('hip')][before:]
+    assert len(received) >= 2 and all(c.setpoint == 0.0 for c in received)
 
 
 def test_emit_status_without_a_session_returns_none_and_the_physics_stays():

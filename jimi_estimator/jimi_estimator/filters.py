@@ -93,6 +93,7 @@ class Counters:
     covariance_repairs: int = 0
     reinitializations: int = 0
     long_gaps: int = 0
+    divergences: int = 0  # steps that left a non-finite state: restarted from the sample
 
     @property
     def rejected(self) -> int:
@@ -367,11 +368,24 @@ class HypoSeaFilter:
             self._prev_sample = None
         else:
             dt = m.t - self._t
-            self._predict_update(m, u, dt)
+            try:
+                self._predict_update(m, u, dt)
+            except np.linalg.LinAlgError:
+                pass  # a non-finite covariance: restarted below
+            if not math.isfinite(float(self.state.sum() + self.covariance.sum())):
+                self._restart_diverged(m)
         self._t = m.t
         self._v_prev = m.voltage
         self.counters.fused += 1
         return self._estimate(m, v_held)
+
+    def _restart_diverged(self, m: Measurement) -> None:
+        """The step left NaN or inf (e.g. a saturated record far outside the model)."""
+        self.counters.divergences += 1
+        self.counters.reinitializations += 1
+        s0, P0 = self._initial(m, self.config.reinit_inflation, 0.0)
+        self._set(s0, P0)
+        self._prev_sample = None
 
     def _predict_update(self, m: Measurement, u: FloatArray, dt: float) -> None:
         z = np.array([m.current, m.rotor_angle, m.deflection])

@@ -340,7 +340,16 @@ class CompiledHypoSeaEkf:
                 self._x, self._P, z, nz, self._Rdiag, self._Qc, v_held, voltage,
                 t - self._t, self._A6, self._col, self._C,
             )  # fmt: skip
-            if not definite:
+            if not math.isfinite(float(self._x.sum() + self._P.sum())):
+                # the step left NaN or inf: restart from this sample (filters.py does too)
+                m = Measurement(t, current, rotor_angle, deflection, voltage, rotor_velocity)
+                self.counters.divergences += 1
+                self.counters.reinitializations += 1
+                s0, P0 = self._ref._initial(m, self.config.reinit_inflation, 0.0)
+                self._x[:] = s0
+                self._P[:, :] = P0
+                self._has_prev = False
+            elif not definite:
                 self._P[:, :] = self._ref._repair(self._P)  # counts the repair
         self._t = t
         self._v_prev = voltage

@@ -126,6 +126,7 @@ class HypoSeaEstimatorNode(Node):
                 f'actuators/{name}/state',
                 self._callback(name),
                 qos_profile_sensor_data,
+                lane=ipc.MONITOR,  # composed: after the control chain, newest sample
             )
         self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
         ipc.create_timer(self, 1.0, self._diagnostics)
@@ -196,7 +197,8 @@ class HypoSeaEstimatorNode(Node):
         for name, f in self.filters.items():
             c = f.counters
             status = DiagnosticStatus(name=f'hyposea_estimator: {name}', hardware_id=name)
-            status.level = DiagnosticStatus.OK if c.rejected == 0 else DiagnosticStatus.WARN
+            healthy = c.rejected == 0 and c.divergences == 0
+            status.level = DiagnosticStatus.OK if healthy else DiagnosticStatus.WARN
             status.message = 'ok' if c.fused else 'no samples yet'
             values = {
                 'filter': 'ekf' if self.kind == 0 else 'ukf',
@@ -205,6 +207,7 @@ class HypoSeaEstimatorNode(Node):
                 'rejected_backwards': c.rejected_backwards,
                 'covariance_repairs': c.covariance_repairs,
                 'reinitializations': c.reinitializations,
+                'divergences (restarted)': c.divergences,
                 'R_m': f.params.R_m,
             }
             status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

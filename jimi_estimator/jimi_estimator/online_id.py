@@ -91,6 +91,8 @@ class ElectricalTracker:
         if di is None or abs(i_m) < self.min_current:
             return None
         y = v_a * i_m - self.L_m * i_m * float(di)
+        if not (math.isfinite(y) and math.isfinite(i_m * w_r)):
+            return None  # a NaN voltage or speed carries no evidence (and would stick)
         return self.rls.update([i_m * i_m, i_m * w_r], y, self.weight)
 
     def reset_derivative(self) -> None:
@@ -128,6 +130,8 @@ def _tracker_update(s: np.ndarray, t: float, v_a: float, i_m: float, w_r: float)
     di = -b / ((a - b) * a) * s[S_I] - a / ((b - a) * b) * s[S_I + 1] - (a + b) / (a * b) * i_m
     y = v_a * i_m - s[S_L] * i_m * di
     phi0, phi1 = i_m * i_m, i_m * w_r
+    if not (math.isfinite(y) and math.isfinite(phi1)):
+        return 0  # a NaN voltage or speed (or a derivative over stamps ~0 apart): no evidence
     P00, P01, P10, P11 = s[S_P], s[S_P + 1], s[S_P + 2], s[S_P + 3]
     q0 = P00 * phi0 + P01 * phi1
     q1 = P10 * phi0 + P11 * phi1

@@ -22,6 +22,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from jimi_description import intra_process as ipc
+from jimi_description import io_loop
 from jimi_description.clock import now_seconds
 from jimi_description.executor import spin
 from jimi_description.params import load_robot
@@ -137,17 +138,29 @@ class RobotStateEstimatorNode(Node):
         sensor = qos_profile_sensor_data
         for body in BODIES:
             ipc.create_subscription(
-                self, PoseStamped, f'vicon/{body}/pose', self._on_pose(body), sensor
+                self,
+                PoseStamped,
+                f'vicon/{body}/pose',
+                self._on_pose(body),
+                sensor,
+                lane=ipc.CONTROL,
             )
         self.joint_pub = None
         self._actuator_angles: dict[str, tuple[float, float]] = {}
         if self.joint_source == 'joint_states':
-            ipc.create_subscription(self, JointState, 'joint_states', self._on_joints, sensor)
+            ipc.create_subscription(
+                self, JointState, 'joint_states', self._on_joints, sensor, lane=ipc.CONTROL
+            )
         else:
             self.joint_pub = ipc.create_publisher(self, JointState, 'joint_states', sensor)
             for name in ('hip', 'knee'):
                 ipc.create_subscription(
-                    self, ActuatorState, f'actuators/{name}/state', self._on_actuator(name), sensor
+                    self,
+                    ActuatorState,
+                    f'actuators/{name}/state',
+                    self._on_actuator(name),
+                    sensor,
+                    lane=ipc.CONTROL,
                 )
         self.pub = ipc.create_publisher(self, RobotState, 'robot_state', sensor)
         self._state_msg = (
@@ -162,9 +175,28 @@ class RobotStateEstimatorNode(Node):
         self._last_joints = -float('inf')  # node time of the newest joint sample [s]
         # the timer publishes once the joints are silent for half their staleness limit
         self._silent_after = max(self._period, 0.5 * values['joints_timeout'])
-        # the node's default (mutually exclusive) group: the core is not thread-safe
-        ipc.create_timer(self, self._period, self._publish_if_silent)
+        loop = self._loop = io_loop.loop_for(self.context)
+        self._silent_check: io_loop.Periodic | None = None
+        if loop is not None and not self.get_parameter('use_sim_time').value:
+            # composed on wall time: checked on the container's I/O loop, which runs the
+            # joint callbacks anyway; an executor timer at `rate` would wake a second thread
+            # 500 times a second to fight the loop for the interpreter
+            lock = ipc.node_lock(self)
+
+            def check(_now: float) -> None:
+                with lock:
+                    self._publish_if_silent()
+
+            self._silent_check = loop.add_periodic(self._period, check)
+        else:  # the node's default (mutually exclusive) group: the core is not thread-safe
+            ipc.create_timer(self, self._period, self._publish_if_silent)
         ipc.create_timer(self, 1.0, self._diagnostics)
+
+    def destroy_node(self) -> None:
+        """Stop the silence check on the container's I/O loop, then destroy."""
+        if self._loop is not None and self._silent_check is not None:
+            self._loop.remove_periodic(self._silent_check)
+        super().destroy_node()
 
     def _reject(self, what: str, exc: Exception) -> None:
         self.rejected += 1

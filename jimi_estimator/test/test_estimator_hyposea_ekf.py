@@ -91,3 +91,25 @@ def test_make_filter_picks_the_compiled_ekf_and_keeps_the_ukf_on_filterpy():
     assert isinstance(make_filter(P, FilterConfig(), backend='filterpy'), HypoSeaFilter)
     with pytest.raises(ValueError, match=r"backend 'numba'.*compiled.*filterpy"):
         make_filter(P, FilterConfig(), backend='numba')
+
+
+def test_a_step_that_leaves_nan_restarts_both_filters_from_the_sample_and_counts_it():
+    record = simulate(P, 0.3, 'hopping', seed=3)
+    samples = [m for _, m in _measurements(record)][:120]
+    ref, fast = HypoSeaFilter(P, FilterConfig()), CompiledHypoSeaEkf(P, FilterConfig())
+    for f in (ref, fast):
+        for m in samples[:100]:
+            f.step(m)
+    # a diverged state (seen live: a saturated, decimated record far outside the model) ...
+    poisoned = ref.state.copy()
+    poisoned[0] = math.nan
+    ref._set(poisoned, ref.covariance)
+    fast._x[0] = math.nan
+    # ... is not carried on: the next sample restarts each filter from its measurement
+    for m in samples[100:]:
+        a, b = ref.step(m), fast.step(m)
+        assert np.isfinite(a.x).all() and np.isfinite(b.x).all()
+        _assert_same(b, a)
+    for f in (ref, fast):
+        assert (f.counters.divergences, f.counters.reinitializations) == (1, 1)
+    assert samples[-1].deflection == pytest.approx(fast.state[3], abs=0.01)

@@ -89,3 +89,24 @@ def test_compiled_tracker_equals_the_reference_on_the_filters_estimates():
     np.testing.assert_allclose(fast.rls.std, ref.rls.std, rtol=1e-9)
     with pytest.raises(MeasurementError, match='does not follow'):
         fast.update(e.t, 1.0, 1.0, 1.0)
+
+
+def test_a_nan_voltage_or_speed_is_no_evidence_and_does_not_stick():
+    from jimi_estimator.online_id import CompiledElectricalTracker
+
+    p = load_robot('as_built').actuators['knee']
+    for tracker in (
+        ElectricalTracker(p.R_m, p.K_T, p.L_m),
+        CompiledElectricalTracker(p.R_m, p.K_T, p.L_m),
+    ):
+        t, i = 0.0, 2.0
+        for k in range(50):
+            t += 1e-3
+            i = 2.0 + 0.1 * np.sin(0.3 * k)
+            tracker.update(t, p.R_m * i + p.K_T * 10.0, i, 10.0)
+        theta = np.array(tracker.rls.theta)
+        assert tracker.update(t + 1e-3, float('nan'), i, 10.0) is None
+        assert tracker.update(t + 2e-3, 12.0, i, float('nan')) is None
+        np.testing.assert_array_equal(tracker.rls.theta, theta)
+        after = tracker.update(t + 3e-3, p.R_m * i + p.K_T * 10.0, i, 10.0)
+        assert after is not None and np.isfinite(after).all()

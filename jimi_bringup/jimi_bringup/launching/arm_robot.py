@@ -1,12 +1,13 @@
 """``arm_robot``: a one-shot node that arms the controller, then un-pauses the simulator.
 
 Started last by ``jimi launch robot arm:=true``. Service names are relative, so they resolve in
-the node's namespace (``namespace:=`` of robot.yaml): ``centroidal_controller/arm``
-(std_srvs/SetBool true), with ``arm_driver`` then ``motor_board_driver/arm`` (true: the real
-driver's boards, source:=sim_udp), then, with ``unpause_simulator``, ``<simulator>/pause``
-(false; ``simulator`` names the node: ``simulator`` or ``board_emulator``). Waits
-up to ``timeout`` s (node clock is not used: this is about processes coming up) for each
-service; exits 0 when both calls succeeded, else 1 with the reason (never silently).
+the node's namespace (``namespace:=`` of robot.yaml): with ``arm_driver``,
+``motor_board_driver/arm`` (std_srvs/SetBool true: the real driver's boards, source:=sim_udp),
+then ``centroidal_controller/arm`` (true), then, with ``unpause_simulator``,
+``<simulator>/pause`` (false; ``simulator`` names the node: ``simulator`` or
+``board_emulator``) right after it. Waits up to ``timeout`` s (node clock is not used: this is
+about processes coming up) for every service before the first call; exits 0 when every call
+succeeded, else 1 with the reason (never silently).
 
 Before anything, it waits until each of ``ready_topics`` has a publisher, so the estimators
 and controllers are all up: un-paused earlier, the simulated robot would fall while the last
@@ -15,6 +16,7 @@ of them was still importing Pinocchio (seen: no robot_state for 0.4 s).
 
 import sys
 import time
+from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
@@ -24,24 +26,27 @@ from std_srvs.srv import SetBool
 BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'  # a container's telemetry (launching/telemetry.py)
 
 
-def call(node: Node, name: str, value: bool, timeout: float) -> str | None:
-    """Call SetBool ``name`` with ``value``; None on success, else the reason."""
-    client = node.create_client(SetBool, name)
-    try:
+def call(node: Node, client: Any, value: bool, timeout: float) -> str | None:
+    """Call a SetBool `client` with `value`; None on success, else the reason."""
+    future = client.call_async(SetBool.Request(data=value))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if not future.done() or future.result() is None:
+        return f'{client.srv_name}: no reply within {timeout:g} s'
+    reply = future.result()
+    assert reply is not None
+    if not reply.success:
+        return f'{client.srv_name} refused: {reply.message}'
+    node.get_logger().info(f'{client.srv_name}({value}): {reply.message}')
+    return None
+
+
+def clients_ready(node: Node, names: list[str], timeout: float) -> tuple[list[Any], str | None]:
+    """SetBool clients of `names`, each service up (else the reason, after `timeout` s)."""
+    clients = [node.create_client(SetBool, name) for name in names]
+    for client in clients:
         if not client.wait_for_service(timeout_sec=timeout):
-            return f'service {client.srv_name} not available within {timeout:g} s'
-        future = client.call_async(SetBool.Request(data=value))
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        if not future.done() or future.result() is None:
-            return f'{client.srv_name}: no reply within {timeout:g} s'
-        reply = future.result()
-        assert reply is not None
-        if not reply.success:
-            return f'{client.srv_name} refused: {reply.message}'
-        node.get_logger().info(f'{client.srv_name}({value}): {reply.message}')
-        return None
-    finally:
-        node.destroy_client(client)
+            return clients, f'service {client.srv_name} not available within {timeout:g} s'
+    return clients, None
 
 
 def wait_for_graph(
@@ -148,16 +153,22 @@ def main(args: list[str] | None = None) -> int:
         if problem is not None:
             node.get_logger().error(problem)
             return 1
-        steps = [('centroidal_controller/arm', True)]
-        if arm_driver:
-            steps.append(('motor_board_driver/arm', True))
+        # The boards first (the controller still asks for nothing), then the controller, and
+        # the simulator at once after it: an armed controller on a frozen robot runs its phase
+        # machine on a state that does not move, and the robot would start from that.
+        steps = [('motor_board_driver/arm', True)] if arm_driver else []
+        steps.append(('centroidal_controller/arm', True))
         if unpause:
             steps.append((f'{simulator}/pause', False))
-        for name, value in steps:
-            problem = call(node, name, value, timeout)
-            if problem is not None:
-                node.get_logger().error(problem)
-                return 1
+        clients, problem = clients_ready(node, [name for name, _ in steps], timeout)
+        for client, (_, value) in zip(clients, steps, strict=True):
+            if problem is None:
+                problem = call(node, client, value, timeout)
+        for client in clients:
+            node.destroy_client(client)
+        if problem is not None:
+            node.get_logger().error(problem)
+            return 1
         return 0
     except KeyboardInterrupt:
         return 130

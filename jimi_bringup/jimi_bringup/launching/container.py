@@ -16,6 +16,10 @@ With ``"intra_process": true`` (the default) the container installs the intra-pr
 handed from node to node in the publishing thread, and reach DDS only for subscribers outside
 the process. The container's own node (named after it) sends every such message in batches
 on ``<name>/telemetry`` for a recorder (telemetry.py) and reports the bus on ``diagnostics``.
+With ``"lanes": true`` (the default) the heavy subscriptions (lane CONTROL, MONITOR: the state
+estimators and the controller) run on the container's I/O loop after the fast path, on the
+newest message (intra_process.py); ``false`` runs every callback in the publishing call (a
+lockstep simulation then waits for the whole chain, not only for the torque loops).
 """
 
 from collections.abc import Sequence
@@ -90,6 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.setswitchinterval(GIL_SWITCH_INTERVAL)
             bus = intra_process.install(rclpy.get_default_context())
             loop = io_loop.install(rclpy.get_default_context())
+            if spec.get('lanes', True):  # CONTROL, MONITOR lanes after the fast path
+                loop.set_background(bus.run_pending)
+                bus.set_runner(loop.wake)
         for entry, cls in zip(spec['nodes'], classes, strict=True):
             node = cls(cli_args=list(entry['ros_args']))
             nodes.append(node)

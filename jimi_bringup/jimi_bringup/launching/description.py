@@ -31,6 +31,7 @@ A description file (``jimi_bringup/launch/*.yaml``)::
       - include: {file: $(dirname)/other.yaml, arguments: {source: sim}}
       - container: {name: robot_container, compose: $(var compose), nodes: [{node: ...}]}
                                      # threads: N > 0 = N-thread executor, 0 = JIMI_EXECUTOR
+                                     # lanes: false = every callback in the publishing call
       - process:                     # a plain (non-ROS-argument) process, e.g. a bag recorder
           name: recorder             # required: the output prefix
           package: jimi_bringup      # with executable: found like a node's; else cmd[0] on PATH
@@ -95,6 +96,7 @@ _CONTAINER_KEYS = (
     'namespace',
     'compose',
     'intra_process',
+    'lanes',
     'threads',
     'nodes',
     'respawn',
@@ -176,6 +178,7 @@ class ContainerDecl:
     namespace: str
     compose: Scalar
     intra_process: Scalar
+    lanes: Scalar
     threads: Scalar
     nodes: tuple[NodeDecl, ...]
     respawn: Scalar
@@ -403,6 +406,7 @@ def _actions(raw: Any, where: str) -> tuple[Action, ...]:
                     namespace=_opt_str(m, 'namespace', w) or '',
                     compose=_opt_scalar(m, 'compose', True, w),
                     intra_process=_opt_scalar(m, 'intra_process', True, w),
+                    lanes=_opt_scalar(m, 'lanes', True, w),
                     threads=_opt_scalar(m, 'threads', 0, w),
                     nodes=tuple(nodes),
                     respawn=_opt_scalar(m, 'respawn', False, w),

@@ -479,6 +479,7 @@ class _Resolver:
         if threads < 0:
             raise ResolutionError(f'{w}.threads: {threads} is negative (0 = the suite executor)')
         intra = self.boolean(decl.intra_process, ctx, f'{w}.intra_process')
+        lanes = self.boolean(decl.lanes, ctx, f'{w}.lanes')
         if name in self._containers:
             # A container declared again (e.g. by an include) adds its nodes to the first
             # declaration's process, as ROS's load_composable_node does.
@@ -487,7 +488,13 @@ class _Resolver:
             )
             self._merge_container(name, entries, [spec for _, spec in members], env, required)
             return
-        fields = {'name': name, 'namespace': inner_ns, 'threads': threads, 'intra_process': intra}
+        fields = {
+            'name': name,
+            'namespace': inner_ns,
+            'threads': threads,
+            'intra_process': intra,
+            'lanes': lanes,
+        }
         spec_json = json.dumps({**fields, 'nodes': entries}, separators=(',', ':'))
         self._containers[name] = (len(self.processes), fields, entries, [s for _, s in members])
         self.add_process(

@@ -7,6 +7,7 @@ voltage or PWM duty:
     theta_rd = G_er (G_je theta_j + theta_ed)                   (4.25)
     tau_md   = K_P (theta_ed - theta_e) + K_D (thetadot_ed - thetadot_e)
                + tau_jd / (G_je G_er)                            (4.26)
+               (derivative 'measurement': K_D (0 - thetadot_e), no setpoint kick)
     i_md     = tau_md / K_T, |i_md| <= i_max                     (4.27)
     v_md     = R_m i_md + L_m di_md/dt + K_T thetadot_r
                + K_i (i_md - i_m)                                (4.28)
@@ -45,6 +46,9 @@ class TorqueGains:
     max_current: float = 0.0  # |i_md| [A]; 0 = the actuator's max_current
     max_duty: float = 0.95  # |duty| limit [-]
     output: str = 'voltage'  # 'voltage', 'duty', or 'joint_torque' (the board's own loop)
+    # K_D on d/dt(theta_ed - theta_e) ('error', 4.26: a setpoint that moves every sample) or
+    # on -d/dt theta_e alone ('measurement': a setpoint that steps, slower than the samples)
+    derivative: str = 'error'
     rate_filter: float = 2e-3  # time constant of the numerical derivatives [s]
     timeout: float = 0.02  # desired torque or measurement older than this -> disabled [s]
 
@@ -65,6 +69,10 @@ class TorqueGains:
                 raise ControlParameterError(
                     f'{name} = {value!r} is outside the allowed range [{lo}, {hi}]'
                 ) from None
+        if self.derivative not in ('error', 'measurement'):
+            raise ControlParameterError(
+                f'derivative = {self.derivative!r}; allowed: error, measurement'
+            ) from None
         if self.output not in ('voltage', 'duty', 'joint_torque'):
             raise ControlParameterError(
                 f'output = {self.output!r}; allowed: voltage, duty, joint_torque'
@@ -193,7 +201,11 @@ class HypoSeaTorqueController:
         # 1 ms apart but handled 50 us apart (a host that caught up) would make L_m di/dt
         # twenty times too large and the voltage bang between its limits.
         ts = meas.stamp
-        ed_rate = self._ed_rate.update(ts, theta_ed)
+        # A setpoint held for several samples, then stepped (a controller slower than the
+        # samples, or irregular: composed in real time it runs between the torque loops),
+        # differenced per sample is a spike (0.06 rad in 1 ms: 60 rad/s) that K_D turns into a
+        # saturated voltage: 'measurement' damps the deflection's own rate only.
+        ed_rate = self._ed_rate.update(ts, theta_ed) if g.derivative == 'error' else 0.0
         if math.isfinite(meas.deflection_rate):
             e_rate = meas.deflection_rate
         else:

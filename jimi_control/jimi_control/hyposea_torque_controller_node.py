@@ -55,6 +55,16 @@ class HypoSeaTorqueControllerNode(Node):
         robot_name = self.declare_parameter('robot', 'design', ro).value
         names = self.declare_parameter('actuators', ['hip', 'knee'], ro).value
         output = self.declare_parameter('output', 'voltage', ro).value
+        derivative = self.declare_parameter(
+            'derivative',
+            'measurement',
+            ParameterDescriptor(
+                description="K_D on the deflection error rate ('error', 4.26) or on the "
+                "measured deflection rate ('measurement': the controller's torques step "
+                'between samples)',
+                read_only=True,
+            ),
+        ).value
         values = {
             name: self.declare_parameter(
                 name, default, float_descriptor(text, low, high, True)
@@ -62,7 +72,7 @@ class HypoSeaTorqueControllerNode(Node):
             for name, (default, low, high, text) in GAINS.items()
         }
         robot = load_robot(robot_name)
-        gains = TorqueGains(output=output, **values)
+        gains = TorqueGains(output=output, derivative=derivative, **values)
         self.loops = {n: HypoSeaTorqueController(robot.actuators[n], gains) for n in names}
         self.desired: dict[str, tuple[float, float]] = {}  # name -> (torque, stamp)
         self.estimates: dict[str, HypoSeaEstimate] = {}

@@ -1,5 +1,6 @@
 """The HypoSEA torque loop (4.25-4.29) against equations and a simulated actuator."""
 
+import itertools
 import math
 
 import numpy as np
@@ -143,3 +144,49 @@ def test_joint_torque_pass_through_clips_to_what_the_spring_can_hold(p):
     assert cmd.mode == MODE_JOINT_TORQUE and cmd.setpoint == 42.0
     big = ctrl.step(0.001, 1e4, _meas(0.001, p=p))
     assert big.limited and big.setpoint == pytest.approx(ctrl.torque_range[1])
+
+
+def _staircase(n: int) -> float:
+    """A stance-like torque ramp (0 -> 40 N m in 0.1 s) the controller steps every 4 samples."""
+    held = (n // 4) * 4e-3  # [s]
+    return 40.0 * min(held / 0.1, 1.0)
+
+
+def _simulate_steps(p, gains, duration=0.4):
+    """_simulate with the desired torque of `_staircase` (joint locked)."""
+    ctrl = HypoSeaTorqueController(p, gains)
+    dt, i, th_r, w_r, v = 1e-5, 0.0, 0.0, 0.0, 0.0
+    taus, cmds = [], []
+    for k in range(int(duration / dt)):
+        t = k * dt
+        th_e = th_r / p.G_er
+        if k % 100 == 0:
+            cmd = ctrl.step(
+                t, _staircase(k // 100), ActuatorMeasurement(t, 0.0, th_e, w_r, th_r, i, 42.0)
+            )
+            v = cmd.v_md
+            cmds.append(cmd)
+        tau_e = float(spring_torque(th_e, p))
+        i += (v - p.R_m * i - p.K_T * w_r) / p.L_m * dt
+        w_r += (p.K_T * i - p.b_r * w_r - tau_e / p.G_er) / p.I_r * dt
+        th_r += w_r * dt
+        taus.append(tau_e * p.G_je)
+    return taus, cmds
+
+
+def test_a_stepped_setpoint_is_damped_on_the_measurement_without_banging_the_voltage(p):
+    """derivative "measurement" (the node default): a torque the controller steps every few
+    samples gives no derivative kick; differenced per sample ('error', 4.26) each step is a
+    spike of thetadot_ed that K_D turns into a voltage at its limit."""
+    kicked = _simulate_steps(p, TorqueGains(derivative='error'))
+    damped = _simulate_steps(p, TorqueGains(derivative='measurement'))
+
+    def swing(cmds):  # total variation of the voltage, and its largest sample-to-sample jump
+        steps = [abs(b.v_md - a.v_md) for a, b in itertools.pairwise(cmds)]
+        return sum(steps), max(steps)
+
+    (tv_kicked, jump_kicked), (tv_damped, jump_damped) = swing(kicked[1]), swing(damped[1])
+    assert damped[0][-1] == pytest.approx(40.0, abs=1.0)  # it still reaches the torque
+    assert tv_damped < 0.5 * tv_kicked and jump_damped < 0.3 * jump_kicked
+    with pytest.raises(ControlParameterError, match="derivative = 'setpoint'"):
+        TorqueGains(derivative='setpoint')

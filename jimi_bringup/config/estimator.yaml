@@ -31,6 +31,7 @@
     liftoff_force: 1.0         # lift-off: contact force implied by the joint_states effort below this [N] [1.0]
     contact_force: 20.0        # ... once it was above this in the stance (it carried the robot) [N] [20.0]
     contact_samples: 2         # consecutive joint samples that confirm a contact change [-] [2]
+    min_flight: 0.02           # no touchdown this soon after a lift-off, unless the foot is below -liftoff_height [s] [0.02]
     momentum_std: 0.5          # flight model error of the centroidal momentum [N, N m] [0.5]
     grf_std: 300.0             # stance: the unknown ground force as white noise [N] [300.0]
     impulse_std: 5.0           # touchdown impulse through the foot [N s] [5.0]

@@ -30,7 +30,8 @@ its capture time.
   the measured joint torques (joint_states effort) imply has carried the robot (above
   contact_force), when it drops below liftoff_force, or when a Vicon pose captured in this
   stance alone puts the foot above liftoff_height. Each change needs contact_samples
-  consecutive joint samples (debounce).
+  consecutive joint samples (debounce), and a touchdown min_flight after the lift-off unless
+  the foot is below -liftoff_height.
 - A pose captured after the newest joint sample waits for the joints (under load DDS can
   deliver joint_states later than Vicon).
 - CoM and centroidal momenta (5.6) from Pinocchio (computeCentroidalMomentum); virtual leg
@@ -103,6 +104,10 @@ class StateConfig:
     liftoff_force: float = 1.0  # stance ends when the vertical contact force is below [N]
     contact_force: float = 20.0  # ... once it was above this in the stance [N]
     contact_samples: int = 2  # consecutive joint samples that confirm a contact change [-]
+    # No touchdown this soon after a lift-off unless the foot is well below the ground: the
+    # leg's retraction right after lift-off reads, through differentiated encoders, as a foot
+    # coming down (seen live: touchdowns 4 ms after lift-off, each absorbing the momentum)
+    min_flight: float = 0.02  # [s]
     momentum_std: float = 0.5  # flight model error of the centroidal momentum [N, N m]
     pose_std: float = 0.02  # base pose random walk beside the momentum [m/sqrt(s), rad/sqrt(s)]
     external_force_std: float = 20.0  # random walk of a force besides the foot's [N/sqrt(s)]
@@ -141,6 +146,7 @@ class StateConfig:
         check_range('contact_force', self.contact_force, -1e4, 1e4)
         check_range('liftoff_force', self.liftoff_force, -1e4, self.contact_force)
         check_range('contact_samples', self.contact_samples, 1, 1000)
+        check_range('min_flight', self.min_flight, 0.0, 1.0)
         check_range('momentum_std', self.momentum_std, 1e-6, 1e4)
         check_range('pose_std', self.pose_std, 0.0, 100.0)
         check_range('external_force_std', self.external_force_std, 0.0, 1e5)
@@ -466,6 +472,7 @@ class RobotStateEstimator:
         self._stance = False
         self._vicon_foot_z = math.inf  # foot height of the newest pose alone [m]
         self._stance_t = -math.inf  # joint time of the last touchdown [s]
+        self._flight_t = -math.inf  # joint time of the last lift-off [s]
         self._loaded = False  # the contact force reached contact_force in this stance
         self._early: deque[Pose] = deque()  # poses waiting for the joints to catch up
         self._first: tuple[str, float, FloatArray] | None = None  # (body, t, base) at start
@@ -657,9 +664,10 @@ class RobotStateEstimator:
             # At the ground and coming down (an impact), or resting on it and pushing; right
             # after lift-off the foot is still at the ground but rises and pulls (f_z < 0).
             pushing = not math.isfinite(fz) or fz >= c.liftoff_force
+            settled = t - self._flight_t >= c.min_flight
             other = foot_z <= c.contact_height and (
-                foot_vz <= -c.touchdown_speed
-                or (pushing and foot_vz <= c.contact_speed)
+                (settled and foot_vz <= -c.touchdown_speed)
+                or (settled and pushing and foot_vz <= c.contact_speed)
                 or foot_z <= -c.liftoff_height  # well below the ground: on it, whatever v says
             )
         self._pending = self._pending + 1 if other else 0
@@ -670,6 +678,8 @@ class RobotStateEstimator:
             if self._stance:
                 self._stance_t = t
                 self._ekf.impulse(foot - com)
+            else:
+                self._flight_t = t
 
     def joints_at(self, t: float) -> FloatArray:
         """Joint angles interpolated at t (a pose's capture time) from the recent history."""

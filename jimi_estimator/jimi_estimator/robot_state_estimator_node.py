@@ -77,6 +77,7 @@ _DOUBLES = {  # name: (default, low, high, description)
         'joint rates from a Kalman filter of the angles with this white acceleration '
         '[rad/s^2/sqrt(Hz)]; 0 = the rates of joint_states',
     ),
+    'min_flight': (0.02, 0.0, 1.0, 'no touchdown this soon after a lift-off (foot not below) [s]'),
 }
 _INTEGERS = {  # name: (default, low, high, description)
     'contact_samples': (2, 1, 1000, 'joint samples that confirm a contact change [-]'),

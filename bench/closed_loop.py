@@ -7,9 +7,10 @@ The graph (`jimi launch` of a generated description, wall clock, private ROS dom
 - two emulated motor boards of jimi_driver (board_emulator_core, DC-motor plant) in their own
   process (this script with --boards-out) on free loopback ports, 1 kHz STATUS each, every
   STATUS sent and COMMAND received logged and handed back at the end;
-- motor_board_driver (its own process, armed, uncalibrated allowed);
-- hyposea_estimator, centroidal_controller, hyposea_torque_controller: separate processes
-  (`compose:=false`) or one container process (`compose:=true`, jimi_bringup.launching);
+- motor_board_driver (armed, uncalibrated allowed, `command_push` as `jimi launch robot`),
+  hyposea_estimator, centroidal_controller, hyposea_torque_controller: separate processes
+  (`compose:=false`) or, as `jimi launch robot` runs them by default, one container process
+  (`compose:=true`, jimi_bringup.launching: intra-process bus, one I/O loop, lanes);
 - simulator (ground-truth `robot_state` at 1 kHz for the controller; its own actuator, joint,
   Vicon topics and driver services remapped under `sim/`, so it is only the state source);
   `--no-sim` leaves it out (the disarmed controller then publishes its safe torque without a
@@ -21,14 +22,12 @@ Latency, per STATUS packet S of each board (board clock = CLOCK_MONOTONIC, syste
 - `loop`: S sent by the board -> the ActuatorCommand answering it (hyposea_torque_controller
   copies ActuatorState.sequence into ActuatorCommand.status_sequence) received by a DDS
   subscriber of this process: board -> UDP -> driver -> DDS -> torque node -> DDS.
-- `board_loop`: S sent -> the first COMMAND packet the board receives after this process's
-  subscriber got the answer (the driver sends the latest ROS command with its next STATUS
-  answer), i.e. board to board; it assumes the driver's DDS delivery is not later than this
-  process's.
-- `turnaround`: S sent -> the COMMAND packet carrying status_sequence = S (protocol field):
-  the driver's UDP turnaround alone (it answers each STATUS at once with its latest command).
+- `board_loop`: S sent -> the COMMAND packet naming S (protocol field status_sequence)
+  received by the board: board to board. With `command_push` the driver sends each torque
+  loop's answer on arrival, naming the STATUS it answers, so this is the whole loop: board ->
+  UDP -> driver -> torque node -> driver -> UDP -> board.
 - deadline misses: STATUS packets whose `board_loop` exceeds one period (1 ms), and STATUS
-  packets never answered (no tagged ActuatorCommand: dropped by best-effort QoS or a late node).
+  packets no COMMAND ever named (a late or skipped answer).
 
 Each mode is compared with bench/dds_pingpong.py's round trip, measured in the same run,
 interleaved (pingpong, separate, composed, pingpong, separate, composed, ...): ratios of p50
@@ -86,16 +85,14 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
                   'parameters': [str(CONFIG / 'simulator.yaml'),
                                  {**wall, 'ground_truth_state': True, 'actuators': 'ideal',
                                   'sensors': False}]}},
-        {'node': {'package': 'jimi_driver', 'executable': 'motor_board_driver',
-                  'name': 'motor_board_driver', 'required': True,
-                  'parameters': [str(CONFIG / 'driver.yaml'),
-                                 {**wall, 'boards_file': str(boards_file),
-                                  'host_address': '127.0.0.1', 'host_port': 0,
-                                  'allow_uncalibrated': True, 'configure_timeout': 60.0,
-                                  'resession_timeout': 5.0,
-                                  'calibration_file': str(tmp / 'calibration.yaml')}]}},
         {'container': {'name': 'jimi_core', 'compose': '$(var compose)', 'required': True,
                        'nodes': [
+            node('jimi_driver', 'motor_board_driver',
+                 'jimi_driver.motor_board_driver:MotorBoardDriver', 'driver.yaml',
+                 {'boards_file': str(boards_file), 'host_address': '127.0.0.1',
+                  'host_port': 0, 'allow_uncalibrated': True, 'configure_timeout': 60.0,
+                  'resession_timeout': 5.0, 'command_push': True,
+                  'calibration_file': str(tmp / 'calibration.yaml')}),
             node('jimi_estimator', 'hyposea_estimator',
                  'jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode',
                  'estimator.yaml', {}),
@@ -203,31 +200,26 @@ def measure_loop(
     logs = json.loads(dump.read_text())
     loop: list[float] = []
     board_loop: list[float] = []
-    turnaround: list[float] = []
     sent = unanswered = late = 0
     for n in NAMES:
         status = [(q, t) for q, t in logs[n]['status'] if t0 <= t <= t1]  # (sequence, sent [s])
-        rx = np.array([t for t, _ in logs[n]['commands']])  # COMMAND receipt at the board [s]
-        by_seq: dict[int, float] = {}
+        by_seq: dict[int, float] = {}  # status named -> first COMMAND naming it, at the board
         for t, q in logs[n]['commands']:
             by_seq.setdefault(q, t)
         for seq, t_s in status:
             sent += 1
-            if seq in by_seq:
-                turnaround.append(by_seq[seq] - t_s)
             t_ans = answers[n].get(seq)
-            if t_ans is None:
+            if t_ans is not None:
+                loop.append(t_ans - t_s)
+            t_board = by_seq.get(seq)
+            if t_board is None:
                 unanswered += 1
                 continue
-            loop.append(t_ans - t_s)
-            k = int(np.searchsorted(rx, t_ans))
-            if k < rx.size:
-                board_loop.append(float(rx[k]) - t_s)
-                late += int(rx[k] - t_s > PERIOD)
+            board_loop.append(t_board - t_s)
+            late += int(t_board - t_s > PERIOD)
     return {
         'loop': summarize(loop),
         'board_loop': summarize(board_loop),
-        'turnaround': summarize(turnaround),
         'status_sent': sent,
         'unanswered': unanswered,
         'over_1ms': late,
@@ -304,12 +296,11 @@ def main() -> None:
                               'lost': sum(r['lost'] for r in runs['pingpong'])}  # fmt: skip
     for mode in ('separate', 'composed'):
         rs = runs[mode]
-        for key in ('loop', 'board_loop', 'turnaround'):
+        for key in ('loop', 'board_loop'):
             p50 = float(np.median([r[key]['p50_us'] for r in rs]))
             p99 = float(np.median([r[key]['p99_us'] for r in rs]))
             entry = {'p50_us': p50, 'p99_us': p99}
-            if key != 'turnaround':
-                entry |= {'p50_over_pingpong': p50 / ping50, 'p99_over_pingpong': p99 / ping99}
+            entry |= {'p50_over_pingpong': p50 / ping50, 'p99_over_pingpong': p99 / ping99}
             result[f'{mode}_{key}'] = entry
         result[f'{mode}_deadlines'] = {
             'status_sent': sum(r['status_sent'] for r in rs),

@@ -139,10 +139,13 @@ def run(
     duration: float,
     events: Callable[[float, Plant, CentroidalController], None] | None = None,
     delay_steps: int = 0,
+    control_every: int = 1,
 ) -> RunResult:
     """Run the loop at 1 kHz for `duration` [s]; `events(t, plant, ctrl)` runs every step.
 
     delay_steps: transport delay of the torques in control periods (state -> torque -> plant).
+    control_every: the controller steps every that many periods and its torques are held in
+    between (a controller slower than the 1 kHz plant and torque loops).
     """
     controller.arm(True)
     result = RunResult(duration=duration)
@@ -153,11 +156,15 @@ def run(
     status: ControlStatus | None = None
     steps = round(duration / CONTROL_DT)
     pipeline: deque[FloatArray] = deque([np.zeros(2)] * delay_steps)
+    held: FloatArray = np.zeros(2)  # the controller's latest torques [N m]
     for k in range(steps):
         t = plant.t
         if events is not None:
             events(t, plant, controller)
-        tau, status = controller.step(t, plant.state())
+        if k % control_every == 0 or status is None:
+            held, status = controller.step(t, plant.state())
+        assert status is not None
+        tau = held
         if delay_steps > 0:
             pipeline.append(tau)
             tau = pipeline.popleft()
@@ -278,17 +285,33 @@ def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
 
 
 def hop_in_place(
-    plant: str, robot_name: str, hops: int = 100, model_scale: float = 1.0, delay: int = 0
+    plant: str,
+    robot_name: str,
+    hops: int = 100,
+    model_scale: float = 1.0,
+    delay: int = 0,
+    control_every: int = 1,
 ):
-    """>= `hops` hops in place; model scaled (model error) / torques delayed `delay` periods."""
+    """>= `hops` hops in place, with model error, torque delay or a slower controller.
+
+    model_scale scales the controller's inertias; `delay` delays the torques by that many
+    periods; the controller steps every `control_every` periods (torques held between).
+    """
     robot = load_robot(robot_name)
     model = robot.with_scaled_inertia(model_scale) if model_scale != 1.0 else None
     ctrl = CentroidalController(robot, _offline_gains(plant), model=model)
-    res = run(make_plant(plant, robot), ctrl, duration=0.55 * (hops + 3), delay_steps=delay)
+    res = run(
+        make_plant(plant, robot),
+        ctrl,
+        duration=0.55 * (hops + 3),
+        delay_steps=delay,
+        control_every=control_every,
+    )
     out = _summary(res)
     out['drift_x'] = res.final_x
     out['model_scale'] = model_scale
     out['delay_ms'] = delay * CONTROL_DT * 1e3
+    out['control_rate_hz'] = 1.0 / (control_every * CONTROL_DT)
     return out
 
 
@@ -386,6 +409,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--model-scale', type=float, default=1.0)
     ap.add_argument('--impulse', type=float, default=5.0)
     ap.add_argument('--delay', type=int, default=0, help='torque delay [control periods]')
+    ap.add_argument(
+        '--control-every', type=int, default=1, help='controller step every N periods [-]'
+    )
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
     if args.scenario == 'list':
@@ -394,7 +420,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     fn = SCENARIOS[args.scenario]
     if args.scenario == 'hop_in_place':
-        out = fn(args.plant, args.robot, args.hops, args.model_scale, args.delay)
+        if args.control_every < 1:
+            ap.error(f'--control-every {args.control_every}: allowed 1 or more')
+        out = fn(
+            args.plant, args.robot, args.hops, args.model_scale, args.delay, args.control_every
+        )
     elif args.scenario in ('apex', 'speed'):
         default = 0.10 if args.scenario == 'apex' else 0.5
         out = fn(args.plant, args.robot, args.target if args.target is not None else default)

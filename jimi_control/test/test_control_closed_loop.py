@@ -127,3 +127,13 @@ def test_hops_in_jimi_sim_with_ideal_actuators():
     assert not res.fallen, res.reason
     assert len(res.hops) >= 10
     assert res.cone_violations_steady == 0
+
+
+def test_the_controller_at_333_hz_still_hops_on_the_hyposeas_and_at_167_hz_it_falls():
+    """A controller slower than the 1 kHz plant and torque loops (its torques held between its
+    steps): the margin the composed real-time graph leans on when it cannot run it at 1 kHz."""
+    fast = scenarios.hop_in_place('jimi_sim_hyposea', 'as_built', hops=12, control_every=3)
+    assert not fast['fallen'], fast['reason']
+    assert fast['hops'] >= 12 and fast['control_rate_hz'] == pytest.approx(1000.0 / 3)
+    slow = scenarios.hop_in_place('jimi_sim_hyposea', 'as_built', hops=12, control_every=6)
+    assert slow['fallen'] and slow['hops'] < 12, 'a 6 ms controller period no longer falls'

@@ -20,7 +20,7 @@
 /**/hyposea_torque_controller:
   ros__parameters:
     output: voltage            # voltage (4.28) | duty (4.29) in ActuatorCommand [voltage]
-    derivative: measurement    # K_D on the measured deflection rate | error (4.26) [measurement]
+    derivative: error          # K_D on the deflection error rate (4.26) | measurement (no setpoint kick) [error]
     K_P: 20.0                  # rotor torque per deflection error (4.26) [N m/rad] [20.0]
     K_D: 0.3                   # rotor torque per deflection rate error (4.26) [N m s/rad] [0.3]
     max_duty: 0.95             # |duty| limit [-] [0.95]

@@ -57,11 +57,10 @@ class HypoSeaTorqueControllerNode(Node):
         output = self.declare_parameter('output', 'voltage', ro).value
         derivative = self.declare_parameter(
             'derivative',
-            'measurement',
+            'error',
             ParameterDescriptor(
                 description="K_D on the deflection error rate ('error', 4.26) or on the "
-                "measured deflection rate ('measurement': the controller's torques step "
-                'between samples)',
+                "measured deflection rate only ('measurement': no kick when the torque steps)",
                 read_only=True,
             ),
         ).value

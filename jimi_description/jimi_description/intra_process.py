@@ -36,7 +36,7 @@ ros2_control with one loop over shared state; this module is the former for rclp
 
 Topic names are resolved with the node's namespace and remappings (node.resolve_topic_name),
 so a composed node keeps the names it has alone. QoS does not apply to intra-process delivery
-(synchronous: nothing queues, the newest sample is the only one).
+(nothing queues: IN_CALL runs at once, a CONTROL or MONITOR slot holds the newest message).
 """
 
 from __future__ import annotations

@@ -25,3 +25,4 @@
     K_D: 0.3                   # rotor torque per deflection rate error (4.26) [N m s/rad] [0.3]
     max_duty: 0.95             # |duty| limit [-] [0.95]
     timeout: 0.02              # older torque command or state -> output disabled [s] [0.02]
+    min_rate: 500.0            # states handled less often -> output disabled, 0 = off [Hz] [500.0]

@@ -34,6 +34,7 @@ from jimi_description.params import HypoSeaParams
 
 MODE_DISABLED, MODE_DUTY, MODE_VOLTAGE, MODE_JOINT_TORQUE = 0, 1, 2, 4  # ActuatorCommand MODE_*
 MAX_SAMPLE_GAP = 5e-3  # L_m di/dt restarts after a longer gap between samples [s]
+RATE_AVERAGING = 0.02  # time constant of the handled-sample interval average [s]
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,10 @@ class TorqueGains:
     derivative: str = 'error'
     rate_filter: float = 2e-3  # time constant of the numerical derivatives [s]
     timeout: float = 0.02  # desired torque or measurement older than this -> disabled [s]
+    # Samples handled less often than this (their stamps' mean interval, ~20 ms average) ->
+    # disabled until they come at 4/3 of it again: a voltage loop run on a third of the
+    # samples of a 1 kHz plant is a limit cycle at +-max voltage, not a torque source [Hz]
+    min_rate: float = 500.0
 
     def __post_init__(self) -> None:
         """Validate; errors name the gain, the value and the range."""
@@ -62,6 +67,7 @@ class TorqueGains:
             'max_duty': (0.0, 1.0),
             'rate_filter': (0.0, 1.0),
             'timeout': (1e-4, 10.0),
+            'min_rate': (0.0, 1e5),
         }
         for name, (lo, hi) in ranges.items():
             value = getattr(self, name)
@@ -145,6 +151,10 @@ class HypoSeaTorqueController:
         self._di_rate = _RateFilter(self.gains.rate_filter)  # d i_md / dt [A/s]
         self.rejected = 0  # measurements refused (non-finite, bad bus voltage)
         self.limited = 0  # commands clamped by a limit
+        self.too_slow = 0  # samples answered with the safe output: handled too rarely
+        self._last_stamp: float | None = None
+        self._interval = 0.0  # average interval of the handled samples [s]
+        self._slow = False
 
     @property
     def current_limit(self) -> float:
@@ -161,6 +171,24 @@ class HypoSeaTorqueController:
         """The safe output."""
         self._di_rate = _RateFilter(self.gains.rate_filter)
         return TorqueCommand(mode=MODE_DISABLED, setpoint=0.0, reason=reason)
+
+    def _handled_too_rarely(self, stamp: float) -> bool:
+        """Average the intervals between the samples this loop answers; trip below min_rate."""
+        g, last = self.gains, self._last_stamp
+        self._last_stamp = stamp
+        if g.min_rate <= 0.0:
+            return False
+        nominal = 1.0 / g.min_rate
+        if last is None or not 0.0 < stamp - last <= g.timeout:
+            self._interval = 0.5 * nominal  # a (re)start: judged on what comes next
+            return self._slow
+        dt = stamp - last
+        self._interval += dt / (RATE_AVERAGING + dt) * (dt - self._interval)
+        if self._interval > nominal:
+            self._slow = True
+        elif self._interval < 0.75 * nominal:
+            self._slow = False
+        return self._slow
 
     def step(
         self, t: float, tau_jd: float, meas: ActuatorMeasurement, tau_stamp: float | None = None
@@ -189,6 +217,12 @@ class HypoSeaTorqueController:
         if meas.bus_voltage < 1.0:
             self.rejected += 1
             return self.disabled(f'bus voltage {meas.bus_voltage:.2f} V < 1 V')
+        if self._handled_too_rarely(meas.stamp):
+            self.too_slow += 1
+            return self.disabled(
+                f'actuator states handled at {1.0 / self._interval:.0f} Hz '
+                f'< min_rate {g.min_rate:g} Hz'
+            )
         if g.output == 'joint_torque':  # pass-through to a board / simulator torque loop
             lo, hi = self.torque_range
             clipped = min(max(tau_jd, lo), hi)

@@ -43,6 +43,7 @@ GAINS = {  # name: (default, low, high, description)
     'max_current': (0.0, 0.0, 500.0, '|i_md| limit, 0 = actuator max_current [A]'),
     'max_duty': (0.95, 0.0, 1.0, '|duty| limit [-]'),
     'timeout': (0.02, 1e-4, 10.0, 'older torque command or state -> output disabled [s]'),
+    'min_rate': (500.0, 0.0, 1e5, 'states handled less often -> output disabled, 0 = off [Hz]'),
 }
 
 
@@ -148,6 +149,7 @@ class HypoSeaTorqueControllerNode(Node):
             values = {
                 'rejected_measurements': loop.rejected,
                 'limited_commands': loop.limited,
+                'states_handled_too_rarely': loop.too_slow,
                 'rejected_torque_commands': self.rejected,
                 'disabled_reason': reason,
             }

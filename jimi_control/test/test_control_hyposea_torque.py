@@ -190,3 +190,34 @@ def test_a_stepped_setpoint_is_damped_on_the_measurement_without_banging_the_vol
     assert tv_damped < 0.5 * tv_kicked and jump_damped < 0.3 * jump_kicked
     with pytest.raises(ControlParameterError, match="derivative = 'setpoint'"):
         TorqueGains(derivative='setpoint')
+
+
+def test_states_handled_too_rarely_turn_the_output_off_until_they_come_at_rate_again(p):
+    """A voltage loop on a third of a 1 kHz plant's samples (an overloaded host) is a limit
+    cycle at the voltage limits; it goes safe instead, says why, and comes back by itself."""
+    ctrl = HypoSeaTorqueController(p, TorqueGains())  # min_rate 500 Hz
+    t, modes = 0.0, []
+
+    def run(n, period):
+        nonlocal t
+        out = []
+        for _ in range(n):
+            t += period
+            out.append(ctrl.step(t, 10.0, _meas(t, p=p)))
+        return out
+
+    at_rate = run(200, 1e-3)
+    assert all(c.mode == MODE_VOLTAGE for c in at_rate)
+    slow = run(60, 3e-3)  # 333 Hz for 0.18 s
+    modes = [c.mode for c in slow]
+    first_off = modes.index(MODE_DISABLED)
+    assert first_off < 15  # within ~2 averaging time constants
+    assert all(m == MODE_DISABLED for m in modes[first_off:])
+    assert 'handled at 3' in slow[-1].reason and '< min_rate 500 Hz' in slow[-1].reason
+    assert ctrl.too_slow == len(modes) - first_off
+    back = run(100, 1e-3)
+    assert back[0].mode == MODE_DISABLED and back[-1].mode == MODE_VOLTAGE  # hysteresis, then on
+    off = HypoSeaTorqueController(p, TorqueGains(min_rate=0.0))
+    assert all(
+        off.step(k * 3e-3, 10.0, _meas(k * 3e-3, p=p)).mode == MODE_VOLTAGE for k in range(60)
+    )

@@ -1,0 +1,129 @@
+"""Overload: two CPU hogs beside the real-time graph. The torque loops hold still or go safe
+(never a voltage at its limits), and when the hogs stop the graph recovers without a restart.
+
+`jimi launch robot source:=sim_udp` on the wall clock, not armed: the controller publishes
+its safe torque and each torque loop answers every board STATUS it handles (the driver's fast
+path). A probe reads the knee's commands over DDS. Under the hogs the loops go safe for two
+reasons (measured: ~6 % of the commands stay in voltage mode): the controller's torques grow
+older than their timeout, and the loops handle their states below min_rate (the unit tests of
+hyposea_torque test that rule alone).
+"""
+
+from collections.abc import Iterator
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from test_launch_robot_e2e import private_ports, skip_unless_installed
+
+from jimi_msgs.msg import ActuatorCommand  # type: ignore[attr-defined]
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+TIMEOUT = 90.0  # s
+MODE_DISABLED, MODE_VOLTAGE = 0, 2
+V_LIMIT = 0.95 * 42.0  # [V] the loop's voltage limit on the emulated 42 V bus
+
+
+class CommandProbe:
+    """(receipt time [s], mode, setpoint) of every knee ActuatorCommand."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('overload_probe', context=self.context)
+        self.commands: list[tuple[float, int, float]] = []
+        self._lock = threading.Lock()
+        self.node.create_subscription(
+            ActuatorCommand, '/actuators/knee/command', self._on_command, qos_profile_sensor_data
+        )
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_command(self, msg: ActuatorCommand) -> None:
+        with self._lock:
+            self.commands.append((time.monotonic(), int(msg.mode), float(msg.setpoint)))
+
+    def since(self, t0: float) -> list[tuple[float, int, float]]:
+        with self._lock:
+            return [c for c in self.commands if c[0] >= t0]
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe(ros_env: dict[str, str]) -> Iterator[CommandProbe]:
+    p = CommandProbe()
+    yield p
+    p.close()
+
+
+def _running(commands: list[tuple[float, int, float]]) -> float:
+    """Share of the commands in voltage mode."""
+    return sum(m == MODE_VOLTAGE for _, m, _ in commands) / max(len(commands), 1)
+
+
+def _at_limit(commands: list[tuple[float, int, float]]) -> float:
+    """Share of the commands at the voltage limit (a loop banging between its limits)."""
+    return sum(m == MODE_VOLTAGE and abs(v) >= V_LIMIT - 1e-6 for _, m, v in commands) / max(
+        len(commands), 1
+    )
+
+
+def _wait_running(probe: CommandProbe, deadline: float) -> float:
+    """Until 1 s of commands is at least 90 % voltage mode; the time it got there."""
+    while time.monotonic() < deadline:
+        window = probe.since(time.monotonic() - 1.0)
+        if len(window) > 200 and _running(window) >= 0.9:
+            return time.monotonic()
+        time.sleep(0.25)
+    raise AssertionError(f'the torque loop never ran: {probe.since(time.monotonic() - 1.0)[-5:]}')
+
+
+def test_two_cpu_hogs_make_the_torque_loop_hold_or_go_safe_and_it_recovers(
+    ros_env: dict[str, str], probe: CommandProbe, tmp_path
+) -> None:
+    from test_launch_e2e import Launch
+
+    skip_unless_installed('sim_udp')
+    launch = Launch(ros_env, 'robot', 'source:=sim_udp', *private_ports(tmp_path))
+    hogs: list[subprocess.Popen] = []
+    try:
+        container = launch.pid_of('jimi_robot')
+        _wait_running(probe, time.monotonic() + TIMEOUT)
+        hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+        t_hogs = time.monotonic()
+        time.sleep(8.0)
+        loaded = probe.since(t_hogs)
+        for hog in hogs:
+            hog.kill()
+            hog.wait(timeout=10)
+        t_free = time.monotonic()
+        # Under the hogs: holding (small voltages) or off, never banging at the limits.
+        assert loaded, 'no command at all under the hogs'
+        assert _at_limit(loaded) < 0.05, (_at_limit(loaded), _running(loaded), len(loaded))
+        # After them: back to voltage mode by itself, in the same container process.
+        back = _wait_running(probe, t_free + 20.0)
+        assert _at_limit(probe.since(back)) < 0.05
+        os.kill(container, 0)  # the same container process: nothing restarted it
+        assert launch.text().count("started 'jimi_robot'") == 1, launch.text()
+        print(
+            f'under hogs: {len(loaded)} commands, {100 * _running(loaded):.0f} % voltage '
+            f'mode, {100 * _at_limit(loaded):.1f} % at the limit; running again '
+            f'{back - t_free:.1f} s after'
+        )
+    finally:
+        for hog in hogs:
+            hog.kill()
+        launch.kill_all()

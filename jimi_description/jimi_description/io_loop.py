@@ -9,9 +9,9 @@ robot's two cores that contention cost more than the work. A container therefore
 periodic duties (`add_periodic`), and one thread waits on all of them with select() and runs
 each handler to completion, so the 1 kHz chain never waits for another thread.
 
-Work that may wait (the intra-process bus's deferred callbacks: estimators, controllers) is
-the loop's background (`set_background`): one unit of it runs between two passes over the
-sockets, so a socket's handler waits at most one background callback.
+Work that may wait (the intra-process bus's CONTROL and MONITOR lanes: estimators,
+controllers) is the loop's background (`set_background`): one unit of it runs between two
+passes over the sockets, so a socket's handler waits at most one background callback.
 
 A handler that raises is removed and its `on_error` called with the exception (the driver makes
 its boards safe and reports it); the loop goes on serving the others.
@@ -143,6 +143,8 @@ class IoLoop:
         thread = self._thread
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=2.0)
+        self._wake_rx.close()  # a later wake() finds it closed: OSError, ignored
+        self._wake_tx.close()
 
     def _run(self) -> None:
         applied = 0

@@ -33,8 +33,10 @@ def _meas(t, th_j=0.0, th_e=0.0, w_r=0.0, i=0.0, vb=42.0, p=None):
 def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0, handled=lambda k, t: t):
     """Locked (or driven) joint; motor RL circuit, rotor inertia, spring (4.4), 1 kHz loop.
 
-    `handled(n, t)`: when the loop runs the n-th sample, taken at t [s] (the host's lag).
+    `tau_d` [N m], or the desired torque of the n-th sample, `tau_d(n)`; `handled(n, t)`: when
+    the loop runs the n-th sample, taken at t [s] (the host's lag).
     """
+    desired = tau_d if callable(tau_d) else lambda n: tau_d
     ctrl = HypoSeaTorqueController(p, gains)
     dt, i, th_r, w_r, v = 1e-5, 0.0, 0.0, 0.0, 0.0
     taus, cmds = [], []
@@ -44,7 +46,7 @@ def _simulate(p, tau_d, gains, duration=0.8, joint=lambda t: 0.0, handled=lambda
         th_e = th_r / p.G_er - p.G_je * th_j
         if k % 100 == 0:
             meas = ActuatorMeasurement(t, th_j, th_e, w_r, th_r, i, 42.0)
-            cmd = ctrl.step(handled(k // 100, t), tau_d, meas)
+            cmd = ctrl.step(handled(k // 100, t), desired(k // 100), meas)
             v = cmd.v_md
             cmds.append(cmd)
         tau_e = float(spring_torque(th_e, p))
@@ -152,34 +154,12 @@ def _staircase(n: int) -> float:
     return 40.0 * min(held / 0.1, 1.0)
 
 
-def _simulate_steps(p, gains, duration=0.4):
-    """_simulate with the desired torque of `_staircase` (joint locked)."""
-    ctrl = HypoSeaTorqueController(p, gains)
-    dt, i, th_r, w_r, v = 1e-5, 0.0, 0.0, 0.0, 0.0
-    taus, cmds = [], []
-    for k in range(int(duration / dt)):
-        t = k * dt
-        th_e = th_r / p.G_er
-        if k % 100 == 0:
-            cmd = ctrl.step(
-                t, _staircase(k // 100), ActuatorMeasurement(t, 0.0, th_e, w_r, th_r, i, 42.0)
-            )
-            v = cmd.v_md
-            cmds.append(cmd)
-        tau_e = float(spring_torque(th_e, p))
-        i += (v - p.R_m * i - p.K_T * w_r) / p.L_m * dt
-        w_r += (p.K_T * i - p.b_r * w_r - tau_e / p.G_er) / p.I_r * dt
-        th_r += w_r * dt
-        taus.append(tau_e * p.G_je)
-    return taus, cmds
-
-
 def test_a_stepped_setpoint_is_damped_on_the_measurement_without_banging_the_voltage(p):
-    """derivative "measurement" (the node default): a torque the controller steps every few
-    samples gives no derivative kick; differenced per sample ('error', 4.26) each step is a
-    spike of thetadot_ed that K_D turns into a voltage at its limit."""
-    kicked = _simulate_steps(p, TorqueGains(derivative='error'))
-    damped = _simulate_steps(p, TorqueGains(derivative='measurement'))
+    """derivative "measurement" (an option; the default is 'error', 4.26): a torque the
+    controller steps every few samples gives no derivative kick; differenced per sample each
+    step is a spike of thetadot_ed that K_D turns into a voltage jump."""
+    kicked = _simulate(p, _staircase, TorqueGains(derivative='error'), duration=0.4)
+    damped = _simulate(p, _staircase, TorqueGains(derivative='measurement'), duration=0.4)
 
     def swing(cmds):  # total variation of the voltage, and its largest sample-to-sample jump
         steps = [abs(b.v_md - a.v_md) for a, b in itertools.pairwise(cmds)]

@@ -121,12 +121,13 @@ class IntraProcessPublisher:
         bus = self.bus
         if not bus.finalized:  # the container is still building its nodes: none is ready
             bus.unready += 1
-        for sub in bus.subscriptions(self.topic_name) if bus.finalized else ():
-            if sub.lane and bus.runner is not None:
-                bus.defer(sub, msg)
-            else:
-                sub.deliver(msg)
-        tap = self.bus.tap
+        else:
+            for sub in bus.subscriptions(self.topic_name):
+                if sub.lane and bus.runner is not None:
+                    bus.defer(sub, msg)
+                else:
+                    sub.deliver(msg)
+        tap = bus.tap
         if tap is not None:
             tap.record(self.topic_name, self.msg_type, msg)
         now = time.monotonic()

@@ -19,6 +19,9 @@ time (CLOCK_THREAD_CPUTIME_ID: not inflated when other processes preempt this on
   each hop costs, 2 ActuatorState, 2 HypoSeaEstimate, JointState, RobotState at the estimator
   rate, JointTorqueCommand, 2 ActuatorCommand, 1.5 PoseStamped); the reference also serializes
   and deserializes each (the transport floor between processes, without DDS itself);
+- recording: each of those messages serialized once for the recorder (the container's
+  telemetry tap): rclpy's serialize_message in the reference, the compiled serializer of
+  jimi_description.cdr on the fast path;
 - simulator: jimi_sim's step and sensors (absent on hardware; reported apart).
 
 The plant is driven by the reference controller; the fast chain sees the same sensor data
@@ -41,6 +44,7 @@ from jimi_control.controller import CentroidalController, EstimatedState, Safety
 from jimi_control.hyposea_torque import ActuatorMeasurement, HypoSeaTorqueController
 from jimi_control.scenarios import _offline_gains
 from jimi_control.sim_plant import JimiSimPlant
+from jimi_description import cdr
 from jimi_description.params import load_robot
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
 from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
@@ -58,6 +62,7 @@ NODES = (
     'centroidal_controller',
     'hyposea_torque_controller',
     'messages',
+    'recording',
 )
 IMPLEMENTATIONS = ('reference', 'fast')
 NAMES = ('hip', 'knee')
@@ -176,6 +181,11 @@ class _Chain:
             self.torque[n].step(t, float(tau[j]), meas, t)
 
 
+def _reps(per: float, k: int) -> int:
+    """How many of a message period k carries: 1.5 per period is 2, 1, 2, ..."""
+    return int(per) + (per % 1.0 > 0.0 and k % 2 == 0)
+
+
 def run(seconds: float, estimator_rate: float) -> dict[str, object]:
     """Both chains for `seconds` of simulated time; CPU per period of each part."""
     robot = load_robot('design')
@@ -230,16 +240,20 @@ def run(seconds: float, estimator_rate: float) -> dict[str, object]:
             chain.torque_loops(k, t, tau)
             t5 = clock()
             for msg_type, raw, msg, fields, per in traffic:
-                reps = int(per) + (per % 1.0 > 0.0 and k % 2 == 0)  # 1.5 per period: 2, 1, ...
-                for _ in range(reps):
+                for _ in range(_reps(per, k)):
                     _convert(fields)
                     if impl == 'reference':
                         serialize_message(msg)
                         deserialize_message(raw, msg_type)
             t6 = clock()
+            for msg_type, _, msg, _, per in traffic:
+                record = serialize_message if impl == 'reference' else cdr.serializer(msg_type)
+                for _ in range(_reps(per, k)):
+                    record(msg)
+            t7 = clock()
             if k >= WARMUP:  # the first calls load (or compile) the numba caches
                 for name, ns in zip(
-                    NODES, (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True
+                    NODES, (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, t7 - t6), strict=True
                 ):
                     c[name] += ns
             if impl == 'reference':
@@ -248,9 +262,9 @@ def run(seconds: float, estimator_rate: float) -> dict[str, object]:
                     fallen = status.safety_reason
         if fallen:
             break
-        t7 = clock()
+        t8 = clock()
         plant.apply(tau_ref, PERIOD)
-        sim_ns += clock() - t7
+        sim_ns += clock() - t8
     periods = k + 1 - WARMUP
     table = {
         impl: {n: round(chain.cpu[n] * 1e-3 / periods, 1) for n in NODES}

@@ -53,6 +53,7 @@ class GraphRun:
     forward_after_hops: int = 8
     simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
     rss_warmup: float = 30.0  # resident memory is compared from this wall time on [s]
+    lockstep: bool = True  # False: real time on the wall clock (sim_udp only)
 
     def __post_init__(self) -> None:
         if self.state not in STATES:
@@ -66,6 +67,11 @@ class GraphRun:
                 f'graph source sim_udp with actuators {self.actuators!r}, state {self.state!r}: '
                 'the emulated boards are HypoSEAs and publish no robot_state (allowed: '
                 "actuators 'hyposea', state 'estimated')"
+            )
+        if not self.lockstep and self.source != 'sim_udp':
+            raise ValueError(
+                f'graph source {self.source!r} without lockstep: only sim_udp runs in real '
+                'time (the board emulator keeps wall time; the simulator keeps /clock)'
             )
         if not 5.0 <= self.seconds <= 600.0:
             raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
@@ -193,7 +199,7 @@ def launch_command(bag: Path, run: GraphRun, overrides: Path | None = None) -> l
         'launch',
         'robot',
         *source,
-        'lockstep:=true',
+        f'lockstep:={"true" if run.lockstep else "false"}',
         'arm:=true',
         'record:=true',
         f'bag:={bag}',
@@ -450,7 +456,8 @@ def summarize_bag(
     hops_at_forward = forward_hop or 0
     speeds = [float(m.forward_speed) for m in status if m.hop_count > hops_at_forward + 3]
     rises = apex_rises(truth, events)
-    sim_time = _stamp(truth[-1]) if truth else 0.0
+    # the span of the stamps: sim time from 0 in lockstep, wall-clock times in real time
+    sim_time = _stamp(truth[-1]) - _stamp(truth[0]) if truth else 0.0
     steps = int(ctrl.get('steps', 0) or 0)
     return {
         'bag': str(bag),

@@ -223,6 +223,14 @@ def test_sim_udp_graph_runs_hyposeas_on_private_ports(tmp_path: Path) -> None:
         GraphRun(source='udp')
 
 
+def test_sim_udp_graph_can_run_in_real_time(tmp_path: Path) -> None:
+    run = GraphRun(actuators='hyposea', state='estimated', source='sim_udp', lockstep=False)
+    args = launch_command(tmp_path / 'bag', run)
+    assert 'lockstep:=false' in args and 'lockstep:=true' not in args
+    with pytest.raises(ValueError, match="graph source 'sim' without lockstep"):
+        GraphRun(lockstep=False)
+
+
 def test_occlusion_report_reads_hops_and_the_stale_pose_window_from_a_bag(tmp_path: Path) -> None:
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import StoragePlugin, Writer

@@ -32,7 +32,8 @@ ros2_control with one loop over shared state; this module is the former for rclp
   not die of an estimator's bug): it is counted on the subscription (`errors`), logged
   (throttled) and the delivery goes on.
 - `Telemetry` (telemetry.py) can tap every intra-process publish, for a recorder that takes
-  them in batches instead of ~12 000 DDS messages a second.
+  them in batches instead of ~12 000 DDS messages a second. A message that goes to the tap or
+  to DDS is serialized once, by its compiled serializer (cdr.py).
 
 Topic names are resolved with the node's namespace and remappings (node.resolve_topic_name),
 so a composed node keeps the names it has alone. QoS does not apply to intra-process delivery
@@ -47,6 +48,8 @@ import threading
 import time
 from typing import Any
 import weakref
+
+from jimi_description import cdr
 
 _BUSES: weakref.WeakKeyDictionary[Any, IntraProcessBus] = weakref.WeakKeyDictionary()
 _LOCKS: weakref.WeakKeyDictionary[Any, threading.RLock] = weakref.WeakKeyDictionary()
@@ -108,6 +111,7 @@ class IntraProcessPublisher:
         self.topic = topic
         self.msg_type = msg_type
         self.dds = node.create_publisher(msg_type, topic, qos)  # outside subscribers
+        self._serialize = cdr.serializer(msg_type)
         self.topic_name = self.dds.topic_name
         self._remote = 0
         self._checked = -1e9
@@ -127,17 +131,21 @@ class IntraProcessPublisher:
                     bus.defer(sub, msg)
                 else:
                     sub.deliver(msg)
-        tap = bus.tap
-        if tap is not None:
-            tap.record(self.topic_name, self.msg_type, msg)
         now = time.monotonic()
         if now - self._checked > COUNT_REFRESH:
             self._checked = now
             # Our own co-located subscriptions hold no DDS reader of this topic (finalize), so
             # every matched reader is outside the process.
             self._remote = self.dds.get_subscription_count()
+        tap = bus.tap
+        tapped = tap is not None and tap.active
+        if not (tapped or self._remote):
+            return
+        data = self._serialize(msg)  # once, for the tap and DDS both
+        if tapped:
+            tap.record(self.topic_name, self.msg_type, data)
         if self._remote:
-            self.dds.publish(msg)
+            self.dds.publish(data)
 
     def get_subscription_count(self) -> int:
         """DDS subscribers (outside the process) plus co-located ones."""

@@ -2,8 +2,9 @@
 
 A recorder subscribed to each 1 kHz topic of the robot graph takes ~12 000 DDS messages a
 second, and each costs its publisher ~60-120 us on the robot's computer (brief). The
-container's publishers already hold every message in the process (intra_process.py): this tap
-serializes each one as it is published and sends them together every `period` on
+container's publishers already hold every message in the process (intra_process.py): each
+hands this tap its message serialized (jimi_description.cdr, a few us) and the tap sends them
+together every `period` on
 `<container>/telemetry` (jimi_msgs/MessageBatch, reliable), ~100 DDS messages a second. Only
 while that topic has a subscriber; otherwise a publish costs the tap one attribute check.
 `jimi bag record` unpacks the batches into the bag under the original topics and types.
@@ -19,9 +20,9 @@ from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
 
 from jimi_bringup.launching import batch_cdr
+from jimi_description.clock import now_nanoseconds
 from jimi_description.intra_process import IntraProcessBus
 from jimi_msgs.msg import MessageBatch  # type: ignore[attr-defined]
 
@@ -90,12 +91,12 @@ class Telemetry:
     def _check_subscribers(self) -> None:
         self.active = self.pub.get_subscription_count() > 0
 
-    def record(self, topic: str, msg_type: Any, msg: Any) -> None:
-        """Serialize one published message into the current batch (if anyone listens)."""
-        if not self.active:
-            return
-        stamp = self._clock.now().nanoseconds
-        data = serialize_message(msg)
+    def record(self, topic: str, msg_type: Any, data: bytes) -> None:
+        """Add one published message, serialized (CDR), to the current batch.
+
+        Publishers call it only while `active` (a subscriber listens): serializing costs.
+        """
+        stamp = now_nanoseconds(self.node)
         with self._lock:
             if len(self._index) >= self.max_messages:
                 self._dropped += 1

@@ -90,7 +90,7 @@ def mjcf(robot: RobotParams) -> str:
     return f"""
 <mujoco model="jimi_planar">
   <compiler inertiafromgeom="false" angle="radian"/>
-  <option timestep="{DT}" integrator="RK4" gravity="0 0 {-robot.gravity}"/>
+  <option timestep="{DT}" integrator="RK4" gravity="0 0 {-robot.plane_gravity}"/>
   <worldbody>
     <geom name="floor" type="plane" size="20 20 0.1" friction="{robot.ground.friction} 0 0"/>
     <body name="body">

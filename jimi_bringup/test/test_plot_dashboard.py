@@ -22,7 +22,7 @@ from jimi_bringup.plotting.synthetic import Signals, write_synthetic_bag
 from jimi_description.params import load_robot
 
 ROBOT = load_robot('design')
-G = ROBOT.gravity
+G = ROBOT.plane_gravity
 
 
 @pytest.fixture(scope='module')

@@ -162,7 +162,7 @@ class CentroidalController:
         """
         self.robot = robot
         self.dyn = RobotDynamics(model if model is not None else robot, backend)
-        self.gravity = robot.gravity
+        self.gravity = (model if model is not None else robot).plane_gravity  # the belief
         self.mu = robot.ground.friction
         self._hyposea_limits = hyposea_torque_limits(robot)
         self.gains = gains if gains is not None else ControlGains.defaults()

@@ -92,7 +92,7 @@ class HarnessSim:
 
     def _check_cone(self, force: FloatArray, impact: bool = False) -> None:
         if force[1] > -1e-9:
-            if force[1] > 0.05 * self.params.total_mass * self.params.gravity:
+            if force[1] > 0.05 * self.params.total_mass * self.params.plane_gravity:
                 self.max_friction_ratio = max(self.max_friction_ratio, abs(force[0]) / force[1])
             if abs(force[0]) - self.mu * force[1] > self.cfg.cone_tolerance:
                 self.cone_violations += 1

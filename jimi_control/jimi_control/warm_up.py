@@ -32,7 +32,7 @@ def controller(params: RobotParams, gains: ControlGains, backend: str = 'compile
 
 def _hop_once(core: CentroidalController, params: RobotParams) -> None:
     core.arm(True)
-    weight = np.array([0.0, params.total_mass * 9.81])  # [N]
+    weight = np.array([0.0, params.total_mass * params.plane_gravity])  # [N]
     t = 0.0
     for contact, grf in ((1, np.zeros(2)), (2, weight), (1, np.zeros(2))):
         for _ in range(WARM_STEPS):

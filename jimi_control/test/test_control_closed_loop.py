@@ -109,7 +109,7 @@ def test_apex_record_matches_ballistics():
             seen['apex'] = st.apex_height
 
     run(plant, ctrl, duration=4.0, events=events)
-    assert seen['apex'] == pytest.approx(seen['vz'] ** 2 / (2 * robot.gravity), abs=3e-3)
+    assert seen['apex'] == pytest.approx(seen['vz'] ** 2 / (2 * robot.plane_gravity), abs=3e-3)
     assert math.isfinite(seen['apex'])
 
 
@@ -129,11 +129,28 @@ def test_hops_in_jimi_sim_with_ideal_actuators():
     assert res.cone_violations_steady == 0
 
 
-def test_the_controller_at_333_hz_still_hops_on_the_hyposeas_and_at_167_hz_it_falls():
+def test_the_controller_at_333_hz_still_hops_on_the_hyposeas_and_at_125_hz_it_falls():
     """A controller slower than the 1 kHz plant and torque loops (its torques held between its
-    steps): the margin the composed real-time graph leans on when it cannot run it at 1 kHz."""
+    steps): the margin the composed real-time graph leans on when it cannot run it at 1 kHz.
+    (as_built, on its tilted backboard: 167 Hz still hops there.)"""
     fast = scenarios.hop_in_place('jimi_sim_hyposea', 'as_built', hops=12, control_every=3)
     assert not fast['fallen'], fast['reason']
     assert fast['hops'] >= 12 and fast['control_rate_hz'] == pytest.approx(1000.0 / 3)
-    slow = scenarios.hop_in_place('jimi_sim_hyposea', 'as_built', hops=12, control_every=6)
-    assert slow['fallen'] and slow['hops'] < 12, 'a 6 ms controller period no longer falls'
+    slow = scenarios.hop_in_place('jimi_sim_hyposea', 'as_built', hops=12, control_every=8)
+    assert slow['fallen'] and slow['hops'] < 12, 'an 8 ms controller period no longer falls'
+
+
+@needs_jimi_sim
+def test_hops_on_the_tilted_backboard_with_the_plant_and_the_controller_in_its_plane():
+    """as_built leans on the backboard (theta_B ~ 0.267 rad, 7.2): the simulated HypoSEA robot
+    and the controller's model both see g cos(theta_B) ~ 9.46 m/s^2, and it hops there."""
+    robot = load_robot('as_built')
+    plant = make_plant('jimi_sim_hyposea', robot)
+    ctrl = CentroidalController(robot, scenarios._offline_gains('jimi_sim_hyposea'))
+    assert plant.sim.robot.plane_gravity == ctrl.gravity == robot.plane_gravity
+    assert robot.plane_gravity == pytest.approx(9.81 * math.cos(0.2675), rel=1e-9)
+    res = run(plant, ctrl, duration=0.55 * 18)
+    assert not res.fallen, res.reason
+    assert len(res.hops) >= 15
+    apex = np.mean([h.apex_height for h in res.hops[5:]])
+    assert apex == pytest.approx(ctrl.status.apex_height_target, rel=0.2)

@@ -3,7 +3,10 @@
 # the extra 0.2 kg (10.9 - 10.7 kg) of battery + laptop sits on the body. Identify before use.
 robot:
   name: as_built
-  gravity: 9.81            # [m/s^2]
+  gravity: 9.81            # [m/s^2], vertical
+  # theta_B = pi/2 - acos(37/140): the backboard, an isosceles triangle 74 cm at the base and
+  # 140 cm on the sides, leans back by this much (7.2); the robot's plane sees g cos(theta_B)
+  plane_tilt: 0.2675       # [rad]
   links:
     shank: {mass: 0.8, inertia: 0.078, a: 0.21, b: 0.14}   # [kg, kg m^2, m, m]
     thigh: {mass: 2.5, inertia: 0.06, a: 0.18, b: 0.17}

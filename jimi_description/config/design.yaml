@@ -3,7 +3,8 @@
 # jimi_control and jimi_estimator through jimi_description.params.load_robot('design').
 robot:
   name: design
-  gravity: 9.81            # [m/s^2]
+  gravity: 9.81            # [m/s^2], vertical
+  plane_tilt: 0.0          # [rad] backboard tilt theta_B: a vertical plane, as simulated in the thesis
   links:
     # a: CoM distance from the foot-side joint [m]; b: CoM distance to the head-side joint [m]
     shank: {mass: 0.8, inertia: 0.078, a: 0.21, b: 0.14}   # Table 3.1: m_s, I_s, a_s, b_s

@@ -88,7 +88,7 @@ def closed_form(robot: RobotParams) -> ClosedForm:
     q, qd, params, M, C, g = _symbolic()
     s, t, b = robot.shank, robot.thigh, robot.body
     numbers = (s.mass, t.mass, b.mass, s.inertia, t.inertia, b.inertia)
-    lengths = (s.a, s.b, t.a, t.b, b.a, robot.gravity)
+    lengths = (s.a, s.b, t.a, t.b, b.a, robot.plane_gravity)
     values = dict(zip(params, (*numbers, *lengths), strict=True))
     M_f = sp.lambdify([q], M.subs(values), 'numpy')
     C_f = sp.lambdify([q, qd], C.subs(values), 'numpy')

@@ -55,7 +55,7 @@ def build_model(params: RobotParams) -> JimiModel:
     """Build the planar Pinocchio model of JIMI from its description."""
     model = pin.Model()
     model.name = f'jimi_{params.name}'
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity, 0.0, 0.0, 0.0]))
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -params.plane_gravity, 0.0, 0.0, 0.0]))
 
     base = pin.JointModelComposite()
     base.addJoint(pin.JointModelPX())

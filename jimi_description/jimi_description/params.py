@@ -13,6 +13,7 @@ drawn length above the CoM).
 from __future__ import annotations
 
 from dataclasses import MISSING, dataclass, field, fields, replace
+import math
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,8 @@ class HypoSeaParams:
         return {name: float(getattr(self, name)) for name in PHI_NAMES}
 
 
+TILT = (0.0, 1.0)  # allowed backboard tilt theta_B [rad]
+
 PHI_NAMES = ('R_m', 'L_m', 'K_T', 'I_r', 'I_j', 'b_r', 'b_e', 'b_j', 'K_e', 'l_p')
 """Names of the HypoSEA model parameters phi (6.2.2), in the order the estimator uses."""
 
@@ -89,12 +92,20 @@ class RobotParams:
     """The whole robot description."""
 
     name: str
-    gravity: float  # [m/s^2]
+    gravity: float  # vertical g [m/s^2]
     shank: LinkParams
     thigh: LinkParams
     body: LinkParams
     ground: GroundParams
     actuators: dict[str, HypoSeaParams] = field(default_factory=dict)
+    # theta_B [rad]: the planarizing backboard leans back from the vertical by this much (7.2),
+    # so the robot's plane sees g cos(theta_B); 0 for a vertical plane
+    plane_tilt: float = 0.0
+
+    @property
+    def plane_gravity(self) -> float:
+        """Gravity in the robot's plane, g cos(theta_B) [m/s^2]: what every planar model uses."""
+        return self.gravity * math.cos(self.plane_tilt)
 
     @property
     def total_mass(self) -> float:
@@ -210,6 +221,7 @@ def robot_from_dict(raw: Any, source: str = '<dict>') -> RobotParams:
     return RobotParams(
         name=str(robot['name']),
         gravity=_number(f'{source}: robot', 'gravity', robot['gravity'], (0.0, 30.0)),
+        plane_tilt=_number(f'{source}: robot', 'plane_tilt', robot.get('plane_tilt', 0.0), TILT),
         ground=_section(f'{source}: robot.ground', robot['ground'], GroundParams, _GROUND_RANGES),
         actuators=actuators,
         **parsed_links,

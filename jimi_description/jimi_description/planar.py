@@ -78,7 +78,7 @@ def pack(params: RobotParams) -> FloatArray:
     )
     P[P_COEF : P_COEF + 9] = coef.ravel()
     P[P_FOOT : P_FOOT + 3] = (0.0, lt, ls)
-    P[P_GRAVITY] = params.gravity
+    P[P_GRAVITY] = params.plane_gravity
     P[P_TOTAL_MASS] = sum(link.mass for link in links)
     return P
 

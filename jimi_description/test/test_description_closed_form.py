@@ -73,7 +73,7 @@ def test_closed_form_is_a_valid_lagrangian_system(robot, forms):
         S = Mdot - 2 * C_th(th, qd)
         np.testing.assert_allclose(S, -S.T, atol=1e-6)
         # The foot coordinates enter the potential only through y_f: g_5 = m_total * g.
-        assert g_th(th)[4] == pytest.approx(robot.total_mass * robot.gravity)
+        assert g_th(th)[4] == pytest.approx(robot.total_mass * robot.plane_gravity)
         assert g_th(th)[3] == 0.0
         # SPEC.md: m14 = -(m_s a_s + (m_t + m_b)(a_s + b_s)) cos theta_s.
         s, t, b = robot.shank, robot.thigh, robot.body

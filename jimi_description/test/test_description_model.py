@@ -121,3 +121,32 @@ def test_bad_descriptions_are_refused_with_the_key_and_range():
         robot_from_dict(raw)
     with pytest.raises(DescriptionError, match='unknown robot description'):
         load_robot('no_such_robot')
+
+
+def test_the_as_built_planar_models_see_the_backboards_gravity_g_cos_theta_b():
+    """The backboard leans by theta_B = pi/2 - acos(37/140) (7.2): every planar model of the
+    as-built robot, Pinocchio's and the compiled one, has g cos(theta_B) as its gravity."""
+    from jimi_description import planar
+
+    built = load_robot('as_built')
+    g_plane = 9.81 * np.cos(np.pi / 2 - np.arccos(37 / 140))
+    assert built.plane_gravity == pytest.approx(g_plane, rel=1e-4)
+    jimi = build_model(built)
+    q = pin.neutral(jimi.model)
+    gravity_force = pin.computeGeneralizedGravity(jimi.model, jimi.new_data(), q)
+    assert gravity_force[1] == pytest.approx(built.total_mass * built.plane_gravity, rel=1e-12)
+    fast = planar.Planar(built).evaluate(q, np.zeros(5))
+    np.testing.assert_allclose(planar.block(fast, planar.O_NLE, 5), gravity_force, atol=1e-9)
+    vertical = load_robot('design')
+    assert vertical.plane_tilt == 0.0 and vertical.plane_gravity == vertical.gravity
+    with pytest.raises(DescriptionError, match='plane_tilt'):
+        robot_from_dict(
+            {
+                'robot': {
+                    'name': 'x', 'gravity': 9.81, 'plane_tilt': 2.0,
+                    'links': {n: {'mass': 1.0, 'inertia': 0.1, 'a': 0.2, 'b': 0.2}
+                              for n in ('shank', 'thigh', 'body')},
+                    'ground': {'friction': 0.8, 'stiffness': 1e4, 'damping': 1e3},
+                }
+            }
+        )  # fmt: skip

@@ -93,7 +93,7 @@ def test_the_mass_matrix_is_the_kinetic_energy_and_gravity_the_potential_gradien
             dq[a] = h
             up = fast.evaluate(q + dq, np.zeros(5))[planar.O_COM + 1]
             down = fast.evaluate(q - dq, np.zeros(5))[planar.O_COM + 1]
-            grad[a] = fast.mass * robot.gravity * (up - down) / (2 * h)
+            grad[a] = fast.mass * robot.plane_gravity * (up - down) / (2 * h)
         np.testing.assert_allclose(
             planar.block(fast.evaluate(q, np.zeros(5)), planar.O_NLE, 5), grad, atol=1e-6
         )

@@ -218,3 +218,12 @@ def test_joint_rate_filter_follows_an_encoder_ramp_without_bias():
 def test_negative_joint_accel_std_is_refused_by_name():
     with pytest.raises(EstimatorParameterError, match='joint_accel_std'):
         StateConfig(joint_accel_std=-1.0)
+
+
+def test_flight_momentum_falls_at_the_gravity_of_the_robots_plane():
+    """In flight h_z changes only by gravity: on the as-built backboard g cos(theta_B)."""
+    for name in ('design', 'as_built'):
+        robot = load_robot(name)
+        est = RobotStateEstimator(robot, StateConfig())
+        assert est.gravity == pytest.approx(robot.plane_gravity, rel=1e-12)
+    assert load_robot('as_built').plane_gravity < 9.5 < load_robot('design').plane_gravity

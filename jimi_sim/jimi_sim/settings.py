@@ -40,7 +40,12 @@ PARAMETERS: dict[str, Spec] = {
     ),
     'friction_slip': (False, 'simulate slip outside the friction cone', None, True),
     'joint_friction': (True, 'viscous joint friction b_j (3.27-3.29)', None, True),
-    'plane_tilt': (0.0, 'backboard tilt applied to gravity (g cos tilt) [rad]', (0.0, 1.0), True),
+    'plane_tilt': (
+        -1.0,
+        "simulated backboard tilt theta_B, gravity g cos(tilt) [rad]; -1: the robot's",
+        (-1.0, 1.0),
+        True,
+    ),
     'regeneration': (True, 'the bus can sink regenerated current (4.6.4)', None, True),
     'bus_capacitance': (
         2e-3,

@@ -124,9 +124,10 @@ def test_a_knee_torque_pulse_makes_the_robot_hop_and_the_battery_pays_for_it(
             flight_pcz.append((r.sim.t, r.sim.robot_state().p_cz))
     kinds = [e.kind.name for e in r.sim.events]
     assert 'LIFTOFF' in kinds and 'TOUCHDOWN' in kinds[kinds.index('LIFTOFF') :]
-    assert peak_grf > robot.total_mass * robot.gravity  # it pushed off
+    assert peak_grf > robot.total_mass * robot.plane_gravity  # it pushed off
     (t0, p0), (t1, p1) = flight_pcz[1], flight_pcz[-2]
-    assert (p1 - p0) / (t1 - t0) == pytest.approx(-robot.total_mass * robot.gravity, rel=1e-6)
+    weight = robot.total_mass * robot.plane_gravity
+    assert (p1 - p0) / (t1 - t0) == pytest.approx(-weight, rel=1e-6)
     e1 = r.sim.energies()
     assert e1.work_in > 5.0  # joules from the battery
     gained = e1.total - e0.total

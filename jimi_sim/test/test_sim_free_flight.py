@@ -1,9 +1,12 @@
 """Free flight without torques or friction: energy and centroidal momenta (thesis 3.4.2)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
+from jimi_sim.errors import SimConfigError
 from jimi_sim.physics import SimConfig, SimState, Simulator
 
 
@@ -35,7 +38,7 @@ def test_energy_change_per_step_is_below_1e9_joule(robot, seed):
 def test_centroidal_momenta_are_ballistic(robot):
     sim = Simulator(robot, SimConfig(dt=1e-3, joint_friction=False))
     sim.reset(_spinning_state(robot, 7))
-    m, g = robot.total_mass, robot.gravity
+    m, g = robot.total_mass, robot.plane_gravity
     s0 = sim.robot_state()
     for _ in range(500):
         sim.step({'hip': 0.0, 'knee': 0.0})
@@ -74,4 +77,23 @@ def test_a_tilted_plane_scales_gravity_by_cos_tilt(robot):
     slope = (sim.robot_state().p_cz - s0.p_cz) / sim.t
     assert slope == pytest.approx(-robot.total_mass * robot.gravity * np.cos(tilt), rel=1e-9)
     again = sim.with_config(plane_tilt=tilt)  # not applied twice
-    assert again.robot.gravity == pytest.approx(robot.gravity * np.cos(tilt))
+    assert again.robot.plane_gravity == pytest.approx(robot.gravity * np.cos(tilt))
+
+
+def test_the_simulated_plane_is_the_descriptions_unless_told_otherwise():
+    """as_built carries theta_B = pi/2 - acos(37/140); the simulator's plane_tilt overrides it."""
+    built = load_robot('as_built')
+    assert built.plane_tilt == pytest.approx(np.pi / 2 - np.arccos(37 / 140), abs=1e-4)
+    slopes = {}
+    for name, config in (('described', SimConfig()), ('vertical', SimConfig(plane_tilt=0.0))):
+        sim = Simulator(built, replace(config, joint_friction=False))
+        sim.reset(_spinning_state(built, 4))
+        p0 = sim.robot_state().p_cz
+        for _ in range(200):
+            sim.step({'hip': 0.0, 'knee': 0.0})
+        slopes[name] = (sim.robot_state().p_cz - p0) / sim.t
+    weight = built.total_mass * built.gravity
+    assert slopes['described'] == pytest.approx(-weight * np.cos(built.plane_tilt), rel=1e-9)
+    assert slopes['vertical'] == pytest.approx(-weight, rel=1e-9)
+    with pytest.raises(SimConfigError, match=r'plane_tilt = -0\.5: allowed'):
+        SimConfig(plane_tilt=-0.5).validate()

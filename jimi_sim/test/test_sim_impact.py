@@ -29,7 +29,7 @@ def _translating_state(robot, foot_z, vx, vz, posture=(0.3, -0.3, -0.12)):
 def test_touchdown_time_matches_the_ballistic_solution(robot, foot_z, vx, vz):
     sim = Simulator(robot, SimConfig(dt=1e-3, joint_friction=False))
     sim.reset(_translating_state(robot, foot_z, vx, vz))
-    g = robot.gravity
+    g = robot.plane_gravity
     t_analytic = (vz + math.sqrt(vz**2 + 2 * g * foot_z)) / g
     while not sim.events:
         sim.step({'hip': 0.0, 'knee': 0.0})

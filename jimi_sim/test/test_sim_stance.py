@@ -22,7 +22,7 @@ def _balanced_standing(robot):
     """A standing posture with the CoM over the foot and the joint torques that hold it."""
     jm = build_model(robot)
     data = jm.new_data()
-    m, g = robot.total_mass, robot.gravity
+    m, g = robot.total_mass, robot.plane_gravity
 
     def com_x(theta_b):
         q = thesis_to_model(0.3, -0.3, theta_b, 0.0, 0.0, robot)
@@ -47,7 +47,7 @@ def test_static_standing_is_held_and_the_grf_is_the_weight(robot):
     assert np.max(np.abs(sim.v)) < 1e-6
     fx, fz = sim.grf
     assert fx == pytest.approx(0.0, abs=1e-6)
-    assert fz == pytest.approx(robot.total_mass * robot.gravity, rel=1e-9)
+    assert fz == pytest.approx(robot.total_mass * robot.plane_gravity, rel=1e-9)
     state = sim.robot_state()
     assert state.contact == 2 and state.grf_z == pytest.approx(fz)
 
@@ -57,7 +57,7 @@ def test_grf_equals_the_rate_of_change_of_the_linear_momentum(robot):
     q, hip, knee = _balanced_standing(robot)
     sim = Simulator(robot, SimConfig(actuators='ideal'))
     sim.reset(SimState(q=tuple(q), contact='stance'))
-    m, g, dt = robot.total_mass, robot.gravity, sim.config.dt
+    m, g, dt = robot.total_mass, robot.plane_gravity, sim.config.dt
     checked = 0
     u = {'hip': hip, 'knee': knee}
     for k in range(150):
@@ -86,7 +86,7 @@ def test_an_impulse_push_changes_the_momenta_by_the_impulse(robot):
     sim.push(5.0, 3.0)  # [N s] on the torso CoM
     sim.step({'hip': 0.0, 'knee': 0.0})
     after = sim.robot_state()
-    m, g, dt = robot.total_mass, robot.gravity, sim.config.dt
+    m, g, dt = robot.total_mass, robot.plane_gravity, sim.config.dt
     assert after.p_cx - before.p_cx == pytest.approx(5.0, abs=1e-9)
     assert after.p_cz - before.p_cz == pytest.approx(3.0 - m * g * dt, abs=1e-9)
     # angular momentum about the CoM changes by (r_torso - r_com) x P, thesis CCW positive
@@ -110,7 +110,7 @@ def test_touchdown_on_a_box_and_a_foot_caught_by_its_side(robot):
         sim.step({'hip': 0.0, 'knee': 0.0})
     td = sim.events[0]
     assert td.kind == EventKind.TOUCHDOWN and td.foot_z == pytest.approx(0.15, abs=1e-12)
-    assert td.t == pytest.approx(math.sqrt(2 * 0.2 / robot.gravity), abs=1e-10)
+    assert td.t == pytest.approx(math.sqrt(2 * 0.2 / robot.plane_gravity), abs=1e-10)
     side = Simulator(robot, SimConfig(terrain=terrain))
     q = thesis_to_model(0.0, 0.0, 0.0, 0.3, 0.1, robot)
     side.reset(SimState(q=tuple(q), v=(2.0, 0.0, 0.0, 0.0, 0.0)))

@@ -79,7 +79,7 @@ def parameters(
     masses = np.array([b.mass, t.mass, s.mass])
     P = np.zeros(N_P)
     P[P_LS], P[P_LT], P[P_AB] = s.length, t.length, b.a
-    P[P_MASS], P[P_G] = masses.sum(), robot.gravity
+    P[P_MASS], P[P_G] = masses.sum(), robot.plane_gravity
     P[P_C : P_C + 3] = masses @ coeff
     P[P_D : P_D + 9] = ((coeff.T * masses) @ coeff).ravel()
     P[P_I : P_I + 3] = b.inertia, t.inertia, s.inertia

@@ -148,7 +148,9 @@ class SimConfig:
     hyposea_input: str = 'voltage'  # hyposea u: motor 'voltage' [V] or PWM 'duty' [-1, 1]
     friction_slip: bool = False  # simulate slip outside the cone (else: report only)
     joint_friction: bool = True  # viscous joint friction b_j (3.27-3.29)
-    plane_tilt: float = 0.0  # backboard tilt of the robot plane: gravity g cos(tilt) [rad] (7.2)
+    # backboard tilt theta_B of the simulated plane, gravity g cos(tilt) [rad] (7.2); negative:
+    # the robot description's plane_tilt
+    plane_tilt: float = -1.0
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     supply: SupplyConfig = field(default_factory=SupplyConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -171,7 +173,11 @@ class SimConfig:
         check_choice('hyposea_input', self.hyposea_input, HYPOSEA_INPUTS)
         check_choice('dynamics', self.dynamics, DYNAMICS_BACKENDS)
         check_range('seed', self.seed, 0, 2**63 - 1)
-        check_range('plane_tilt', self.plane_tilt, 0.0, 1.0)
+        if check_range('plane_tilt', self.plane_tilt, -1.0, 1.0) < 0.0 and self.plane_tilt != -1.0:
+            raise SimConfigError(
+                f'plane_tilt = {self.plane_tilt}: allowed [0, 1] rad, or -1 for the robot '
+                "description's theta_B"
+            )
         check_range('baumgarte_frequency', self.baumgarte_frequency, 0.0, 0.2 / self.dt)
         check_range('event_time_tolerance', self.event_time_tolerance, 1e-16, 1e-6)
         check_range('max_events_per_step', self.max_events_per_step, 2, 1000)

@@ -131,9 +131,9 @@ class Simulator:
         self.config.validate()
         cfg = self.config
         self.source_robot = robot  # as given (with_config starts from it again)
-        if cfg.plane_tilt > 0.0:  # the robot hops on a plane leaning by theta_B (7.2)
-            robot = replace(robot, gravity=robot.gravity * math.cos(cfg.plane_tilt))
-        self.robot = robot  # as simulated (gravity in the plane)
+        if cfg.plane_tilt >= 0.0:  # a backboard tilt of its own, not the description's (7.2)
+            robot = replace(robot, plane_tilt=cfg.plane_tilt)
+        self.robot = robot  # as simulated (its plane_gravity is the simulated one)
         self._hyposea = cfg.actuators == 'hyposea'
         if self._hyposea:
             missing = [n for n in ACTUATOR_NAMES if n not in robot.actuators]
@@ -148,7 +148,7 @@ class Simulator:
         self._ls, self._lt = robot.shank.length, robot.thigh.length
         self._ab = robot.body.a
         self._mass = robot.total_mass
-        self._g = robot.gravity
+        self._g = robot.plane_gravity
         self._mu = robot.ground.friction
         self._kgp, self._kgd = robot.ground.stiffness, robot.ground.damping
         self._omega_b = 2.0 * math.pi * cfg.baumgarte_frequency

@@ -21,6 +21,8 @@ import yaml
 from jimi_driver.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
+# [V] the motor boards' supply rating: their drivers take no more than 48 V (thesis 4.7)
+BOARD_RATED_VOLTAGE = 48.0
 """The source tree's config folder (the installed share/ copy is found by `default_path`)."""
 
 
@@ -58,7 +60,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     'session_timeout_ms': (10, 60000),
     'max_current': (0.01, 100.0),
     'max_duty': (0.0, 1.0),
-    'max_voltage': (0.1, 60.0),
+    'max_voltage': (0.1, BOARD_RATED_VOLTAGE),
     'joint_min': (-100.0, 100.0),
     'joint_max': (-100.0, 100.0),
     'wiring_limit': (0.1, math.inf),

@@ -31,6 +31,7 @@ import time
 from typing import Protocol
 
 from jimi_driver import protocol as proto
+from jimi_driver.board_config import BOARD_RATED_VOLTAGE
 from jimi_driver.errors import DecodeError
 
 
@@ -421,7 +422,7 @@ class EmulatedBoard:
             or not 0.0 < start.max_current <= hw.max_current
             or not 0.0 <= start.max_duty <= 1.0
             or not 0.0 < start.max_voltage <= hw.max_voltage
-            or not 0.0 < start.overvoltage <= hw.max_voltage + 12.0
+            or not 0.0 < start.overvoltage <= BOARD_RATED_VOLTAGE
             or start.session_timeout_ms == 0
         ):
             return proto.AckStatus.BAD_CONFIG

@@ -28,7 +28,7 @@ from typing import Any
 
 from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver import protocol as proto
-from jimi_driver.board_config import BoardConfig, Calibration
+from jimi_driver.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
 from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
 from jimi_driver.errors import ConfigError, DecodeError, SessionError
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
@@ -46,7 +46,9 @@ class DriverSettings:
     host_port: int = proto.DEFAULT_HOST_PORT  # UDP port the driver binds (0 = any)
     discovery_address: str = '255.255.255.255'  # where DISCOVER goes for boards without address
     command_timeout: float = 0.05  # [s] a command older than this -> safe output
-    overvoltage: float = 50.0  # [V] bus over-voltage trip (regeneration, 4.6.4)
+    # [V] bus over-voltage trip (regeneration, 4.6.4): 2 V under the boards' 48 V rating, 4 V
+    # over the 42 V bus
+    overvoltage: float = 46.0
     overvoltage_hysteresis: float = 2.0  # [V] re-arm only below overvoltage - this
     allow_uncalibrated: bool = False  # allow arming a board without calibration
     limit_policy: str = 'zero'  # 'zero': refuse over-limit setpoints; 'clamp': clamp them
@@ -81,6 +83,11 @@ class DriverSettings:
         for name, (value, low, high) in ranges.items():
             if not low <= value <= high:
                 raise ConfigError(f'{name} = {value} is out of range: allowed [{low:g}, {high:g}]')
+        if self.overvoltage > BOARD_RATED_VOLTAGE:
+            raise ConfigError(
+                f"overvoltage = {self.overvoltage} V is above the boards' rating: allowed "
+                f'[5, {BOARD_RATED_VOLTAGE:g}] V (the bus must trip before it harms them)'
+            )
         if self.limit_policy not in ('zero', 'clamp'):
             raise ConfigError(f"limit_policy = {self.limit_policy!r}: allowed 'zero', 'clamp'")
 

@@ -35,9 +35,9 @@ DRIVER_PARAMS: dict[str, Spec] = {
     ),
     'command_timeout': (0.05, 'command older than this -> zero duty [s]', (0.001, 5.0), False),
     'overvoltage_threshold': (
-        50.0,
-        'bus over-voltage trip (regeneration, 4.6.4) [V]',
-        (5.0, 100.0),
+        46.0,
+        "bus over-voltage trip (regeneration, 4.6.4), within the boards' 48 V rating [V]",
+        (5.0, 48.0),
         True,
     ),
     'overvoltage_hysteresis': (2.0, 're-arm only below threshold - this [V]', (0.0, 20.0), True),

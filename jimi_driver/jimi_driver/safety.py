@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from jimi_driver.board_config import BOARD_RATED_VOLTAGE
 from jimi_driver.errors import ConfigError
 from jimi_driver.protocol import Fault, Mode
 
@@ -67,8 +68,8 @@ class SafetyLimits:
         checks = {
             'max_current': (self.max_current, 1e-3, 500.0),
             'max_duty': (self.max_duty, 0.0, 1.0),
-            'max_voltage': (self.max_voltage, 1e-3, 100.0),
-            'overvoltage': (self.overvoltage, 1.0, 100.0),
+            'max_voltage': (self.max_voltage, 1e-3, BOARD_RATED_VOLTAGE),
+            'overvoltage': (self.overvoltage, 1.0, BOARD_RATED_VOLTAGE),
             'overvoltage_hysteresis': (self.overvoltage_hysteresis, 0.0, 20.0),
             'command_timeout': (self.command_timeout, 1e-4, 10.0),
             'overcurrent_factor': (self.overcurrent_factor, 1.0, 10.0),

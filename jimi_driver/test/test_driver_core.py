@@ -319,12 +319,12 @@ def _answers_from(r: Rig, name: str, status_sequence: int) -> list[proto.Command
 
 
 def test_overvoltage_from_regeneration_is_answered_by_the_next_command():
-    r = _armed_rig(settings={'overvoltage': 50.0, 'command_timeout': 5.0})
+    r = _armed_rig(settings={'command_timeout': 5.0})  # the default trip: 46 V
     try:
         r.command('hip', proto.Mode.DUTY, 0.2)
         assert wait_for(lambda: any(c.mode == proto.Mode.DUTY for c in r.commands('hip')))
-        r.physics['hip'].bus_voltage = 50.6  # regeneration pumps the bus up (4.6.4)
-        first = _first_status(r, 'hip', lambda s: s.bus_voltage > 50.0)
+        r.physics['hip'].bus_voltage = 46.6  # regeneration pumps the bus up (4.6.4)
+        first = _first_status(r, 'hip', lambda s: s.bus_voltage > 46.0)
         answers = _answers_from(r, 'hip', first.sequence)
         assert answers[0].status_sequence == first.sequence  # the answer to that very status
         assert all(c.mode == proto.Mode.DISABLED for c in answers)

@@ -12,7 +12,7 @@ LIMITS = SafetyLimits(
     max_current=20.0,
     max_duty=0.9,
     max_voltage=40.0,
-    overvoltage=50.0,
+    overvoltage=46.0,
     overvoltage_hysteresis=2.0,
     joint_min=-2.0,
     joint_max=2.0,
@@ -73,17 +73,17 @@ def test_estop_wins_over_everything_and_needs_rearming():
 
 def test_overvoltage_latches_and_rearm_waits_for_hysteresis():
     layer = armed()
-    high = Feedback(0.0, 50.5, 0.0)
+    high = Feedback(0.0, 46.5, 0.0)
     decision = layer.decide(0.0, duty(0.5), high)
     assert decision.safe and decision.faults & Fault.OVERVOLTAGE
-    assert 'overvoltage' in decision.reason and '50.50 V' in decision.reason
+    assert 'overvoltage' in decision.reason and '46.50 V' in decision.reason
     # voltage back below the trip but inside the hysteresis band: still refused
-    layer.decide(0.0, duty(0.5), Feedback(0.0, 49.0, 0.0))
+    layer.decide(0.0, duty(0.5), Feedback(0.0, 45.0, 0.0))
     ok, message = layer.arm(True, calibrated=True)
-    assert not ok and '48.00 V' in message
-    assert layer.decide(0.0, duty(0.5), Feedback(0.0, 47.0, 0.0)).safe  # still latched
+    assert not ok and '44.00 V' in message
+    assert layer.decide(0.0, duty(0.5), Feedback(0.0, 43.0, 0.0)).safe  # still latched
     assert layer.arm(True, calibrated=True)[0]
-    assert not layer.decide(0.0, duty(0.5), Feedback(0.0, 47.0, 0.0)).safe
+    assert not layer.decide(0.0, duty(0.5), Feedback(0.0, 43.0, 0.0)).safe
 
 
 def test_measured_overcurrent_latches():
@@ -191,3 +191,17 @@ def test_a_stalled_node_clock_does_not_keep_a_command_fresh():
     stale = layer.decide(5.0, command, OK, now_wall=100.06)
     assert stale.safe and stale.faults == Fault.COMMAND_TIMEOUT and 'wall clock' in stale.reason
     assert not layer.decide(5.0, duty(0.3, at=5.0), OK, now_wall=1e9).safe  # wall time unknown
+
+
+def test_the_overvoltage_trip_stays_within_the_boards_48_volt_rating():
+    """The boards' drivers take no more than 48 V (thesis 4.7): a trip above cannot be set."""
+    from dataclasses import replace
+
+    from jimi_driver.driver_core import DriverSettings
+
+    assert DriverSettings().overvoltage == 46.0  # 4 V over the 42 V bus, 2 V under the rating
+    with pytest.raises(ConfigError, match=r"overvoltage = 50.0 V is above the boards' rating"):
+        DriverSettings(overvoltage=50.0)
+    with pytest.raises(ConfigError, match=r'overvoltage = 48.5 is out of range: allowed \[1, 48'):
+        replace(LIMITS, overvoltage=48.5)
+    assert replace(LIMITS, overvoltage=48.0).overvoltage == 48.0

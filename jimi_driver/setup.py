@@ -27,5 +27,7 @@ setup(
             'vicon_bridge = jimi_driver.vicon_bridge:main',
             'emulated_boards = jimi_driver.board_emulator_core:main',
         ],
+        # board wire formats the driver loads by name (its `codec` parameter; codec.py)
+        'jimi_driver.board_codecs': ['jimi_v1 = jimi_driver.codec:JIMI_V1'],
     },
 )

@@ -17,6 +17,7 @@
   ros__parameters:
     initial_state: standing    # named initial state of jimi_sim/config/initial_states.yaml [standing]
     bind_address: 127.0.0.1    # address the emulated boards bind (ports: boards_file) [127.0.0.1]
+    codec: jimi_v1             # the emulated boards' wire format (the driver's codec) [jimi_v1]
     status_loss: 0.0           # STATUS packet loss probability per board [-] [0.0]
     vicon: true                # also stream the Vicon Tracker UDP frames of the same simulation [true]
     vicon_host: 127.0.0.1      # Vicon stream destination host (vicon_bridge) [127.0.0.1]

@@ -32,6 +32,7 @@ from typing import Protocol
 
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import BOARD_RATED_VOLTAGE
+from jimi_driver.codec import JIMI_V1, BoardCodec
 from jimi_driver.errors import DecodeError
 
 
@@ -191,6 +192,7 @@ class EmulatedBoard:
         hardware: HardwareLimits | None = None,
         status_log: int = 0,
         received_log: int = 200_000,
+        codec: BoardCodec = JIMI_V1,
     ) -> None:
         """Bind the socket now; `start()` runs the board. `clock` [s] is the board clock.
 
@@ -200,6 +202,9 @@ class EmulatedBoard:
         if not 0 <= board_id < 0xFFFF:
             raise ValueError(f'board_id = {board_id} out of range: allowed [0, 65534]')
         self.board_id = board_id
+        self.codec = codec  # the wire format this board speaks (codec.py)
+        if codec is not JIMI_V1 and (faults and faults.wrong_version):
+            raise ValueError('fault wrong_version is a jimi_v1 packet: not with another codec')
         self.physics: BoardPhysics = physics or DcMotorPhysics(counts_per_rev=counts_per_rev)
         self.faults = faults or FaultConfig()
         self.clock = clock
@@ -352,13 +357,13 @@ class EmulatedBoard:
     def _drain(self) -> None:
         while True:
             try:
-                data, sender = self.sock.recvfrom(proto.MAX_PACKET_SIZE)
+                data, sender = self.sock.recvfrom(self.codec.max_packet_size)
             except (BlockingIOError, InterruptedError):
                 return
             except OSError:  # e.g. ICMP port unreachable reported on the socket
                 return
             try:
-                packet = proto.decode(data)
+                packet = self.codec.decode(data)
             except DecodeError:
                 self.counters.decode_errors += 1
                 continue
@@ -371,7 +376,7 @@ class EmulatedBoard:
         if self.faults.silent:
             return
         try:
-            self.sock.sendto(proto.encode(packet), to)
+            self.sock.sendto(self.codec.encode(packet), to)
         except OSError:
             pass  # host not listening (yet): UDP semantics, the host retries
 
@@ -502,7 +507,7 @@ class EmulatedBoard:
         if self._log_status:
             with self._lock:
                 self._status_log.append(status)
-        self._emit(proto.encode(status), status, session.host)
+        self._emit(self.codec.encode(status), status, session.host)
 
     def _emit(self, data: bytes, status: proto.Status, host: tuple[str, int]) -> None:
         f, rng = self.faults, self._rng
@@ -517,7 +522,9 @@ class EmulatedBoard:
             data = proto.encode(status, version=proto.PROTOCOL_VERSION + 1)
         elif f.bad_crc and rng.random() < f.bad_crc:
             injected['bad_crc'] += 1
-            index = proto.HEADER_SIZE + rng.randrange(len(data) - proto.HEADER_SIZE - 4)
+            # in the payload (jimi_v1: between header and CRC), anywhere for another codec
+            head, tail = (proto.HEADER_SIZE, 4) if self.codec is JIMI_V1 else (0, 0)
+            index = head + rng.randrange(len(data) - head - tail)
             data = data[:index] + bytes([data[index] ^ 0xFF]) + data[index + 1 :]
         elif f.truncate and rng.random() < f.truncate:
             injected['truncate'] += 1

@@ -30,6 +30,7 @@ from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
 from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
+from jimi_driver.codec import DEFAULT_CODEC, load_codec
 from jimi_driver.errors import ConfigError, DecodeError, SessionError
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
 from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
@@ -65,6 +66,7 @@ class DriverSettings:
     # decision at the next STATUS: one STATUS period less from the torque loop to the motor.
     # Every COMMAND then names in status_sequence the STATUS its controller command answers.
     command_push: bool = False
+    codec: str = DEFAULT_CODEC  # the boards' wire format, by name (codec.py)
 
     def __post_init__(self) -> None:
         """Validate every value; the message names the parameter, value and range."""
@@ -219,6 +221,7 @@ class DriverCore:
         (None: a thread of the driver's own).
         """
         self.settings = settings
+        self.codec = load_codec(settings.codec)  # ConfigError naming the available ones
         self.io_loop = io_loop
         self._housekeeping_duty: Any = None
         self.clock = clock
@@ -523,7 +526,7 @@ class DriverCore:
         if self._sock is None or link.address is None:
             return
         try:
-            self._sock.sendto(proto.encode(packet), link.address)
+            self._sock.sendto(self.codec.encode(packet), link.address)
         except OSError as exc:  # network down: counted, the watchdogs make the board safe
             link.drops[f'send error: {exc.strerror}'] += 1
 
@@ -592,7 +595,7 @@ class DriverCore:
         if self._sock is None:
             return
         try:
-            self._sock.sendto(proto.encode(packet), target)
+            self._sock.sendto(self.codec.encode(packet), target)
         except OSError as exc:
             self.unknown_senders[f'send to {target[0]}:{target[1]}: {exc.strerror}'] += 1
 
@@ -654,7 +657,7 @@ class DriverCore:
         if sock is None:
             return
         try:
-            data, sender = sock.recvfrom(proto.MAX_PACKET_SIZE)
+            data, sender = sock.recvfrom(self.codec.max_packet_size)
         except TimeoutError:
             return
         except OSError:  # ICMP errors surface here on some stacks; the socket stays usable
@@ -664,7 +667,7 @@ class DriverCore:
         # 'superseded'), so the loop catches up at once instead of running on seconds-old
         # states; a burst of a few periods (scheduling jitter) is still handled whole.
         first = (data, sender, time.monotonic())
-        arrived = take_queued(sock, first, DRAIN_MAX, proto.MAX_PACKET_SIZE)
+        arrived = take_queued(sock, first, DRAIN_MAX, self.codec.max_packet_size)
         statuses = []
         newest: dict[str, int] = {}  # board -> newest board time in this batch [us]
         for data, sender, received in arrived:
@@ -675,8 +678,9 @@ class DriverCore:
                 newest[name] = max(newest.get(name, t), t)
         for link, packet, received in statuses:
             if newest[link.config.name] - packet.board_time_us > MAX_BACKLOG_US:
-                link.drops['superseded (host behind)'] += 1
-                link.seq.classify(packet.sequence)  # received: not a lost packet
+                arrival = link.seq.classify(packet.sequence)  # received: not a lost packet
+                # a duplicate or stale one stays counted as such; a fresh one as superseded
+                link.drops['superseded (host behind)' if arrival.publish else arrival.value] += 1
                 continue
             self._on_status(link, packet, received)
 
@@ -686,7 +690,7 @@ class DriverCore:
         """Decode one datagram and act on it; a board's STATUS is returned, not acted on."""
         link = self._by_addr.get(sender)
         try:
-            packet = proto.decode(data)
+            packet = self.codec.decode(data)
         except DecodeError as err:
             if link is not None:
                 link.drops[err.reason] += 1

@@ -34,6 +34,12 @@ DRIVER_PARAMS: dict[str, Spec] = {
         True,
     ),
     'command_timeout': (0.05, 'command older than this -> zero duty [s]', (0.001, 5.0), False),
+    'codec': (
+        'jimi_v1',
+        'board wire format, an entry point of jimi_driver.board_codecs (docs/protocol.md)',
+        None,
+        True,
+    ),
     'overvoltage_threshold': (
         46.0,
         "bus over-voltage trip (regeneration, 4.6.4), within the boards' 48 V rating [V]",

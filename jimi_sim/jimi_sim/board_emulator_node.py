@@ -44,6 +44,7 @@ from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_driver.board_config import default_path, load_boards, save_calibrations
 from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
+from jimi_driver.codec import load_codec
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
     ContactEvent,
@@ -64,6 +65,7 @@ EMULATOR_PARAMETERS: dict[str, Spec] = {
         True,
     ),
     'bind_address': ('127.0.0.1', 'address the emulated boards bind', None, True),
+    'codec': ('jimi_v1', "the emulated boards' wire format (the driver's codec)", None, True),
     'status_loss': (0.0, 'STATUS packet loss probability per board [-]', (0.0, 1.0), True),
     'vicon': (True, 'also stream Vicon Tracker UDP frames of the same simulation', None, True),
     'vicon_host': ('127.0.0.1', 'Vicon stream destination host', None, True),
@@ -102,6 +104,7 @@ class BoardEmulatorNode(Node):
         self.board_clock = 0.0  # lockstep: the boards' clock = sim time [s]
         # lockstep: the boards' clock is sim time; free-running: the wall clock (monotonic)
         clock: Callable[[], float] = self._board_time if self.lockstep else time.monotonic
+        codec = load_codec(p['codec'])
         self.boards = {
             name: EmulatedBoard(
                 b.board_id,
@@ -112,6 +115,7 @@ class BoardEmulatorNode(Node):
                 FaultConfig(loss=float(p['status_loss']), seed=int(p['seed']) + k),
                 counts_per_rev=b.counts_per_rev,
                 clock=clock,
+                codec=codec,
             )
             for k, (name, b) in enumerate(boards.items())
         }

@@ -22,8 +22,16 @@ _UNITS = {
 }
 
 
-def actuator_yaml(results: dict[str, tuple[HypoSeaParams, SysIdResult]], source: str) -> str:
-    """The `actuators:` section of a jimi_description robot YAML with identified values."""
+def actuator_yaml(
+    results: dict[str, tuple[HypoSeaParams, SysIdResult]],
+    source: str,
+    write_unseparated: bool = False,
+) -> str:
+    """The `actuators:` section of a jimi_description robot YAML with identified values.
+
+    A parameter the record does not separate keeps its prior value (its comment says why),
+    unless `write_unseparated`.
+    """
     lines = [
         f'# HypoSEA parameters identified by `jimi sysid` from {source}.',
         '# Same format as jimi_description/config/*.yaml (actuators section); identified values',
@@ -31,7 +39,7 @@ def actuator_yaml(results: dict[str, tuple[HypoSeaParams, SysIdResult]], source:
         'actuators:',
     ]
     for name, (base, res) in results.items():
-        p = res.params(base)
+        p = res.params(base, write_unseparated)
         lines.append(f'  {name}:')
         for f in fields(p):
             value = getattr(p, f.name)
@@ -42,11 +50,17 @@ def actuator_yaml(results: dict[str, tuple[HypoSeaParams, SysIdResult]], source:
             else:
                 text = repr(float(value))
             comment = ''
-            if f.name in PHI_NAMES:
-                unit = _UNITS[f.name]
+            why = res.unseparated.get(f.name)
+            if f.name in PHI_NAMES and why and not write_unseparated:
                 comment = (
-                    f'  # [{unit}] identified, +- {res.std[f.name]:.3g}'
+                    f'  # [{_UNITS[f.name]}] prior kept: this record does not separate it '
+                    f'({why}; it gave {res.estimates[f.name]:.4g})'
+                )
+            elif f.name in PHI_NAMES:
+                comment = (
+                    f'  # [{_UNITS[f.name]}] identified, +- {res.std[f.name]:.3g}'
                     f' (prior {res.prior[f.name]:.6g})'
+                    + (f'; NOT SEPARATED by this record: {why}' if why else '')
                 )
             lines.append(f'    {f.name}: {text}{comment}')
     return '\n'.join(lines) + '\n'
@@ -74,15 +88,27 @@ def write_report(
             f'{res.samples} samples received, {res.lost} lost '
             f'({100.0 * res.lost / max(res.samples + res.lost, 1):.1f} %).',
             '',
-            '| parameter | estimate | std dev | prior | change |',
-            '|---|---|---|---|---|',
+            '| parameter | estimate | std dev | prior | change | separated by this record? |',
+            '|---|---|---|---|---|---|',
         ]
         for k in PHI_NAMES:
             est, sd, pr = res.estimates[k], res.std[k], res.prior[k]
             change = 100.0 * (est - pr) / pr if pr else float('nan')
+            why = res.unseparated.get(k)
+            verdict = f'**no**: {why}' if why else 'yes'
             out.append(
-                f'| {k} [{_UNITS[k]}] | {est:.5g} | {sd:.2g} | {pr:.5g} | {change:+.1f} % |'
+                f'| {k} [{_UNITS[k]}] | {est:.5g} | {sd:.2g} | {pr:.5g} | {change:+.1f} % '
+                f'| {verdict} |'
             )
+        if res.unseparated:
+            out += [
+                '',
+                'A parameter is not separated when its term weighs under 5 % of its equation',
+                '(the record lacks its excitation), its std dev is over 2.5 % of the estimate,',
+                'it moves over 2 % when the smoothing cut-off goes to 2/3 or 1.5 x, or its',
+                'estimate correlates over 0.95 with another (jimi_estimator/sysid.py). The YAML',
+                'keeps the prior for those unless `--write-unseparated`.',
+            ]
         out += ['', '| equation | residual RMS | relative to its largest term |', '|---|---|---|']
         units = {'electrical': 'V', 'rotor': 'N m', 'joint': 'N m'}
         for e in EQUATIONS:

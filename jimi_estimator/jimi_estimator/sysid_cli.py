@@ -44,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--load-mgl', type=float, default=0.0, help='known bench gravity moment m g l [N m]'
     )
     parser.add_argument('--cutoff', type=float, default=30.0, help='smoothing cut-off [Hz]')
+    parser.add_argument(
+        '--write-unseparated',
+        action='store_true',
+        help='write the parameters the record does not separate too (default: keep the prior)',
+    )
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
 
 
@@ -124,6 +129,13 @@ def run(args: argparse.Namespace) -> int:
                 cutoff=args.cutoff,
             )
             results[name] = (prior, res)
+            for k, why in res.unseparated.items():
+                kept = 'written anyway' if args.write_unseparated else 'the prior is kept'
+                print(
+                    f'jimi sysid: warning: {name}: {k} = {res.estimates[k]:.4g} is not '
+                    f'determined by this record ({why}); {kept}',
+                    file=sys.stderr,
+                )
             for eq in res.poor_fits():
                 print(
                     f'jimi sysid: warning: {name}: the {eq} equation leaves '
@@ -132,12 +144,16 @@ def run(args: argparse.Namespace) -> int:
                     file=sys.stderr,
                 )
             if args.report:
-                balance[name] = power_balance(rec, res.params(prior))
-        Path(args.output).write_text(actuator_yaml(results, str(args.bag)))
+                balance[name] = power_balance(rec, res.params(prior, args.write_unseparated))
+        text = actuator_yaml(results, str(args.bag), args.write_unseparated)
+        Path(args.output).write_text(text)
         print(f'sysid: wrote {args.output}')
         for name, (_prior, res) in results.items():
-            text = ', '.join(f'{k} {v:.4g}' for k, v in res.estimates.items())
-            print(f'  {name}: {text}')
+            text = ', '.join(
+                f'{k} {v:.4g}' + ('?' if k in res.unseparated else '')
+                for k, v in res.estimates.items()
+            )
+            print(f'  {name}: {text}' + ('  (?: not separated)' if res.unseparated else ''))
         if args.report:
             write_report(Path(args.report), results, str(args.bag), balance)
             print(f'sysid: wrote {args.report}')

@@ -119,7 +119,7 @@ def test_cli_reports_a_missing_bag(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
+def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path, capsys):
     """Issue 5 acceptance: 60 s simulated bag (noise, quantization, 5 % loss, true parameters
     unlike the YAML) -> `jimi sysid` -> R_m, K_T, K_e, l_p, b_r, b_j within 5 %, I_r within
     10 %; then the EKF with the identified parameters over 30 s of hopping: joint-torque RMS
@@ -128,10 +128,20 @@ def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path):
     bag = tmp_path / 'bench'
     make_dataset(bag, duration=60.0, seed=3, scenario='bench')
     out = tmp_path / 'params.yaml'
-    code = sysid_cli.main(
-        [str(bag), '-o', str(out), '--no-progress', '--load-inertia', '0.05', '--load-mgl', '2.0']
-    )
+    known_load = ['--no-progress', '--load-inertia', '0.05', '--load-mgl', '2.0']
+    code = sysid_cli.main([str(bag), '-o', str(out), *known_load, '--write-unseparated'])
     assert code == 0
+    warned = capsys.readouterr().err
+    # the dampers move with the smoothing cut-off: said, and written only when asked
+    assert 'b_r = ' in warned and 'written anyway' in warned and 'K_e = ' not in warned
+    cautious = tmp_path / 'cautious.yaml'
+    assert sysid_cli.main([str(bag), '-o', str(cautious), *known_load]) == 0
+    kept = yaml.safe_load(cautious.read_text())['actuators']['knee']
+    assert (
+        kept['b_r'] == PRIOR.b_r
+        and 'b_r: 0.0002  # [N m s/rad] prior kept' in cautious.read_text()
+    )
+    assert kept['K_e'] == yaml.safe_load(out.read_text())['actuators']['knee']['K_e']
     raw = yaml.safe_load(out.read_text())
     base = yaml.safe_load(Path(load_robot.__globals__['config_path']('as_built')).read_text())
     base['actuators'] = raw['actuators'] | {'hip': raw['actuators']['knee']}
@@ -179,3 +189,51 @@ def test_identified_yaml_merges_over_the_description_and_is_validated(tmp_path):
     empty.write_text('x: 1\n')
     with pytest.raises(EstimatorParameterError, match='no "actuators:" mapping'):
         load_actuators('as_built', empty)
+
+
+def test_a_record_that_excites_nothing_is_refused_saying_what_it_lacks():
+    """A standing robot (encoder and sensor noise only): no value, and the reason."""
+    rng = np.random.default_rng(1)
+    t = np.arange(5000) * 1e-3
+    lsb = 2 * np.pi / 8192  # one encoder count [rad]
+    theta_r = np.round(rng.normal(0.0, 2 * lsb, t.size) / lsb) * lsb
+    theta_e = np.round(rng.normal(0.0, lsb, t.size) / lsb) * lsb
+    current, voltage = rng.normal(0.0, 0.05, t.size), rng.normal(0.0, 0.05, t.size)
+    with pytest.raises(
+        IdentificationError, match=r'spring deflection 5\.\d mrad.*does not excite'
+    ):
+        identify(t, theta_r, theta_e, current, voltage, PRIOR)
+
+
+def _random_bench_record(seed: int) -> tuple:
+    """Parameters +-30 % off the prior, a random pendulum, 12 s of the bench scenario."""
+    import dataclasses
+
+    from jimi_description.params import PHI_NAMES
+    from jimi_estimator.simulate import Load
+
+    rng = np.random.default_rng(seed)
+    scale = {k: rng.uniform(0.7, 1.3) for k in PHI_NAMES}
+    truth = dataclasses.replace(PRIOR, **{k: getattr(PRIOR, k) * s for k, s in scale.items()})
+    load = Load(inertia=rng.uniform(0.01, 0.2), mgl=rng.uniform(0.5, 5.0))
+    r = simulate(truth, 12.0, 'bench', seed=10, load=load)
+    k = r.received
+    signals = (r.stamp[k], r.meas_theta_r[k], r.meas_theta_e[k], r.meas_current[k])
+    return truth, load, (*signals, r.meas_voltage[k])
+
+
+def test_parameters_the_record_cannot_separate_are_named_and_keep_the_prior(tmp_path):
+    """Small spring deflections (0.4 rad here) hide the cubic spring term: K_e and l_p come out
+    8 % off and are flagged, with the dampers; what is not flagged is within 5 %."""
+    truth, load, signals = _random_bench_record(0)
+    res = identify(*signals, PRIOR, load=BenchLoad(load.inertia, load.mgl))
+    assert {'K_e', 'l_p', 'b_e'} <= set(res.unseparated)
+    assert 'not excited' in res.unseparated['K_e']
+    assert abs(res.estimates['K_e'] / truth.K_e - 1) > 0.05  # what the flag protects from
+    trusted = [k for k in res.estimates if k not in res.unseparated]
+    assert {'R_m', 'K_T'} <= set(trusted)
+    for k in trusted:
+        assert res.estimates[k] == pytest.approx(getattr(truth, k), rel=0.05), k
+    kept = res.params(PRIOR)
+    assert kept.K_e == PRIOR.K_e and kept.R_m == res.estimates['R_m']
+    assert res.params(PRIOR, unseparated=True).K_e == res.estimates['K_e']

@@ -101,6 +101,7 @@ class DcMotorPhysics:
     rotor_velocity: float = 0.0  # [rad/s]
     current: float = 0.0  # [A], override with `current_override` in tests
     current_override: float | None = None  # [A] reported instead of the model's current
+    rotor_counts_sign: int = 1  # -1: an encoder wired backwards (counts against the motor)
 
     @property
     def spring_deflection(self) -> float:
@@ -126,12 +127,13 @@ class DcMotorPhysics:
         self.rotor_angle += self.rotor_velocity * dt
         scale = self.counts_per_rev / (2.0 * math.pi)
         current = self.current if self.current_override is None else self.current_override
+        counts = round((self.rotor_angle - self.rotor_zero) * scale)
         return MotorSample(
-            rotor_count=round((self.rotor_angle - self.rotor_zero) * scale),
+            rotor_count=self.rotor_counts_sign * counts,
             hypo_count=round((self.spring_deflection + self.hypo_zero) * scale),
             motor_current=current,
             bus_voltage=self.bus_voltage,
-            rotor_velocity=self.rotor_velocity,
+            rotor_velocity=self.rotor_counts_sign * self.rotor_velocity,
         )
 
 

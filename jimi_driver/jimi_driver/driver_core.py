@@ -29,9 +29,10 @@ from typing import Any
 from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver import protocol as proto
 from jimi_driver.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
-from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
+from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings
 from jimi_driver.codec import DEFAULT_CODEC, load_codec
-from jimi_driver.errors import ConfigError, DecodeError, SessionError
+from jimi_driver.direction_check import DirectionCheck, DirectionCheckSettings, DirectionReport
+from jimi_driver.errors import CalibrationError, ConfigError, DecodeError, SessionError
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
 from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
 from jimi_driver.udp_queue import take_queued
@@ -169,7 +170,7 @@ class BoardLink:
     last_reason: str = ''
     last: BoardSample | None = None
     pushed: bool = False  # command_push: a command was pushed since the last STATUS
-    routine: CalibrationRoutine | None = None
+    routine: CalibrationRoutine | DirectionCheck | None = None  # the board's duty meanwhile
     routine_done: threading.Event = field(default_factory=threading.Event)
 
     @property
@@ -441,14 +442,7 @@ class DriverCore:
                 raise ConfigError(
                     f'calibrate: unknown actuator(s) {unknown}; known {list(self.links)}'
                 )
-            for name in targets:
-                link = self.links[name]
-                if link.safety.estop:
-                    raise SessionError(f'calibrate {name}: refused, e-stop is active')
-                if link.safety.armed:
-                    raise SessionError(f'calibrate {name}: refused, disarm first')
-                if not link.session_open:
-                    raise SessionError(f'calibrate {name}: no session with the board')
+            self._check_routine_allowed('calibrate', targets)
             for name in targets:
                 link = self.links[name]
                 cfg = link.config
@@ -462,6 +456,51 @@ class DriverCore:
                     self.calibration_settings,
                 )
             return targets
+
+    def _check_routine_allowed(self, verb: str, targets: list[str]) -> None:
+        """Refuse a duty routine on an e-stopped, armed, unconnected or busy board."""
+        for name in targets:
+            link = self.links[name]
+            if link.safety.estop:
+                raise SessionError(f'{verb} {name}: refused, e-stop is active')
+            if link.safety.armed:
+                raise SessionError(f'{verb} {name}: refused, disarm first')
+            if not link.session_open:
+                raise SessionError(f'{verb} {name}: no session with the board')
+            if link.routine is not None and not link.routine.finished:
+                raise SessionError(f'{verb} {name}: refused, a routine is running')
+
+    def check_directions(
+        self, names: list[str], timeout: float, settings: DirectionCheckSettings | None = None
+    ) -> dict[str, DirectionReport]:
+        """Move each named motor ([] = all) a little and report its encoder signs.
+
+        Same preconditions as the calibration (disarmed, no e-stop, session open); the boards
+        run one after the other, so only one joint moves at a time.
+        """
+        with self._lock:
+            targets = names or list(self.links)
+            unknown = [n for n in targets if n not in self.links]
+            if unknown:
+                raise ConfigError(
+                    f'check_directions: unknown actuator(s) {unknown}; known {list(self.links)}'
+                )
+            self._check_routine_allowed('check_directions', targets)
+        reports = {}
+        for name in targets:
+            link = self.links[name]
+            with self._lock:
+                link.routine_done.clear()
+                check = DirectionCheck(link.config.rotor_direction, settings)
+                link.routine = check
+            if not link.routine_done.wait(timeout):
+                check.fail(f'no result within {timeout:g} s')
+            with self._lock:
+                link.routine = None
+            if check.result is None:
+                raise CalibrationError(f'check_directions {name}: {check.error or "no result"}')
+            reports[name] = check.result
+        return reports
 
     def install_calibrations(self, calibrations: dict[str, Calibration]) -> list[str]:
         """Use these calibrations (a file's); returns the boards they apply to.
@@ -502,7 +541,7 @@ class DriverCore:
                 link = self.links[name]
                 routine = link.routine
                 link.routine = None
-                if routine is None:
+                if not isinstance(routine, CalibrationRoutine):
                     continue
                 routine.raise_if_failed()
                 if routine.result is None:
@@ -912,7 +951,7 @@ class DriverCore:
                     link.routine_done.set()
                 self._send_command(link, proto.Mode.DUTY, duty, limits, sample.sequence)
                 return
-        if routine is not None and routine.phase is Phase.FAILED:
+        if routine is not None and routine.finished:  # failed between two samples
             link.routine_done.set()
         if self.command_source is not None:
             pulled = self.command_source(cfg.name, node_now)

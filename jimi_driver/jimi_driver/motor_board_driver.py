@@ -3,7 +3,8 @@
 configure: load boards/robot/calibration YAML, open the sessions; activate: publish;
 deactivate: disarm + zero duty; cleanup: SESSION_END and release the socket.
 Publishes actuators/<name>/state, joint_states, diagnostics; takes actuators/<name>/command,
-estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate).
+estop; services ~/arm (std_srvs/SetBool), ~/calibrate (jimi_msgs/Calibrate),
+~/check_directions (jimi_msgs/CheckDirections).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from jimi_driver.errors import DriverError
 from jimi_driver.node_params import DRIVER_PARAMS, declare
 from jimi_driver.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
-from jimi_msgs.srv import Calibrate  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -133,6 +134,8 @@ class MotorBoardDriver(LifecycleNode):
             (self.destroy_service, self.create_service(SetBool, '~/arm', self._on_arm)),
             (self.destroy_service,
              self.create_service(Calibrate, '~/calibrate', self._on_calibrate)),
+            (self.destroy_service,
+             self.create_service(CheckDirections, '~/check_directions', self._on_check)),
             (self.destroy_timer,
              self.create_timer(p['diagnostics_period'], self._publish_diagnostics)),
         ]  # fmt: skip
@@ -272,6 +275,29 @@ class MotorBoardDriver(LifecycleNode):
         response.success, response.message = True, f'calibrated {names}'
         response.spring_zero_offsets = [results[n].spring_zero for n in names]
         response.joint_offsets = [results[n].joint_offset for n in names]
+        return response
+
+    def _on_check(
+        self, request: CheckDirections.Request, response: CheckDirections.Response
+    ) -> Any:
+        """Run the encoder direction check, synchronously like ~/calibrate."""
+        if self.core is None:
+            response.success, response.message = False, 'not configured'
+            return response
+        try:
+            reports = self.core.check_directions(list(request.actuators), 10.0)
+        except DriverError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+
+        def code(value: bool | None) -> int:
+            return -1 if value is None else int(value)
+
+        response.checked = list(reports)
+        response.rotor_ok = [code(r.rotor_ok) for r in reports.values()]
+        response.hypo_ok = [code(r.hypo_ok) for r in reports.values()]
+        response.success = all(r.ok for r in reports.values())
+        response.message = '\n'.join(f'{n}: {r.message}' for n, r in reports.items())
         return response
 
     def _publish_diagnostics(self) -> None:

@@ -23,7 +23,7 @@ from jimi_driver.board_config import load_calibrations
 from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard
 from jimi_driver.motor_board_driver import MotorBoardDriver
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
-from jimi_msgs.srv import Calibrate  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
 
 CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
 
@@ -289,5 +289,25 @@ def test_use_sim_time_stamps_follow_clock(ros_domain_id: int, tmp_path: Path):
         assert wait_for(sim_stamped)
         stamp = rig.states[-1].header.stamp
         assert 999 <= stamp.sec <= 1000  # sampling time on the sim clock, not wall time
+    finally:
+        rig.close()
+
+
+def test_check_directions_service_reports_each_board_and_refuses_while_armed(
+    ros_domain_id: int, tmp_path: Path
+):
+    """The emulated joints here are free (no spring load): the rotor encoders are confirmed,
+    the spring check cannot decide, and the service says so instead of passing."""
+    rig = NodeRig(tmp_path, {'allow_uncalibrated': True})
+    try:
+        client = rig.probe.create_client(CheckDirections, 'motor_board_driver/check_directions')
+        response = rig.call(client, CheckDirections.Request(actuators=[]))
+        assert list(response.checked) == list(rig.boards)
+        assert list(response.rotor_ok) == [1] * len(rig.boards)
+        assert list(response.hypo_ok) == [-1] * len(rig.boards)
+        assert not response.success and 'hypo_direction not checked' in response.message
+        assert rig.call(rig.arm, SetBool.Request(data=True)).success
+        refused = rig.call(client, CheckDirections.Request(actuators=['hip']))
+        assert not refused.success and 'refused, disarm first' in refused.message
     finally:
         rig.close()

@@ -6,6 +6,7 @@ the loopback link, every status the boards sent published once, the subscriber s
 the rate is the boards' rate.
 """
 
+from functools import partial
 import json
 import os
 from pathlib import Path
@@ -61,16 +62,19 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
     counts = {'hip': 0, 'knee': 0}
     last: dict[str, DiagnosticArray] = {}
 
-    def on_state(msg: ActuatorState) -> None:
-        counts[msg.name] += 1
+    def on_state(name: str, _raw: bytes) -> None:
+        counts[name] += 1
 
     # best effort like the publisher, but a deep reader history: a Python subscriber on a
-    # loaded machine takes messages in bursts
+    # loaded machine takes messages in bursts; raw (CDR bytes, not converted to a message):
+    # converting 2 kHz of ActuatorState took this probe more than a slow 2-core VM has
     deep = QoSProfile(
         depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST
     )
     for name in counts:
-        probe.create_subscription(ActuatorState, f'actuators/{name}/state', on_state, deep)
+        probe.create_subscription(
+            ActuatorState, f'actuators/{name}/state', partial(on_state, name), deep, raw=True
+        )
     probe.create_subscription(
         DiagnosticArray, 'diagnostics', lambda m: last.__setitem__('diag', m), 10
     )
@@ -156,7 +160,8 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
         # The subscriber side is best-effort DDS into a Python callback on a shared 2-core
         # machine (load ~10 while measured) it drops up to ~8 % of what the driver published.
         assert counts[name] >= 0.9 * published, (name, counts[name], published)
-        assert sent[board_id]['commands_received'] >= 0.99 * board_sent  # one answer each
+        # one answer to each status it handled (a superseded one is answered by the newer)
+        assert sent[board_id]['commands_received'] >= 0.99 * (board_sent - superseded)
     assert 'sessions open' in output
     socket_status = next(s for s in diag.status if s.name.endswith(': socket'))
     io_thread = {kv.key: kv.value for kv in socket_status.values}['io_thread']

@@ -436,13 +436,7 @@ class DriverCore:
         Refused (SessionError / ConfigError) when e-stopped, armed, or a name is unknown.
         """
         with self._lock:
-            targets = names or list(self.links)
-            unknown = [n for n in targets if n not in self.links]
-            if unknown:
-                raise ConfigError(
-                    f'calibrate: unknown actuator(s) {unknown}; known {list(self.links)}'
-                )
-            self._check_routine_allowed('calibrate', targets)
+            targets = self._routine_targets('calibrate', names)
             for name in targets:
                 link = self.links[name]
                 cfg = link.config
@@ -457,8 +451,16 @@ class DriverCore:
                 )
             return targets
 
-    def _check_routine_allowed(self, verb: str, targets: list[str]) -> None:
-        """Refuse a duty routine on an e-stopped, armed, unconnected or busy board."""
+    def _routine_targets(self, verb: str, names: list[str]) -> list[str]:
+        """The boards a duty routine runs on ([] = all), the lock held.
+
+        Refused: ConfigError for an unknown name, SessionError for an e-stopped, armed,
+        unconnected or busy board.
+        """
+        targets = names or list(self.links)
+        unknown = [n for n in targets if n not in self.links]
+        if unknown:
+            raise ConfigError(f'{verb}: unknown actuator(s) {unknown}; known {list(self.links)}')
         for name in targets:
             link = self.links[name]
             if link.safety.estop:
@@ -469,6 +471,7 @@ class DriverCore:
                 raise SessionError(f'{verb} {name}: no session with the board')
             if link.routine is not None and not link.routine.finished:
                 raise SessionError(f'{verb} {name}: refused, a routine is running')
+        return targets
 
     def check_directions(
         self, names: list[str], timeout: float, settings: DirectionCheckSettings | None = None
@@ -479,13 +482,7 @@ class DriverCore:
         run one after the other, so only one joint moves at a time.
         """
         with self._lock:
-            targets = names or list(self.links)
-            unknown = [n for n in targets if n not in self.links]
-            if unknown:
-                raise ConfigError(
-                    f'check_directions: unknown actuator(s) {unknown}; known {list(self.links)}'
-                )
-            self._check_routine_allowed('check_directions', targets)
+            targets = self._routine_targets('check_directions', names)
         reports = {}
         for name in targets:
             link = self.links[name]

@@ -15,6 +15,7 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 pytest.importorskip('jimi_msgs.msg')
 from rosgraph_msgs.msg import Clock
 
+from jimi_description.params import load_robot
 from jimi_msgs.msg import RobotState, SimEnergy
 
 EXE = (
@@ -184,8 +185,12 @@ def test_the_real_vicon_bridge_reads_the_emulated_stream_back_into_the_plane(ros
         p = poses[-1].pose
         assert abs(p.position.y) < 1e-6  # back in the robot's plane
         assert abs(p.orientation.x) < 1e-6 and abs(p.orientation.z) < 1e-6  # pitch only
-        # the passive robot (motors shorted) sags and may fall: its torso stays above ground
-        assert -0.05 < p.position.z < 1.5
+        # The passive robot (motors shorted) sags and, on a slow machine, has fallen before the
+        # subscriber is matched. Only the foot collides (3.2), so a fallen robot folds about its
+        # foot: the tracked body stays within the robot's length of the ground, never further.
+        robot = load_robot('design')
+        reach = robot.body.length + robot.thigh.length + robot.shank.length  # [m]
+        assert -reach - 0.05 < p.position.z < reach + 0.05
     finally:
         for proc in (emulator, bridge):
             proc.send_signal(signal.SIGINT)

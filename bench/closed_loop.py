@@ -58,7 +58,7 @@ from common import emit, machine, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'jimi_bringup' / 'config'
-BOARDS = ROOT / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+BOARDS = ROOT / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
 PERIOD = 1e-3  # [s] STATUS period of the boards (1 kHz)
 NAMES = ('hip', 'knee')
 
@@ -237,8 +237,8 @@ def free_port() -> int:
 
 def run_boards(out: Path, ports: str) -> None:
     """The emulated boards' process: run until SIGINT, then dump STATUS and COMMAND logs."""
-    from jimi_driver import protocol as proto
-    from jimi_driver.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
+    from jimi_hardware import protocol as proto
+    from jimi_hardware.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
 
     physics = {'hip': DcMotorPhysics(joint_stop=-2.5, stop_side=-1),
                'knee': DcMotorPhysics(joint_stop=2.8, stop_side=1)}  # fmt: skip

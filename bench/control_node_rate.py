@@ -4,7 +4,7 @@
 
 A peer node publishes robot_state at 1 kHz (a standing-still state, so the controller runs its
 flight branch; the stance QP cost is in bench/control_steps.py). The controller is armed and
-runs its 1 kHz timer on the suite's executor (jimi_description.executor: the EventsExecutor), as
+runs its 1 kHz timer on the suite's executor (jimi_common.executor: the EventsExecutor), as
 its main() does; `--executor single|multi` for rclpy's own executors, side by side.
 """
 
@@ -24,9 +24,9 @@ from rclpy.qos import qos_profile_sensor_data
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from conftest import _claim_domain
+from jimi_common.executor import make_executor, spin_executor
 from jimi_control.centroidal_controller_node import CentroidalControllerNode
 from jimi_control.conversions import estimate_to_thesis
-from jimi_description.executor import make_executor, spin_executor
 from jimi_description.model import thesis_to_model
 from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 

@@ -17,9 +17,9 @@ import numpy as np
 from jimi_control.controller import CentroidalController, EstimatedState
 from jimi_control.dynamics import RobotDynamics
 from jimi_control.flight import flight_torques
-from jimi_control.scenarios import CONTROL_DT, HarnessPlant
 from jimi_control.stance_qp import StanceQP, StanceTargets, build_qp
 from jimi_description.params import load_robot
+from jimi_sim.scenarios import CONTROL_DT, HarnessPlant
 
 
 def record(robot_name: str, seconds: float) -> list[tuple[int, EstimatedState]]:

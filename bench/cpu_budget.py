@@ -21,7 +21,7 @@ time (CLOCK_THREAD_CPUTIME_ID: not inflated when other processes preempt this on
   and deserializes each (the transport floor between processes, without DDS itself);
 - recording: each of those messages serialized once for the recorder (the container's
   telemetry tap): rclpy's serialize_message in the reference, the compiled serializer of
-  jimi_description.cdr on the fast path;
+  jimi_common.cdr on the fast path;
 - simulator: jimi_sim's step and sensors (absent on hardware; reported apart).
 
 The plant is driven by the reference controller; the fast chain sees the same sensor data
@@ -40,11 +40,10 @@ import numpy as np
 import pinocchio as pin
 from rclpy.serialization import deserialize_message, serialize_message
 
+from jimi_common import cdr
 from jimi_control.controller import CentroidalController, EstimatedState, Safety
+from jimi_control.gains import offline_gains
 from jimi_control.hyposea_torque import ActuatorMeasurement, HypoSeaTorqueController
-from jimi_control.scenarios import _offline_gains
-from jimi_control.sim_plant import JimiSimPlant
-from jimi_description import cdr
 from jimi_description.params import load_robot
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
 from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
@@ -53,6 +52,7 @@ from jimi_estimator.robot_state import RobotStateEstimator, StateConfig, pose_fr
 from jimi_estimator.simulate import simulate
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
+from jimi_sim.sim_plant import JimiSimPlant
 
 PERIOD = 1e-3  # control period [s]
 WARMUP = 100  # periods not counted [-]
@@ -133,7 +133,7 @@ class _Chain:
         self.state_estimator = RobotStateEstimator(
             robot, StateConfig(joint_accel_std=10.0, backend=backend)
         )
-        self.controller = CentroidalController(robot, _offline_gains('jimi_sim'), backend=backend)
+        self.controller = CentroidalController(robot, offline_gains(), backend=backend)
         self.controller.arm(True)
         self.torque = {n: HypoSeaTorqueController(robot.actuators[n]) for n in NAMES}
         self.estimate_every = max(1, round(1.0 / (rate * PERIOD)))

@@ -2,7 +2,7 @@
 
 This is the floor the closed-loop benchmark is compared against (issue 8): the same message
 type, sensor-data QoS, two separate processes, a 1 kHz timer, and the executor every node of
-the suite spins on (jimi_description.executor: JIMI_EXECUTOR, the EventsExecutor by default).
+the suite spins on (jimi_common.executor: JIMI_EXECUTOR, the EventsExecutor by default).
 
     python bench/dds_pingpong.py [--seconds 10] [--json]
 """
@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
-from jimi_description.executor import executor_kind, make_executor, spin
+from jimi_common.executor import executor_kind, make_executor, spin
 from jimi_msgs.msg import ActuatorState
 
 sys.path.insert(0, os.path.dirname(__file__))

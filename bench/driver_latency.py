@@ -1,6 +1,6 @@
 """Packet-to-topic latency and CPU of motor_board_driver at 2 boards x 1 kHz (+ 1 kHz commands).
 
-Three processes: emulated boards (jimi_driver.board_emulator_core), the driver node
+Three processes: emulated boards (jimi_hardware.board_emulator_core), the driver node
 (jimi_driver.motor_board_driver), and this script, which subscribes to actuators/*/state and
 publishes actuators/*/command at 1 kHz per board. The boards stamp STATUS with their clock =
 time.monotonic() (system-wide on Linux), so latency = monotonic() at the subscriber - board
@@ -30,7 +30,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from common import cpu_seconds
 
 ROOT = Path(__file__).resolve().parent.parent
-CONFIG = ROOT / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+CONFIG = ROOT / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
 
 
 def free_port() -> int:
@@ -88,7 +88,7 @@ def main() -> None:
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     boards = subprocess.Popen(
-        [sys.executable, '-m', 'jimi_driver.board_emulator_core',
+        [sys.executable, '-m', 'jimi_hardware.board_emulator_core',
          '--board', f'1:{ports["hip"]}', '--board', f'2:{ports["knee"]}',
          '--duration', str(args.warmup + args.duration + 30.0), '--json-out', str(tmp / 'b.json')],
         env=env, preexec_fn=lambda: realtime(max(1, args.rt - 5)),

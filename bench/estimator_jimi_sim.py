@@ -3,7 +3,7 @@
     python bench/estimator_jimi_sim.py [--json] [--seconds 6] [--robot design]
 
 jimi_control's CentroidalController hops the robot in jimi_sim (physics with the HypoSEA
-electromechanics, plant `jimi_sim_hyposea` of jimi_control.scenarios). Every simulator step
+electromechanics, plant `jimi_sim_hyposea` of jimi_sim.scenarios). Every simulator step
 (0.5 ms: the plant's torque loop runs at 2 kHz) the exact actuator state is sampled and turned
 into board readings here: encoders rounded to 8192 counts/rev, current noise 0.05 A, 5 % loss
 (seeded). The EKF runs with the robot's YAML parameters, which are jimi_sim's true ones; the
@@ -20,10 +20,11 @@ import time
 import numpy as np
 
 from jimi_control.controller import CentroidalController
-from jimi_control.scenarios import _offline_gains, make_plant
+from jimi_control.gains import offline_gains
 from jimi_description.params import load_robot
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
 from jimi_estimator.smoother import rts_smooth, trajectory_power_flows
+from jimi_sim.scenarios import make_plant
 
 
 def main() -> int:
@@ -37,7 +38,7 @@ def main() -> int:
     robot = load_robot(args.robot)
     p = robot.actuators[args.actuator]
     plant = make_plant('jimi_sim_hyposea', robot)
-    ctrl = CentroidalController(robot, _offline_gains('jimi_sim_hyposea'))
+    ctrl = CentroidalController(robot, offline_gains(hyposea=True))
     ctrl.arm(True)
     rng = np.random.default_rng(5)
     q = 2.0 * math.pi / p.encoder_counts

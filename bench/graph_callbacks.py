@@ -36,11 +36,10 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 
+from jimi_common import intra_process as ipc
 from jimi_control.centroidal_controller_node import CentroidalControllerNode
+from jimi_control.gains import SEA_GAINS
 from jimi_control.hyposea_torque_controller_node import HypoSeaTorqueControllerNode
-from jimi_control.scenarios import SEA_GAINS
-from jimi_control.sim_plant import JimiSimPlant
-from jimi_description import intra_process as ipc
 from jimi_description.params import load_robot
 from jimi_estimator.conversions import seconds_to_stamp
 from jimi_estimator.hyposea_estimator_node import HypoSeaEstimatorNode
@@ -48,6 +47,7 @@ from jimi_estimator.robot_state_estimator_node import RobotStateEstimatorNode
 from jimi_msgs.msg import ActuatorCommand, ActuatorState, JointTorqueCommand  # type: ignore
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
+from jimi_sim.sim_plant import JimiSimPlant
 
 PERIOD = 1e-3  # [s]
 WARMUP = 200  # periods not counted (numba caches, the first stance)

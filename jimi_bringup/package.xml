@@ -7,15 +7,35 @@
   <maintainer email="jimi@example.org">JIMI team</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>jimi_msgs</exec_depend>
+  <exec_depend>jimi_common</exec_depend>
+  <exec_depend>jimi_description</exec_depend>
+  <exec_depend>jimi_hardware</exec_depend>
+  <exec_depend>jimi_driver</exec_depend>
+  <exec_depend>jimi_estimator</exec_depend>
+  <exec_depend>jimi_control</exec_depend>
+  <exec_depend>jimi_sim</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosidl_parser</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- no rosdep key: foxglove-sdk (optional: `foxglove:=true` live view; pip) -->
+  <!-- no rosdep key: mcap (tests read the recorded bags with it; pip) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -25,7 +25,6 @@ setup(
         'console_scripts': [
             'centroidal_controller = jimi_control.centroidal_controller_node:main',
             'hyposea_torque_controller = jimi_control.hyposea_torque_controller_node:main',
-            'scenarios = jimi_control.scenarios:main',
         ],
     },
 )

@@ -7,9 +7,12 @@
   <maintainer email="jimi@example.org">JIMI team</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>         <!-- executor.py only (imported lazily) -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-sympy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

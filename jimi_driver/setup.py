@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'jimi_driver'
@@ -12,8 +10,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*')),
-        ('share/' + package_name + '/launch', glob('launch/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -25,9 +21,6 @@ setup(
         'console_scripts': [
             'motor_board_driver = jimi_driver.motor_board_driver:main',
             'vicon_bridge = jimi_driver.vicon_bridge:main',
-            'emulated_boards = jimi_driver.board_emulator_core:main',
         ],
-        # board wire formats the driver loads by name (its `codec` parameter; codec.py)
-        'jimi_driver.board_codecs': ['jimi_v1 = jimi_driver.codec:JIMI_V1'],
     },
 )

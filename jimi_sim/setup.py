@@ -26,6 +26,7 @@ setup(
             'simulator = jimi_sim.simulator_node:main',
             'board_emulator = jimi_sim.board_emulator_node:main',
             'vicon_emulator = jimi_sim.vicon_emulator_node:main',
+            'scenarios = jimi_sim.scenarios:main',
         ],
     },
 )

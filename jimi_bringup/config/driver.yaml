@@ -12,7 +12,7 @@
     command_timeout: 0.05      # command older than this -> zero duty [s] [0.05]
     silence_timeout: 0.05      # no STATUS for this long -> FAULT_COMMS [s] [0.05]
     configure_timeout: 3.0     # time to discover and open all sessions [s] [3.0]
-    codec: jimi_v1             # board wire format: an entry point of jimi_driver.board_codecs [jimi_v1]
+    codec: jimi_v1             # board wire format: an entry point of jimi_hardware.board_codecs [jimi_v1]
     overvoltage_threshold: 46.0  # bus over-voltage trip, within the 48 V board rating [V] [46.0]
     diagnostics_period: 1.0    # diagnostics publishing period [s] [1.0]
 /**/vicon_bridge:

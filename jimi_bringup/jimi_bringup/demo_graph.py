@@ -87,7 +87,7 @@ class ForwardCommander:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        from jimi_description.executor import spin_executor
+        from jimi_common.executor import spin_executor
         from jimi_msgs.msg import ControllerStatus  # type: ignore[attr-defined]
 
         self.speed, self.after_hops = speed, after_hops
@@ -168,7 +168,9 @@ def private_udp_ports(out: Path) -> tuple[Path, dict[str, Any]]:
 
     from jimi_bringup.cli.ament import share_dir
 
-    boards = yaml.safe_load((share_dir('jimi_driver') / 'config' / 'boards_sim.yaml').read_text())
+    boards = yaml.safe_load(
+        (share_dir('jimi_hardware') / 'config' / 'boards_sim.yaml').read_text()
+    )
     for entry in boards['boards'].values():
         entry['port'] = free_udp_port()
     boards_file = out / 'boards.yaml'

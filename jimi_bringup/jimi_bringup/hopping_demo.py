@@ -22,11 +22,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_control.controller import CentroidalController, Safety
 from jimi_control.conversions import fill_status, fill_torque_command
-from jimi_control.scenarios import _offline_gains
-from jimi_control.sim_plant import JimiSimPlant
+from jimi_control.gains import offline_gains
 from jimi_description.params import load_robot
 from jimi_msgs.msg import ControllerStatus, JointTorqueCommand  # type: ignore[attr-defined]
 from jimi_sim.conversions import contact_event, energy, robot_state
+from jimi_sim.sim_plant import JimiSimPlant
 
 CONTROL_DT = 1e-3  # [s]
 TRUTH_TOPIC = '/simulator/ground_truth/robot_state'
@@ -76,7 +76,7 @@ def run_hopping(
         raise FileExistsError(f'bag folder exists: {bag}')
     robot = load_robot(robot_name)
     plant = JimiSimPlant(robot)  # ideal actuators, dropped from 0.2 m
-    ctrl = CentroidalController(robot, _offline_gains('jimi_sim'))
+    ctrl = CentroidalController(robot, offline_gains())
     ctrl.arm(True)
     store = workspace_typestore()
     writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)

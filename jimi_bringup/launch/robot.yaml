@@ -10,7 +10,7 @@
 #   source:=sim       simulator publishing /clock and the driver's and the bridge's topics
 #                     itself (topic-level swap): no driver, no bridge, no UDP. Sim time.
 #   source:=hardware  motor_board_driver + vicon_bridge against the boards of
-#                     jimi_driver/config/boards.yaml and the stream of config/driver.yaml.
+#                     jimi_hardware/config/boards.yaml and the stream of config/driver.yaml.
 # Estimators and controllers (estimation_control.yaml) are identical for the three sources.
 description: JIMI robot graph (simulated over UDP, simulated topics, or hardware)
 arguments:
@@ -66,7 +66,7 @@ arguments:
       source:=sim_udp the board emulator writes its emulated encoders' calibration there
       first (a file of its own, so a hardware calibration is never overwritten)
   boards_file:
-    default: $(find-pkg-share jimi_driver)/config/$(select $(eq $(var source) hardware) boards.yaml boards_sim.yaml)
+    default: $(find-pkg-share jimi_hardware)/config/$(select $(eq $(var source) hardware) boards.yaml boards_sim.yaml)
     description: motor board table of the driver (and of the board emulator under sim_udp)
   record:
     default: 'false'

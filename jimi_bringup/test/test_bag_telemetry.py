@@ -20,8 +20,8 @@ from jimi_bringup.bag.recorder import BagRecorder
 from jimi_bringup.bag.typestore import workspace_typestore
 from jimi_bringup.cli.testing import wait_until
 from jimi_bringup.launching.telemetry import Telemetry
-from jimi_description import intra_process as ipc
-from jimi_description.executor import make_executor, spin_executor
+from jimi_common import intra_process as ipc
+from jimi_common.executor import make_executor, spin_executor
 from jimi_msgs.msg import ActuatorState  # type: ignore[attr-defined]
 
 

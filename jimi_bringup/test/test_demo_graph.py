@@ -89,7 +89,7 @@ def test_launch_command_is_the_lockstep_sim_graph_with_the_shipped_overrides() -
 def test_hyposea_graph_runs_the_hyposea_gait_without_a_qp_deadline(tmp_path: Path) -> None:
     import yaml
 
-    from jimi_control.scenarios import SEA_GAINS
+    from jimi_control.gains import SEA_GAINS
 
     run = GraphRun(actuators='hyposea', simulator_parameters=(('status_loss', 0.2),))
     cmd = launch_command(tmp_path / 'bag', run)

@@ -427,7 +427,7 @@ def test_container_composed_is_one_process(tmp_path: Path) -> None:
     assert proc.cmd[1:3] == ('-m', CONTAINER_MODULE)
     spec = json.loads(proc.cmd[3])
     assert [n['name'] for n in spec['nodes']] == ['hb', 'relay']
-    assert spec['threads'] == 0  # 0: the suite's executor (jimi_description.executor)
+    assert spec['threads'] == 0  # 0: the suite's executor (jimi_common.executor)
     assert spec['nodes'][1]['ros_args'][-2:] == ['-r', 'input:=heartbeat']
     assert plan.problems == []  # the plugin modules are importable
 

@@ -365,6 +365,7 @@ def test_shipped_overrides_set_declared_parameters_with_their_type(
 
 def test_hyposea_gait_overrides_are_the_in_process_sea_gains() -> None:
     # The gait that hops 112 of 112 hops in-process (docs/CONTROL.md) is the one users launch.
-    scenarios = pytest.importorskip('jimi_control.scenarios')
+    from jimi_control.gains import SEA_GAINS
+
     data = yaml.safe_load((BRINGUP / 'config' / 'overrides' / 'hyposea_gait.yaml').read_text())
-    assert data['/**/centroidal_controller']['ros__parameters'] == scenarios.SEA_GAINS
+    assert data['/**/centroidal_controller']['ros__parameters'] == SEA_GAINS

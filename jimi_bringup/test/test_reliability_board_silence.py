@@ -27,11 +27,11 @@ from std_srvs.srv import SetBool
 import yaml
 
 from jimi_bringup.cli.testing import stop, wait_until
-from jimi_driver import protocol as proto
-from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard, MotorSample
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_emulator_core import DcMotorPhysics, EmulatedBoard, MotorSample
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 
-BOARDS = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+BOARDS = Path(__file__).resolve().parents[2] / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
 DUTY = 0.02  # [-] |commanded PWM duty|, sign alternating at 1 Hz (the joint stays near zero)
 SILENCE = 0.2  # [s]
 

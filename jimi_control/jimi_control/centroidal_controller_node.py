@@ -32,15 +32,15 @@ from rclpy.qos import (
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool
 
+from jimi_common import intra_process as ipc
+from jimi_common.clock import now_seconds
+from jimi_common.executor import spin
 from jimi_control import warm_up
 from jimi_control.controller import CentroidalController, EstimatedState
 from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor, int_descriptor
-from jimi_description import intra_process as ipc
-from jimi_description.clock import now_seconds
-from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,

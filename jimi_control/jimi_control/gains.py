@@ -334,3 +334,45 @@ def check(name: str, value: Any) -> float:
             f'[{spec.low}, {spec.high}] {spec.unit}'
         ) from None
     return number
+
+
+SEA_GAINS = {
+    'torque_limit': 75.0,  # stall torque at 0.95 x 42 V: 0.95 V / R_m K_T G_er [N m]
+    'K_lP': 150.0,  # softer swing: the series spring cannot follow 300 / 30
+    'K_lD': 20.0,
+    'K_thlP': 150.0,
+    'K_thlD': 20.0,
+    'friction_scale': 0.5,  # margin for the torque tracking error
+    # Lift-off leaves the leg nearly straight (l ~ 0.74 m): there the undamped least-squares
+    # flight inverse dynamics turns the leg-length error into +-75 N m bang-bang torques the
+    # series spring cannot follow, and the knee flips. Damping bounds them (12 -> ~40 hops).
+    'flight_damping': 5.0,
+    # Joint-space flight: the task-space flight (5.3) through the springs left the leg nearly
+    # straight (0.73 m at touch-down), the knee flipped its bend every hop and the push-off
+    # needed 15-19 rad/s joints (motor limit ~8). A joint PD to the IK of the swing on one
+    # knee branch lands the leg at 0.68 m, knee +1.0 rad, every hop.
+    'flight_joint_kp': 100.0,
+    'flight_joint_kd': 5.0,
+    # A gait inside the actuator envelope: lift-off before the leg is straight, a softer and
+    # longer stance, little retraction, a 6 cm apex: joints <= 8 rad/s, torque error ~7 N m.
+    'leg_length_max': 0.72,
+    'leg_retraction': 0.03,
+    'K_R': 2500.0,
+    'stance_time': 0.25,
+    'apex_height': 0.06,
+    'h_R': 0.015,  # smaller first hops from standing (0.03 overshot to 9 cm; as built fell)
+}
+"""Overrides used with HypoSEA actuators (the simulator's jimi_sim_hyposea plant)."""
+
+
+def offline_gains(hyposea: bool = False) -> ControlGains:
+    """Defaults, but no real-time deadline on the QP: offline runs are then deterministic.
+
+    (On a loaded machine a 0.8 ms deadline makes some solves 'late' at random, and the
+    fallback torque changes the trajectory; bench/control_steps.py measures the timing.)
+    With HypoSEA actuators (`hyposea`) the SEA_GAINS overrides apply.
+    """
+    updates: dict[str, float] = {'qp_time_limit': 0.1}
+    if hyposea:
+        updates.update(SEA_GAINS)
+    return ControlGains.defaults().with_updates(updates)

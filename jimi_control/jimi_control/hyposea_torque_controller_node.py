@@ -15,6 +15,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from jimi_common import intra_process as ipc
+from jimi_common.clock import now_seconds
+from jimi_common.executor import spin
 from jimi_control.conversions import (
     actuator_measurement,
     fill_actuator_command,
@@ -24,9 +27,6 @@ from jimi_control.conversions import (
 from jimi_control.errors import ControlError
 from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
 from jimi_control.ros_helpers import diagnostics, float_descriptor
-from jimi_description import intra_process as ipc
-from jimi_description.clock import now_seconds
-from jimi_description.executor import spin
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,

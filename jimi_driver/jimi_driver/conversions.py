@@ -1,8 +1,8 @@
 """Message <-> core conversions of jimi_driver (the only module that touches both).
 
 ActuatorState / JointState from `BoardSample`, `CommandRequest` from ActuatorCommand,
-DiagnosticArray from `BoardReport`s, PoseStamped from `vicon_core.BodyPose`, and float seconds
-<-> builtin_interfaces/Time. Units follow the messages' comments (SI).
+DiagnosticArray from `BoardReport`s, PoseStamped from `vicon_core.BodyPose` (stamps with
+jimi_common.stamps). Units follow the messages' comments (SI).
 """
 
 from __future__ import annotations
@@ -11,41 +11,15 @@ from collections.abc import Iterable, Sequence
 import math
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
+from jimi_common.stamps import set_stamp, to_time
 from jimi_driver.driver_core import BoardReport, BoardSample
-from jimi_driver.safety import CommandRequest
 from jimi_driver.vicon_core import BodyPose, ViconReport
+from jimi_hardware.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
-
-
-def to_time(seconds: float) -> Time:
-    """builtin_interfaces/Time from float seconds (>= 0; negatives clamp to 0)."""
-    if not math.isfinite(seconds) or seconds <= 0.0:
-        return Time()
-    sec = int(seconds)
-    nanosec = round((seconds - sec) * 1e9)
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def from_time(stamp: Time) -> float:
-    """Float seconds from builtin_interfaces/Time."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def set_stamp(stamp: Time, seconds: float) -> None:
-    """Write float seconds into an existing builtin_interfaces/Time (no allocation)."""
-    if not math.isfinite(seconds) or seconds <= 0.0:
-        stamp.sec, stamp.nanosec = 0, 0
-        return
-    sec = int(seconds)
-    nanosec = min(round((seconds - sec) * 1e9), 999_999_999)
-    stamp.sec, stamp.nanosec = sec, nanosec
 
 
 def fill_actuator_state(msg: ActuatorState, sample: BoardSample) -> ActuatorState:

@@ -27,15 +27,15 @@ import time
 from typing import Any
 
 from jimi_description.params import HypoSeaParams, RobotParams
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
 from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings
-from jimi_driver.codec import DEFAULT_CODEC, load_codec
 from jimi_driver.direction_check import DirectionCheck, DirectionCheckSettings, DirectionReport
 from jimi_driver.errors import CalibrationError, ConfigError, DecodeError, SessionError
 from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
-from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
 from jimi_driver.udp_queue import take_queued
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
+from jimi_hardware.codec import DEFAULT_CODEC, load_codec
+from jimi_hardware.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
 
 TWO_PI = 2.0 * math.pi
 
@@ -218,7 +218,7 @@ class DriverCore:
     ) -> None:
         """Validate the configuration against the robot description; open nothing yet.
 
-        io_loop: a composed process's jimi_description.io_loop.IoLoop to serve the socket on
+        io_loop: a composed process's jimi_common.io_loop.IoLoop to serve the socket on
         (None: a thread of the driver's own).
         """
         self.settings = settings

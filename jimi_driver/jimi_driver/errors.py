@@ -1,42 +1,26 @@
-"""Errors of jimi_driver: one module, one hierarchy (STYLE.md "Errors").
+"""Errors of jimi_driver: one hierarchy under the hardware contract's (STYLE.md "Errors").
 
-Every error names what was wrong and, for values, the allowed range. The wire codecs raise only
-`DecodeError` on bad input; the nodes count those and keep running.
+`ConfigError` and `DecodeError` are the hardware contract's (jimi_hardware.errors), re-exported
+here because the driver raises them too; `HardwareError` catches every error of both packages.
 """
 
 from __future__ import annotations
 
+from jimi_hardware.errors import ConfigError, DecodeError, HardwareError
 
-class DriverError(Exception):
-    """Base class of every error raised by jimi_driver."""
-
-
-class DecodeError(DriverError):
-    """A datagram could not be decoded; `reason` says why (one of `DecodeError.REASONS`).
-
-    This is the only exception the codecs (`protocol.decode`, `vicon_stream.decode_frame`) raise
-    for bad input of any kind: a receiver counts it by `reason` and drops the datagram.
-    """
-
-    SHORT = 'short'  # fewer bytes than the fixed header (+ CRC)
-    MAGIC = 'magic'  # the first bytes are not the protocol's magic number
-    VERSION = 'version'  # protocol version this codec does not speak
-    CRC = 'crc'  # CRC-32 mismatch: corrupted on the wire
-    LENGTH = 'length'  # declared payload length disagrees with the datagram size
-    TYPE = 'type'  # unknown packet type
-    PAYLOAD = 'payload'  # payload size or content invalid for its type
-    REASONS = (SHORT, MAGIC, VERSION, CRC, LENGTH, TYPE, PAYLOAD)
-
-    def __init__(self, reason: str, detail: str) -> None:
-        if reason not in self.REASONS:
-            raise ValueError(f'DecodeError reason {reason!r} not in {self.REASONS}')
-        super().__init__(f'{reason}: {detail}')
-        self.reason = reason
-        self.detail = detail
+__all__ = [
+    'CalibrationError',
+    'ConfigError',
+    'DecodeError',
+    'DriverError',
+    'HardwareError',
+    'SessionError',
+    'SourceUnavailableError',
+]
 
 
-class ConfigError(DriverError, ValueError):
-    """A parameter or a YAML entry (boards, calibration, Vicon bodies) is missing or invalid."""
+class DriverError(HardwareError):
+    """Base class of the errors only jimi_driver raises."""
 
 
 class CalibrationError(DriverError):

@@ -17,7 +17,7 @@ import enum
 
 import numpy as np
 
-from jimi_driver.protocol import sequence_delta
+from jimi_hardware.protocol import sequence_delta
 
 
 class Arrival(enum.Enum):

@@ -23,17 +23,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from jimi_description import intra_process as ipc
-from jimi_description import io_loop
-from jimi_description.clock import now_seconds
-from jimi_description.executor import make_executor, spin, spin_executor
+from jimi_common import intra_process as ipc
+from jimi_common import io_loop
+from jimi_common.clock import now_seconds
+from jimi_common.executor import make_executor, spin, spin_executor
+from jimi_common.params import declare
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
-from jimi_driver.board_config import load_boards, load_calibrations, save_calibrations
 from jimi_driver.driver_core import BoardSample, DriverCore, settings_from_parameters
-from jimi_driver.errors import DriverError
-from jimi_driver.node_params import DRIVER_PARAMS, declare
-from jimi_driver.safety import CommandRequest
+from jimi_driver.errors import HardwareError
+from jimi_driver.node_params import DRIVER_PARAMS
+from jimi_hardware.board_config import load_boards, load_calibrations, save_calibrations
+from jimi_hardware.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
 
@@ -80,10 +81,10 @@ class MotorBoardDriver(LifecycleNode):
             # encoders before its boards come up (jimi_sim board_emulator, calibration_file).
             try:
                 core.install_calibrations(load_calibrations(p['calibration_file']))
-            except DriverError:
+            except HardwareError:
                 core.close()
                 raise
-        except (DriverError, ValueError) as exc:
+        except (HardwareError, ValueError) as exc:
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
         self._state_msgs = {n: ActuatorState() for n in boards}
@@ -264,9 +265,9 @@ class MotorBoardDriver(LifecycleNode):
             return response
         try:
             outcome: Any = core.calibrate(list(request.actuators), self.p['calibration_timeout'])
-        except DriverError as exc:
+        except HardwareError as exc:
             outcome = exc
-        if isinstance(outcome, DriverError):
+        if isinstance(outcome, HardwareError):
             response.success, response.message = False, str(outcome)
             return response
         names, results = outcome
@@ -286,7 +287,7 @@ class MotorBoardDriver(LifecycleNode):
             return response
         try:
             reports = self.core.check_directions(list(request.actuators), 10.0)
-        except DriverError as exc:
+        except HardwareError as exc:
             response.success, response.message = False, str(exc)
             return response
 

@@ -7,14 +7,8 @@ a YAML file that bypasses the descriptor's range is still refused with its allow
 
 from __future__ import annotations
 
-from typing import Any
-
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
-
-from jimi_driver.vicon_core import BACKBOARD_TILT
-
-Spec = tuple[Any, str, tuple[float, float] | None, bool]
+from jimi_common.params import Spec
+from jimi_hardware.vicon_frames import BACKBOARD_TILT
 
 DRIVER_PARAMS: dict[str, Spec] = {
     'boards_file': ('', "boards YAML ('' = shipped config/boards.yaml)", None, True),
@@ -36,7 +30,7 @@ DRIVER_PARAMS: dict[str, Spec] = {
     'command_timeout': (0.05, 'command older than this -> zero duty [s]', (0.001, 5.0), False),
     'codec': (
         'jimi_v1',
-        'board wire format, an entry point of jimi_driver.board_codecs (docs/protocol.md)',
+        'board wire format, an entry point of jimi_hardware.board_codecs (docs/protocol.md)',
         None,
         True,
     ),
@@ -136,20 +130,3 @@ VICON_PARAMS: dict[str, Spec] = {
     ),
     'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
 }
-
-
-def declare(node: Node, table: dict[str, Spec]) -> dict[str, Any]:
-    """Declare every parameter of the table on the node; returns name -> value."""
-    values = {}
-    for name, (default, text, bounds, read_only) in table.items():
-        desc = ParameterDescriptor(description=text, read_only=read_only)
-        if bounds is not None and isinstance(default, bool):
-            pass
-        elif bounds is not None and isinstance(default, int):
-            desc.integer_range = [IntegerRange(from_value=int(bounds[0]), to_value=int(bounds[1]))]
-        elif bounds is not None:
-            desc.floating_point_range = [
-                FloatingPointRange(from_value=float(bounds[0]), to_value=float(bounds[1]))
-            ]
-        values[name] = node.declare_parameter(name, default, desc).value
-    return values

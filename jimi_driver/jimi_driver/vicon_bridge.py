@@ -18,21 +18,22 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
-from jimi_description import intra_process as ipc
-from jimi_description import io_loop
-from jimi_description.clock import now_seconds
-from jimi_description.executor import spin
+from jimi_common import intra_process as ipc
+from jimi_common import io_loop
+from jimi_common.clock import now_seconds
+from jimi_common.executor import spin
+from jimi_common.params import declare
 from jimi_driver import conversions as conv
-from jimi_driver.errors import DriverError
-from jimi_driver.node_params import VICON_PARAMS, declare
+from jimi_driver.errors import DriverError, HardwareError
+from jimi_driver.node_params import VICON_PARAMS
 from jimi_driver.vicon_core import (
     BodyPose,
     PoseSource,
     ViconBridgeCore,
-    ViconToWorld,
     make_source,
     parse_bodies,
 )
+from jimi_hardware.vicon_frames import ViconToWorld
 
 
 class ViconBridge(Node):
@@ -130,7 +131,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     try:
         node = ViconBridge()
-    except (DriverError, ValueError) as exc:
+    except (HardwareError, ValueError) as exc:
         print(f'vicon_bridge: {exc}')
         rclpy.try_shutdown()
         raise SystemExit(2) from None

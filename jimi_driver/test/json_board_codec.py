@@ -3,7 +3,7 @@
 Text instead of binary: ``JSONB`` + one JSON object {"type": ..., "fields": {...}} + a line
 break + the first 8 hex digits of the SHA-256 of what precedes. Variable length, doubles kept
 as doubles (jimi_v1 sends f32), field names on the wire. Registered in the tests through an
-entry point of ``jimi_driver.board_codecs``, as a lab's own package would register its codec.
+entry point of ``jimi_hardware.board_codecs``, as a lab's own package would register its codec.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import hashlib
 import json
 from typing import Any
 
-from jimi_driver import protocol as proto
 from jimi_driver.errors import DecodeError
+from jimi_hardware import protocol as proto
 
 PREFIX = b'JSONB'
 TYPES = {

@@ -6,16 +6,17 @@ from pathlib import Path
 import pytest
 import yaml
 
-from jimi_driver.board_config import (
+from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
+from jimi_driver.errors import CalibrationError, ConfigError
+from jimi_hardware.board_config import (
     Calibration,
     boards_from_dict,
+    default_path,
     load_boards,
     load_calibrations,
     save_calibrations,
 )
-from jimi_driver.board_emulator_core import DcMotorPhysics
-from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings, Phase
-from jimi_driver.errors import CalibrationError, ConfigError
+from jimi_hardware.board_emulator_core import DcMotorPhysics
 
 TICK = 2 * math.pi / 8192  # encoder resolution [rad]
 
@@ -129,13 +130,13 @@ def test_calibration_yaml_round_trip_and_merge(tmp_path: Path):
 
 def test_shipped_boards_files_are_valid():
     for name in ('boards.yaml', 'boards_sim.yaml'):
-        boards = load_boards(Path(__file__).parent.parent / 'config' / name)
+        boards = load_boards(default_path(name))
         assert set(boards) == {'hip', 'knee'}
         assert boards['knee'].wiring_limit < math.inf  # the foot's wiring guard (8.1)
 
 
 def _raw():
-    path = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+    path = default_path('boards_sim.yaml')
     return yaml.safe_load(path.read_text())
 
 

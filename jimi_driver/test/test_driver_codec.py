@@ -9,17 +9,17 @@ import time
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_driver import codec as codecs
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import load_boards
-from jimi_driver.board_emulator_core import EmulatedBoard, FaultConfig
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.errors import ConfigError, DecodeError
-from jimi_driver.safety import CommandRequest
+from jimi_hardware import codec as codecs
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import default_path, load_boards
+from jimi_hardware.board_emulator_core import EmulatedBoard, FaultConfig
+from jimi_hardware.safety import CommandRequest
 
 HERE = Path(__file__).parent
-CONFIG = HERE.parent / 'config' / 'boards_sim.yaml'
-ENTRY_POINTS = """[jimi_driver.board_codecs]
+CONFIG = default_path('boards_sim.yaml')
+ENTRY_POINTS = """[jimi_hardware.board_codecs]
 json_test = json_board_codec:CODEC
 not_a_codec = json_board_codec:PREFIX
 """

@@ -8,7 +8,6 @@ machine: no wall-clock bound is asserted here (those are in bench/driver_latency
 from collections.abc import Callable, Iterator
 import dataclasses
 import itertools
-from pathlib import Path
 import socket
 import time
 
@@ -16,14 +15,14 @@ import pytest
 
 from jimi_description.hyposea import spring_torque
 from jimi_description.params import load_robot
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import Calibration, load_boards
-from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard, HardwareLimits
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.errors import DecodeError, SessionError
-from jimi_driver.safety import CommandRequest
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import Calibration, default_path, load_boards
+from jimi_hardware.board_emulator_core import DcMotorPhysics, EmulatedBoard, HardwareLimits
+from jimi_hardware.safety import CommandRequest
 
-CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+CONFIG = default_path('boards_sim.yaml')
 ROBOT = load_robot('as_built')
 
 
@@ -453,7 +452,7 @@ def test_a_calibration_from_before_a_board_reboot_is_discarded():
 def test_the_drivers_scalar_spring_law_is_jimi_description_4_4():
     # The driver evaluates (4.4) in scalar math on its 2 kHz path; it must be the shared law.
     from jimi_description.hyposea import spring_torque as shared
-    from jimi_driver.board_config import Calibration as Cal
+    from jimi_hardware.board_config import Calibration as Cal
 
     r = Rig(calibrations={'hip': Cal(1, 0.0, 0.0, 0.0, 0.0)}).start()
     try:

@@ -10,9 +10,9 @@ import dataclasses
 import pytest
 from test_driver_core import Rig
 
-from jimi_driver.board_emulator_core import DcMotorPhysics
 from jimi_driver.direction_check import DirectionCheck, DirectionCheckSettings
 from jimi_driver.errors import ConfigError, SessionError
+from jimi_hardware.board_emulator_core import DcMotorPhysics
 
 
 def _pressing(**kwargs) -> DcMotorPhysics:

@@ -9,7 +9,6 @@ the board time. Waits are bounded generously and no wall-clock duration is asser
 
 from collections.abc import Callable, Iterator
 import dataclasses
-from pathlib import Path
 import threading
 import time
 
@@ -17,13 +16,13 @@ import pytest
 from test_driver_core import RIG_SETTINGS
 
 from jimi_description.params import load_robot
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import load_boards
-from jimi_driver.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
-from jimi_driver.safety import CommandRequest
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import default_path, load_boards
+from jimi_hardware.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
+from jimi_hardware.safety import CommandRequest
 
-CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+CONFIG = default_path('boards_sim.yaml')
 ROBOT = load_robot('as_built')
 DT = 1e-3  # [s] one status period of the paced boards
 WAIT = 10.0  # [s] wall: generous bound on any single wait (a loaded 2-core machine)

@@ -17,15 +17,15 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 import yaml
 
-from jimi_description.executor import make_executor, spin_executor
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import load_calibrations
-from jimi_driver.board_emulator_core import DcMotorPhysics, EmulatedBoard
+from jimi_common.executor import make_executor, spin_executor
 from jimi_driver.motor_board_driver import MotorBoardDriver
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import default_path, load_calibrations
+from jimi_hardware.board_emulator_core import DcMotorPhysics, EmulatedBoard
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
 
-CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+CONFIG = default_path('boards_sim.yaml')
 
 
 def wait_for(predicate, timeout: float = 10.0) -> bool:

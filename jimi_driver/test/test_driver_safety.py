@@ -5,8 +5,8 @@ import math
 import pytest
 
 from jimi_driver.errors import ConfigError
-from jimi_driver.protocol import Fault, Mode
-from jimi_driver.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
+from jimi_hardware.protocol import Fault, Mode
+from jimi_hardware.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
 
 LIMITS = SafetyLimits(
     max_current=20.0,

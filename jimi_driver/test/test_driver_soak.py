@@ -1,6 +1,6 @@
 """60 s soak: two emulated boards at 1 kHz -> motor_board_driver process -> topics.
 
-Processes: the boards (jimi_driver.board_emulator_core main), the driver
+Processes: the boards (jimi_hardware.board_emulator_core main), the driver
 (jimi_driver.motor_board_driver main), and this test as the subscriber. Asserted: zero loss on
 the loopback link, every status the boards sent published once or counted (superseded after a
 host stall, or before activate), the subscriber saw them, and the rate is the boards' rate.
@@ -23,9 +23,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
+from jimi_hardware.board_config import default_path
 from jimi_msgs.msg import ActuatorState  # type: ignore[attr-defined]
 
-CONFIG = Path(__file__).parent.parent / 'config' / 'boards_sim.yaml'
+CONFIG = default_path('boards_sim.yaml')
 DURATION = 60.0  # [s]
 
 
@@ -102,7 +103,7 @@ def test_two_boards_at_1khz_for_60_s_zero_loss(ros_env: dict[str, str], tmp_path
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     boards = subprocess.Popen(
-        [sys.executable, '-m', 'jimi_driver.board_emulator_core',
+        [sys.executable, '-m', 'jimi_hardware.board_emulator_core',
          '--board', f'1:{ports["hip"]}', '--board', f'2:{ports["knee"]}',
          '--duration', str(DURATION), '--json-out', str(counters_file)],
         env=ros_env, preexec_fn=_realtime(15),  # emulated hardware keeps its 1 kHz clock

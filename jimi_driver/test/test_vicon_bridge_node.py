@@ -15,7 +15,7 @@ from rclpy.qos import qos_profile_sensor_data
 
 from jimi_driver.errors import SourceUnavailableError
 from jimi_driver.vicon_bridge import ViconBridge
-from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
+from jimi_hardware.vicon_stream import ViconFrame, ViconItem, encode_frame
 
 SIN_B = 37.0 / 140.0
 COS_B = math.sqrt(1.0 - SIN_B**2)

@@ -19,8 +19,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from jimi_description import intra_process as ipc
-from jimi_description.executor import spin
+from jimi_common import intra_process as ipc
+from jimi_common.executor import spin
 from jimi_description.params import PHI_NAMES
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (

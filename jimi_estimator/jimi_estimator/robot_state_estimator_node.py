@@ -21,10 +21,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
-from jimi_description import intra_process as ipc
-from jimi_description import io_loop
-from jimi_description.clock import now_seconds
-from jimi_description.executor import spin
+from jimi_common import intra_process as ipc
+from jimi_common import io_loop
+from jimi_common.clock import now_seconds
+from jimi_common.executor import spin
 from jimi_description.params import load_robot
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (

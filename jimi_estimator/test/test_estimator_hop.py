@@ -26,10 +26,10 @@ pytest.importorskip('jimi_control')
 pytest.importorskip('jimi_sim')
 
 from jimi_control.controller import CentroidalController, EstimatedState, Safety
-from jimi_control.scenarios import _offline_gains
-from jimi_control.sim_plant import JimiSimPlant
+from jimi_control.gains import offline_gains
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
+from jimi_sim.sim_plant import JimiSimPlant
 
 ROBOT = load_robot('design')
 
@@ -45,7 +45,7 @@ def run_loop(
     sensors = SensorSuite(plant.sim, SensorConfig(enabled=True), seed=seed)
     sensors.reset()
     est = RobotStateEstimator(ROBOT, config)
-    ctrl = CentroidalController(ROBOT, _offline_gains('jimi_sim'))
+    ctrl = CentroidalController(ROBOT, offline_gains())
     ctrl.arm(True)
     rows = []
     hops = 0

@@ -13,13 +13,13 @@ import pinocchio as pin
 import pytest
 
 from jimi_control.controller import CentroidalController
-from jimi_control.scenarios import _offline_gains
-from jimi_control.sim_plant import JimiSimPlant
+from jimi_control.gains import offline_gains
 from jimi_description.params import load_robot
 from jimi_estimator.errors import EstimatorParameterError
 from jimi_estimator.robot_state import RobotStateEstimator, StateConfig, pose_from_quaternion
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
+from jimi_sim.sim_plant import JimiSimPlant
 
 ROBOT = load_robot('design')
 
@@ -30,7 +30,7 @@ def inputs():
     config = SensorConfig(enabled=True, occlusions={'body': ((0.6, 0.9),)})
     sensors = SensorSuite(plant.sim, config, seed=3)
     sensors.reset()
-    controller = CentroidalController(ROBOT, _offline_gains('jimi_sim'))
+    controller = CentroidalController(ROBOT, offline_gains())
     controller.arm(True)
     events = []
     for _ in range(1600):

@@ -1,6 +1,6 @@
 """`board_emulator` node: the simulated HypoSEAs behind the driver's UDP board protocol.
 
-One EmulatedBoard (jimi_driver.board_emulator_core, the protocol codec of docs/protocol.md)
+One EmulatedBoard (jimi_hardware.board_emulator_core, the protocol codec of docs/protocol.md)
 per actuator at the address/port of the boards file (default jimi_driver's boards_sim.yaml),
 all driven by one simulation (jimi_sim.emulation.SharedRobot), so the unchanged
 motor_board_driver runs against it. With vicon:=true the same simulation also streams the
@@ -40,11 +40,12 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool
 
-from jimi_description.executor import spin
+from jimi_common.executor import spin
+from jimi_common.params import declare
 from jimi_description.params import load_robot
-from jimi_driver.board_config import default_path, load_boards, save_calibrations
-from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
-from jimi_driver.codec import load_codec
+from jimi_hardware.board_config import default_path, load_boards, save_calibrations
+from jimi_hardware.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
+from jimi_hardware.codec import load_codec
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
     ContactEvent,
@@ -54,7 +55,6 @@ from jimi_sim import conversions as cv
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
 from jimi_sim.lockstep import LockstepGate, gate_from_parameters
 from jimi_sim.lockstep_topics import follow_the_graph
-from jimi_sim.node_params import declare
 from jimi_sim.settings import PARAMETERS, Spec, sim_config
 
 EMULATOR_PARAMETERS: dict[str, Spec] = {

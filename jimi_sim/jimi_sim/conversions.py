@@ -14,9 +14,9 @@ from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from jimi_driver.conversions import from_time, to_time  # noqa: F401 (re-exported: the driver's stamps)
-from jimi_driver.safety import CommandRequest
-from jimi_driver.vicon_core import quaternion_xyzw
+from jimi_common.stamps import from_time, to_time  # noqa: F401 (re-exported for lockstep_topics)
+from jimi_hardware.safety import CommandRequest
+from jimi_hardware.vicon_frames import quaternion_xyzw
 from jimi_msgs.msg import ActuatorCommand, ActuatorState, ContactEvent, RobotState, SimEnergy  # type: ignore[attr-defined]
 from jimi_sim.physics.board import BoardOutput
 from jimi_sim.physics.sensors import StatusReading, ViconReading

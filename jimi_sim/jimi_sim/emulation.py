@@ -1,11 +1,11 @@
 """Protocol-level swap without ROS: the simulated robot behind emulated boards and Vicon.
 
 - `SharedRobot` is one Simulator (hyposea, duty input) shared by the boards: each board's
-  `RobotBoardPhysics` (jimi_driver.board_emulator_core.BoardPhysics) sets its actuator's duty
+  `RobotBoardPhysics` (jimi_hardware.board_emulator_core.BoardPhysics) sets its actuator's duty
   and advances the simulation to the latest time any board asked for, under a lock (each
   EmulatedBoard runs its own thread). Readings are the simulator's truth, quantized by the
   encoders (incremental counts from the power-up pose) with current noise.
-- `ViconStreamer` encodes the SensorSuite's Vicon-frame poses with jimi_driver.vicon_stream
+- `ViconStreamer` encodes the SensorSuite's Vicon-frame poses with jimi_hardware.vicon_stream
   (Tracker UDP object stream; occluded bodies as all-zero poses) and sends them by UDP.
 
 The codecs are jimi_driver's (protocol.py, vicon_stream.py): no wire format is written here.
@@ -22,9 +22,9 @@ import time
 import numpy as np
 
 from jimi_description.params import ACTUATOR_NAMES, RobotParams
-from jimi_driver.board_config import BoardConfig, Calibration
-from jimi_driver.board_emulator_core import MotorSample
-from jimi_driver.vicon_stream import ViconFrame, ViconItem, encode_frame
+from jimi_hardware.board_config import BoardConfig, Calibration
+from jimi_hardware.board_emulator_core import MotorSample
+from jimi_hardware.vicon_stream import ViconFrame, ViconItem, encode_frame
 from jimi_sim.physics.config import SimConfig
 from jimi_sim.physics.sensors import VICON_BODIES, SensorSuite, ViconReading
 from jimi_sim.physics.simulator import Simulator

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field, replace
 import math
 
 from jimi_description.params import ACTUATOR_NAMES, RobotParams
-from jimi_driver.protocol import Mode
-from jimi_driver.safety import CommandRequest
+from jimi_hardware.protocol import Mode
+from jimi_hardware.safety import CommandRequest
 from jimi_sim.errors import SimConfigError, SimError
 from jimi_sim.physics.board import MODE_JOINT_TORQUE, BoardFirmware, BoardOutput
 from jimi_sim.physics.config import SimConfig

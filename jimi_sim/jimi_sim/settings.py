@@ -1,6 +1,6 @@
 """The simulator node's parameters: table (default, description, range) and -> SimConfig.
 
-Pure (no rclpy): `node_params.declare` turns the table into ParameterDescriptors, and
+Pure (no rclpy): `jimi_common.params.declare` turns the table into ParameterDescriptors, and
 `sim_config(values)` builds the validated SimConfig, so a bad value is refused by the core
 with the parameter's name, value and allowed range.
 """

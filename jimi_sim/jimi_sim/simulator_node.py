@@ -30,7 +30,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from jimi_description.executor import spin
+from jimi_common.executor import spin
+from jimi_common.params import declare
 from jimi_description.params import ACTUATOR_NAMES, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
@@ -44,7 +45,6 @@ from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
 from jimi_sim.lockstep import LockstepGate, gate_from_parameters
 from jimi_sim.lockstep_topics import follow_the_graph
-from jimi_sim.node_params import declare
 from jimi_sim.physics.sensors import VICON_BODIES
 from jimi_sim.runner import SimRunner, StepOutput
 from jimi_sim.settings import PARAMETERS, sim_config

@@ -15,10 +15,10 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from jimi_description.executor import spin
+from jimi_common.executor import spin
+from jimi_common.params import declare
 from jimi_description.params import load_robot
 from jimi_sim.emulation import SharedRobot, ViconStreamer
-from jimi_sim.node_params import declare
 from jimi_sim.settings import PARAMETERS, sim_config
 
 VICON_PARAMETERS = {

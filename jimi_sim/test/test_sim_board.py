@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_driver.safety import CommandRequest
+from jimi_hardware.safety import CommandRequest
 from jimi_sim.physics import SimConfig, SimState
 from jimi_sim.runner import SimRunner
 

@@ -1,7 +1,7 @@
 """Protocol-level swap: a driver-side client decodes the emulated boards' and Vicon streams.
 
-The client speaks jimi_driver.protocol (SESSION_START, keep-alive COMMANDs, STATUS) to the
-physics-backed boards and decodes the Tracker frames with jimi_driver.vicon_stream. With loss
+The client speaks jimi_hardware.protocol (SESSION_START, keep-alive COMMANDs, STATUS) to the
+physics-backed boards and decodes the Tracker frames with jimi_hardware.vicon_stream. With loss
 off no STATUS sequence number and no Vicon frame number may be missing; with loss on, the
 missing fraction is the configured probability.
 """
@@ -18,11 +18,11 @@ import pytest
 
 from jimi_description.hyposea import spring_torque
 from jimi_description.params import load_robot
-from jimi_driver import protocol as proto
-from jimi_driver.board_config import default_path, load_boards
-from jimi_driver.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
-from jimi_driver.vicon_stream import decode_frame
+from jimi_hardware import protocol as proto
+from jimi_hardware.board_config import default_path, load_boards
+from jimi_hardware.board_emulator_core import BoardFleet, EmulatedBoard, FaultConfig
+from jimi_hardware.vicon_stream import decode_frame
 from jimi_sim.emulation import RobotBoardPhysics, SharedRobot, ViconStreamer
 from jimi_sim.physics import SimConfig
 from jimi_sim.physics.sensors import VICON_BODIES

@@ -81,7 +81,7 @@ def test_simulator_process_publishes_clock_truth_and_energy_and_stops_on_sigint(
 
 BOARD_EMULATOR = EXE.parent / 'board_emulator'
 DRIVER = EXE.parents[3] / 'jimi_driver' / 'lib' / 'jimi_driver' / 'motor_board_driver'
-BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_driver' / 'config' / 'boards_sim.yaml'
+BOARDS_SIM = Path(__file__).resolve().parents[2] / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
 
 
 @pytest.mark.e2e

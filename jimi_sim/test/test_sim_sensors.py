@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_driver.vicon_core import ViconToWorld
-from jimi_driver.vicon_stream import ViconItem
+from jimi_hardware.vicon_frames import ViconToWorld
+from jimi_hardware.vicon_stream import ViconItem
 from jimi_sim.physics import SensorConfig, SimConfig, Simulator
 from jimi_sim.physics.sensors import SensorSuite
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_driver.vicon_core import quaternion_xyzw
+from jimi_hardware.vicon_frames import quaternion_xyzw
 from jimi_sim.errors import SimConfigError
 from jimi_sim.physics import EventKind, SimConfig
 from jimi_sim.physics.types import ContactEvent as CoreEvent

@@ -49,7 +49,7 @@ from jimi_bringup.cli.conversions import resolve_type
 from jimi_bringup.cli.errors import CliError, OutputExistsError, UnknownTypeError
 from jimi_bringup.cli.graph import CliNode, absolute, qos_for
 from jimi_bringup.launching import batch_cdr
-from jimi_description.executor import executor_kind
+from jimi_common.executor import executor_kind
 
 BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'
 BATCH_WAIT = 2.0  # longest wait for a telemetry topic's first batch [s]

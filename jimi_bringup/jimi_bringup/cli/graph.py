@@ -27,7 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from jimi_bringup.cli.ament import close_matches
 from jimi_bringup.cli.errors import CliError, UnknownTopicError
-from jimi_description.executor import make_executor
+from jimi_common.executor import make_executor
 
 QOS_CHOICES = ('auto', 'sensor', 'reliable', 'latched')
 
@@ -37,7 +37,7 @@ class CliNode:
 
     ``signals=False`` leaves SIGINT/SIGTERM to the caller (the recorder installs its own
     handlers so that Ctrl-C closes the bag cleanly). ``executor='events'`` spins it on rclpy's
-    EventsExecutor (jimi_description.executor) instead of the SingleThreadedExecutor: a
+    EventsExecutor (jimi_common.executor) instead of the SingleThreadedExecutor: a
     fraction of the CPU per callback, but it never delivers QoS events (message lost,
     incompatible QoS), so a node that needs them polls them (the recorder does).
     """

@@ -4,7 +4,7 @@ The Python counterpart of ROS composition (``rclcpp_components``): the launcher 
 ``python -m jimi_bringup.launching.container SPEC_JSON`` with SPEC_JSON =
 ``{"name": ..., "threads": N, "nodes": [{"plugin": "pkg.module:Class", "name": ...,
 "ros_args": [...]}]}`` (N > 0: a MultiThreadedExecutor of N threads; 0 or absent: the
-suite's executor, jimi_description.executor, by default the EventsExecutor).
+suite's executor, jimi_common.executor, by default the EventsExecutor).
 
 Plugin contract: ``Class(**kwargs)`` forwards its keyword arguments to ``rclpy.node.Node``
 (``super().__init__('default_name', **kwargs)``). The container passes ``cli_args`` (the node's
@@ -81,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from jimi_description.executor import make_executor, spin
+    from jimi_common.executor import make_executor, spin
 
     rclpy.init()
     threads = int(spec.get('threads', 0))
@@ -89,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: list[Any] = []
     try:
         if intra:
-            from jimi_description import intra_process, io_loop
+            from jimi_common import intra_process, io_loop
 
             sys.setswitchinterval(GIL_SWITCH_INTERVAL)
             bus = intra_process.install(rclpy.get_default_context())

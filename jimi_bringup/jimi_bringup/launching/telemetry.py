@@ -3,7 +3,7 @@
 A recorder subscribed to each 1 kHz topic of the robot graph takes ~12 000 DDS messages a
 second, and each costs its publisher ~60-120 us on the robot's computer (brief). The
 container's publishers already hold every message in the process (intra_process.py): each
-hands this tap its message serialized (jimi_description.cdr, a few us) and the tap sends them
+hands this tap its message serialized (jimi_common.cdr, a few us) and the tap sends them
 together every `period` on
 `<container>/telemetry` (jimi_msgs/MessageBatch, reliable), ~100 DDS messages a second. Only
 while that topic has a subscriber; otherwise a publish costs the tap one attribute check.
@@ -22,8 +22,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from jimi_bringup.launching import batch_cdr
-from jimi_description.clock import now_nanoseconds
-from jimi_description.intra_process import IntraProcessBus
+from jimi_common.clock import now_nanoseconds
+from jimi_common.intra_process import IntraProcessBus
 from jimi_msgs.msg import MessageBatch  # type: ignore[attr-defined]
 
 BATCH_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)  # 2 s of batches

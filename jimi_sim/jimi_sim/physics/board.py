@@ -1,6 +1,6 @@
 """What a motor board does with an ActuatorCommand: gate it, run its loop, output a duty.
 
-The gate is the driver's own `jimi_driver.safety.SafetyLayer` (same e-stop, arming, command
+The gate is the driver's own `jimi_hardware.safety.SafetyLayer` (same e-stop, arming, command
 timeout, limits and over-voltage trip as `motor_board_driver`), so the topic-level swap has
 the driver's semantics by construction. Modes (jimi_msgs/ActuatorCommand):
 - MODE_DISABLED: zero duty; MODE_DUTY: duty; MODE_VOLTAGE: duty = v / v_bus (4.29);
@@ -19,8 +19,8 @@ import math
 
 from jimi_description.hyposea import SpringTable
 from jimi_description.params import HypoSeaParams
-from jimi_driver.protocol import Mode
-from jimi_driver.safety import CommandRequest, Decision, Feedback, SafetyLayer, SafetyLimits
+from jimi_hardware.protocol import Mode
+from jimi_hardware.safety import CommandRequest, Decision, Feedback, SafetyLayer, SafetyLimits
 from jimi_sim.physics.types import ActuatorTruth
 
 MODE_JOINT_TORQUE = 4  # jimi_msgs/ActuatorCommand.MODE_JOINT_TORQUE

@@ -9,7 +9,7 @@
   the head), with position / angle noise, a latency uniform in [latency_min, latency_max]
   (5-10 ms, 8.1), occlusion windows per body, and frame loss. Poses are produced in `world`
   and in the Vicon frame of the tilted backboard (vicon_R_world = Rx(-theta_B), 7.2), which is
-  what jimi_driver.vicon_core.ViconToWorld undoes.
+  what jimi_hardware.vicon_frames.ViconToWorld undoes.
 
 With `SensorConfig.enabled = False` every reading is exact (no quantization, noise, loss,
 jitter or latency).

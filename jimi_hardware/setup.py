@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'jimi_hardware'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='JIMI team',
+    maintainer_email='jimi@example.org',
+    description=open('package.xml').read().split('<description>')[1].split('</description>')[0],
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'emulated_boards = jimi_hardware.board_emulator_core:main',
+        ],
+        # board wire formats the driver and the emulators load by name (`codec` parameter)
+        'jimi_hardware.board_codecs': ['jimi_v1 = jimi_hardware.codec:JIMI_V1'],
+    },
+)

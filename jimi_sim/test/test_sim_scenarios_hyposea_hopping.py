@@ -1,0 +1,57 @@
+"""Hopping in place with simulated HypoSEA actuators through our torque loop (jimi_sim plant).
+
+`python -m jimi_sim.scenarios hop_in_place --plant jimi_sim_hyposea --hops 100` gives 112
+hops, not fallen, 6 cm apex (design and as built) with the SEA overrides in
+jimi_control.gains.SEA_GAINS (joint-space flight; 32-46 hops before it, 12 before
+flight_damping); this test runs the first 30 hops so it stays under ~15 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jimi_control.controller import CentroidalController
+from jimi_control.gains import SEA_GAINS, offline_gains
+from jimi_description.params import load_robot
+from jimi_sim import scenarios
+
+MIN_HOPS = 30
+
+
+def test_hyposea_plant_hops_in_place_without_falling():
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot, offline_gains(hyposea=True))
+    plant = scenarios.make_plant('jimi_sim_hyposea', robot)
+    res = scenarios.run(plant, ctrl, duration=0.55 * (MIN_HOPS + 3))
+    assert len(res.hops) >= MIN_HOPS, (len(res.hops), res.reason)
+    assert not res.fallen, res.reason
+    # the apex settles on the SEA gait's command (6 cm; measured 6.01 +- 0.08 cm over 100 hops)
+    apex = np.array([h.apex_height for h in res.hops[10:]])
+    target = SEA_GAINS['apex_height']
+    assert np.all(np.abs(apex - target) < 0.1 * target), apex
+
+
+@pytest.mark.parametrize('knee_sign', [1.0, -1.0])
+def test_joint_space_flight_ik_reaches_the_leg_target_on_its_knee_branch(knee_sign):
+    """The flight IK of `flight_joint_kp` puts foot - CoM on the target within three control
+    steps and never crosses the straight knee, whichever branch it starts from."""
+    robot = load_robot('design')
+    ctrl = CentroidalController(robot, offline_gains(hyposea=True))
+    ctrl._knee_sign = knee_sign
+    q = np.array([0.0, 0.9, 0.05, 0.3, -0.6 * knee_sign])  # starts on the other branch
+    snap = ctrl.dyn.snapshot(q, np.zeros(5))
+    for length, angle in ((0.68, 0.0), (0.62, 0.2), (0.72, -0.15)):
+        target = np.array([length * np.sin(angle), -length * np.cos(angle)])
+        for _ in range(3):  # up to 4 Newton steps per control step, warm-started
+            hip, knee = ctrl._flight_ik(snap, target)
+        assert knee * knee_sign >= 0.05
+        reached = q.copy()
+        reached[[3, 4]] = hip, knee
+        leg, _ = ctrl.dyn.leg_kinematics(reached)
+        np.testing.assert_allclose(leg, target, atol=1e-5)
+
+
+def test_sea_overrides_damp_the_flight_inverse_dynamics():
+    # Undamped (1e-3), the near-straight leg after lift-off asks for bang-bang +-75 N m.
+    assert SEA_GAINS['flight_damping'] >= 1.0

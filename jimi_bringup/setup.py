@@ -40,5 +40,7 @@ setup(
             'foxglove_bridge = jimi_bringup.launching.foxglove_bridge:main',
             'arm_robot = jimi_bringup.launching.arm_robot:main',
         ],
+        # `ros2 jimi <verb>` on a full ROS 2 install (ros2cli finds command extensions here)
+        'ros2cli.command': ['jimi = jimi_bringup.cli.ros2_extension:JimiCommand'],
     },
 )

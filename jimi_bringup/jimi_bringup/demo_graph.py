@@ -54,6 +54,7 @@ class GraphRun:
     simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
     rss_warmup: float = 30.0  # resident memory is compared from this wall time on [s]
     lockstep: bool = True  # False: real time on the wall clock (sim_udp only)
+    until_hops: int = 0  # stop as soon as the controller reports this many hops (0: never)
 
     def __post_init__(self) -> None:
         if self.state not in STATES:
@@ -75,6 +76,8 @@ class GraphRun:
             )
         if not 5.0 <= self.seconds <= 600.0:
             raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
+        if self.until_hops < 0:
+            raise ValueError(f'graph until_hops = {self.until_hops}: allowed >= 0 (0 = never)')
 
 
 class ForwardCommander:
@@ -92,6 +95,7 @@ class ForwardCommander:
 
         self.speed, self.after_hops = speed, after_hops
         self.sent_at_hop: int | None = None
+        self.hops = 0  # the controller's latest hop count
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('demo_forward_commander', context=self.context)
@@ -107,6 +111,7 @@ class ForwardCommander:
         self.thread.start()
 
     def _on(self, msg: Any) -> None:
+        self.hops = int(msg.hop_count)
         if self.sent_at_hop is None and msg.hop_count >= self.after_hops:
             twist = self._twist()
             twist.linear.x = float(self.speed)
@@ -282,7 +287,10 @@ def _wait_until_running(
 
 
 def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
-    """Launch, wait for the armed robot, command forward, stop run.seconds later, summarize."""
+    """Launch, wait for the armed robot, command forward, stop and summarize.
+
+    The run stops run.seconds after the release, or once run.until_hops hops are reported.
+    """
     bag, log = out / 'graph', out / 'graph_launch.log'
     cmd = launch_command(bag, run, overrides_file(out, run))
     commander = ForwardCommander(run.forward_speed, run.forward_after_hops)
@@ -297,7 +305,9 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
             start = time.monotonic()
             cpu_start = {n: cpu for n, (_, cpu) in _processes(proc.pid).items()}
             while started and (elapsed := time.monotonic() - start) < run.seconds:
-                time.sleep(min(2.0, max(run.seconds - elapsed, 0.0)))
+                if run.until_hops and commander.hops >= run.until_hops:
+                    break
+                time.sleep(min(1.0, max(run.seconds - elapsed, 0.0)))
                 sample = _processes(proc.pid)
                 cpu_end = {n: cpu for n, (_, cpu) in sample.items()}
                 if time.monotonic() - start >= run.rss_warmup:

@@ -57,7 +57,7 @@ arguments:
     description: >-
       run the hardware-side graph (driver, Vicon bridge, estimators, controllers) in ONE
       process, container jimi_robot, whose nodes hand their 1 kHz topics to each other
-      in-process (jimi_description/intra_process.py; DDS only for outside subscribers, and a
+      in-process (jimi_common/intra_process.py; DDS only for outside subscribers, and a
       recorder takes them in batches on /jimi_robot/telemetry); false: a process per node
   calibration_file:
     default: $(select $(eq $(var source) hardware) ~/.ros/jimi_calibration.yaml ~/.ros/jimi_sim_udp_calibration.yaml)

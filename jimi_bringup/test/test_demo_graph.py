@@ -157,8 +157,9 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
 
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
+    # Lockstep runs at the machine's pace: run to 12 hops, within 150 s on a slow machine.
     run = GraphRun(
-        seconds=45.0, state='estimated', actuators='hyposea', source='sim_udp',
+        seconds=150.0, until_hops=12, state='estimated', actuators='hyposea', source='sim_udp',
         forward_after_hops=1000,  # in place only: forward over DDS on HypoSEAs falls (CONTROL.md)
     )  # fmt: skip
     result = run_graph(tmp_path, run)

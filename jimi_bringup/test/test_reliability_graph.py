@@ -275,7 +275,10 @@ def test_all_vicon_bodies_occluded_300ms_state_degraded_then_recovers(
     finally:
         code = stop(launch, signal.SIGINT, timeout=60.0)
     assert code == 0, log.read_text()[-3000:]
-    flagged = [t for t, f in states if f & RobotState.STATUS_POSE_STALE]
+    # From 0.5 s of sim time on: before it the estimator may start ahead of the first Vicon
+    # pose (stale until one arrives), which is not the occlusion's doing.
+    settled = 0.5  # [s]
+    flagged = [t for t, f in states if t > settled and f & RobotState.STATUS_POSE_STALE]
     during = [(t, f) for t, f in states if t0 + 0.05 < t < t1]
     assert len(during) > 50, 'robot_state stopped during the occlusion'
     assert all(f & RobotState.STATUS_POSE_STALE for _, f in during)
@@ -285,7 +288,7 @@ def test_all_vicon_bodies_occluded_300ms_state_degraded_then_recovers(
         f'figures: {len(during)} robot_state in the window, flagged {min(flagged):.3f}'
         f'..{max(flagged):.3f} s sim for occlusion {t0}..{t1} s'
     )
-    before = [f for t, f in states if 0.5 < t < t0]
+    before = [f for t, f in states if settled < t < t0]
     after = [f for t, f in states if t1 + 0.1 < t]
     assert before and after
     assert not any(f & RobotState.STATUS_POSE_STALE for f in before + after)

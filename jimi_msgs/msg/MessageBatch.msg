@@ -1,5 +1,5 @@
 # Messages published inside one process through its intra-process bus
-# (jimi_description/intra_process.py), serialized (CDR) and sent in batches of ~10 ms, so that a
+# (jimi_common/intra_process.py), serialized (CDR) and sent in batches of ~10 ms, so that a
 # recorder takes ~100 DDS messages a second instead of ~12 000 single ones. `jimi bag record`
 # writes each message under its own topic and type, with its publish time as the log time.
 # Published on <container>/telemetry only while somebody subscribes to it.

@@ -6,12 +6,15 @@ exposes
 - ``HELP: str`` (one line, shown by ``jimi --help``),
 - ``add_arguments(parser: argparse.ArgumentParser) -> None``,
 - ``run(args: argparse.Namespace) -> int`` (the process exit code),
+- optionally ``GROUP``: ``'ros2'`` (default; the verbs shaped like ros2cli's: run, topic,
+  bag, ...) or ``'project'`` (the suite's own tools: demo, plot, sysid, bench),
 
 becomes ``jimi <name>`` (underscores in ``<name>`` become dashes). ``jimi <name> ...`` imports
 only that verb's module, so one verb's heavy imports do not slow the others down; ``jimi
 --help`` imports all. A verb module that fails to import does not break the other verbs:
 ``jimi --help`` lists it as broken with the reason, and ``jimi <name>`` reports the import
-error and exits 2.
+error and exits 2. ``jimi --help`` lists the two groups apart; the project verbs are also
+``ros2 jimi <verb>`` on a full ROS 2 install (``ros2_extension.py``).
 """
 
 from __future__ import annotations
@@ -29,6 +32,11 @@ from jimi_bringup.cli.errors import CliError
 
 VERB_PREFIX = 'verb_'
 EXIT_USAGE = 2
+ROS2, PROJECT = 'ros2', 'project'
+GROUP_TITLES = {
+    ROS2: 'ROS 2-shaped verbs (as ros2cli: ros2 run, ros2 topic, ...)',
+    PROJECT: 'JIMI project verbs (also `ros2 jimi <verb>` where ros2cli is installed)',
+}
 
 
 @dataclass(frozen=True)
@@ -38,6 +46,7 @@ class Verb:
     name: str
     module: types.ModuleType | None
     problem: str = ''
+    group: str = ROS2
 
 
 def verb_module_names(package: types.ModuleType = _cli_pkg) -> list[str]:
@@ -75,19 +84,45 @@ def discover_verbs(
             or (kind is not None and not isinstance(getattr(module, attr), kind))
             or (kind is None and not callable(getattr(module, attr)))
         ]
+        group = getattr(module, 'GROUP', ROS2)
         if missing:
             verbs[name] = Verb(name, None, f'{module_name} lacks {", ".join(missing)}')
+        elif group not in GROUP_TITLES:
+            allowed = ', '.join(repr(g) for g in GROUP_TITLES)
+            verbs[name] = Verb(
+                name, None, f'{module_name} has GROUP {group!r}; allowed: {allowed}'
+            )
         else:
-            verbs[name] = Verb(name, module)
+            verbs[name] = Verb(name, module, group=group)
     return verbs
+
+
+class _GroupedHelpParser(argparse.ArgumentParser):
+    """The top-level parser: its help lists the verbs by group."""
+
+    verbs: dict[str, Verb]
+
+    def format_help(self) -> str:
+        """Usage, then each group's verbs with their one-line help."""
+        lines = [self.format_usage().rstrip(), '', self.description or '']
+        width = max((len(n) for n in self.verbs), default=0) + 2
+        for group, title in GROUP_TITLES.items():
+            lines += ['', f'{title}:']
+            for name, verb in self.verbs.items():
+                if verb.group == group:
+                    text = verb.module.HELP if verb.module else f'(unavailable: {verb.problem})'
+                    lines.append(f'  {name.ljust(width)}{text}')
+        lines += ['', '`jimi <verb> --help` for the options of a verb.', '']
+        return '\n'.join(lines)
 
 
 def build_parser(verbs: dict[str, Verb]) -> argparse.ArgumentParser:
     """The top-level parser with one sub-parser per verb."""
-    parser = argparse.ArgumentParser(
+    parser = _GroupedHelpParser(
         prog='jimi',
         description='JIMI command-line tool (run, topic, bag, ... like the ros2 CLI).',
     )
+    parser.verbs = verbs
     sub = parser.add_subparsers(dest='verb', metavar='<verb>')
     for name, verb in verbs.items():
         if verb.module is None:

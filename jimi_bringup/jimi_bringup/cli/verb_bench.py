@@ -11,6 +11,7 @@ import sys
 from jimi_bringup.cli.errors import CliError
 
 HELP = 'run the benchmarks of bench/ and print a table (or --json)'
+GROUP = 'project'  # the suite's own tool, not a ros2cli verb
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -27,6 +27,7 @@ from typing import Any
 from jimi_bringup.cli.errors import CliError
 
 HELP = 'Run the main demo: JIMI hops (recorded, dashboard), then the whole graph over DDS.'
+GROUP = 'project'  # the suite's own tool, not a ros2cli verb
 HYPOSEA_GRAPH_SPEED = 0.25  # [m/s] forward over DDS on HypoSEAs: 17 hops no fall (0.5: fell)
 
 

@@ -28,6 +28,7 @@ MISMATCH_WARN_J = 1.0
 """Warn when our T + V and the simulator's differ by more than this [J] (wrong --robot)."""
 
 HELP = 'Plot topic fields of a bag or live, or the Fig 3.8 dashboard of a bag (--dashboard).'
+GROUP = 'project'  # the suite's own tool, not a ros2cli verb
 
 
 def _positive(text: str) -> float:

@@ -10,6 +10,7 @@ import argparse
 from jimi_estimator import sysid_cli
 
 HELP = sysid_cli.HELP
+GROUP = 'project'  # the suite's own tool, not a ros2cli verb
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -12,7 +12,7 @@ own ``--ros-args -r __node:=... --params-file ... -p ... -r ...``), so each node
 namespace, parameters and remappings exactly as when it runs alone.
 
 With ``"intra_process": true`` (the default) the container installs the intra-process bus
-(jimi_description/intra_process.py) before building its nodes: their high-rate topics are then
+(jimi_common/intra_process.py) before building its nodes: their high-rate topics are then
 handed from node to node in the publishing thread, and reach DDS only for subscribers outside
 the process. The container's own node (named after it) sends every such message in batches
 on ``<name>/telemetry`` for a recorder (telemetry.py) and reports the bus on ``diagnostics``.

@@ -39,6 +39,7 @@ setup(
             'relay = jimi_bringup.test_nodes:relay_main',
             'foxglove_bridge = jimi_bringup.launching.foxglove_bridge:main',
             'arm_robot = jimi_bringup.launching.arm_robot:main',
+            'robot_tf_publisher = jimi_bringup.launching.robot_tf_publisher:main',
         ],
         # `ros2 jimi <verb>` on a full ROS 2 install (ros2cli finds command extensions here)
         'ros2cli.command': ['jimi = jimi_bringup.cli.ros2_extension:JimiCommand'],

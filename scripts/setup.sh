@@ -64,17 +64,20 @@ fi
 # Rebuild when any package's build inputs changed. env.sh puts the Python source folders first
 # on PYTHONPATH, so editing or adding a .py file needs no rebuild.
 build_hash="$(
-  { find jimi_* -maxdepth 1 \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt \) -print0;
-    find jimi_* \( -path '*/msg/*.msg' -o -path '*/srv/*.srv' -o -path '*/config/*' -o -path '*/launch/*' -o -path '*/resource/*' \) -type f -print0; } \
+  { find jimi_* vendor/* -maxdepth 1 \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt \) -print0;
+    find jimi_* vendor/* \( -path '*/msg/*.msg' -o -path '*/srv/*.srv' -o -path '*/config/*' -o -path '*/launch/*' -o -path '*/resource/*' \) -type f -print0; } \
   | sort -z | xargs -0 sha256sum | sha256sum | cut -d' ' -f1
 )"
 if [ "$(cat install/.build.sha256 2>/dev/null)" != "$build_hash" ]; then
   say "colcon build"
+  # vendor/ holds interface packages the PyPI wheels lack (tf2_msgs); an installed one wins.
+  skip=()
+  if "$venv/bin/python" -c 'import tf2_msgs' 2>/dev/null; then skip=(--packages-skip tf2_msgs); fi
   (
     export PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv"
     export CMAKE_PREFIX_PATH="$venv" AMENT_PREFIX_PATH="$venv"
     unset COLCON_PREFIX_PATH
-    colcon --log-base log build --base-paths . --build-base build --install-base install \
+    colcon --log-base log build --base-paths . --build-base build --install-base install "${skip[@]}" \
       --event-handlers console_cohesion- summary- status- \
       --cmake-args -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF -Wno-dev \
       > log/colcon-build.txt 2>&1 || { cat log/colcon-build.txt >&2; say "error: colcon build failed (log/colcon-build.txt)"; exit 1; }

@@ -97,6 +97,12 @@ arguments:
   foxglove_port:
     default: '8765'
     description: TCP port of the Foxglove WebSocket server
+  tf:
+    default: 'false'
+    choices: ['true', 'false']
+    description: >-
+      publish robot_description, /tf_static and /tf of the estimated state (what
+      robot_state_publisher gives RViz), /tf at 50 Hz at most
 actions:
   # The recorder starts first, so it sees every topic appear, and stops last.
   - process:
@@ -211,6 +217,16 @@ actions:
         - port: $(var foxglove_port)
           use_sim_time: $(var use_sim_time)
           robot: $(var robot)
+  # RViz (optional): the URDF and the frames of robot_state, by ROS convention.
+  - node:
+      if: $(var tf)
+      package: jimi_bringup
+      executable: robot_tf_publisher
+      name: robot_tf_publisher
+      namespace: $(var namespace)
+      parameters:
+        - robot: $(var robot)
+          use_sim_time: $(var use_sim_time)
   # Arming (optional, one-shot): the controller starts disarmed and is armed through ~/arm
   # (under source:=sim_udp the driver's boards too); in simulation (sim, sim_udp) the robot
   # waits frozen until then (it does not fall while the other nodes start) and is un-paused

@@ -17,7 +17,7 @@ from jimi_bringup.bag import profiles, typestore
 from jimi_bringup.bag.info import bag_info
 from jimi_bringup.bag.player import due_offset
 from jimi_bringup.bag.qos import qos_from_bag, qos_to_bag
-from jimi_bringup.bag.recorder import BagRecorder
+from jimi_bringup.bag.recorder import BagRecorder, stamp_ros_distro
 from jimi_bringup.cli.errors import CliError, NotABagError, OutputExistsError
 from jimi_msgs.msg import ActuatorState  # type: ignore[attr-defined]
 
@@ -163,6 +163,16 @@ def test_bag_info_reports_topics_types_counts_and_duration(tmp_path: Path) -> No
     assert 'Messages:          30' in text
     assert 'Topic: /actuators/hip/state | Type: jimi_msgs/msg/ActuatorState | Count: 30' in text
     assert f'({T0 // 10**9}.000000000)' in text
+
+
+def test_recorded_bags_name_the_ros_distro_as_rosbag2_does(tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    _write_bag(bag, 3)
+    assert bag_info(bag).ros_distro == 'rosbags'  # what rosbags' Writer writes
+    stamp_ros_distro(bag, 'jazzy')  # the recorder does this on stop
+    info = bag_info(bag)
+    assert info.ros_distro == 'jazzy' and 'ROS Distro:        jazzy' in info.format()
+    assert info.message_count == 3  # the rest of the metadata is intact
 
 
 def test_not_a_bag_is_refused_without_a_traceback(tmp_path: Path) -> None:

@@ -73,7 +73,7 @@ PIP_NAMES = {
 # Imported only inside try/except ImportError, named in the node's error when missing.
 OPTIONAL = {'pyvicon_datastream'}
 ROS_MODULE = re.compile(
-    r'^(rclpy|ament_index_python|rosidl_parser|rcl_interfaces|builtin_interfaces|\w+_(msgs|srvs))$'
+    r'^(rclpy|ros2cli|ament_index_python|rosidl_parser|rcl_interfaces|builtin_interfaces|\w+_(msgs|srvs))$'
 )
 
 PACKAGES = sorted(p.parent.name for p in ROOT.glob('jimi_*/package.xml'))

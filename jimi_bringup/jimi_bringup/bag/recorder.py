@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
 import threading
 import time
@@ -40,6 +41,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import TypesysError
+import yaml
 
 from jimi_bringup.bag.profiles import RecordProfile
 from jimi_bringup.bag.qos import qos_to_bag
@@ -116,6 +118,20 @@ class RecordSummary:
         for name in self.missing:
             lines.append(f'  never appeared: {name}')
         return '\n'.join(lines)
+
+
+def stamp_ros_distro(path: str | Path, distro: str = '') -> None:
+    """Name the recording's ROS distro in metadata.yaml, as rosbag2 does (`ros2 bag info`).
+
+    rosbags' Writer names itself there ('rosbags'); `distro` defaults to $ROS_DISTRO, else
+    'jazzy', the distro of the suite's wheels.
+    """
+    file = Path(path) / 'metadata.yaml'
+    data = yaml.safe_load(file.read_text())
+    data['rosbag2_bagfile_information']['ros_distro'] = (
+        distro or os.environ.get('ROS_DISTRO') or 'jazzy'
+    )
+    file.write_text(yaml.safe_dump(data, sort_keys=False))
 
 
 class BagRecorder:
@@ -199,6 +215,7 @@ class BagRecorder:
             if self._writer is not None:
                 try:
                     self._writer.close()
+                    stamp_ros_distro(self.path)
                 except (WriterError, OSError) as exc:
                     self.failure = self.failure or f'closing the bag failed: {exc}'
                 self._writer = None

@@ -22,14 +22,12 @@ unit: setup
 
 # The whole test command: lint, type check, then every test: the in-process ones in parallel
 # (one DDS domain each), then the end-to-end ones (real processes, real-time loops) one at a
-# time so that they do not starve each other of the 2 cores. A test that fails is run again
-# up to twice (timing on a loaded machine); a rerun shows as R in the summary, and a test that
-# only passes on a rerun locally is a test to fix.
-RERUNS := --reruns 2 --reruns-delay 1
+# time so that they do not starve each other of the 2 cores. No blanket reruns: a test known
+# to be sensitive to machine load carries its own `flaky` mark, listed in docs/RELIABILITY.md.
 test: setup
 	@$(ENV) ruff check . && ruff format --check . && mypy \
-	  && python -m pytest -n 2 -m 'not e2e' $(RERUNS) $(PYTEST_ARGS) \
-	  && python -m pytest -m e2e $(RERUNS) $(PYTEST_ARGS)
+	  && python -m pytest -n 2 -m 'not e2e' $(PYTEST_ARGS) \
+	  && python -m pytest -m e2e $(PYTEST_ARGS)
 
 bench: setup
 	@$(ENV) jimi bench

@@ -158,6 +158,9 @@ def test_samples_follow_hyposea_kinematics_4_31(rig: Rig):
         ('truncate', lambda link, n: link.drops['short'] + link.drops['length'] == n),
     ],
 )
+# Tracked in docs/RELIABILITY.md ("Tests allowed a rerun"): real 1 kHz UDP timing under the
+# parallel suite's load; failed once in ~10 parallel runs, never alone.
+@pytest.mark.flaky(reruns=2, reruns_delay=1)
 def test_injected_faults_are_counted_dropped_or_recovered(fault, check):
     r = Rig().start()
     try:
@@ -273,6 +276,7 @@ def _wait_commands(r: Rig, name: str, after: int, count: int = 20) -> list[proto
 
 
 @pytest.mark.parametrize('action', ['estop', 'disarm', 'watchdog'])
+@pytest.mark.flaky(reruns=2, reruns_delay=1)  # as above (docs/RELIABILITY.md)
 def test_estop_disarm_and_watchdog_make_every_later_command_safe(action):
     r = _armed_rig(settings={'command_timeout': 0.05})
     try:

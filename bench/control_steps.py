@@ -3,7 +3,7 @@
     python bench/control_steps.py [--json] [--robot design] [--seconds 6]
 
 States come from a closed-loop harness run (real hopping states); each phase's steps are then
-re-timed on the recorded states with a fresh controller. Target (issue 6): p99 < 0.5 ms.
+re-timed on the recorded states with a fresh controller. Target: p99 < 0.5 ms.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """DDS ping-pong floor: round trip of a jimi_msgs/ActuatorState between two processes at 1 kHz.
 
-This is the floor the closed-loop benchmark is compared against (issue 8): the same message
+This is the floor the closed-loop benchmark is compared against: the same message
 type, sensor-data QoS, two separate processes, a 1 kHz timer, and the executor every node of
 the suite spins on (jimi_common.executor: JIMI_EXECUTOR, the EventsExecutor by default).
 

@@ -6,7 +6,7 @@ Feeds a seeded simulated hopping record (simulate.py: quantized encoders, curren
 loss) sample by sample into HypoSeaFilter, as the hyposea_estimator node does (the ROS
 callback overhead is not included). Per-step wall times give median / p99; the CPU share
 uses process CPU time (less sensitive to other processes on a shared machine than wall time).
-Target (issue 5): two actuators at 1 kHz with the EKF use under a third of one core.
+Target: two actuators at 1 kHz with the EKF use under a third of one core.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The whole graph hopping over DDS for a while: falls, losses, resident memory (issue 8).
+"""The whole graph hopping over DDS for a while: falls, losses, resident memory.
 
     python bench/graph_soak.py [--seconds 300] [--status-loss 0.2] [--state ground_truth] [--json]
     python bench/graph_soak.py --seconds 75 --status-loss 0 --state estimated --occlude-at 3.0
@@ -6,12 +6,12 @@
 Runs jimi_bringup.demo_graph (jimi launch robot source:=sim lockstep:=true arm:=true
 record:=true, separate processes, ideal actuators, forward after 8 hops) for `--seconds` of
 wall time, with the simulator dropping each board's status with probability `--status-loss`
-(the 20 % packet-loss case of issue 8; lockstep then waits only for the statuses that were
+(the 20 % packet-loss case; lockstep then waits only for the statuses that were
 sent), and reports hops, falls, sim time, bag messages written and known lost, lockstep waits
 and each process's resident memory growth from `--warmup` s to the end, and the CPU each
 process spends per simulated second (what real time would need).
 
-`--occlude-at T` hides every Vicon body for 0.3 s from sim time T (issue 8's occlusion case):
+`--occlude-at T` hides every Vicon body for 0.3 s from sim time T (the occlusion case):
 the report then adds the hops before the occlusion and at the end, and when robot_state
 (use `--state estimated`) flagged POSE_STALE.
 """
@@ -30,7 +30,7 @@ from common import emit, machine
 from jimi_bringup.demo_graph import GraphRun, occlusion_report, run_graph
 from jimi_sim.physics.sensors import VICON_BODIES
 
-OCCLUSION = 0.3  # [s] every Vicon body hidden this long (issue 8)
+OCCLUSION = 0.3  # [s] every Vicon body hidden this long
 
 
 def main() -> None:

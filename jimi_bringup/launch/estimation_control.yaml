@@ -60,7 +60,7 @@ actions:
             plugin: jimi_estimator.robot_state_estimator_node:RobotStateEstimatorNode
             if: $(var state_estimator)
             # Respawned, not required: while it is gone the controller goes to safe mode on
-            # the stale state (state_timeout) and waits to be re-armed (issue 8).
+            # the stale state (state_timeout) and waits to be re-armed.
             respawn: true
             respawn_delay: 1.0
             parameters:

@@ -1,4 +1,4 @@
-"""Issue 8, fault tolerance: a motor board stops sending for 200 ms, then returns.
+"""Fault tolerance: a motor board stops sending for 200 ms, then returns.
 
 The real motor_board_driver runs as its own process (over DDS, private domain) against two
 emulated boards of jimi_driver (in this process, on free loopback ports). This process arms the

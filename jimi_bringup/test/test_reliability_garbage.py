@@ -1,4 +1,4 @@
-"""Issue 8, fault tolerance: garbage on every input gives a clear error and writes nothing.
+"""Fault tolerance: garbage on every input gives a clear error and writes nothing.
 
 Real processes (`jimi ...` as a user runs it): a malformed parameter file given to `jimi
 launch` and to a node, an out-of-range `jimi param set` on a running controller (refused with

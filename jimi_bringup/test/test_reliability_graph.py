@@ -1,4 +1,4 @@
-"""Issue 8, fault tolerance of the simulated graph over DDS (real processes under `jimi launch`).
+"""Fault tolerance of the simulated graph over DDS (real processes under `jimi launch`).
 
 (a) robot_state_estimator is SIGKILLed while JIMI hops on its state: `jimi launch robot
     source:=sim lockstep:=true arm:=true` (the demo's graph, ideal actuators), killed after
@@ -75,7 +75,7 @@ def describe(path: Path, rtf: float, occlusions: list[str]) -> Path:
             }
         },
     ]
-    path.write_text(yaml.safe_dump({'description': 'issue 8 fault injection', 'actions': nodes}))
+    path.write_text(yaml.safe_dump({'description': 'fault injection', 'actions': nodes}))
     return path
 
 

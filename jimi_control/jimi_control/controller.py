@@ -407,7 +407,7 @@ class CentroidalController:
 
         The torque is held for a whole control period, and near lift-off the GRF that a held
         torque gives moves by tens of N within it (the joints turn at ~20 rad/s): solving for
-        the middle of the period halves the force error at its end (friction cone, issue 6).
+        the middle of the period halves the force error at its end (friction cone).
         """
         lead = self.gains.stance_lookahead
         qdd = self._qdd_previous

@@ -1,6 +1,6 @@
 """A small rigid-contact simulator of JIMI, the controller's own test harness.
 
-jimi_sim (issue 3) is the suite's simulator; this harness exists so the controller can be
+jimi_sim.physics is the suite's simulator; this harness exists so the controller can be
 developed and tested on its own (and cross-checked against jimi_sim). It is deliberately
 simple, but it is the thesis' contact model (3.34-3.43):
 - flight: M qdd + h = S^T tau (h includes the joint viscous friction b_j);

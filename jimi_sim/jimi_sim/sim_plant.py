@@ -1,4 +1,4 @@
-"""jimi_sim's Simulator (issue 3) as a scenario Plant, with ideal or HypoSEA actuators.
+"""jimi_sim's Simulator as a scenario Plant, with ideal or HypoSEA actuators.
 
 With `actuators='hyposea'` the plant closes the HypoSEA torque loop (hyposea_torque.py,
 4.25-4.29) at every simulator step on the simulator's exact actuator state

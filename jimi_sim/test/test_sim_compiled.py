@@ -1,4 +1,4 @@
-"""The compiled (numba) derivative equals the Pinocchio one, and whole runs agree (issue 3).
+"""The compiled (numba) derivative equals the Pinocchio one, and whole runs agree.
 
 `dynamics: compiled` is the default; Pinocchio (`dynamics: pinocchio`) is the reference.
 """

@@ -1,4 +1,4 @@
-"""Acceptance of issue 6 in closed loop: the suite's simulator jimi_sim (ideal actuators) for the
+"""The controller's acceptance in closed loop: the suite's simulator jimi_sim (ideal actuators) for the
 long runs (it is the faster of the two plants), the controller's own harness for short ones.
 
 The long runs are marked slow (they also run in CI); `python -m jimi_sim.scenarios ...`

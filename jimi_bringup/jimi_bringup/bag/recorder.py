@@ -336,7 +336,7 @@ class BagRecorder:
         self._batch_sequence[telemetry] = (batch.sequence + 1) & 0xFFFFFFFF
         batch_record.lost += batch.dropped
         batch_record.batches += 1
-        for name in batch.topics:  # now carried here: not one by one (any more)
+        for name in batch.topics:  # counted per batch, not per message
             if name not in self._batched:
                 self._batched.add(name)
                 self._unsubscribe(name)

@@ -1,4 +1,4 @@
-"""Compiled (numba) hybrid derivative and RK4 step of the simulator: the hot path of issue 3.
+"""Compiled (numba) hybrid derivative and RK4 step of the simulator: the simulator's hot path.
 
 The same equations as `Simulator._deriv_pinocchio`, written out for planar JIMI so that numba
 compiles one RK4 step (four derivatives) into machine code:

@@ -17,6 +17,7 @@ import numpy as np
 from jimi_control.controller import CentroidalController, EstimatedState
 from jimi_control.dynamics import RobotDynamics
 from jimi_control.flight import flight_torques
+from jimi_control.phase import Phase
 from jimi_control.stance_qp import StanceQP, StanceTargets, build_qp
 from jimi_description.params import load_robot
 from jimi_sim.scenarios import CONTROL_DT, HarnessPlant
@@ -63,7 +64,7 @@ def main() -> None:
         snap = dyn.snapshot(st.q, st.v)
         t1 = time.perf_counter()
         t_snap.append(t1 - t0)
-        if phase == 1:
+        if phase == Phase.STANCE:
             targets = StanceTargets(grf_z=250.0, com_torque=2.0, mu=0.56, torque_limit=limit)
             t2 = time.perf_counter()
             qp.solve_qp(build_qp(snap, targets))
@@ -80,7 +81,9 @@ def main() -> None:
     for _phase, st in states:
         t0 = time.perf_counter()
         _, status = ctrl.step(st.stamp, st)
-        (t_full_stance if status.phase == 1 else t_full_flight).append(time.perf_counter() - t0)
+        (t_full_stance if status.phase == Phase.STANCE else t_full_flight).append(
+            time.perf_counter() - t0
+        )
     rows = {
         'snapshot (Pinocchio terms)': stats(t_snap),
         'stance QP build+solve': stats(t_qp),

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from jimi_control.controller import CentroidalController
+from jimi_control.controller import CentroidalController, Safety
 from jimi_control.gains import offline_gains
 from jimi_description.params import load_robot
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement
@@ -70,7 +70,7 @@ def main() -> int:
     t0 = time.perf_counter()
     for _ in range(round(args.seconds / 1e-3)):
         tau, status = ctrl.step(plant.t, plant.state())
-        if status.safety_state != 1:
+        if status.safety_state != Safety.ARMED:
             fallen = status.safety_reason
             break
         plant.apply(tau, 1e-3)

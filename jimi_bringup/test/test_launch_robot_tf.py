@@ -19,7 +19,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from jimi_bringup.launching.robot_tf_publisher import LATCHED, RobotTfPublisher
+from jimi_bringup.launching.robot_tf_publisher import RobotTfPublisher
+from jimi_common.qos import LATCHED
 from jimi_description.params import load_robot
 from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 

@@ -23,20 +23,15 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (
-    DurabilityPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool
 
 from jimi_common import intra_process as ipc
+from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import spin
 from jimi_control import warm_up
-from jimi_control.controller import CentroidalController, EstimatedState
+from jimi_control.controller import CentroidalController, EstimatedState, Safety
 from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
@@ -48,11 +43,7 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
     RobotState,
 )
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TRIGGERS = ('timer', 'state')
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 class CentroidalControllerNode(Node):
@@ -114,19 +105,19 @@ class CentroidalControllerNode(Node):
         self.step_times: deque[float] = deque(maxlen=10000)  # wall time per step [s]
         self.add_on_set_parameters_callback(self._on_parameters)
         self.torque_pub = ipc.create_publisher(
-            self, JointTorqueCommand, 'joint_torque_command', qos_profile_sensor_data
+            self, JointTorqueCommand, topics.JOINT_TORQUE_COMMAND, qos.SENSOR
         )
         self.status_pub = ipc.create_publisher(
-            self, ControllerStatus, 'controller/status', RELIABLE
+            self, ControllerStatus, topics.CONTROLLER_STATUS, qos.RELIABLE
         )
-        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
-        sensor = qos_profile_sensor_data
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)
+        sensor = qos.SENSOR
         ipc.create_subscription(
-            self, RobotState, 'robot_state', self._on_state, sensor, lane=ipc.CONTROL
+            self, RobotState, topics.ROBOT_STATE, self._on_state, sensor, lane=ipc.CONTROL
         )
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, RELIABLE)
-        self.create_subscription(Float64, 'apex_height', self._on_apex, RELIABLE)
-        self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.RELIABLE)
+        self.create_subscription(Float64, topics.APEX_HEIGHT, self._on_apex, qos.RELIABLE)
+        self.create_subscription(Bool, topics.ESTOP, self._on_estop, qos.LATCHED)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.period = 1.0 / values['rate']
         group = MutuallyExclusiveCallbackGroup()
@@ -202,7 +193,7 @@ class CentroidalControllerNode(Node):
 
     def _diagnostics(self) -> None:
         st = self.core.status
-        level = DiagnosticStatus.OK if st.safety_state == 1 else DiagnosticStatus.WARN
+        level = DiagnosticStatus.OK if st.safety_state == Safety.ARMED else DiagnosticStatus.WARN
         if st.safety_state in (4, 5):
             level = DiagnosticStatus.ERROR
         values = {

@@ -13,9 +13,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from jimi_common import intra_process as ipc
+from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import spin
 from jimi_control.conversions import (
@@ -35,7 +35,6 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
     JointTorqueCommand,
 )
 
-COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 GAINS = {  # name: (default, low, high, description)
     'K_P': (20.0, 0.0, 1000.0, 'rotor torque per deflection error (4.26) [N m/rad]'),
     'K_D': (0.3, 0.0, 100.0, 'rotor torque per deflection rate error (4.26) [N m s/rad]'),
@@ -81,26 +80,26 @@ class HypoSeaTorqueControllerNode(Node):
         # One message per actuator, refilled: in-process subscribers read it in their callback
         self._commands = {n: ActuatorCommand() for n in names}
         self.pubs = {
-            n: ipc.create_publisher(self, ActuatorCommand, f'actuators/{n}/command', COMMAND_QOS)
+            n: ipc.create_publisher(self, ActuatorCommand, topics.actuator_command(n), qos.COMMAND)
             for n in names
         }
-        sensor = qos_profile_sensor_data
+        sensor = qos.SENSOR
         ipc.create_subscription(
-            self, JointTorqueCommand, 'joint_torque_command', self._on_torque, sensor
+            self, JointTorqueCommand, topics.JOINT_TORQUE_COMMAND, self._on_torque, sensor
         )
         for n in names:
             ipc.create_subscription(
-                self, ActuatorState, f'actuators/{n}/state', self._state_cb(n), sensor
+                self, ActuatorState, topics.actuator_state(n), self._state_cb(n), sensor
             )
             ipc.create_subscription(
                 self,
                 HypoSeaEstimate,
-                f'actuators/{n}/estimate',
+                topics.actuator_estimate(n),
                 self._estimate_cb(n),
-                qos_profile_sensor_data,
+                qos.SENSOR,
             )
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', reliable)
+        reliable = qos.RELIABLE
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, reliable)
         ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _state_cb(self, name: str) -> Callable[[ActuatorState], None]:

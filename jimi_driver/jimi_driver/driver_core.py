@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
+from enum import IntEnum
 import math
 import os
 import random
@@ -179,6 +180,14 @@ class BoardLink:
         return self.calibration is not None
 
 
+class DiagnosticLevel(IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels (the core stays free of ROS imports)."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
 @dataclass(frozen=True)
 class BoardReport:
     """Diagnostics of one board (converted to DiagnosticStatus by the node)."""
@@ -186,7 +195,7 @@ class BoardReport:
     name: str
     board_id: int
     address: str
-    level: int  # 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs levels)
+    level: int  # a DiagnosticLevel
     message: str
     values: dict[str, str]
 
@@ -1006,21 +1015,24 @@ class DriverCore:
             p50, p99 = link.latency.percentiles(50, 99)
             seq = link.seq
             silent_for = now - link.last_status
-            level, message = 0, 'streaming'
+            level, message = DiagnosticLevel.OK, 'streaming'
             if not link.session_open:
-                level, message = 2, 'no session'
+                level, message = DiagnosticLevel.ERROR, 'no session'
             elif link.silent:
-                level, message = 2, f'silent for {silent_for:.3f} s'
+                level, message = DiagnosticLevel.ERROR, f'silent for {silent_for:.3f} s'
             elif link.safety.estop:
-                level, message = 1, 'e-stop active'
+                level, message = DiagnosticLevel.WARN, 'e-stop active'
             elif link.safety.latched:
-                level, message = 2, f'fault latched: {link.safety.latched_reason}'
+                level, message = (
+                    DiagnosticLevel.ERROR,
+                    f'fault latched: {link.safety.latched_reason}',
+                )
             elif not link.safety.armed:
-                level, message = 1, 'disarmed'
+                level, message = DiagnosticLevel.WARN, 'disarmed'
             elif link.last_reason:
-                level, message = 1, link.last_reason
-            if not link.calibrated and level == 0:
-                level, message = 1, 'uncalibrated'
+                level, message = DiagnosticLevel.WARN, link.last_reason
+            if not link.calibrated and level == DiagnosticLevel.OK:
+                level, message = DiagnosticLevel.WARN, 'uncalibrated'
             values = {
                 'session_open': str(link.session_open),
                 'armed': str(link.safety.armed),
@@ -1064,9 +1076,14 @@ class DriverCore:
         total = sum(senders.values()) + sum(errors.values())
         address = '' if self._sock is None else f'{self.address[0]}:{self.address[1]}'
         level, message = (
-            (1, f'{total} datagrams dropped from unknown senders') if total else (0, 'ok')
+            (DiagnosticLevel.WARN, f'{total} datagrams dropped from unknown senders')
+            if total
+            else (DiagnosticLevel.OK, 'ok')
         )
         if self.io_error:
-            level, message = 2, f'I/O thread died ({self.io_error}): boards sent zero duty'
+            level, message = (
+                DiagnosticLevel.ERROR,
+                f'I/O thread died ({self.io_error}): boards sent zero duty',
+            )
         out.append(BoardReport('socket', 0xFFFF, address, level, message, values))
         return out

@@ -18,13 +18,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from jimi_common import intra_process as ipc
-from jimi_common import io_loop
+from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import make_executor, spin, spin_executor
 from jimi_common.params import declare
@@ -37,12 +36,6 @@ from jimi_hardware.board_config import load_boards, load_calibrations, save_cali
 from jimi_hardware.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
-
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-SENSOR = qos_profile_sensor_data
 
 
 class MotorBoardDriver(LifecycleNode):
@@ -90,11 +83,11 @@ class MotorBoardDriver(LifecycleNode):
         self._state_msgs = {n: ActuatorState() for n in boards}
         self._joint_msg = JointState()
         self._state_pubs = {
-            n: ipc.create_publisher(self, ActuatorState, f'actuators/{n}/state', SENSOR)
+            n: ipc.create_publisher(self, ActuatorState, topics.actuator_state(n), qos.SENSOR)
             for n in boards
         }
-        self._joints_pub = ipc.create_publisher(self, JointState, 'joint_states', SENSOR)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._joints_pub = ipc.create_publisher(self, JointState, topics.JOINT_STATES, qos.SENSOR)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         composed = ipc.bus_for(self.context) is not None
         push = core.settings.command_push
         self._cmd_subs = {}
@@ -108,7 +101,7 @@ class MotorBoardDriver(LifecycleNode):
             )  # fmt: skip
             self._cmd_subs = {
                 n: self._io_node.create_subscription(
-                    ActuatorCommand, f'actuators/{n}/command', lambda _msg: None, COMMAND_QOS
+                    ActuatorCommand, topics.actuator_command(n), lambda _msg: None, qos.COMMAND
                 )
                 for n in boards
             }
@@ -120,9 +113,9 @@ class MotorBoardDriver(LifecycleNode):
             ipc.create_subscription(
                 self,
                 ActuatorCommand,
-                f'actuators/{n}/command',
+                topics.actuator_command(n),
                 partial(self._push if push else self._keep, n),
-                COMMAND_QOS,
+                qos.COMMAND,
             )
             for n in boards
             if push or composed
@@ -155,7 +148,7 @@ class MotorBoardDriver(LifecycleNode):
             f'{self.get_name()}_estop', namespace=self.get_namespace(), context=self.context,
             start_parameter_services=False,
         )  # fmt: skip
-        node.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+        node.create_subscription(Bool, topics.ESTOP, self._on_estop, qos.LATCHED)
         executor = make_executor('single', context=self.context)
         executor.add_node(node)
         stop = threading.Event()

@@ -16,10 +16,9 @@ from geometry_msgs.msg import PoseStamped
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 
 from jimi_common import intra_process as ipc
-from jimi_common import io_loop
+from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import spin
 from jimi_common.params import declare
@@ -55,13 +54,13 @@ class ViconBridge(Node):
         self.source: PoseSource = make_source(p['source'], p['address'], p['port'])
         self.source.open()  # SourceUnavailableError names what is missing
         self.pubs = {
-            b: ipc.create_publisher(self, PoseStamped, f'vicon/{b}/pose', qos_profile_sensor_data)
+            b: ipc.create_publisher(self, PoseStamped, topics.vicon_pose(b), qos.SENSOR)
             for b in bodies
         }
         # one message per body, refilled: in-process readers use it in their callback
         self._msgs = {b: PoseStamped() for b in bodies}
         self.tf_pub = self._make_tf_publisher() if p['publish_tf'] else None
-        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._stop = threading.Event()
         self._loop = io_loop.loop_for(self.context)
@@ -88,7 +87,7 @@ class ViconBridge(Node):
             raise DriverError(
                 'publish_tf is true but tf2_msgs is not installed; set publish_tf:=false'
             ) from None
-        return self.create_publisher(TFMessage, '/tf', 100)
+        return self.create_publisher(TFMessage, topics.TF, 100)
 
     def _read_loop(self) -> None:
         while not self._stop.is_set():

@@ -17,9 +17,9 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from jimi_common import intra_process as ipc
+from jimi_common import qos, topics
 from jimi_common.executor import spin
 from jimi_description.params import PHI_NAMES
 from jimi_estimator import warm_up
@@ -37,7 +37,6 @@ from jimi_estimator.params_io import load_actuators
 from jimi_estimator.phs import with_parameters
 from jimi_msgs.msg import ActuatorState, HypoSeaEstimate  # type: ignore[attr-defined]
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _R_M = PHI_NAMES.index('R_m')
 _DOUBLES = {  # name: (default, low, high, description)
     'current_std': (0.05, 1e-6, 10.0, 'motor current sensor noise [A]'),
@@ -118,17 +117,17 @@ class HypoSeaEstimatorNode(Node):
             tracker = CompiledElectricalTracker if compiled else ElectricalTracker
             self.trackers[name] = tracker(p.R_m, p.K_T, p.L_m, time_constant=tc)
             self.pubs[name] = ipc.create_publisher(
-                self, HypoSeaEstimate, f'actuators/{name}/estimate', qos_profile_sensor_data
+                self, HypoSeaEstimate, topics.actuator_estimate(name), qos.SENSOR
             )
             ipc.create_subscription(
                 self,
                 ActuatorState,
-                f'actuators/{name}/state',
+                topics.actuator_state(name),
                 self._callback(name),
-                qos_profile_sensor_data,
+                qos.SENSOR,
                 lane=ipc.MONITOR,  # composed: after the control chain, newest sample
             )
-        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)
         ipc.create_timer(self, 1.0, self._diagnostics)
 
     def _callback(self, name: str) -> Callable[[ActuatorState], None]:

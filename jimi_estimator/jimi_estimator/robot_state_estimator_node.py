@@ -18,11 +18,10 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from jimi_common import intra_process as ipc
-from jimi_common import io_loop
+from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import spin
 from jimi_description.params import load_robot
@@ -39,7 +38,6 @@ from jimi_estimator.errors import EstimatorParameterError, MeasurementError
 from jimi_estimator.robot_state import BODIES, RobotStateEstimator, StateConfig
 from jimi_msgs.msg import ActuatorState, RobotState  # type: ignore[attr-defined]
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _DOUBLES = {  # name: (default, low, high, description)
     'rate': (500.0, 1.0, 5000.0, 'robot_state publication rate [Hz]'),
     'pose_timeout': (0.03, 1e-4, 10.0, 'a body pose older than this is stale [s]'),
@@ -95,7 +93,7 @@ class RobotStateEstimatorNode(Node):
         ).value
         self.joint_source = self.declare_parameter(
             'joint_source',
-            'joint_states',
+            topics.JOINT_STATES,
             ParameterDescriptor(description='joint_states or actuators', **ro),
         ).value
         values: dict[str, Any] = {}
@@ -136,12 +134,12 @@ class RobotStateEstimatorNode(Node):
             warm_up.robot_state(params, config)
         self.core = RobotStateEstimator(params, config)
         self.rejected = 0
-        sensor = qos_profile_sensor_data
+        sensor = qos.SENSOR
         for body in BODIES:
             ipc.create_subscription(
                 self,
                 PoseStamped,
-                f'vicon/{body}/pose',
+                topics.vicon_pose(body),
                 self._on_pose(body),
                 sensor,
                 lane=ipc.CONTROL,
@@ -150,24 +148,24 @@ class RobotStateEstimatorNode(Node):
         self._actuator_angles: dict[str, tuple[float, float]] = {}
         if self.joint_source == 'joint_states':
             ipc.create_subscription(
-                self, JointState, 'joint_states', self._on_joints, sensor, lane=ipc.CONTROL
+                self, JointState, topics.JOINT_STATES, self._on_joints, sensor, lane=ipc.CONTROL
             )
         else:
-            self.joint_pub = ipc.create_publisher(self, JointState, 'joint_states', sensor)
+            self.joint_pub = ipc.create_publisher(self, JointState, topics.JOINT_STATES, sensor)
             for name in ('hip', 'knee'):
                 ipc.create_subscription(
                     self,
                     ActuatorState,
-                    f'actuators/{name}/state',
+                    topics.actuator_state(name),
                     self._on_actuator(name),
                     sensor,
                     lane=ipc.CONTROL,
                 )
-        self.pub = ipc.create_publisher(self, RobotState, 'robot_state', sensor)
+        self.pub = ipc.create_publisher(self, RobotState, topics.ROBOT_STATE, sensor)
         self._state_msg = (
             RobotState()
         )  # refilled: in-process subscribers read it in their callback
-        self.diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)
         # Published right after a joint sample (lowest latency, and independent of how the
         # executor schedules timers under load), at most `rate`; the timer only publishes
         # while the joints are silent (then STATUS_JOINTS_STALE).
@@ -208,7 +206,7 @@ class RobotStateEstimatorNode(Node):
             try:
                 self.core.add_pose(pose_from_msg(body, msg))
             except MeasurementError as exc:
-                self._reject(f'vicon/{body}/pose', exc)
+                self._reject(topics.vicon_pose(body), exc)
 
         return callback
 

@@ -120,9 +120,9 @@ def test_cli_reports_a_missing_bag(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_acceptance_sysid_ekf_and_power_balance(tmp_path: Path, capsys):
-    """Identification acceptance: 60 s simulated bag (noise, quantization, 5 % loss, true parameters
-    unlike the YAML) -> `jimi sysid` -> R_m, K_T, K_e, l_p, b_r, b_j within 5 %, I_r within
-    10 %; then the EKF with the identified parameters over 30 s of hopping: joint-torque RMS
+    """Identification acceptance: 60 s simulated bag (noise, quantization, 5 % loss, true
+    parameters unlike the YAML) -> `jimi sysid` -> R_m, K_T, K_e, l_p, b_r, b_j within 5 %, I_r
+    within 10 %; then the EKF with the identified parameters over 30 s of hopping: joint-torque RMS
     < 1 N m and mean unmodelled power within 2 % of the mean electrical power
     (bench/estimator_acceptance.py prints the same for 60 s of hopping)."""
     bag = tmp_path / 'bench'

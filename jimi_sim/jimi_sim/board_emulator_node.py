@@ -36,10 +36,10 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool
 
+from jimi_common import qos, topics
 from jimi_common.executor import spin
 from jimi_common.params import declare
 from jimi_description.params import load_robot
@@ -79,8 +79,6 @@ EMULATOR_PARAMETERS: dict[str, Spec] = {
     ),
 }
 
-RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
-COMMAND = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 STATUS_PERIOD = 1e-3  # [s] lockstep step: the boards' STATUS period (boards file: 1000 Hz)
 ANSWER_WAIT = 0.005  # [s] wall: longest wait for the driver's UDP copy of a DDS answer
 
@@ -125,12 +123,10 @@ class BoardEmulatorNode(Node):
             self.shared.on_vicon = self.vicon.send  # from the boards' physics threads
         if not self.lockstep:
             self.fleet.__enter__()  # each board on its own wall-clock thread
-        self.pub_truth = self.create_publisher(RobotState, '~/ground_truth/robot_state', 10)
-        self.pub_events = self.create_publisher(
-            ContactEvent, '~/ground_truth/contact_events', RELIABLE
-        )
+        self.pub_truth = self.create_publisher(RobotState, topics.TRUTH_STATE, 10)
+        self.pub_events = self.create_publisher(ContactEvent, topics.TRUTH_EVENTS, qos.RELIABLE)
         self._event_index = 0  # simulator events already published
-        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', RELIABLE)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._on_diagnostics, clock=steady)
         self.gate: LockstepGate | None = None
@@ -152,9 +148,9 @@ class BoardEmulatorNode(Node):
         follow_the_graph(self, gate, self._pump)
         for name in self.boards:
             callback = partial(self._on_command, name)
-            topic = f'actuators/{name}/command'
-            self.create_subscription(ActuatorCommand, topic, callback, COMMAND)
-        self.pub_clock = self.create_publisher(ClockMsg, '/clock', RELIABLE)
+            topic = topics.actuator_command(name)
+            self.create_subscription(ActuatorCommand, topic, callback, qos.COMMAND)
+        self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.RELIABLE)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.truth_every = max(1, round(1.0 / (p['truth_rate'] * STATUS_PERIOD)))
         self.steps = 0

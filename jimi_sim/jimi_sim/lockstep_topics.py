@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 
+from jimi_common import qos, topics
 from jimi_msgs.msg import JointTorqueCommand, RobotState  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.lockstep import LockstepGate
@@ -30,8 +30,10 @@ def follow_the_graph(node: Node, gate: LockstepGate, answered: Callable[[], None
         gate.on_robot_state(cv.from_time(msg.header.stamp))
         answered()
 
-    sensor = qos_profile_sensor_data
+    sensor = qos.SENSOR
     if gate.follow_torque_command:
-        node.create_subscription(JointTorqueCommand, 'joint_torque_command', on_torque, sensor)
+        node.create_subscription(
+            JointTorqueCommand, topics.JOINT_TORQUE_COMMAND, on_torque, sensor
+        )
     if gate.follow_robot_state:
-        node.create_subscription(RobotState, 'robot_state', on_state, sensor)
+        node.create_subscription(RobotState, topics.ROBOT_STATE, on_state, sensor)

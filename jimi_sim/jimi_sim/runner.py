@@ -26,7 +26,7 @@ from jimi_sim.physics.sensors import SensorSuite, StatusReading, ViconReading
 from jimi_sim.physics.simulator import Simulator
 from jimi_sim.physics.types import ActuatorTruth, ContactEvent
 
-VALID_MODES = (0, 1, 2, 3, MODE_JOINT_TORQUE)
+VALID_MODES = (*(int(m) for m in Mode), MODE_JOINT_TORQUE)
 
 
 @dataclass
@@ -163,7 +163,7 @@ class SimRunner:
         p = self.sim.robot.actuators[name]
         board = self.boards[name]
         command = board.command
-        if out.mode == 0 or command is None:
+        if out.mode == Mode.DISABLED or command is None:
             return 0.0
         gear = p.G_je * p.G_er
         if out.mode == MODE_JOINT_TORQUE:

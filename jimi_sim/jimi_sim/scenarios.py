@@ -27,6 +27,7 @@ import pinocchio as pin
 from jimi_control.controller import CentroidalController, ControlStatus, EstimatedState, Safety
 from jimi_control.errors import PlantError
 from jimi_control.gains import ControlGains, offline_gains
+from jimi_control.phase import Phase
 from jimi_description.params import RobotParams, load_robot
 from jimi_sim.harness import HarnessConfig, HarnessSim
 
@@ -180,7 +181,9 @@ def run(
             break
         if k % 10 == 0:
             result.samples_x.append((plant.t, float(plant.com()[0])))
-        if status.phase == 1 and prev_phase == 0:  # touch-down: the hop before it is complete
+        if (
+            status.phase == Phase.STANCE and prev_phase == Phase.FLIGHT
+        ):  # touch-down: the hop before it is complete
             x = float(plant.com()[0])
             if prev_td is not None and status.hop_count > 0:
                 speed = (x - prev_td[1]) / (t - prev_td[0])
@@ -316,7 +319,12 @@ def push(plant: str, robot_name: str, impulse: float = 5.0):
 
     def events(t: float, p: Plant, c: CentroidalController) -> None:
         st = c.status
-        if not state['done'] and st.hop_count >= 10 and st.phase == 1 and st.sigma >= 0.5:
+        if (
+            not state['done']
+            and st.hop_count >= 10
+            and st.phase == Phase.STANCE
+            and st.sigma >= 0.5
+        ):
             p.push(impulse)
             state['done'] = True
             state['hop'] = st.hop_count

@@ -22,14 +22,12 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy as Durability
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from rclpy.qos import QoSReliabilityPolicy as Reliability
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from jimi_common import qos, topics
 from jimi_common.executor import spin
 from jimi_common.params import declare
 from jimi_description.params import ACTUATOR_NAMES, load_robot
@@ -49,13 +47,6 @@ from jimi_sim.physics.sensors import VICON_BODIES
 from jimi_sim.runner import SimRunner, StepOutput
 from jimi_sim.settings import PARAMETERS, sim_config
 
-RELIABLE = QoSProfile(depth=10, reliability=Reliability.RELIABLE)
-COMMAND = QoSProfile(depth=1, reliability=Reliability.BEST_EFFORT)
-SENSOR = qos_profile_sensor_data
-LATCHED = QoSProfile(
-    depth=1, reliability=Reliability.RELIABLE, durability=Durability.TRANSIENT_LOCAL
-)
-
 
 class SimulatorNode(Node):
     """Steps a SimRunner on a steady wall timer (real time x factor, or as fast as possible)."""
@@ -71,25 +62,27 @@ class SimulatorNode(Node):
         )
         self.runner.paused = bool(p['start_paused'])
         pub = self.create_publisher
-        truth = pub(RobotState, '~/ground_truth/robot_state', RELIABLE)
+        truth = pub(RobotState, topics.TRUTH_STATE, qos.RELIABLE)
         self.topics: dict[str, list[Any]] = {
-            'clock': [pub(ClockMsg, '/clock', RELIABLE)],
-            'joint_states': [pub(JointState, 'joint_states', SENSOR)],
-            'truth': [truth, pub(RobotState, 'robot_state', SENSOR)]
+            'clock': [pub(ClockMsg, topics.CLOCK, qos.RELIABLE)],
+            'joint_states': [pub(JointState, topics.JOINT_STATES, qos.SENSOR)],
+            'truth': [truth, pub(RobotState, topics.ROBOT_STATE, qos.SENSOR)]
             if p['ground_truth_state']
             else [truth],
-            'energy': [pub(SimEnergy, '~/ground_truth/energy', RELIABLE)],
-            'event': [pub(ContactEvent, '~/ground_truth/contact_events', RELIABLE)],
-            'diagnostics': [pub(DiagnosticArray, 'diagnostics', RELIABLE)],
+            'energy': [pub(SimEnergy, topics.TRUTH_ENERGY, qos.RELIABLE)],
+            'event': [pub(ContactEvent, topics.TRUTH_EVENTS, qos.RELIABLE)],
+            'diagnostics': [pub(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)],
         }
         for n in ACTUATOR_NAMES:
-            self.topics[f'state/{n}'] = [pub(ActuatorState, f'actuators/{n}/state', SENSOR)]
+            self.topics[f'state/{n}'] = [pub(ActuatorState, topics.actuator_state(n), qos.SENSOR)]
         for b in VICON_BODIES:
-            self.topics[f'pose/{b}'] = [pub(PoseStamped, f'vicon/{b}/pose', SENSOR)]
+            self.topics[f'pose/{b}'] = [pub(PoseStamped, topics.vicon_pose(b), qos.SENSOR)]
         for n in ACTUATOR_NAMES:
             callback = partial(self._on_command, n)
-            self.create_subscription(ActuatorCommand, f'actuators/{n}/command', callback, COMMAND)
-        self.create_subscription(Bool, 'estop', self._on_estop, LATCHED)
+            self.create_subscription(
+                ActuatorCommand, topics.actuator_command(n), callback, qos.COMMAND
+            )
+        self.create_subscription(Bool, topics.ESTOP, self._on_estop, qos.LATCHED)
         self.gate: LockstepGate | None = None
         if p['lockstep']:
             # the simulator's own ground-truth robot_state needs no waiting for

@@ -1,8 +1,8 @@
-"""The controller's acceptance in closed loop: the suite's simulator jimi_sim (ideal actuators) for the
-long runs (it is the faster of the two plants), the controller's own harness for short ones.
+"""The controller's acceptance in closed loop: the suite's simulator jimi_sim (ideal actuators) for
+the long runs (it is the faster of the two plants), the controller's own harness for short ones.
 
-The long runs are marked slow (they also run in CI); `python -m jimi_sim.scenarios ...`
-prints the same figures for both plants (docs/CONTROL.md).
+The long runs are marked slow (they also run in CI); `python -m jimi_sim.scenarios ...` prints the
+same figures for both plants (docs/CONTROL.md).
 """
 
 import math

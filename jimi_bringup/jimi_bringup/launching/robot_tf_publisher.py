@@ -23,12 +23,12 @@ from geometry_msgs.msg import TransformStamped
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from jimi_bringup.launching.robot_frames import Frame, robot_frames
 from jimi_bringup.launching.throttle import Throttle
+from jimi_common import qos, topics
 from jimi_common.executor import spin
 from jimi_common.params import Spec, declare
 from jimi_common.stamps import set_stamp
@@ -41,9 +41,6 @@ PARAMS: dict[str, Spec] = {
     'max_rate_hz': (50.0, '/tf messages per second, at most [Hz]', (0.1, 1000.0), True),
     'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
 }
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 FIXED = {('shank', 'foot')}  # the URDF's fixed joints: /tf_static
 
 
@@ -78,16 +75,14 @@ class RobotTfPublisher(Node):
         self.robot = load_robot(p['robot'])
         self.throttle = Throttle(float(p['max_rate_hz']))
         self.counts = {'received': 0, 'published': 0, 'throttled': 0, 'non_finite': 0}
-        self.description_pub = self.create_publisher(String, 'robot_description', LATCHED)
+        self.description_pub = self.create_publisher(String, topics.ROBOT_DESCRIPTION, qos.LATCHED)
         self.description_pub.publish(String(data=to_urdf(self.robot)))
-        self.static_pub = self.create_publisher(TFMessage, '/tf_static', LATCHED)
+        self.static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, qos.LATCHED)
         fixed = [f for f in robot_frames(self.robot, 0.0, 0.0, 0.0, 0.0, 0.0) if _fixed(f)]
         self._publish(self.static_pub, fixed, self.get_clock().now().nanoseconds * 1e-9)
-        self.tf_pub = self.create_publisher(TFMessage, '/tf', 10)
-        self.diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self.create_subscription(
-            RobotState, 'robot_state', self._on_state, qos_profile_sensor_data
-        )
+        self.tf_pub = self.create_publisher(TFMessage, topics.TF, 10)
+        self.diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self._on_state, qos.SENSOR)
         self.create_timer(float(p['diagnostics_period']), self._report)
 
     def _on_state(self, msg: Any) -> None:

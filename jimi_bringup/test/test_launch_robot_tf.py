@@ -26,22 +26,34 @@ from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
 
 
 class Graph:
-    """The node under test and a client node in one private context, spun by hand."""
+    """The node under test and a client node, each in its own context (two DDS participants,
+    as two processes would be), spun by hand in this thread."""
 
     def __init__(self, **params: Any) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context)
+        self.contexts = (Context(), Context())
+        for context in self.contexts:
+            rclpy.init(context=context)
         overrides = [rclpy.parameter.Parameter(k, value=v) for k, v in params.items()]
-        self.node = RobotTfPublisher(context=self.context, parameter_overrides=overrides)
-        self.client = rclpy.create_node('tf_client', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.client)
+        self.node = RobotTfPublisher(context=self.contexts[0], parameter_overrides=overrides)
+        self.client = rclpy.create_node('tf_client', context=self.contexts[1])
+        self.executors = (
+            SingleThreadedExecutor(context=self.contexts[0]),
+            SingleThreadedExecutor(context=self.contexts[1]),
+        )
+        self.executors[0].add_node(self.node)
+        self.executors[1].add_node(self.client)
         self.state_pub = self.client.create_publisher(
             RobotState, 'robot_state', qos_profile_sensor_data
         )
         self.tf: list[Any] = []
         self.client.create_subscription(TFMessage, '/tf', self.tf.append, 10)
+        # best-effort states sent before discovery matched would be lost: wait for both ways
+        self.spin_until(
+            lambda: (
+                self.state_pub.get_subscription_count() > 0
+                and self.node.tf_pub.get_subscription_count() > 0
+            )
+        )
 
     def latched(self, msg_type: Any, topic: str) -> Any:
         """Subscribe late (after the node published) and return the one latched message."""
@@ -50,17 +62,32 @@ class Graph:
         self.spin_until(lambda: bool(got))
         return got[0]
 
+    def send(self, state: Any) -> None:
+        """Publish one state until the node has it (the state QoS is best effort)."""
+        before = self.node.counts['received']
+        for _ in range(5):
+            self.state_pub.publish(state)
+            try:
+                self.spin_until(lambda: self.node.counts['received'] > before, 1.0)
+                return
+            except AssertionError:
+                continue
+        raise AssertionError('the node never received the state')
+
     def spin_until(self, done: Any, timeout: float = 10.0) -> None:
         end = time.monotonic() + timeout
         while not done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+            for executor in self.executors:
+                executor.spin_once(timeout_sec=0.01)
         assert done(), 'timed out'
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
+        for executor in self.executors:
+            executor.shutdown()
         self.client.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self.node.destroy_node()
+        for context in self.contexts:
+            rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture
@@ -108,7 +135,7 @@ def test_the_tf_chain_puts_the_foot_where_the_state_says(graph: Graph) -> None:
     (/tf_static) composed give the state's foot position, in the x-z plane (y = 0)."""
     static = graph.latched(TFMessage, '/tf_static').transforms
     q = (0.35, -0.2, 0.1, 0.42, 0.03)  # theta_s, theta_t, theta_b [rad], foot x, z [m]
-    graph.state_pub.publish(_state(2.0, *q))
+    graph.send(_state(2.0, *q))
     graph.spin_until(lambda: bool(graph.tf))
     chain = {t.child_frame_id: t for t in graph.tf[-1].transforms + list(static)}
     assert graph.tf[-1].transforms[0].header.stamp.sec == 2  # the state's stamp, not "now"
@@ -130,24 +157,23 @@ def test_the_tf_chain_puts_the_foot_where_the_state_says(graph: Graph) -> None:
 def test_tf_is_rate_limited_on_the_state_stamps(graph: Graph) -> None:
     graph.latched(TFMessage, '/tf_static')
     for i in range(100):  # 100 states 1 ms apart (sim or hardware stamps): 0.1 s at 50 Hz
-        graph.state_pub.publish(_state(1.0 + i * 1e-3, 0.3, -0.2, 0.0, 0.0, 0.0))
-        graph.spin_until(
-            lambda n=i + 1: graph.node.counts['received'] == n
-        )  # best effort, depth 5
+        graph.send(_state(1.0 + i * 1e-3, 0.3, -0.2, 0.0, 0.0, 0.0))
     graph.spin_until(lambda: len(graph.tf) == graph.node.counts['published'])
     assert graph.node.counts['published'] == 5  # t = 1.00, 1.02, ..., 1.08
-    assert graph.node.counts['throttled'] == 95
+    # every other state throttled (a repeat of a late one has the same stamp: throttled too)
+    assert graph.node.counts['throttled'] == graph.node.counts['received'] - 5 >= 95
 
 
 def test_non_finite_states_are_counted_and_never_published(graph: Graph) -> None:
     reports: list[Any] = []
     graph.client.create_subscription(DiagnosticArray, 'diagnostics', reports.append, 10)
-    graph.state_pub.publish(_state(1.0, math.nan, 0.0, 0.0, 0.0, 0.0))
-    graph.state_pub.publish(_state(1.5, 0.3, -0.2, 0.0, math.inf, 0.0))
-    graph.state_pub.publish(_state(2.0, 0.3, -0.2, 0.0, 0.1, 0.0))
-    graph.spin_until(lambda: graph.node.counts['received'] == 3 and bool(graph.tf))
-    assert graph.node.counts['non_finite'] == 2 and graph.node.counts['published'] == 1
+    graph.send(_state(1.0, math.nan, 0.0, 0.0, 0.0, 0.0))
+    graph.send(_state(1.5, 0.3, -0.2, 0.0, math.inf, 0.0))
+    graph.send(_state(2.0, 0.3, -0.2, 0.0, 0.1, 0.0))
+    graph.spin_until(lambda: bool(graph.tf))
+    assert graph.node.counts['non_finite'] >= 2 and graph.node.counts['published'] == 1
     graph.spin_until(lambda: any(r.status[0].values for r in reports), timeout=5.0)
     status = reports[-1].status[0]
-    assert status.level == status.WARN and '2 non-finite' in status.message
-    assert {kv.key: kv.value for kv in status.values}['non_finite'] == '2'
+    bad = graph.node.counts['non_finite']  # 2, or 3 if a resent one arrived twice
+    assert status.level == status.WARN and f'{bad} non-finite' in status.message
+    assert {kv.key: kv.value for kv in status.values}['non_finite'] == str(bad)

@@ -172,8 +172,11 @@ def test_non_finite_states_are_counted_and_never_published(graph: Graph) -> None
     graph.send(_state(2.0, 0.3, -0.2, 0.0, 0.1, 0.0))
     graph.spin_until(lambda: bool(graph.tf))
     assert graph.node.counts['non_finite'] >= 2 and graph.node.counts['published'] == 1
-    graph.spin_until(lambda: any(r.status[0].values for r in reports), timeout=5.0)
-    status = reports[-1].status[0]
     bad = graph.node.counts['non_finite']  # 2, or 3 if a resent one arrived twice
+
+    def counted(report: Any) -> bool:
+        return {kv.key: kv.value for kv in report.status[0].values}['non_finite'] == str(bad)
+
+    graph.spin_until(lambda: any(counted(r) for r in reports), timeout=5.0)
+    status = next(r for r in reports if counted(r)).status[0]
     assert status.level == status.WARN and f'{bad} non-finite' in status.message
-    assert {kv.key: kv.value for kv in status.values}['non_finite'] == str(bad)

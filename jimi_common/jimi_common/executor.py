@@ -16,6 +16,7 @@ only the composition container builds one, when a description asks for threads.)
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import os
 import signal
 import threading
@@ -86,3 +87,35 @@ def spin(*nodes: Any, kind: str | None = None) -> None:
         spin_executor(executor, context, stop)
     finally:
         executor.shutdown()
+
+
+def run_node(
+    factory: Callable[[], Any],
+    args: list[str] | None = None,
+    refuse: tuple[type[BaseException], ...] = (),
+    name: str = '',
+) -> int:
+    """A node executable's main(), the Jazzy shape: init, build, spin, destroy, shut down.
+
+    An exception of `refuse` raised while the node is built (a bad parameter, a missing
+    optional dependency) is printed as one line `<name>: error: <reason>` and gives exit code
+    2; Ctrl-C or an external shutdown end the spin normally (exit code 0).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except refuse as exc:
+        print(f'{name or getattr(factory, "__name__", "node")}: error: {exc}', flush=True)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

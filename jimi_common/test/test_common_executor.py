@@ -59,3 +59,34 @@ def test_spin_runs_timers_and_subscriptions_and_ends_on_sigint(kind, ros_env):
     ticks, seen = (int(part.split('=')[1]) for part in done[0].split()[1:])
     assert ticks > 500, out  # the timer ran at (roughly) its 1 kHz
     assert seen > 0.5 * ticks, out  # and the subscription got the messages it published
+
+
+RUN_NODE_CHILD = """
+import rclpy
+from jimi_common.executor import run_node
+
+def refused():
+    raise ValueError('rate = -1 Hz is out of range: allowed (0, 1000]')
+
+code = run_node(refused, [], refuse=(ValueError,), name='some_node')
+print('exit', code, 'ok' if not rclpy.ok() else 'still up', flush=True)
+code = run_node(lambda: rclpy.create_node('quitter'), [])  # spins until SIGINT
+print('exit', code, flush=True)
+"""
+
+
+def test_run_node_refuses_bad_construction_with_exit_2_and_ends_cleanly_on_sigint(ros_env):
+    proc = subprocess.Popen(
+        [sys.executable, '-c', RUN_NODE_CHILD],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=20)
+    lines = out.splitlines()
+    assert 'some_node: error: rate = -1 Hz is out of range: allowed (0, 1000]' in lines, out
+    assert 'exit 2 ok' in lines, out  # refused, and rclpy shut down again
+    assert lines[-1] == 'exit 0' and 'Traceback' not in out, out

@@ -18,9 +18,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64
@@ -29,7 +27,7 @@ from std_srvs.srv import SetBool
 from jimi_common import intra_process as ipc
 from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_control import warm_up
 from jimi_control.controller import CentroidalController, EstimatedState, Safety
 from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
@@ -213,18 +211,10 @@ class CentroidalControllerNode(Node):
         self.diag_pub.publish(diagnostics(self, [(level, 'controller', message, 'jimi', values)]))
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node: init, spin (the suite's executor), shut down (Jazzy shape)."""
-    rclpy.init(args=args)
-    node = CentroidalControllerNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(CentroidalControllerNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

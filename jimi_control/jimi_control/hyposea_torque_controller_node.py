@@ -10,14 +10,12 @@ from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from jimi_common import intra_process as ipc
 from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_control.conversions import (
     actuator_measurement,
     fill_actuator_command,
@@ -157,18 +155,10 @@ class HypoSeaTorqueControllerNode(Node):
         self.diag_pub.publish(diagnostics(self, entries))
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node (Jazzy shape)."""
-    rclpy.init(args=args)
-    node = HypoSeaTorqueControllerNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(HypoSeaTorqueControllerNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -16,7 +16,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
@@ -25,7 +24,7 @@ from std_srvs.srv import SetBool
 from jimi_common import intra_process as ipc
 from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
-from jimi_common.executor import make_executor, spin, spin_executor
+from jimi_common.executor import make_executor, run_node, spin_executor
 from jimi_common.params import declare
 from jimi_description.params import load_robot
 from jimi_driver import conversions as conv
@@ -169,7 +168,13 @@ class MotorBoardDriver(LifecycleNode):
         self._estop = None
 
     def destroy_node(self) -> None:
-        """Stop the e-stop thread first: a thread still spinning at exit aborts the process."""
+        """End the board sessions (zero duty, SESSION_END), then stop the e-stop thread.
+
+        The thread goes before the node: a thread still spinning at exit aborts the process.
+        """
+        if self.core is not None:
+            self.core.close()
+            self.core = None
         self._stop_estop()
         super().destroy_node()
 
@@ -301,20 +306,10 @@ class MotorBoardDriver(LifecycleNode):
             )
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the driver (single-threaded executor; the UDP path has its own I/O thread)."""
-    rclpy.init(args=args)
-    node = MotorBoardDriver()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node.core is not None:
-            node.core.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(MotorBoardDriver, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -13,14 +13,12 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from jimi_common import intra_process as ipc
 from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_common.params import declare
 from jimi_driver import conversions as conv
 from jimi_driver.errors import DriverError, HardwareError
@@ -125,23 +123,10 @@ class ViconBridge(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the bridge."""
-    rclpy.init(args=args)
-    try:
-        node = ViconBridge()
-    except (HardwareError, ValueError) as exc:
-        print(f'vicon_bridge: {exc}')
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(ViconBridge, args, refuse=(HardwareError, ValueError), name='vicon_bridge')
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

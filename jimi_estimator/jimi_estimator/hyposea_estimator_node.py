@@ -14,13 +14,11 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from jimi_common import intra_process as ipc
 from jimi_common import qos, topics
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_description.params import PHI_NAMES
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
@@ -219,18 +217,10 @@ def tracker_base(f: Any) -> float:
     return float(f.base_params.R_m)
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node (the Jazzy main shape)."""
-    rclpy.init(args=args)
-    node = HypoSeaEstimatorNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(HypoSeaEstimatorNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -15,15 +15,13 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from jimi_common import intra_process as ipc
 from jimi_common import io_loop, qos, topics
 from jimi_common.clock import now_seconds
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_description.params import load_robot
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
@@ -284,18 +282,10 @@ class RobotStateEstimatorNode(Node):
         self.diag_pub.publish(array)
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node (the Jazzy main shape)."""
-    rclpy.init(args=args)
-    node = RobotStateEstimatorNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(RobotStateEstimatorNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

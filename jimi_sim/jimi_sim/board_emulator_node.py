@@ -32,15 +32,13 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool
 
 from jimi_common import qos, topics
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_common.params import declare
 from jimi_description.params import load_robot
 from jimi_hardware.board_config import default_path, load_boards, save_calibrations
@@ -303,14 +301,6 @@ class BoardEmulatorNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the board emulator (Jazzy main shape)."""
-    rclpy.init(args=args)
-    node = BoardEmulatorNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(BoardEmulatorNode, args)

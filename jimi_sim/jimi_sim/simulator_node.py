@@ -17,10 +17,8 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -28,7 +26,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from jimi_common import qos, topics
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_common.params import declare
 from jimi_description.params import ACTUATOR_NAMES, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
@@ -231,14 +229,6 @@ class SimulatorNode(Node):
         self.topics['diagnostics'][0].publish(msg)
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the simulator node (Jazzy main shape)."""
-    rclpy.init(args=args)
-    node = SimulatorNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(SimulatorNode, args)

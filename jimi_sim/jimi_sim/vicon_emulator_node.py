@@ -11,11 +11,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_common.params import declare
 from jimi_description.params import load_robot
 from jimi_sim.emulation import SharedRobot, ViconStreamer
@@ -51,14 +49,6 @@ class ViconEmulatorNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the Vicon emulator (Jazzy main shape)."""
-    rclpy.init(args=args)
-    node = ViconEmulatorNode()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(ViconEmulatorNode, args)

@@ -19,8 +19,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
@@ -28,6 +26,7 @@ from jimi_bringup.cli.conversions import message_to_data, resolve_type
 from jimi_bringup.launching.errors import ProcessError
 from jimi_bringup.launching.robot_frames import Frame, robot_frames
 from jimi_bringup.launching.throttle import Throttle
+from jimi_common.executor import run_node
 from jimi_description.params import load_robot
 from jimi_description.urdf import to_urdf
 
@@ -159,18 +158,4 @@ class FoxgloveBridge(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``foxglove_bridge`` executable."""
-    rclpy.init(args=args)
-    try:
-        node = FoxgloveBridge()
-    except ProcessError as exc:
-        print(f'foxglove_bridge: error: {exc}', flush=True)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(FoxgloveBridge, args, refuse=(ProcessError,), name='foxglove_bridge')

@@ -20,8 +20,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
@@ -29,7 +27,7 @@ from tf2_msgs.msg import TFMessage
 from jimi_bringup.launching.robot_frames import Frame, robot_frames
 from jimi_bringup.launching.throttle import Throttle
 from jimi_common import qos, topics
-from jimi_common.executor import spin
+from jimi_common.executor import run_node
 from jimi_common.params import Spec, declare
 from jimi_common.stamps import set_stamp
 from jimi_description.params import load_robot
@@ -123,13 +121,4 @@ class RobotTfPublisher(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``robot_tf_publisher`` executable."""
-    rclpy.init(args=args)
-    node = RobotTfPublisher()
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RobotTfPublisher, args)

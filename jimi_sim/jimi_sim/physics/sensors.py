@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from jimi_description.params import ACTUATOR_NAMES
+from jimi_hardware.vicon_frames import rot_x, rot_y
 from jimi_sim.physics.config import SensorConfig
 from jimi_sim.physics.simulator import Simulator
 from jimi_sim.physics.types import ActuatorTruth, FloatArray
@@ -69,18 +70,6 @@ class ViconReading:
     rotation: FloatArray  # world_R_link (3x3)
     vicon_position: FloatArray  # Vicon frame [m] (3)
     vicon_rotation: FloatArray  # vicon_R_link (3x3)
-
-
-def rot_x(a: float) -> FloatArray:
-    """Rotation about x by a [rad]."""
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> FloatArray:
-    """Rotation about y by a [rad]."""
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 class SensorSuite:

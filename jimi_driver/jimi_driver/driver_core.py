@@ -15,10 +15,8 @@ Time: `clock()` is the node clock [s] (command ages, stamps); link statistics us
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
-from enum import IntEnum
 import math
 import os
 import random
@@ -27,188 +25,44 @@ import threading
 import time
 from typing import Any
 
-from jimi_description.params import HypoSeaParams, RobotParams
+from jimi_description.params import RobotParams
+from jimi_driver.board_link import (
+    BoardLink,
+    BoardReport,
+    BoardSample,
+    DiagnosticLevel,
+    fault_names,
+)
+from jimi_driver.board_reports import link_report
 from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings
 from jimi_driver.direction_check import DirectionCheck, DirectionCheckSettings, DirectionReport
 from jimi_driver.errors import CalibrationError, ConfigError, DecodeError, SessionError
-from jimi_driver.link_stats import Arrival, BoardClock, LatencyMeter, RateMeter, SequenceTracker
+from jimi_driver.link_stats import Arrival
+from jimi_driver.settings import DriverSettings, settings_from_parameters
 from jimi_driver.udp_queue import take_queued
 from jimi_hardware import protocol as proto
-from jimi_hardware.board_config import BOARD_RATED_VOLTAGE, BoardConfig, Calibration
-from jimi_hardware.codec import DEFAULT_CODEC, load_codec
+from jimi_hardware.board_config import BoardConfig, Calibration
+from jimi_hardware.codec import load_codec
 from jimi_hardware.safety import CommandRequest, Feedback, SafetyLayer, SafetyLimits
 
+__all__ = [  # the facade: callers import these from here
+    'BoardLink',
+    'BoardReport',
+    'BoardSample',
+    'DiagnosticLevel',
+    'DriverCore',
+    'DriverSettings',
+    'fault_names',
+    'settings_from_parameters',
+]
+
 TWO_PI = 2.0 * math.pi
-
-
-@dataclass(frozen=True)
-class DriverSettings:
-    """Driver-wide settings (the node's parameters; units beside each field)."""
-
-    host_address: str = '0.0.0.0'  # IPv4 the driver binds
-    host_port: int = proto.DEFAULT_HOST_PORT  # UDP port the driver binds (0 = any)
-    discovery_address: str = '255.255.255.255'  # where DISCOVER goes for boards without address
-    command_timeout: float = 0.05  # [s] a command older than this -> safe output
-    # [V] bus over-voltage trip (regeneration, 4.6.4): 2 V under the boards' 48 V rating, 4 V
-    # over the 42 V bus
-    overvoltage: float = 46.0
-    overvoltage_hysteresis: float = 2.0  # [V] re-arm only below overvoltage - this
-    allow_uncalibrated: bool = False  # allow arming a board without calibration
-    limit_policy: str = 'zero'  # 'zero': refuse over-limit setpoints; 'clamp': clamp them
-    silence_timeout: float = 0.05  # [s] no STATUS for this long -> FAULT_COMMS
-    resession_timeout: float = 1.0  # [s] silence after which SESSION_START is sent again
-    heartbeat_period: float = 0.1  # [s]
-    configure_timeout: float = 3.0  # [s] to discover and open every session
-    retry_period: float = 0.2  # [s] between DISCOVER / SESSION_START retries
-    realtime_priority: int = 0  # SCHED_FIFO priority of the I/O thread (1..99), 0 = normal
-    # The boards' clock is the node clock (emulated boards on sim time, source:=sim_udp with
-    # lockstep): stamp each sample with its board time, not through the host-clock mapping.
-    stamp_board_time: bool = False
-    # Send each controller command to its board on arrival (push_command), not only with the
-    # decision at the next STATUS: one STATUS period less from the torque loop to the motor.
-    # Every COMMAND then names in status_sequence the STATUS its controller command answers.
-    command_push: bool = False
-    codec: str = DEFAULT_CODEC  # the boards' wire format, by name (codec.py)
-
-    def __post_init__(self) -> None:
-        """Validate every value; the message names the parameter, value and range."""
-        ranges = {
-            'host_port': (self.host_port, 0, 65535),
-            'command_timeout': (self.command_timeout, 1e-3, 5.0),
-            'overvoltage': (self.overvoltage, 5.0, 100.0),
-            'overvoltage_hysteresis': (self.overvoltage_hysteresis, 0.0, 20.0),
-            'silence_timeout': (self.silence_timeout, 1e-3, 10.0),
-            'resession_timeout': (self.resession_timeout, 0.01, 60.0),
-            'heartbeat_period': (self.heartbeat_period, 1e-3, 10.0),
-            'configure_timeout': (self.configure_timeout, 0.05, 120.0),
-            'retry_period': (self.retry_period, 1e-3, 10.0),
-            'realtime_priority': (self.realtime_priority, 0, 99),
-        }
-        for name, (value, low, high) in ranges.items():
-            if not low <= value <= high:
-                raise ConfigError(f'{name} = {value} is out of range: allowed [{low:g}, {high:g}]')
-        if self.overvoltage > BOARD_RATED_VOLTAGE:
-            raise ConfigError(
-                f"overvoltage = {self.overvoltage} V is above the boards' rating: allowed "
-                f'[5, {BOARD_RATED_VOLTAGE:g}] V (the bus must trip before it harms them)'
-            )
-        if self.limit_policy not in ('zero', 'clamp'):
-            raise ConfigError(f"limit_policy = {self.limit_policy!r}: allowed 'zero', 'clamp'")
-
-
-_PARAMETER_NAMES = {'overvoltage': 'overvoltage_threshold'}
-
-
-def settings_from_parameters(values: dict[str, object]) -> DriverSettings:
-    """DriverSettings from the node's parameter values (names as in node_params.py)."""
-    kwargs = {
-        f.name: values[_PARAMETER_NAMES.get(f.name, f.name)]
-        for f in fields(DriverSettings)
-        if _PARAMETER_NAMES.get(f.name, f.name) in values
-    }
-    return DriverSettings(**kwargs)  # type: ignore[arg-type]
-
-
-@dataclass(slots=True)
-class BoardSample:
-    """One status packet converted to SI (what the node publishes as ActuatorState)."""
-
-    name: str
-    board_id: int
-    sequence: int
-    board_time: float  # [s]
-    stamp: float  # node clock at sampling [s] (board time mapped through the link latency)
-    rotor_angle: float  # theta_r [rad]
-    rotor_velocity: float  # [rad/s], NaN if not measured
-    spring_deflection: float  # theta_e [rad]
-    joint_angle: float  # theta_j [rad] (4.31)
-    joint_velocity: float  # d theta_j / dt from consecutive samples [rad/s], NaN at first
-    spring_torque: float  # tau_ee(theta_e) [N m] (4.4), NaN if uncalibrated
-    joint_torque: float  # G_je tau_ee [N m] (4.19), NaN if uncalibrated
-    motor_current: float  # [A]
-    bus_voltage: float  # [V]
-    applied_duty: float  # [-]
-    applied_voltage: float  # [V]
-    mode: int  # protocol Mode the board executes
-    armed: bool  # board output stage enabled
-    calibrated: bool
-    fault_flags: int  # board faults | driver faults
-    received: float  # time.monotonic() at receipt [s] (packet-to-topic latency)
-
-
-@dataclass
-class BoardLink:
-    """Runtime state of one board."""
-
-    config: BoardConfig
-    actuator: HypoSeaParams
-    safety: SafetyLayer
-    address: tuple[str, int] | None = None
-    announce: proto.Announce | None = None
-    session_id: int = 0
-    session_open: bool = False
-    calibration: Calibration | None = None
-    command: CommandRequest | None = None
-    command_sequence: int = 0
-    heartbeat_sequence: int = 0
-    seq: SequenceTracker = field(default_factory=SequenceTracker)
-    rate: RateMeter = field(default_factory=RateMeter)
-    latency: LatencyMeter = field(default_factory=LatencyMeter)
-    clock: BoardClock = field(default_factory=BoardClock)
-    drops: Counter[str] = field(default_factory=Counter)
-    commands_received: int = 0
-    commands_sent: int = 0
-    safe_outputs: int = 0
-    published: int = 0
-    unpublished: int = 0  # accepted while the node was not active
-    last_status: float = -math.inf  # monotonic [s]
-    silent: bool = True
-    silences: int = 0
-    sessions_opened: int = 0
-    last_fault: str = ''
-    last_fault_flags: int = 0
-    fault_history: deque[str] = field(default_factory=lambda: deque(maxlen=16))
-    last_reason: str = ''
-    last: BoardSample | None = None
-    pushed: bool = False  # command_push: a command was pushed since the last STATUS
-    routine: CalibrationRoutine | DirectionCheck | None = None  # the board's duty meanwhile
-    routine_done: threading.Event = field(default_factory=threading.Event)
-
-    @property
-    def calibrated(self) -> bool:
-        """A calibration valid for this power-up is loaded."""
-        return self.calibration is not None
-
-
-class DiagnosticLevel(IntEnum):
-    """diagnostic_msgs/DiagnosticStatus levels (the core stays free of ROS imports)."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-
-
-@dataclass(frozen=True)
-class BoardReport:
-    """Diagnostics of one board (converted to DiagnosticStatus by the node)."""
-
-    name: str
-    board_id: int
-    address: str
-    level: int  # a DiagnosticLevel
-    message: str
-    values: dict[str, str]
 
 
 DRAIN_MAX = 64  # datagrams taken from the socket at once when the host fell behind [-]
 HOUSEKEEPING_PERIOD = 0.005  # silence, heartbeat and session duties on a shared I/O loop [s]
 MAX_BACKLOG_US = 5000  # STATUS older than this behind its board's newest is skipped [us]
 CLOCK_PAIR_TOLERANCE = 5e-5  # node and monotonic clock read this close count as one instant [s]
-
-
-def fault_names(bits: int) -> str:
-    """'OVERVOLTAGE|ESTOP' for a fault word, '' for none."""
-    return '|'.join(f.name or '' for f in proto.Fault if f and bits & f)
 
 
 class DriverCore:
@@ -1012,61 +866,7 @@ class DriverCore:
         now = time.monotonic()
         out = []
         for name, link in self.links.items():
-            p50, p99 = link.latency.percentiles(50, 99)
-            seq = link.seq
-            silent_for = now - link.last_status
-            level, message = DiagnosticLevel.OK, 'streaming'
-            if not link.session_open:
-                level, message = DiagnosticLevel.ERROR, 'no session'
-            elif link.silent:
-                level, message = DiagnosticLevel.ERROR, f'silent for {silent_for:.3f} s'
-            elif link.safety.estop:
-                level, message = DiagnosticLevel.WARN, 'e-stop active'
-            elif link.safety.latched:
-                level, message = (
-                    DiagnosticLevel.ERROR,
-                    f'fault latched: {link.safety.latched_reason}',
-                )
-            elif not link.safety.armed:
-                level, message = DiagnosticLevel.WARN, 'disarmed'
-            elif link.last_reason:
-                level, message = DiagnosticLevel.WARN, link.last_reason
-            if not link.calibrated and level == DiagnosticLevel.OK:
-                level, message = DiagnosticLevel.WARN, 'uncalibrated'
-            values = {
-                'session_open': str(link.session_open),
-                'armed': str(link.safety.armed),
-                'estop': str(link.safety.estop),
-                'calibrated': str(link.calibrated),
-                'rate_hz': f'{link.rate.rate(now):.1f}',
-                'received': str(seq.accepted + seq.duplicates + seq.reordered),
-                'published': str(link.published),
-                'received_while_inactive': str(link.unpublished),
-                'lost': str(seq.lost),
-                'loss_percent': f'{100.0 * seq.loss_fraction:.4f}',
-                'sequence_gaps': str(seq.gaps),
-                'duplicates': str(seq.duplicates),
-                'reordered': str(seq.reordered),
-                'restarts': str(seq.restarts),
-                'crc_failures': str(link.drops.get(DecodeError.CRC, 0)),
-                'latency_p50_us': f'{p50 * 1e6:.1f}',
-                'latency_p99_us': f'{p99 * 1e6:.1f}',
-                'latency_max_us': f'{link.latency.maximum * 1e6:.1f}',
-                'silences': str(link.silences),
-                'sessions_opened': str(link.sessions_opened),
-                'commands_received': str(link.commands_received),
-                'commands_sent': str(link.commands_sent),
-                'safe_outputs': str(link.safe_outputs),
-                'last_fault': link.last_fault,
-                'safety_reason': link.last_reason,
-                'bus_voltage': f'{link.last.bus_voltage:.2f}' if link.last else 'nan',
-            }
-            for key, count in sorted(dict(link.drops).items()):  # copies: the I/O thread writes
-                values[f'dropped: {key}'] = str(count)
-            for key, count in sorted(dict(link.safety.trips).items()):
-                values[f'safe output: {key}'] = str(count)
-            address = f'{link.address[0]}:{link.address[1]}' if link.address else ''
-            out.append(BoardReport(name, link.config.board_id, address, level, message, values))
+            out.append(link_report(name, link, now))
         senders = dict(self.unknown_senders)  # copy: the I/O thread writes
         values = {f'unknown sender {k}': str(v) for k, v in sorted(senders.items())}
         values['io_thread'] = self.io_thread_policy

@@ -1,7 +1,7 @@
 # Overrides for `jimi launch robot ... overrides:=<this file>` when the joints are HypoSEAs
 # (jimi_sim actuators: hyposea, the default of source:=sim; source:=sim_udp; hardware): the
 # centroidal controller's gait inside the actuator's envelope, the values of
-# jimi_sim.scenarios.SEA_GAINS (test_launch_overrides checks they agree). In-process it hops
+# jimi_control.gains.SEA_GAINS (test_launch_robot checks they agree). In-process it hops
 # 112 of 112 hops at a 6 cm apex, design and as built (docs/CONTROL.md, "HypoSEA actuators").
 /**/centroidal_controller:
   ros__parameters:

@@ -9,11 +9,14 @@ JSON object as its last stdout line. With --quick, scripts that accept --quick r
 from __future__ import annotations
 
 import argparse
+from datetime import UTC, datetime
 import json
 from pathlib import Path
 import subprocess
 import sys
 import time
+
+from common import machine
 
 BENCH_DIR = Path(__file__).resolve().parent
 NOT_BENCHMARKS = {'common', 'run_all'}
@@ -39,9 +42,12 @@ def run_one(script: Path, quick: bool, timeout_s: float) -> dict:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
         return {script.stem: {'error': f'exit {proc.returncode}', 'stderr_tail': tail}}
     result = json.loads(lines[-1])
+    if set(result) != {script.stem}:  # a script that prints its figures without its name
+        result = {script.stem: result}
     for value in result.values():
         if isinstance(value, dict):
             value['wall_s'] = round(time.monotonic() - start, 1)
+            value.setdefault('command', ' '.join(['python', f'bench/{script.name}', *cmd[2:]]))
     return result
 
 
@@ -60,7 +66,14 @@ def main() -> int:
             print(f'unknown benchmark(s) {unknown}; available: {sorted(known)}', file=sys.stderr)
             return 2
         scripts = [p for p in scripts if p.stem in args.only]
-    merged: dict = {}
+    # the results page (jimi bench --page) names the run: date, machine, command
+    merged: dict = {
+        '_run': {
+            'date': datetime.now(UTC).strftime('%Y-%m-%d %H:%M'),
+            'machine': machine(),
+            'command': ' '.join(['jimi bench', *sys.argv[1:]]),
+        }
+    }
     failed = False
     for script in scripts:
         if not args.json:

@@ -8,6 +8,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from jimi_bringup.cli.bench_page import write_page
 from jimi_bringup.cli.errors import CliError
 
 HELP = 'run the benchmarks of bench/ and print a table (or --json)'
@@ -19,6 +20,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', action='store_true', help='one JSON object keyed by benchmark')
     parser.add_argument('--only', nargs='*', metavar='NAME', help='run only these benchmarks')
     parser.add_argument('--quick', action='store_true', help='shorter runs where supported')
+    parser.add_argument(
+        '--page', metavar='FILE', help='render the results page (docs/BENCHMARKS.md) instead'
+    )
+    parser.add_argument(
+        '--from',
+        dest='results',
+        metavar='JSON',
+        help='with --page: the `jimi bench --json` output',
+    )
 
 
 def _bench_dir() -> Path:
@@ -32,7 +42,15 @@ def _bench_dir() -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run bench/run_all.py with the same interpreter and return its exit code."""
+    """Run bench/run_all.py with the same interpreter and return its exit code.
+
+    With --page, render the results page from --from instead (no benchmark runs).
+    """
+    if args.page:
+        if not args.results:
+            raise CliError('--page needs --from RESULTS.json (the output of jimi bench --json)')
+        print(f'wrote {write_page(args.results, args.page)}')
+        return 0
     cmd = [sys.executable, str(_bench_dir() / 'run_all.py')]
     if args.json:
         cmd.append('--json')

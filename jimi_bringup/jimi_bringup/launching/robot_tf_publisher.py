@@ -29,7 +29,7 @@ from jimi_bringup.launching.throttle import Throttle
 from jimi_common import qos, topics
 from jimi_common.executor import run_node
 from jimi_common.params import Spec, declare
-from jimi_common.stamps import set_stamp
+from jimi_common.stamps import from_time, set_stamp
 from jimi_description.params import load_robot
 from jimi_description.urdf import to_urdf
 from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
@@ -91,7 +91,7 @@ class RobotTfPublisher(Node):
             self.get_logger().warning('robot_state with a non-finite coordinate: skipped',
                                       throttle_duration_sec=5.0)  # fmt: skip
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = from_time(msg.header.stamp)
         if not self.throttle.admit('tf', stamp):
             self.counts['throttled'] += 1
             return

@@ -98,7 +98,8 @@ class Probe:
         self.node = rclpy.create_node('reliability_probe', context=self.context)
         self.lock = threading.Lock()
         self.states: list[tuple[float, int]] = []  # (stamp [s], status_flags)
-        self.status: list[tuple[float, int, str]] = []  # (stamp [s], safety_state, reason)
+        # (stamp [s], safety_state, reason, stamp of the state that step judged [s])
+        self.status: list[tuple[float, int, str, float]] = []
         self.hops = 0  # hop_count of the latest controller/status
         self.phase = ControllerStatus.PHASE_FLIGHT
         self.node.create_subscription(
@@ -121,10 +122,11 @@ class Probe:
 
     def _on_status(self, msg: ControllerStatus) -> None:
         with self.lock:
-            self.status.append((stamp(msg), int(msg.safety_state), msg.safety_reason))
+            judged = msg.state_stamp.sec + 1e-9 * msg.state_stamp.nanosec
+            self.status.append((stamp(msg), int(msg.safety_state), msg.safety_reason, judged))
             self.hops, self.phase = int(msg.hop_count), int(msg.phase)
 
-    def snapshot(self) -> tuple[list[tuple[float, int]], list[tuple[float, int, str]]]:
+    def snapshot(self) -> tuple[list[tuple[float, int]], list[tuple[float, int, str, float]]]:
         with self.lock:
             return list(self.states), list(self.status)
 
@@ -200,11 +202,11 @@ def test_estimator_killed_mid_hop_controller_safe_within_20ms_respawned_and_rear
         last_state = stamps[i]
         stale = [s for s in status if s[1] == ControllerStatus.SAFETY_STALE_STATE]
         assert stale, status[-5:]
-        first_stale = min(t for t, _, _ in stale if t > last_state)
-        reason = next(r for t, _, r in stale if t == first_stale)
+        first_stale = min(t for t, _, _, _ in stale if t > last_state)
+        reason = next(r for t, _, r, _ in stale if t == first_stale)
         assert 'robot_state is' in reason and 'old' in reason, reason
         stale_at = last_state + STATE_TIMEOUT  # [s] sim time the state went stale
-        prior = [s for t, s, _ in status if t < first_stale][-1]
+        prior = [s for t, s, _, _ in status if t < first_stale][-1]
         assert prior == ControllerStatus.SAFETY_ARMED, prior  # killed while armed
         assert first_stale >= stale_at - 1e-9
         assert first_stale - stale_at <= 0.020, (first_stale, stale_at)
@@ -214,19 +216,30 @@ def test_estimator_killed_mid_hop_controller_safe_within_20ms_respawned_and_rear
             f' {1e3 * (first_stale - stale_at):.1f} ms after stale'
             f' (state_timeout {STATE_TIMEOUT * 1e3:.0f} ms), reason {reason!r}'
         )
-        # Until the respawned estimator's state reaches the probe, no step is armed (never
-        # armed on a stale state): STALE_STATE, then FALLEN once the controller has the new
-        # state of the tumbled robot (its DDS reader may discover the new estimator up to
-        # ~0.1 s of sim time before the probe's best-effort one does).
+        # Never armed on a stale state. Until the controller has a state of the respawned
+        # estimator, every step is STALE_STATE; from then on a step is ARMED only on a state
+        # at most state_timeout old, or FALLEN when the robot tumbled meanwhile. (The
+        # controller's DDS reader may discover the new estimator a few hundred ms of sim time
+        # before the probe's best-effort one does: the gap is judged on what each step saw.)
         resumed = stamps[i + 1]
-        in_gap = [(t, s) for t, s, _ in status if stale_at + 0.020 < t < resumed]
+        in_gap = [(t, s, j) for t, s, _, j in status if stale_at + 0.020 < t < resumed]
         assert len(in_gap) > 20, (stale_at, resumed)
-        safe = (ControllerStatus.SAFETY_STALE_STATE, ControllerStatus.SAFETY_FALLEN)
-        bad = [(t, s) for t, s in in_gap if s not in safe]
+        first_fresh = next((t for t, _, j in in_gap if j > last_state), resumed)
+        old = [(t, s) for t, s, _ in in_gap if t < first_fresh]
+        assert old and all(s == ControllerStatus.SAFETY_STALE_STATE for _, s in old), old[-5:]
+        armed = [(t, j) for t, s, j in in_gap if s == ControllerStatus.SAFETY_ARMED]
+        assert all(j > last_state and t - j <= STATE_TIMEOUT + 1e-9 for t, j in armed), armed[:5]
+        allowed = (
+            ControllerStatus.SAFETY_STALE_STATE,
+            ControllerStatus.SAFETY_FALLEN,
+            ControllerStatus.SAFETY_ARMED,
+        )
+        bad = [(t, s) for t, s, _ in in_gap if s not in allowed]
         assert not bad, (bad[:5], stale_at, resumed)
-        first_fallen = next((t for t, s in in_gap if s == ControllerStatus.SAFETY_FALLEN), resumed)
-        assert all(s == ControllerStatus.SAFETY_STALE_STATE for t, s in in_gap if t < first_fallen)
-        assert resumed - first_fallen < 0.2, (first_fallen, resumed)  # only near the new state
+        print(
+            f'figures: the controller judged a new state {1e3 * (first_fresh - stale_at):.0f} ms'
+            f' sim after the stale point, the probe {1e3 * (resumed - stale_at):.0f} ms after'
+        )
         # Nothing else crashed: the same PIDs, alive; the launcher still runs.
         for name in ('simulator', 'hyposea_estimator', 'centroidal_controller',
                      'hyposea_torque_controller'):  # fmt: skip
@@ -240,11 +253,11 @@ def test_estimator_killed_mid_hop_controller_safe_within_20ms_respawned_and_rear
         assert wait_until(
             lambda: any(
                 t > t_rearm and s != ControllerStatus.SAFETY_STALE_STATE
-                for t, s, _ in probe.snapshot()[1]
+                for t, s, _, _ in probe.snapshot()[1]
             ),
             30.0,
         )
-        after = [(s, r) for t, s, r in probe.snapshot()[1] if t > t_rearm]
+        after = [(s, r) for t, s, r, _ in probe.snapshot()[1] if t > t_rearm]
         # ARMED, or FALLEN when the robot, unpowered while the state was stale, has tumbled:
         # either way the re-arm was taken and the state is fresh again.
         ok = (ControllerStatus.SAFETY_ARMED, ControllerStatus.SAFETY_FALLEN)

@@ -101,6 +101,7 @@ class ControlStatus:
     """Everything jimi_msgs/ControllerStatus reports (times in seconds of the node clock)."""
 
     stamp: float = 0.0
+    state_stamp: float = 0.0  # stamp of the state this step judged [s] (0: none yet)
     phase: int = Phase.FLIGHT
     sigma: float = 0.0
     hop_count: int = 0
@@ -273,6 +274,7 @@ class CentroidalController:
             self.set_gains(pending)
         st = self.status
         st.stamp = t
+        st.state_stamp = state.stamp if state is not None else 0.0
         st.apex_height_target = self.apex_target
         st.forward_speed_target = self.speed_target
         safety, reason = self._safety(t, state)

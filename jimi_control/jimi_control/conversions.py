@@ -132,6 +132,7 @@ STATUS_FIELDS = (
 def fill_status(msg: Any, status: ControlStatus) -> Any:
     """jimi_msgs/ControllerStatus from a ControlStatus."""
     seconds_to_stamp(status.stamp, msg.header.stamp)
+    seconds_to_stamp(status.state_stamp, msg.state_stamp)
     seconds_to_stamp(status.last_touchdown, msg.last_touchdown)
     seconds_to_stamp(status.last_liftoff, msg.last_liftoff)
     for name in STATUS_FIELDS:

@@ -77,11 +77,13 @@ def test_status_fills_every_field():
         safety_reason='stale',
         desired_grf_z=321.0,
         last_liftoff=3.25,
+        state_stamp=3.48,
     )
     msg = fill_status(ControllerStatus(), st)
     assert (msg.phase, msg.hop_count, msg.qp_status, msg.safety_state) == (1, 7, 4, 3)
     assert msg.safety_reason == 'stale' and msg.desired_grf_z == 321.0
     assert stamp_to_seconds(msg.last_liftoff) == 3.25
+    assert stamp_to_seconds(msg.state_stamp) == pytest.approx(3.48, abs=1e-9)
 
 
 def test_an_estimate_is_used_for_its_own_sample_only():

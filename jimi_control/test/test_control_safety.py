@@ -80,8 +80,9 @@ def test_stale_state_goes_safe_and_recovers_when_fresh(ctrl):
     old = _state(0.0)
     _, st = ctrl.step(0.5, old)
     assert st.safety_state == Safety.STALE_STATE and 'old' in st.safety_reason
+    assert st.state_stamp == 0.0  # the judged state's stamp is reported
     _, st = ctrl.step(0.5, _state(0.5))
-    assert st.safety_state == Safety.ARMED
+    assert st.safety_state == Safety.ARMED and st.state_stamp == 0.5
     _, st = ctrl.step(0.6, None)
     assert st.safety_state == Safety.STALE_STATE
 

@@ -1,6 +1,7 @@
 # Status of the centroidal momentum balancing controller (SPEC.md section 4; thesis chapter 5).
 
 std_msgs/Header header      # stamp: time of the control step
+builtin_interfaces/Time state_stamp # stamp of the robot_state this step judged (zero: none yet)
 
 uint8 PHASE_FLIGHT = 0
 uint8 PHASE_STANCE = 1

@@ -110,13 +110,34 @@ def _endpoint_lines(kind: str, infos: list[Any]) -> list[str]:
     return lines
 
 
+# What rmw reports for an endpoint whose participant's node list has not arrived yet.
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
+NODE_NAMES_WAIT = 3.0  # [s] longest wait for the endpoints' node names
+
+
+def _endpoints(node: Node, topic: str) -> tuple[list[Any], list[Any]]:
+    """Publishers and subscriptions of ``topic``, once their node names are known.
+
+    Discovery announces an endpoint before its participant's node names (ros_discovery_info);
+    until both have arrived rmw names the node _NODE_NAME_UNKNOWN_. Wait for the names, up to
+    NODE_NAMES_WAIT s; after that, print what is known.
+    """
+    time.sleep(0.3)  # let the other endpoints of the topic be discovered too
+    deadline = time.monotonic() + NODE_NAMES_WAIT
+    while True:
+        pubs = node.get_publishers_info_by_topic(topic)
+        subs = node.get_subscriptions_info_by_topic(topic)
+        named = all(info.node_name != UNKNOWN_NODE_NAME for info in (*pubs, *subs))
+        if named or time.monotonic() >= deadline:
+            return pubs, subs
+        time.sleep(0.05)
+
+
 def _info(args: argparse.Namespace) -> int:
     with cli_node('jimi_topic_info') as node:
         topic = absolute(args.topic)
         type_name = _wait(node, topic, args.timeout)
-        time.sleep(0.3)  # let the other endpoints of the topic be discovered too
-        pubs = node.get_publishers_info_by_topic(topic)
-        subs = node.get_subscriptions_info_by_topic(topic)
+        pubs, subs = _endpoints(node, topic)
         print(f'Type: {type_name}')
         for kind, infos in (('Publisher', pubs), ('Subscription', subs)):
             lines = _endpoint_lines(kind, infos)

@@ -37,6 +37,15 @@ def test_help_lists_the_two_groups_apart(capsys) -> None:
         assert f'\n  {name} ' in project_part and f'\n  {name} ' not in ros2_part
 
 
+@pytest.mark.parametrize('verb', sorted(PROJECT_VERBS | ROS2_VERBS))
+def test_each_verb_prints_its_own_options(verb, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main.main([verb, '--help'])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f'usage: jimi {verb}') and '-h, --help' in out
+
+
 def test_an_unknown_group_is_reported_as_a_broken_verb(tmp_path, monkeypatch) -> None:
     name = f'groupverbs_{uuid.uuid4().hex[:8]}'
     pkg = tmp_path / name

@@ -123,7 +123,10 @@ def build_parser(verbs: dict[str, Verb]) -> argparse.ArgumentParser:
         description='JIMI command-line tool (run, topic, bag, ... like the ros2 CLI).',
     )
     parser.verbs = verbs
-    sub = parser.add_subparsers(dest='verb', metavar='<verb>')
+    # the verbs' own parsers are plain: the grouped help is the top level's only
+    sub = parser.add_subparsers(
+        dest='verb', metavar='<verb>', parser_class=argparse.ArgumentParser
+    )
     for name, verb in verbs.items():
         if verb.module is None:
             sub.add_parser(name, help=f'(unavailable: {verb.problem})')

@@ -74,45 +74,36 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
     sim_remaps.update({'joint_states': 'sim/joint_states', 'motor_board_driver/arm': 'sim/arm',
                        'motor_board_driver/calibrate': 'sim/calibrate'})  # fmt: skip
 
-    def node(pkg: str, exe: str, plugin: str, cfg: str, extra: dict[str, Any]) -> dict:
-        return {'node': {'package': pkg, 'executable': exe, 'name': exe, 'plugin': plugin,
-                         'required': True,
-                         'parameters': [str(CONFIG / cfg), {**wall, **extra}]}}  # fmt: skip
+    def param(values: dict[str, Any]) -> list[dict[str, Any]]:
+        return [{'name': k, 'value': v} for k, v in values.items()]
 
-    actions = [
-        {'node': {'package': 'jimi_sim', 'executable': 'simulator', 'name': 'simulator',
-                  'required': True, 'remappings': sim_remaps,
-                  'parameters': [str(CONFIG / 'simulator.yaml'),
-                                 {**wall, 'ground_truth_state': True, 'actuators': 'ideal',
-                                  'sensors': False}]}},
-        {'container': {'name': 'jimi_core', 'compose': '$(var compose)', 'required': True,
-                       'nodes': [
-            node('jimi_driver', 'motor_board_driver',
-                 'jimi_driver.motor_board_driver:MotorBoardDriver', 'driver.yaml',
-                 {'boards_file': str(boards_file), 'host_address': '127.0.0.1',
-                  'host_port': 0, 'allow_uncalibrated': True, 'configure_timeout': 60.0,
-                  'resession_timeout': 5.0, 'command_push': True,
-                  'calibration_file': str(tmp / 'calibration.yaml')}),
-            node('jimi_estimator', 'hyposea_estimator',
-                 'jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode',
-                 'estimator.yaml', {}),
-            node('jimi_control', 'centroidal_controller',
-                 'jimi_control.centroidal_controller_node:CentroidalControllerNode',
-                 'controller.yaml', {}),
-            node('jimi_control', 'hyposea_torque_controller',
-                 'jimi_control.hyposea_torque_controller_node:HypoSeaTorqueControllerNode',
-                 'controller.yaml', {}),
-        ]}},
+    def node(pkg: str, exe: str, cfg: str, extra: dict[str, Any]) -> dict:
+        return {'node': {'pkg': pkg, 'exec': exe, 'name': exe, 'on_exit': 'shutdown',
+                         'param': [{'from': str(CONFIG / cfg)},
+                                   *param({**wall, **extra})]}}  # fmt: skip
+
+    simulator = {'node': {
+        'pkg': 'jimi_sim', 'exec': 'simulator', 'name': 'simulator', 'on_exit': 'shutdown',
+        'remap': [{'from': a, 'to': b} for a, b in sim_remaps.items()],
+        'param': [{'from': str(CONFIG / 'simulator.yaml')},
+                  *param({**wall, 'ground_truth_state': True, 'actuators': 'ideal',
+                          'sensors': False})]}}  # fmt: skip
+    core = [
+        {'let': {'name': 'jimi_container', 'value': '$(if $(var compose) jimi_core)'}},
+        node('jimi_driver', 'motor_board_driver', 'driver.yaml',
+             {'boards_file': str(boards_file), 'host_address': '127.0.0.1',
+              'host_port': 0, 'allow_uncalibrated': True, 'configure_timeout': 60.0,
+              'resession_timeout': 5.0, 'command_push': True,
+              'calibration_file': str(tmp / 'calibration.yaml')}),
+        node('jimi_estimator', 'hyposea_estimator', 'estimator.yaml', {}),
+        node('jimi_control', 'centroidal_controller', 'controller.yaml', {}),
+        node('jimi_control', 'hyposea_torque_controller', 'controller.yaml', {}),
     ]  # fmt: skip
-    if not sim:
-        actions = actions[1:]
-    desc = {
-        'description': 'bench/closed_loop.py graph',
-        'arguments': {'compose': {'default': 'false', 'choices': ['true', 'false']}},
-        'actions': actions,
-    }
-    path = tmp / 'closed_loop.yaml'
-    path.write_text(yaml.safe_dump(desc, sort_keys=False))
+    compose_arg = {'arg': {'name': 'compose', 'default': 'false',
+                           'choice': [{'value': 'true'}, {'value': 'false'}]}}  # fmt: skip
+    desc = {'launch': [compose_arg, *([simulator] if sim else []), *core]}
+    path = tmp / 'closed_loop.launch.yaml'
+    path.write_text('# bench/closed_loop.py graph\n' + yaml.safe_dump(desc, sort_keys=False))
     return path
 
 

@@ -87,32 +87,26 @@ def stop(proc: subprocess.Popen[bytes]) -> None:
 
 
 NODES = """
-actions:
+launch:
 {nodes}
 """
 COMPOSED = """
-arguments:
-  compose: {default: 'true'}
-actions:
-  - container:
-      name: box
-      compose: $(var compose)
-      nodes:
-        - node: {package: jimi_bringup, executable: heartbeat, name: beat,
-                 plugin: 'jimi_bringup.test_nodes:Heartbeat', parameters: [{period: 0.01}]}
-        - node: {package: jimi_bringup, executable: relay, name: echo,
-                 plugin: 'jimi_bringup.test_nodes:Relay', remappings: {input: heartbeat}}
+launch:
+  - arg: {name: compose, default: 'true'}
+  - let: {name: jimi_container, value: "$(if $(var compose) box)"}
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: beat, param: [{name: period, value: 0.01}]}
+  - node: {pkg: jimi_bringup, exec: relay, name: echo, remap: [{from: input, to: heartbeat}]}
 """
 
 
 def bench_first_message(tmp: Path, n_nodes: int, starts: int) -> dict[str, float]:
     """Wall time from `jimi launch` to the first message of EVERY node reaching us."""
     nodes = '\n'.join(
-        f'  - node: {{package: jimi_bringup, executable: heartbeat, name: hb{i}, '
-        f'parameters: [{{period: 0.05}}]}}'
+        f'  - node: {{pkg: jimi_bringup, exec: heartbeat, name: hb{i}, '
+        f'param: [{{name: period, value: 0.05}}]}}'
         for i in range(n_nodes)
     )
-    path = tmp / f'first_{n_nodes}.yaml'
+    path = tmp / f'first_{n_nodes}.launch.yaml'
     path.write_text(NODES.format(nodes=nodes))
     probe = Probe('/heartbeat')
     times = []
@@ -136,7 +130,7 @@ def bench_first_message(tmp: Path, n_nodes: int, starts: int) -> dict[str, float
 
 def bench_latency(tmp: Path, compose: str, samples: int) -> dict[str, float]:
     """heartbeat (send stamp) -> relay -> probe latency, composed or as separate processes."""
-    path = tmp / 'composed.yaml'
+    path = tmp / 'composed.launch.yaml'
     path.write_text(textwrap.dedent(COMPOSED))
     probe = Probe('/output')
     proc = launch(path, f'compose:={compose}')

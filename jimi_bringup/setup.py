@@ -43,5 +43,10 @@ setup(
         ],
         # `ros2 jimi <verb>` on a full ROS 2 install (ros2cli finds command extensions here)
         'ros2cli.command': ['jimi = jimi_bringup.cli.ros2_extension:JimiCommand'],
+        # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
+        'jimi_components': [
+            'heartbeat = jimi_bringup.test_nodes:Heartbeat',
+            'relay = jimi_bringup.test_nodes:Relay',
+        ],
     },
 )

@@ -26,5 +26,12 @@ setup(
             'centroidal_controller = jimi_control.centroidal_controller_node:main',
             'hyposea_torque_controller = jimi_control.hyposea_torque_controller_node:main',
         ],
+        # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
+        'jimi_components': [
+            'centroidal_controller = '
+            'jimi_control.centroidal_controller_node:CentroidalControllerNode',
+            'hyposea_torque_controller = '
+            'jimi_control.hyposea_torque_controller_node:HypoSeaTorqueControllerNode',
+        ],
     },
 )

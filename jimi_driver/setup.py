@@ -22,5 +22,10 @@ setup(
             'motor_board_driver = jimi_driver.motor_board_driver:main',
             'vicon_bridge = jimi_driver.vicon_bridge:main',
         ],
+        # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
+        'jimi_components': [
+            'motor_board_driver = jimi_driver.motor_board_driver:MotorBoardDriver',
+            'vicon_bridge = jimi_driver.vicon_bridge:ViconBridge',
+        ],
     },
 )

@@ -28,5 +28,11 @@ setup(
             'sysid = jimi_estimator.sysid_cli:main',
             'make_dataset = jimi_estimator.make_dataset:main',
         ],
+        # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
+        'jimi_components': [
+            'hyposea_estimator = jimi_estimator.hyposea_estimator_node:HypoSeaEstimatorNode',
+            'robot_state_estimator = '
+            'jimi_estimator.robot_state_estimator_node:RobotStateEstimatorNode',
+        ],
     },
 )

@@ -28,5 +28,10 @@ setup(
             'vicon_emulator = jimi_sim.vicon_emulator_node:main',
             'scenarios = jimi_sim.scenarios:main',
         ],
+        # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
+        'jimi_components': [
+            'simulator = jimi_sim.simulator_node:SimulatorNode',
+            'board_emulator = jimi_sim.board_emulator_node:BoardEmulatorNode',
+        ],
     },
 )

@@ -1,4 +1,4 @@
-"""`arm_robot` (robot.yaml arm:=true): arms the boards, then the controller, then un-pauses."""
+"""`arm_robot` (robot.launch.yaml arm:=true): arms the boards, the controller, then un-pauses."""
 
 from collections.abc import Iterator
 import subprocess

@@ -153,18 +153,18 @@ def gone(pid: int, timeout: float = 10.0) -> bool:
 
 
 def write(tmp_path: Path, text: str) -> Path:
-    path = tmp_path / 'test.yaml'
+    path = tmp_path / 'test.launch.yaml'
     path.write_text(textwrap.dedent(text))
     return path
 
 
 THREE = """
-actions:
-  - node: {package: jimi_bringup, executable: heartbeat, name: one, namespace: a,
-           parameters: [{period: 0.1}]}
-  - node: {package: jimi_bringup, executable: heartbeat, name: two, namespace: b,
-           parameters: [{period: 0.1}]}
-  - node: {package: jimi_bringup, executable: relay, remappings: {input: /a/heartbeat}}
+launch:
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: one, namespace: a,
+           param: [{name: period, value: 0.1}]}
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: two, namespace: b,
+           param: [{name: period, value: 0.1}]}
+  - node: {pkg: jimi_bringup, exec: relay, remap: [{from: input, to: /a/heartbeat}]}
 """
 
 
@@ -194,9 +194,9 @@ def test_every_node_starts_topics_appear_and_ctrl_c_stops_in_reverse_order(
 
 
 REQUIRED = """
-actions:
-  - node: {package: jimi_bringup, executable: heartbeat, name: bystander}
-  - node: {package: jimi_bringup, executable: heartbeat, name: vital, required: true}
+launch:
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: bystander}
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: vital, on_exit: shutdown}
 """
 
 
@@ -222,9 +222,9 @@ def test_required_node_killed_reports_shuts_down_and_exits_nonzero(
 
 
 RESPAWN = """
-actions:
-  - node: {package: jimi_bringup, executable: heartbeat, name: phoenix, respawn: true,
-           respawn_delay: 0.5, parameters: [{period: 0.1}]}
+launch:
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: phoenix, respawn: 'true',
+           respawn_delay: 0.5, param: [{name: period, value: 0.1}]}
 """
 
 
@@ -251,17 +251,11 @@ def test_respawnable_node_killed_comes_back(
 
 
 COMPOSED = """
-arguments:
-  compose: {default: 'true', choices: ['true', 'false']}
-actions:
-  - container:
-      name: box
-      compose: $(var compose)
-      nodes:
-        - node: {package: jimi_bringup, executable: heartbeat, name: beat,
-                 plugin: 'jimi_bringup.test_nodes:Heartbeat', parameters: [{period: 0.1}]}
-        - node: {package: jimi_bringup, executable: relay, name: echo,
-                 plugin: 'jimi_bringup.test_nodes:Relay', remappings: {input: heartbeat}}
+launch:
+  - arg: {name: compose, default: 'true', choice: [{value: 'true'}, {value: 'false'}]}
+  - let: {name: jimi_container, value: "$(if $(var compose) box)"}
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: beat, param: [{name: period, value: 0.1}]}
+  - node: {pkg: jimi_bringup, exec: relay, name: echo, remap: [{from: input, to: heartbeat}]}
 """
 
 
@@ -295,10 +289,10 @@ def test_bad_argument_starts_nothing(ros_env: dict[str, str], tmp_path: Path) ->
     path = write(
         tmp_path,
         """
-        arguments:
-          source: {default: sim, choices: [sim_udp, sim, hardware]}
-        actions:
-          - node: {package: jimi_bringup, executable: heartbeat}
+        launch:
+          - arg: {name: source, default: sim, choice: [{value: sim_udp}, {value: sim},
+                  {value: hardware}]}
+          - node: {pkg: jimi_bringup, exec: heartbeat}
         """,
     )
     result = subprocess.run(
@@ -314,15 +308,11 @@ def test_bad_argument_starts_nothing(ros_env: dict[str, str], tmp_path: Path) ->
 
 
 BROKEN_PLUGIN = """
-actions:
-  - node: {package: jimi_bringup, executable: heartbeat, name: bystander}
-  - container:
-      name: box
-      required: true
-      nodes:
-        - node: {package: jimi_bringup, executable: relay, plugin: 'jimi_bringup.test_nodes:Relay'}
-        - node: {package: jimi_bringup, executable: heartbeat, name: bad,
-                 plugin: 'jimi_bringup.test_nodes:Heartbeat', parameters: [{period: -1.0}]}
+launch:
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: bystander}
+  - let: {name: jimi_container, value: box}
+  - node: {pkg: jimi_bringup, exec: relay, on_exit: shutdown}
+  - node: {pkg: jimi_bringup, exec: heartbeat, name: bad, param: [{name: period, value: -1.0}]}
 """
 
 
@@ -343,7 +333,7 @@ def test_container_whose_plugin_fails_is_reported_and_stops_the_launch(
 def test_sighup_closing_the_terminal_also_stops_everything_cleanly(
     ros_env: dict[str, str], launches: list[Launch], tmp_path: Path
 ) -> None:
-    path = write(tmp_path, 'actions:\n  - node: {package: jimi_bringup, executable: heartbeat}\n')
+    path = write(tmp_path, 'launch:\n  - node: {pkg: jimi_bringup, exec: heartbeat}\n')
     launch = Launch(ros_env, str(path))
     launches.append(launch)
     pid = launch.pid_of('heartbeat')

@@ -42,17 +42,20 @@ def test_bridge_forwards_throttled_json(ros_env: dict[str, str], tmp_path: Path)
     from test_launch_e2e import Launch
 
     mcap_path = tmp_path / 'live.mcap'
-    desc = tmp_path / 'fox.yaml'
+    desc = tmp_path / 'fox.launch.yaml'
     desc.write_text(
         textwrap.dedent(f"""
-        actions:
-          - node: {{package: jimi_bringup, executable: heartbeat, name: hb,
-                   parameters: [{{period: 0.02}}]}}
+        launch:
+          - node: {{pkg: jimi_bringup, exec: heartbeat, name: hb,
+                   param: [{{name: period, value: 0.02}}]}}
           - node:
-              package: jimi_bringup
-              executable: foxglove_bridge
-              parameters: [{{port: 0, topics: [heartbeat], max_rate_hz: 5.0,
-                             mcap_path: '{mcap_path}'}}]
+              pkg: jimi_bringup
+              exec: foxglove_bridge
+              param:
+                - {{name: port, value: 0}}
+                - {{name: topics, value: [heartbeat]}}
+                - {{name: max_rate_hz, value: 5.0}}
+                - {{name: mcap_path, value: '{mcap_path}'}}
         """)
     )
     launch = Launch(ros_env, str(desc))
@@ -117,14 +120,17 @@ def test_bridge_sends_the_urdf_and_tf_for_the_3d_view(
     from jimi_msgs.msg import RobotState
 
     mcap_path = tmp_path / 'view.mcap'
-    desc = tmp_path / 'view.yaml'
+    desc = tmp_path / 'view.launch.yaml'
     desc.write_text(
         textwrap.dedent(f"""
-        actions:
+        launch:
           - node:
-              package: jimi_bringup
-              executable: foxglove_bridge
-              parameters: [{{port: 0, topics: [robot_state], mcap_path: '{mcap_path}'}}]
+              pkg: jimi_bringup
+              exec: foxglove_bridge
+              param:
+                - {{name: port, value: 0}}
+                - {{name: topics, value: [robot_state]}}
+                - {{name: mcap_path, value: '{mcap_path}'}}
         """)
     )
     context = Context()

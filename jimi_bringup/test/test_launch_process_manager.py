@@ -252,13 +252,13 @@ def test_a_broken_output_is_drained_so_nodes_never_block() -> None:
 def test_plan_helper_validates_like_the_cli(tmp_path: Path) -> None:
     from jimi_bringup.launching import LaunchError, plan
 
-    with pytest.raises(LaunchError, match='no launch description'):
+    with pytest.raises(LaunchError, match='no launch file'):
         plan('no_such_description')
-    desc = tmp_path / 'x.yaml'
-    desc.write_text('actions:\n  - node: {package: jimi_bringup, executable: not_installed}\n')
+    desc = tmp_path / 'x.launch.yaml'
+    desc.write_text('launch:\n  - node: {pkg: jimi_bringup, exec: not_installed}\n')
     with pytest.raises(LaunchError, match="'not_installed' of package 'jimi_bringup' not found"):
         plan(str(desc))
-    desc.write_text('actions:\n  - node: {package: jimi_bringup, executable: heartbeat}\n')
+    desc.write_text('launch:\n  - node: {pkg: jimi_bringup, exec: heartbeat}\n')
     (proc,) = plan(str(desc)).processes
     assert Path(proc.cmd[0]).name == 'heartbeat'
 

@@ -1,4 +1,4 @@
-"""The shipped robot description (launch/robot.yaml) resolved for every source, and the
+"""The shipped robot launch file (launch/robot.launch.yaml) resolved for every source, and the
 shipped parameter files (config/*.yaml): the sim/hardware swap changes only the sensor side.
 """
 
@@ -12,7 +12,7 @@ import yaml
 
 from jimi_bringup.cli import verb_launch
 from jimi_bringup.launching.description import load_description
-from jimi_bringup.launching.errors import ArgumentError, ResolutionError, SubstitutionError
+from jimi_bringup.launching.errors import ArgumentError, ResolutionError
 from jimi_bringup.launching.packages import find_launch_file
 from jimi_bringup.launching.resolve import LaunchPlan, ProcessSpec, resolve
 
@@ -102,8 +102,9 @@ def test_required_and_respawn_policy() -> None:
 @pytest.mark.parametrize('source', ['sim_udp', 'sim', 'hardware'])
 def test_by_default_the_hardware_side_graph_is_one_container(source: str) -> None:
     # The default layout (compose:=true): driver, bridge, estimators and controllers in ONE
-    # process, the container jimi_robot that robot.yaml and estimation_control.yaml both
-    # declare (their nodes are merged), with the intra-process bus.
+    # process, the container jimi_robot that robot.launch.yaml and
+    # estimation_control.launch.yaml both name (their nodes are merged), with the
+    # intra-process bus.
     path = find_launch_file('robot')
     assert path is not None
     plan = resolve(load_description(path), {'source': source})
@@ -120,7 +121,7 @@ def test_by_default_the_hardware_side_graph_is_one_container(source: str) -> Non
     controller = next(n for n in robot.nodes if n.name == 'centroidal_controller')
     assert dict(controller.inline_params)['trigger'] == 'state'  # stepped at each robot_state
     checked = resolve(load_description(path), {'source': source}, check_installed=True)
-    assert not [p for p in checked.problems if '.plugin' in p]
+    assert not [p for p in checked.problems if 'module of' in p]
 
 
 def test_overrides_file_follows_the_shipped_file_for_every_node(tmp_path: Path) -> None:
@@ -137,7 +138,7 @@ def test_params_is_the_identified_actuator_file_of_the_estimator(tmp_path: Path)
     identified = tmp_path / 'identified.yaml'
     identified.write_text('actuators: {}\n')
     procs = by_label(plan_for(source='sim', params=str(identified)))
-    assert params(procs['hyposea_estimator'])['params_file'] == str(identified.resolve())
+    assert params(procs['hyposea_estimator'])['params_file'] == str(identified)
     assert params(by_label(plan_for(source='sim'))['hyposea_estimator'])['params_file'] == "''"
 
 
@@ -146,14 +147,14 @@ def test_record_starts_the_recorder_first_and_namespace_moves_the_graph() -> Non
     recorder = plan.processes[0]
     assert recorder.label == 'recorder' and recorder.kind == 'process' and recorder.required
     assert list(recorder.cmd[1:]) == [
-        'bag', 'record', '--profile', 'all', '-o', 'runs/x', '--use-sim-time'
+        'bag', 'record', '--profile', 'all', '-o', 'runs/x', '--use-sim-time=true'
     ]  # fmt: skip
     assert Path(recorder.cmd[0]).name == 'jimi'
     assert {n.fqn for p in plan.processes for n in p.nodes} == {
         f'/jimi/{n}' for n in ['simulator', *CORE]
     }
     hw = plan_for(source='hardware', record='true', bag='runs/y')
-    assert '--use-sim-time' not in hw.processes[0].cmd  # '' items are dropped
+    assert hw.processes[0].cmd[-1] == '--use-sim-time=false'
 
 
 def test_foxglove_option_adds_the_bridge_last() -> None:
@@ -176,8 +177,6 @@ def test_bad_source_and_missing_files_are_refused() -> None:
         plan_for(source='typo')
     with pytest.raises(ResolutionError, match=r"parameter file '/nonexistent/p.yaml' does not"):
         plan_for(overrides='/nonexistent/p.yaml')
-    with pytest.raises(SubstitutionError, match=r"file '/nonexistent/id.yaml' does not exist"):
-        plan_for(params='/nonexistent/id.yaml')
 
 
 def cli(*argv: str) -> int:
@@ -197,14 +196,14 @@ def test_cli_dry_run_show_args_and_errors(capsys: pytest.CaptureFixture[str]) ->
     assert 'choices: sim_udp | sim | hardware' in capsys.readouterr().err
     assert cli('no_such_launch') == 2
     err = capsys.readouterr().err
-    assert 'no launch description' in err and 'robot' in err
+    assert 'no launch file' in err and 'robot' in err
 
 
 def test_cli_refuses_to_launch_with_missing_executables(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = tmp_path / 'x.yaml'
-    path.write_text('actions:\n  - node: {package: jimi_bringup, executable: not_an_exe}\n')
+    path = tmp_path / 'x.launch.yaml'
+    path.write_text('launch:\n  - node: {pkg: jimi_bringup, exec: not_an_exe}\n')
     assert cli(str(path)) == 2
     err = capsys.readouterr().err
     assert 'nothing was started' in err and "'not_an_exe'" in err
@@ -300,7 +299,9 @@ def test_config_keys_are_declared_by_the_nodes_with_the_same_type(
             )
 
 
-def test_inline_parameters_of_robot_yaml_are_declared_by_the_nodes(ros_domain_id: int) -> None:
+def test_inline_parameters_of_the_robot_launch_file_are_declared_by_the_nodes(
+    ros_domain_id: int,
+) -> None:
     inline: dict[str, set[str]] = {}
     for source in SENSORS:
         for proc in plan_for(source=source).processes:
@@ -312,7 +313,7 @@ def test_inline_parameters_of_robot_yaml_are_declared_by_the_nodes(ros_domain_id
         except ImportError as exc:
             pytest.skip(f'{node_name} not importable yet: {exc}')
         missing = names - set(declared) - {'use_sim_time'}  # rclpy declares use_sim_time
-        assert not missing, f'robot.yaml passes {node_name} undeclared {sorted(missing)}'
+        assert not missing, f'robot.launch.yaml passes {node_name} undeclared {sorted(missing)}'
 
 
 def test_ground_truth_replaces_the_state_estimator_under_sim_only() -> None:
@@ -348,7 +349,8 @@ def test_cli_options_may_follow_the_launch_arguments(
     assert '--color needs a value' in capsys.readouterr().err
 
 
-OVERRIDES = sorted((BRINGUP / 'config' / 'overrides').glob('*.yaml'))
+NO_OVERRIDES = BRINGUP / 'config' / 'overrides' / 'none.yaml'  # the default: sets nothing
+OVERRIDES = sorted(set((BRINGUP / 'config' / 'overrides').glob('*.yaml')) - {NO_OVERRIDES})
 
 
 @pytest.mark.parametrize('path', OVERRIDES, ids=lambda p: p.name)
@@ -361,6 +363,12 @@ def test_shipped_overrides_set_declared_parameters_with_their_type(
         for name, value in section['ros__parameters'].items():
             assert name in declared, f'{path.name}: {key[4:]} declares no {name!r}'
             assert type(value) is type(declared[name]), f'{path.name}: {name} = {value!r}'
+
+
+def test_the_default_overrides_file_sets_nothing() -> None:
+    assert yaml.safe_load(NO_OVERRIDES.read_text()) == {'/**': {'ros__parameters': {}}}
+    plan = plan_for(source='sim')
+    assert all(param_files(p)[-1] == str(NO_OVERRIDES.resolve()) for p in plan.processes)
 
 
 def test_hyposea_gait_overrides_are_the_in_process_sea_gains() -> None:

@@ -18,6 +18,16 @@ from jimi_bringup.cli.graph import QOS_CHOICES
 HELP = 'Record, inspect and play rosbag2 bags in MCAP storage (like ros2 bag).'
 
 
+def _flag(text: str) -> bool:
+    """``--use-sim-time=true|false`` (a launch file passes the value of its argument)."""
+    lowered = text.strip().lower()
+    if lowered in ('true', '1'):
+        return True
+    if lowered in ('false', '0'):
+        return False
+    raise argparse.ArgumentTypeError(f'{text!r}: allowed true or false')
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Sub-commands of ``jimi bag``."""
     sub = parser.add_subparsers(dest='bag_command', metavar='<command>', required=True)
@@ -31,7 +41,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument('--duration', type=float, default=0.0, help='stop after S seconds (0 = Ctrl-C)')
     p.add_argument('--qos', choices=QOS_CHOICES, default='auto', help='default: match publishers')
     p.add_argument('--depth', type=int, default=1000, help='subscription queue length')
-    p.add_argument('--use-sim-time', action='store_true', help='stamp with /clock time')
+    p.add_argument(
+        '--use-sim-time',
+        nargs='?',
+        const=True,
+        default=False,
+        type=_flag,
+        help='stamp with /clock time (a launch file may say --use-sim-time=true|false)',
+    )
 
     p = sub.add_parser('info', help='summary of a bag: topics, types, counts, duration')
     p.add_argument('bag', help='bag folder')

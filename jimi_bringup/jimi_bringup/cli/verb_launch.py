@@ -1,6 +1,6 @@
 """``jimi launch <name|path.yaml> [arg:=value ...] [--show-args] [--dry-run]``.
 
-Reads a YAML launch description (``jimi_bringup/launch/<name>.yaml`` or a path), validates it
+Reads a ROS 2 YAML launch file (``jimi_bringup/launch/<name>.launch.yaml`` or a path), checks it
 and its arguments before anything starts, then runs every node as its own process (or composed
 in a container) until Ctrl-C, a required node's death, or the end of every process.
 Exit codes: 0 clean, 1 a required node died or a process failed, 2 a bad description/argument.
@@ -18,7 +18,11 @@ from typing import TextIO
 
 from jimi_bringup.launching.description import Description, load_description
 from jimi_bringup.launching.errors import LaunchError
-from jimi_bringup.launching.packages import available_launch_files, find_launch_file
+from jimi_bringup.launching.packages import (
+    LAUNCH_SUFFIX,
+    available_launch_files,
+    find_launch_file,
+)
 from jimi_bringup.launching.process_manager import ProcessManager
 from jimi_bringup.launching.resolve import (
     LaunchPlan,
@@ -27,14 +31,14 @@ from jimi_bringup.launching.resolve import (
     resolve,
 )
 
-HELP = 'Launch a set of nodes from a YAML description (like ros2 launch).'
+HELP = 'Launch a set of nodes from a ROS 2 YAML launch file (like ros2 launch).'
 EXIT_BAD_INPUT = 2
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``jimi launch``."""
     parser.add_argument(
-        'description', help='launch description: a name in jimi_bringup/launch (robot) or a path'
+        'description', help='launch file: a name in jimi_bringup/launch (robot) or a path'
     )
     parser.add_argument(
         'launch_arguments',
@@ -149,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     if path is None:
         names = ', '.join(available_launch_files()) or '(none found)'
         return _error(
-            f'no launch description {args.description!r} (shipped: {names}; or give a path)',
+            f'no launch file {args.description!r} (shipped: {names}; or give a path)',
             sys.stderr,
         )
     try:
@@ -182,4 +186,5 @@ def log_dir(args: argparse.Namespace, path: Path) -> Path | None:
         Path(os.environ.get('ROS_HOME', Path.home() / '.ros')) / 'log'
     )
     stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
-    return Path(root) / 'jimi_launch' / f'{stamp}-{path.stem}-{os.getpid()}'
+    name = path.name.removesuffix(LAUNCH_SUFFIX)
+    return Path(root) / 'jimi_launch' / f'{stamp}-{name}-{os.getpid()}'

@@ -30,7 +30,7 @@ def plan(name_or_path: str, arguments: Mapping[str, str] | None = None) -> Launc
     path = find_launch_file(name_or_path)
     if path is None:
         names = ', '.join(available_launch_files()) or '(none found)'
-        raise LaunchError(f'no launch description {name_or_path!r} (shipped: {names})')
+        raise LaunchError(f'no launch file {name_or_path!r} (shipped: {names})')
     result = resolve(load_description(path), dict(arguments or {}))
     if result.problems:
         raise LaunchError('cannot launch:\n  ' + '\n  '.join(result.problems))

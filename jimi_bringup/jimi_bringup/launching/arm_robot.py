@@ -1,7 +1,7 @@
 """``arm_robot``: a one-shot node that arms the controller, then un-pauses the simulator.
 
 Started last by ``jimi launch robot arm:=true``. Service names are relative, so they resolve in
-the node's namespace (``namespace:=`` of robot.yaml): with ``arm_driver``,
+the node's namespace (``namespace:=`` of robot.launch.yaml): with ``arm_driver``,
 ``motor_board_driver/arm`` (std_srvs/SetBool true: the real driver's boards, source:=sim_udp),
 then ``centroidal_controller/arm`` (true), then, with ``unpause_simulator``,
 ``<simulator>/pause`` (false; ``simulator`` names the node: ``simulator`` or

@@ -8,12 +8,15 @@ without a rebuild), else ``<prefix>/share/<pkg>``.
 """
 
 from collections.abc import Mapping
+from importlib.metadata import entry_points
 import importlib.util
 import os
 from pathlib import Path
 
 # jimi_bringup/jimi_bringup/launching/packages.py -> the workspace root (source checkout).
 WORKSPACE_ROOT = Path(__file__).resolve().parents[3]
+LAUNCH_SUFFIX = '.launch.yaml'
+COMPONENTS_GROUP = 'jimi_components'
 
 
 def _prefixes(environ: Mapping[str, str]) -> list[Path]:
@@ -56,25 +59,36 @@ def plugin_importable(plugin: str) -> bool:
         return False
 
 
+def find_component(package: str, executable: str) -> str | None:
+    """The Node class (``package.module:ClassName``) behind ``package``'s ``executable``.
+
+    The counterpart of rclcpp_components' registration: a package lists its composable nodes
+    in the entry-point group ``jimi_components``, named after their executables, so a launch
+    file names a node by ``pkg``/``exec`` only and the launcher can still compose it.
+    """
+    for entry in entry_points(group=COMPONENTS_GROUP):
+        if entry.name == executable and entry.value.split('.', 1)[0] == package:
+            return entry.value
+    return None
+
+
 def find_launch_file(name: str, environ: Mapping[str, str] | None = None) -> Path | None:
-    """A description by path (``x/y.yaml``) or by name (``robot`` -> jimi_bringup/launch/)."""
+    """A launch file by path, or by name: ``robot`` -> jimi_bringup/launch/robot.launch.yaml."""
     path = Path(name)
     if path.suffix in ('.yaml', '.yml') or os.sep in name:
         return path if path.is_file() else None
     share = find_package_share('jimi_bringup', environ)
     if share is None:
         return None
-    for suffix in ('.yaml', '.yml'):
-        candidate = share / 'launch' / f'{name}{suffix}'
-        if candidate.is_file():
-            return candidate
-    return None
+    candidate = share / 'launch' / f'{name}{LAUNCH_SUFFIX}'
+    return candidate if candidate.is_file() else None
 
 
 def available_launch_files(environ: Mapping[str, str] | None = None) -> list[str]:
-    """Names of the descriptions shipped in jimi_bringup/launch (for error messages)."""
+    """Names of the launch files shipped in jimi_bringup/launch (for error messages)."""
     names: set[str] = set()
     share = find_package_share('jimi_bringup', environ)
     if share is not None and (share / 'launch').is_dir():
-        names.update(p.stem for p in (share / 'launch').glob('*.yaml'))
+        files = (share / 'launch').glob(f'*{LAUNCH_SUFFIX}')
+        names.update(p.name.removesuffix(LAUNCH_SUFFIX) for p in files)
     return sorted(names)

@@ -8,11 +8,11 @@ collected in ``LaunchPlan.problems`` (a dry run shows them as warnings; ``run`` 
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from datetime import datetime
 import json
 import os
 from pathlib import Path
 import re
+import shlex
 import shutil
 import sys
 from typing import Any
@@ -23,17 +23,19 @@ from jimi_bringup.launching.description import (
     Action,
     ArgumentDecl,
     Condition,
-    ContainerDecl,
     Description,
     GroupDecl,
     IncludeDecl,
+    LetDecl,
     NodeDecl,
     ProcessDecl,
+    ProcessOptions,
+    PushNamespaceDecl,
     Scalar,
     load_description,
 )
 from jimi_bringup.launching.errors import ArgumentError, ResolutionError
-from jimi_bringup.launching.packages import find_executable, plugin_importable
+from jimi_bringup.launching.packages import find_component, find_executable, plugin_importable
 from jimi_bringup.launching.substitutions import (
     Context,
     has_substitution,
@@ -45,6 +47,10 @@ from jimi_bringup.launching.yaml_io import load_yaml
 _NAME_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 _NS_TOKEN_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 CONTAINER_MODULE = 'jimi_bringup.launching.container'
+# Launch configurations (`let`) that compose the nodes after them: see `_Resolver.compose`.
+COMPOSE_INTO = 'jimi_container'  # container name; '' = a process per node
+COMPOSE_LANES = 'jimi_container_lanes'  # 'true': heavy callbacks after the fast path
+COMPOSE_THREADS = 'jimi_container_threads'  # N > 0: an N-thread executor; 0: the suite's
 
 
 @dataclass(frozen=True)
@@ -154,7 +160,6 @@ def bind_arguments(
     environ: Mapping[str, str],
     inherited: Mapping[str, str] | None = None,
     strict: bool = True,
-    now: datetime | None = None,
 ) -> dict[str, str]:
     """Values for every declared argument: given, else inherited, else the default.
 
@@ -179,13 +184,8 @@ def bind_arguments(
         elif inherited is not None and name in inherited:
             value = inherited[name]
         elif decl.default is not None:
-            ctx = Context(
-                arguments=bound,
-                current_file=desc.path,
-                environ=environ,
-                now=now if now is not None else datetime.now(),
-            )
-            value = substitute(decl.default, ctx, f'{desc.path}: arguments.{name}.default')
+            ctx = Context(arguments=bound, current_file=desc.path, environ=environ)
+            value = substitute(decl.default, ctx, f'{desc.path}: arg {name}.default')
         else:
             raise ArgumentError(
                 f'{desc.path}: launch argument {name!r} is required '
@@ -200,18 +200,26 @@ def bind_arguments(
     return bound
 
 
+@dataclass
+class _Container:
+    """A container being filled: where its process is in the plan, and its members."""
+
+    index: int
+    fields: dict[str, Any]
+    entries: list[dict[str, Any]]
+    nodes: list[NodeSpec]
+
+
 class _Resolver:
-    def __init__(self, environ: Mapping[str, str], check_installed: bool, now: datetime) -> None:
+    def __init__(self, environ: Mapping[str, str], check_installed: bool) -> None:
         self.environ = environ
-        self.now = now
         self.check_installed = check_installed
         self.processes: list[ProcessSpec] = []
         self.problems: list[str] = []
         self.files: list[Path] = []
         self._fqns: dict[str, str] = {}
         self._labels: dict[str, str] = {}
-        # containers by name: (index in processes, spec fields, node entries, node specs)
-        self._containers: dict[str, tuple[int, dict[str, Any], list[Any], list[NodeSpec]]] = {}
+        self._containers: dict[str, _Container] = {}
         self._checked_files: dict[Path, Path] = {}  # parameter files already validated
 
     # -- values ---------------------------------------------------------------------------
@@ -240,6 +248,14 @@ class _Resolver:
         except ValueError:
             raise ResolutionError(f'{where}: {text!r} is not an integer') from None
 
+    def words(self, value: str, ctx: Context, where: str) -> tuple[str, ...]:
+        """A command line: substituted, then split like a shell (a '' result is no word)."""
+        text = self.text(value, ctx, where)
+        try:
+            return tuple(shlex.split(text))
+        except ValueError as exc:
+            raise ResolutionError(f'{where}: {text!r} is not a command line: {exc}') from None
+
     def active(self, cond: Condition, ctx: Context, where: str) -> bool:
         if cond.if_ is not None:
             return self.boolean(cond.if_, ctx, f'{where}.if')
@@ -263,15 +279,11 @@ class _Resolver:
         return '/' + '/'.join(t for t in tokens if t)
 
     # -- parameters -----------------------------------------------------------------------
-    def param_file(self, raw: str, ctx: Context, where: str) -> Path | None:
+    def param_file(self, raw: str, ctx: Context, where: str) -> Path:
         text = self.text(raw, ctx, where).strip()
-        if not text:
-            return None  # e.g. params:='' (no override file): nothing to pass
         path = Path(os.path.expanduser(text))
-        if not path.is_absolute() and ctx.current_file is not None:
-            path = ctx.current_file.parent / path
-        if not path.is_file():
-            raise ResolutionError(f'{where}: parameter file {str(path)!r} does not exist')
+        if not text or not path.is_file():
+            raise ResolutionError(f'{where}: parameter file {text!r} does not exist')
         if path in self._checked_files:
             return self._checked_files[path]
         try:
@@ -297,7 +309,7 @@ class _Resolver:
     ) -> list[tuple[str, Any]]:
         out: list[tuple[str, Any]] = []
         for key, value in mapping.items():
-            name = f'{prefix}{key}'
+            name = f'{prefix}{self.text(key, ctx, where)}'
             w = f'{where}.{name}'
             if isinstance(value, dict):
                 out += self.inline_params(value, ctx, where, prefix=f'{name}.')
@@ -320,50 +332,40 @@ class _Resolver:
                 out.append((name, value))
         return out
 
-    def argv(self, items: Sequence[str], ctx: Context, where: str) -> tuple[str, ...]:
-        """Substituted command-line items; those that resolve to '' are dropped."""
-        values = (self.text(a, ctx, f'{where}[{i}]') for i, a in enumerate(items))
-        return tuple(v for v in values if v != '')
+    def options(self, options: ProcessOptions, ctx: Context, where: str) -> dict[str, Any]:
+        """ProcessSpec fields of launch's ExecuteProcess attributes."""
+        return {
+            'env': tuple(
+                (self.text(k, ctx, f'{where}.env'), self.text(v, ctx, f'{where}.env.{k}'))
+                for k, v in options.env
+            ),
+            'respawn': self.boolean(options.respawn, ctx, f'{where}.respawn'),
+            'respawn_delay': self.number(
+                options.respawn_delay, ctx, f'{where}.respawn_delay', 0.0
+            ),
+            'respawn_max_retries': options.respawn_max_retries,
+            'required': options.required,
+            'sigint_timeout': self.number(
+                options.sigterm_timeout, ctx, f'{where}.sigterm_timeout', 0.0
+            ),
+        }
 
+    # -- entities -------------------------------------------------------------------------
     def process(self, decl: ProcessDecl, ctx: Context) -> ProcessSpec:
         w = decl.where
-        name = self.text(decl.name, ctx, f'{w}.name')
-        cmd = list(self.argv(decl.cmd, ctx, f'{w}.cmd'))
-        if decl.package is not None and decl.executable is not None:
-            package = self.text(decl.package, ctx, f'{w}.package')
-            executable = self.text(decl.executable, ctx, f'{w}.executable')
-            exe = find_executable(package, executable, self.environ)
-            if exe is None and self.check_installed:
-                self.problems.append(
-                    f'{w}: executable {executable!r} of package {package!r} not found'
-                )
-            if exe is None:
-                cmd.insert(0, f'<{package}/{executable}: not installed>')
-            else:
-                cmd.insert(0, str(exe))
-        elif not cmd:
+        cmd = self.words(decl.cmd, ctx, f'{w}.cmd')
+        if not cmd:
             raise ResolutionError(f'{w}.cmd: the command resolves to nothing')
-        elif self.check_installed and shutil.which(cmd[0], path=self.environ.get('PATH')) is None:
+        if self.check_installed and shutil.which(cmd[0], path=self.environ.get('PATH')) is None:
             self.problems.append(f'{w}.cmd: {cmd[0]!r} not found on PATH')
+        name = self.text(decl.name, ctx, f'{w}.name') if decl.name else Path(cmd[0]).name
         return ProcessSpec(
-            label=name,
-            kind='process',
-            cmd=tuple(cmd),
-            env=tuple((k, self.text(v, ctx, f'{w}.env.{k}')) for k, v in decl.env),
-            respawn=self.boolean(decl.respawn, ctx, f'{w}.respawn'),
-            respawn_delay=self.number(decl.respawn_delay, ctx, f'{w}.respawn_delay', 0.0),
-            respawn_max_retries=self.integer(
-                decl.respawn_max_retries, ctx, f'{w}.respawn_max_retries'
-            ),
-            required=self.boolean(decl.required, ctx, f'{w}.required'),
-            sigint_timeout=self.number(decl.sigint_timeout, ctx, f'{w}.sigint_timeout', 0.0),
-            nodes=(),
+            label=name, kind='process', cmd=cmd, nodes=(), **self.options(decl.process, ctx, w)
         )
 
-    # -- actions --------------------------------------------------------------------------
     def node(self, decl: NodeDecl, ctx: Context, ns: str) -> NodeSpec:
         w = decl.where
-        executable = None if decl.executable is None else self.text(decl.executable, ctx, w)
+        executable = self.text(decl.executable, ctx, f'{w}.exec')
         name = self.text(decl.name, ctx, f'{w}.name') if decl.name is not None else executable
         if not name or not _NAME_RE.match(name):
             raise ResolutionError(
@@ -372,27 +374,26 @@ class _Resolver:
         files: list[Path] = []
         inline: list[tuple[str, Any]] = []
         for i, item in enumerate(decl.parameters):
-            wi = f'{w}.parameters[{i}]'
+            wi = f'{w}.param[{i}]'
             if isinstance(item, dict):
                 inline += self.inline_params(item, ctx, wi)
             else:
-                path = self.param_file(item, ctx, wi)
-                if path is not None:
-                    files.append(path)
+                files.append(self.param_file(item, ctx, wi))
+        package = self.text(decl.package, ctx, f'{w}.pkg')
         spec = NodeSpec(
-            package=self.text(decl.package, ctx, f'{w}.package'),
+            package=package,
             executable=executable,
             name=name,
             namespace=self.join_ns(ns, self.text(decl.namespace, ctx, w), w),
-            plugin=None if decl.plugin is None else self.text(decl.plugin, ctx, f'{w}.plugin'),
+            plugin=find_component(package, executable),
             param_files=tuple(files),
             inline_params=tuple(inline),
             remappings=tuple(
-                (self.text(a, ctx, f'{w}.remappings'), self.text(b, ctx, f'{w}.remappings'))
+                (self.text(a, ctx, f'{w}.remap'), self.text(b, ctx, f'{w}.remap'))
                 for a, b in decl.remappings
             ),
-            args=self.argv(decl.args, ctx, f'{w}.args'),
-            env=tuple((k, self.text(v, ctx, f'{w}.env.{k}')) for k, v in decl.env),
+            args=self.words(decl.args, ctx, f'{w}.args'),
+            env=self.options(decl.process, ctx, w)['env'],
             where=w,
         )
         if spec.fqn in self._fqns:
@@ -413,12 +414,7 @@ class _Resolver:
 
     def node_process(self, decl: NodeDecl, node: NodeSpec, ctx: Context) -> ProcessSpec:
         w = decl.where
-        if node.executable is None:
-            raise ResolutionError(
-                f'{w}: node {node.name!r} has only a plugin; give `executable:` to run it '
-                'in its own process (compose:=false)'
-            )
-        exe = find_executable(node.package, node.executable, self.environ)
+        exe = find_executable(node.package, node.executable or '', self.environ)
         if exe is None and self.check_installed:
             self.problems.append(
                 f'{w}: executable {node.executable!r} of package {node.package!r} not found '
@@ -431,134 +427,115 @@ class _Resolver:
             label=node.name if node.namespace == '/' else node.fqn.lstrip('/'),
             kind='node',
             cmd=(exe_text, *node.args, *node.ros_args()),
-            env=node.env,
-            respawn=self.boolean(decl.respawn, ctx, f'{w}.respawn'),
-            respawn_delay=self.number(decl.respawn_delay, ctx, f'{w}.respawn_delay', 0.0),
-            respawn_max_retries=self.integer(
-                decl.respawn_max_retries, ctx, f'{w}.respawn_max_retries'
-            ),
-            required=self.boolean(decl.required, ctx, f'{w}.required'),
-            sigint_timeout=self.number(decl.sigint_timeout, ctx, f'{w}.sigint_timeout', 0.0),
             nodes=(node,),
+            **{**self.options(decl.process, ctx, w), 'env': node.env},
         )
 
-    def container(self, decl: ContainerDecl, ctx: Context, ns: str) -> None:
+    def compose(self, decl: NodeDecl, node: NodeSpec, ctx: Context, container: str) -> None:
+        """Add ``node`` to the container process ``container`` (started by its first node).
+
+        The launch configuration ``jimi_container`` (a ``let``) names the container of the
+        nodes after it; ``jimi_container_lanes`` and ``jimi_container_threads`` configure it
+        (read when its first node arrives). ``ros2 launch`` ignores these configurations and
+        runs a process per node: the same graph, uncomposed. The container is required when
+        one of its nodes is (``on_exit: shutdown``) and waits the longest sigterm_timeout of
+        its nodes; a node's respawn policy applies only to a node in its own process.
+        """
         w = decl.where
-        inner_ns = self.join_ns(ns, self.text(decl.namespace, ctx, w), w)
-        compose = self.boolean(decl.compose, ctx, f'{w}.compose')
-        members = [
-            (n, self.node(n, ctx, inner_ns))
-            for n in decl.nodes
-            if self.active(n.condition, ctx, n.where)
-        ]
-        if not compose:
-            for n, spec in members:
-                self.add_process(self.node_process(n, spec, ctx), n.where)
-            return
-        if not members:
-            return
-        entries = []
-        for n, spec in members:
-            if spec.plugin is None:
-                raise ResolutionError(
-                    f'{n.where}: composed nodes need `plugin: package.module:ClassName`'
-                )
-            if ':' not in spec.plugin:
-                raise ResolutionError(
-                    f'{n.where}.plugin: {spec.plugin!r} is not of the form '
-                    'package.module:ClassName'
-                )
-            if self.check_installed and not plugin_importable(spec.plugin):
-                self.problems.append(f'{n.where}.plugin: module of {spec.plugin!r} not found')
-            entries.append({'plugin': spec.plugin, 'name': spec.name, 'ros_args': spec.ros_args()})
-        name = self.text(decl.name, ctx, f'{w}.name')
-        env: list[tuple[str, str]] = []
-        for _, spec in members:
-            env += list(spec.env)
-        threads = self.integer(decl.threads, ctx, f'{w}.threads')
-        if threads < 0:
-            raise ResolutionError(f'{w}.threads: {threads} is negative (0 = the suite executor)')
-        intra = self.boolean(decl.intra_process, ctx, f'{w}.intra_process')
-        lanes = self.boolean(decl.lanes, ctx, f'{w}.lanes')
-        if name in self._containers:
-            # A container declared again (e.g. by an include) adds its nodes to the first
-            # declaration's process, as ROS's load_composable_node does.
-            required = self.boolean(decl.required, ctx, f'{w}.required') or any(
-                self.boolean(n.required, ctx, f'{n.where}.required') for n, _ in members
+        if node.plugin is None:
+            raise ResolutionError(
+                f'{w}: {node.package}/{node.executable} is not a composable node (no entry '
+                f"'{node.executable}' in {node.package}'s 'jimi_components' entry points); "
+                f"set `let: {{name: {COMPOSE_INTO}, value: ''}}` before it to run it alone"
             )
-            self._merge_container(name, entries, [spec for _, spec in members], env, required)
+        if self.check_installed and not plugin_importable(node.plugin):
+            self.problems.append(f'{w}: module of {node.plugin!r} not found')
+        entry = {'plugin': node.plugin, 'name': node.name, 'ros_args': node.ros_args()}
+        options = self.options(decl.process, ctx, w)
+        known = self._containers.get(container)
+        if known is not None:
+            known.entries.append(entry)
+            known.nodes.append(node)
+            first = self.processes[known.index]
+            self.processes[known.index] = replace(
+                first,
+                cmd=self._container_cmd(known.fields, known.entries),
+                env=(*first.env, *node.env),
+                required=first.required or options['required'],
+                sigint_timeout=max(first.sigint_timeout, options['sigint_timeout']),
+                nodes=tuple(known.nodes),
+            )
             return
+        threads = self.integer(ctx.arguments.get(COMPOSE_THREADS, '0'), ctx, COMPOSE_THREADS)
+        if threads < 0:
+            raise ResolutionError(f'{w}: {COMPOSE_THREADS} {threads} is negative')
         fields = {
-            'name': name,
-            'namespace': inner_ns,
+            'name': container,
+            'namespace': node.namespace,
             'threads': threads,
-            'intra_process': intra,
-            'lanes': lanes,
+            'intra_process': True,
+            'lanes': self.boolean(ctx.arguments.get(COMPOSE_LANES, 'true'), ctx, COMPOSE_LANES),
         }
-        spec_json = json.dumps({**fields, 'nodes': entries}, separators=(',', ':'))
-        self._containers[name] = (len(self.processes), fields, entries, [s for _, s in members])
+        if not _NAME_RE.match(container):
+            raise ResolutionError(f'{w}: {COMPOSE_INTO} {container!r} is not a valid node name')
+        self._containers[container] = _Container(len(self.processes), fields, [entry], [node])
         self.add_process(
             ProcessSpec(
-                label=name,
+                label=container,
                 kind='container',
-                cmd=(sys.executable, '-m', CONTAINER_MODULE, spec_json),
-                env=tuple(env),
-                respawn=self.boolean(decl.respawn, ctx, f'{w}.respawn'),
-                respawn_delay=self.number(decl.respawn_delay, ctx, f'{w}.respawn_delay', 0.0),
-                respawn_max_retries=self.integer(
-                    decl.respawn_max_retries, ctx, f'{w}.respawn_max_retries'
-                ),
-                required=self.boolean(decl.required, ctx, f'{w}.required')
-                or any(self.boolean(n.required, ctx, f'{n.where}.required') for n, _ in members),
-                sigint_timeout=self.number(decl.sigint_timeout, ctx, f'{w}.sigint_timeout', 0.0),
-                nodes=tuple(spec for _, spec in members),
+                cmd=self._container_cmd(fields, [entry]),
+                env=node.env,
+                respawn=False,
+                respawn_delay=0.0,
+                respawn_max_retries=-1,
+                required=options['required'],
+                sigint_timeout=options['sigint_timeout'],
+                nodes=(node,),
             ),
             w,
         )
 
-    def _merge_container(
-        self,
-        name: str,
-        entries: list[Any],
-        specs: list[NodeSpec],
-        env: list[tuple[str, str]],
-        required: bool,
-    ) -> None:
-        index, fields, old_entries, old_specs = self._containers[name]
-        old_entries.extend(entries)
-        old_specs.extend(specs)
-        first = self.processes[index]
-        spec_json = json.dumps({**fields, 'nodes': old_entries}, separators=(',', ':'))
-        self.processes[index] = replace(
-            first,
-            cmd=(sys.executable, '-m', CONTAINER_MODULE, spec_json),
-            env=(*first.env, *env),
-            required=first.required or required,
-            nodes=tuple(old_specs),
-        )
+    @staticmethod
+    def _container_cmd(fields: dict[str, Any], entries: list[dict[str, Any]]) -> tuple[str, ...]:
+        spec_json = json.dumps({**fields, 'nodes': entries}, separators=(',', ':'))
+        return (sys.executable, '-m', CONTAINER_MODULE, spec_json)
 
     def actions(
         self, actions: Sequence[Action], ctx: Context, ns: str, stack: tuple[Path, ...]
-    ) -> None:
+    ) -> tuple[Context, str]:
+        """Resolve ``actions`` in order; returns the context and namespace after them."""
         for action in actions:
             if not self.active(action.condition, ctx, action.where):
                 continue
-            if isinstance(action, NodeDecl):
+            if isinstance(action, LetDecl):
+                name = self.text(action.name, ctx, f'{action.where}.name')
+                value = self.text(action.value, ctx, f'{action.where}.value')
+                ctx = replace(ctx, arguments={**ctx.arguments, name: value})
+            elif isinstance(action, PushNamespaceDecl):
+                pushed = self.text(action.namespace, ctx, action.where)
+                ns = self.join_ns(ns, pushed, action.where)
+            elif isinstance(action, NodeDecl):
                 spec = self.node(action, ctx, ns)
-                self.add_process(self.node_process(action, spec, ctx), action.where)
+                container = ctx.arguments.get(COMPOSE_INTO, '')
+                if container:
+                    self.compose(action, spec, ctx, container)
+                else:
+                    self.add_process(self.node_process(action, spec, ctx), action.where)
             elif isinstance(action, GroupDecl):
-                inner = self.join_ns(
-                    ns, self.text(action.namespace, ctx, action.where), action.where
-                )
-                self.actions(action.actions, ctx, inner, stack)
+                inner_ctx, inner_ns = self.actions(action.actions, ctx, ns, stack)
+                if not action.scoped:
+                    ctx, ns = inner_ctx, inner_ns
             elif isinstance(action, IncludeDecl):
                 self.include(action, ctx, ns, stack)
-            elif isinstance(action, ProcessDecl):
-                self.add_process(self.process(action, ctx), action.where)
             else:
-                self.container(action, ctx, ns)
+                self.add_process(self.process(action, ctx), action.where)
+        return ctx, ns
 
     def include(self, decl: IncludeDecl, ctx: Context, ns: str, stack: tuple[Path, ...]) -> None:
+        """The included file sees every configuration of the includer, and its own args.
+
+        What it sets (`let`, namespaces) stays inside it, as if it were in a scoped group.
+        """
         w = decl.where
         text = self.text(decl.file, ctx, f'{w}.file')
         path = Path(os.path.expanduser(text))
@@ -569,20 +546,23 @@ class _Resolver:
             chain = ' -> '.join(str(p) for p in (*stack, path))
             raise ResolutionError(f'{w}: include cycle: {chain}')
         if not path.is_file():
-            raise ResolutionError(f'{w}.file: launch description {str(path)!r} does not exist')
+            raise ResolutionError(f'{w}.file: launch file {str(path)!r} does not exist')
         child = load_description(path)
         self.files.append(path)
-        given = {k: self.text(v, ctx, f'{w}.arguments.{k}') for k, v in decl.arguments}
+        given = {
+            self.text(k, ctx, f'{w}.arg'): self.text(v, ctx, f'{w}.arg.{k}')
+            for k, v in decl.arguments
+        }
         unknown = [k for k in given if k not in child.arguments]
         if unknown:
             raise ArgumentError(
-                f'{w}.arguments: {path} declares no argument(s) {", ".join(unknown)} '
+                f'{w}.arg: {path} declares no argument(s) {", ".join(unknown)} '
                 f'(declared: {", ".join(child.arguments) or "(none)"})'
             )
-        bound = bind_arguments(
-            child, given, self.environ, inherited=ctx.arguments, strict=False, now=self.now
+        bound = bind_arguments(child, given, self.environ, inherited=ctx.arguments, strict=False)
+        child_ctx = Context(
+            arguments={**ctx.arguments, **bound}, current_file=path, environ=self.environ
         )
-        child_ctx = Context(arguments=bound, current_file=path, environ=self.environ, now=self.now)
         self.actions(child.actions, child_ctx, ns, (*stack, path))
 
 
@@ -594,10 +574,9 @@ def resolve(
 ) -> LaunchPlan:
     """Bind ``given`` arguments and resolve ``desc`` into the processes to start."""
     env = dict(os.environ) if environ is None else dict(environ)
-    now = datetime.now()
-    bound = bind_arguments(desc, given, env, now=now)
-    resolver = _Resolver(env, check_installed, now)
-    ctx = Context(arguments=bound, current_file=desc.path, environ=env, now=now)
+    bound = bind_arguments(desc, given, env)
+    resolver = _Resolver(env, check_installed)
+    ctx = Context(arguments=bound, current_file=desc.path, environ=env)
     path = desc.path.resolve()
     resolver.files.append(path)
     resolver.actions(desc.actions, ctx, '/', (path,))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import itertools
+import json
 import os
 from pathlib import Path
 import re
@@ -30,6 +31,8 @@ import time
 from typing import Any
 
 import numpy as np
+
+from jimi_bringup.launching.resolve import CONTAINER_MODULE
 
 STATES = ('estimated', 'ground_truth')
 ACTUATORS = ('ideal', 'hyposea')
@@ -218,7 +221,15 @@ CLOCK_TICKS = os.sysconf('SC_CLK_TCK')  # /proc/<pid>/stat CPU times are in thes
 
 
 def _program_name(args: list[str]) -> str:
-    """'jimi bag record' for `python .../jimi bag record -o ...`: program and sub-commands."""
+    """'jimi bag record' for `python .../jimi bag record -o ...`: program and sub-commands.
+
+    A container (`python -m jimi_bringup.launching.container SPEC`) is named as its spec says.
+    """
+    if CONTAINER_MODULE in args and args.index(CONTAINER_MODULE) + 1 < len(args):
+        try:
+            return str(json.loads(args[args.index(CONTAINER_MODULE) + 1])['name'])
+        except (ValueError, KeyError, TypeError):
+            return 'container'
     words = [a for a in args if not Path(a).name.startswith('python')]
     if not words:
         return ''

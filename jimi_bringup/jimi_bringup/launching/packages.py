@@ -8,6 +8,7 @@ without a rebuild), else ``<prefix>/share/<pkg>``.
 """
 
 from collections.abc import Mapping
+import functools
 from importlib.metadata import entry_points
 import importlib.util
 import os
@@ -66,10 +67,16 @@ def find_component(package: str, executable: str) -> str | None:
     in the entry-point group ``jimi_components``, named after their executables, so a launch
     file names a node by ``pkg``/``exec`` only and the launcher can still compose it.
     """
+    return _components().get((package, executable))
+
+
+@functools.cache
+def _components() -> dict[tuple[str, str], str]:
+    """Every registered component, by (package, executable): one scan of the distributions."""
+    table: dict[tuple[str, str], str] = {}
     for entry in entry_points(group=COMPONENTS_GROUP):
-        if entry.name == executable and entry.value.split('.', 1)[0] == package:
-            return entry.value
-    return None
+        table.setdefault((entry.value.split('.', 1)[0], entry.name), entry.value)
+    return table
 
 
 def find_launch_file(name: str, environ: Mapping[str, str] | None = None) -> Path | None:

@@ -34,7 +34,7 @@ from jimi_description.params import HypoSeaParams
 
 MODE_DISABLED, MODE_DUTY, MODE_VOLTAGE, MODE_JOINT_TORQUE = 0, 1, 2, 4  # ActuatorCommand MODE_*
 MAX_SAMPLE_GAP = 5e-3  # L_m di/dt restarts after a longer gap between samples [s]
-RATE_AVERAGING = 0.02  # time constant of the handled-sample interval average [s]
+RATE_AVERAGING = 0.02  # time constant of the handled-sample rate estimate [s]
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ class HypoSeaTorqueController:
         self.limited = 0  # commands clamped by a limit
         self.too_slow = 0  # samples answered with the safe output: handled too rarely
         self._last_stamp: float | None = None
-        self._interval = 0.0  # average interval of the handled samples [s]
+        self._rate = 0.0  # estimated rate of the handled samples [Hz]
         self._slow = False
 
     @property
@@ -173,20 +173,25 @@ class HypoSeaTorqueController:
         return TorqueCommand(mode=MODE_DISABLED, setpoint=0.0, reason=reason)
 
     def _handled_too_rarely(self, stamp: float) -> bool:
-        """Average the intervals between the samples this loop answers; trip below min_rate."""
+        """Estimate the rate of the samples this loop answers; trip below min_rate.
+
+        The estimate counts samples under an exponential window of RATE_AVERAGING (each adds
+        1 / RATE_AVERAGING, decaying with the time between them): its mean is the sample
+        rate. (A mean of the intervals weighted by their length would be biased towards the
+        long ones: with 20 % of a 1 kHz stream lost, 1.5 ms instead of 1.25 ms, and tripping.)
+        Back on above 4/3 of min_rate.
+        """
         g, last = self.gains, self._last_stamp
         self._last_stamp = stamp
         if g.min_rate <= 0.0:
             return False
-        nominal = 1.0 / g.min_rate
         if last is None or not 0.0 < stamp - last <= g.timeout:
-            self._interval = 0.5 * nominal  # a (re)start: judged on what comes next
+            self._rate = 2.0 * g.min_rate  # a (re)start: judged on what comes next
             return self._slow
-        dt = stamp - last
-        self._interval += dt / (RATE_AVERAGING + dt) * (dt - self._interval)
-        if self._interval > nominal:
+        self._rate = self._rate * math.exp(-(stamp - last) / RATE_AVERAGING) + 1.0 / RATE_AVERAGING
+        if self._rate < g.min_rate:
             self._slow = True
-        elif self._interval < 0.75 * nominal:
+        elif self._rate > 4.0 / 3.0 * g.min_rate:
             self._slow = False
         return self._slow
 
@@ -217,18 +222,19 @@ class HypoSeaTorqueController:
         if meas.bus_voltage < 1.0:
             self.rejected += 1
             return self.disabled(f'bus voltage {meas.bus_voltage:.2f} V < 1 V')
-        if self._handled_too_rarely(meas.stamp):
-            self.too_slow += 1
-            return self.disabled(
-                f'actuator states handled at {1.0 / self._interval:.0f} Hz '
-                f'< min_rate {g.min_rate:g} Hz'
-            )
         if g.output == 'joint_torque':  # pass-through to a board / simulator torque loop
+            # The loop is closed on the board, at its own rate: a setpoint that comes less
+            # often is late, not unstable, so min_rate does not apply here.
             lo, hi = self.torque_range
             clipped = min(max(tau_jd, lo), hi)
             if clipped != tau_jd:
                 self.limited += 1
             return TorqueCommand(MODE_JOINT_TORQUE, clipped, limited=clipped != tau_jd)
+        if self._handled_too_rarely(meas.stamp):
+            self.too_slow += 1
+            return self.disabled(
+                f'actuator states handled at {self._rate:.0f} Hz < min_rate {g.min_rate:g} Hz'
+            )
         theta_ed = float(self.table.deflection(tau_jd / p.G_je))
         theta_rd = p.G_er * (p.G_je * meas.joint_angle + theta_ed)  # (4.25)
         # Derivatives run on the sample's time, not on when this step runs: two samples taken

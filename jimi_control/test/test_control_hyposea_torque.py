@@ -201,3 +201,22 @@ def test_states_handled_too_rarely_turn_the_output_off_until_they_come_at_rate_a
     assert all(
         off.step(k * 3e-3, 10.0, _meas(k * 3e-3, p=p)).mode == MODE_VOLTAGE for k in range(60)
     )
+
+
+def test_a_lossy_stream_above_min_rate_keeps_the_loop_on(p):
+    """20 % of a 1 kHz stream lost is 800 Hz, above min_rate 500 Hz: never off. Half of it
+    lost (500 Hz, at the limit) is mostly off; and a pass-through (the board's own torque
+    loop) is never switched off for its setpoints' rate."""
+    rng = np.random.default_rng(7)
+
+    def modes(loss, gains):
+        ctrl = HypoSeaTorqueController(p, gains)
+        kept = [k * 1e-3 for k in range(1, 20001) if rng.random() >= loss]
+        return [ctrl.step(t, 10.0, _meas(t, p=p)).mode for t in kept]
+
+    lossy = modes(0.2, TorqueGains())
+    assert lossy.count(MODE_DISABLED) == 0, lossy.count(MODE_DISABLED)
+    half = modes(0.5, TorqueGains())
+    assert half.count(MODE_DISABLED) > 0.3 * len(half)
+    through = modes(0.7, TorqueGains(output='joint_torque'))  # 300 Hz of setpoints
+    assert set(through) == {MODE_JOINT_TORQUE}

@@ -144,6 +144,30 @@ def test_jimi_hops_over_dds_in_place_then_forward(
 
 @pytest.mark.e2e
 @pytest.mark.slow
+def test_jimi_keeps_hopping_with_a_fifth_of_the_board_states_lost(
+    ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """20 % of each actuator's states lost (the packet-loss case), lockstep, ideal actuators:
+    the torque loops answer the 800 Hz that arrive (above their min_rate) and JIMI hops on."""
+    from jimi_bringup.demo_graph import run_graph
+
+    for key, value in ros_env.items():
+        monkeypatch.setenv(key, value)
+    run = GraphRun(
+        seconds=150.0, until_hops=10, state='ground_truth', forward_after_hops=1000,
+        simulator_parameters=(('status_loss', 0.2),),
+    )  # fmt: skip
+    result = run_graph(tmp_path, run)
+    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
+    assert result['launch_exit_code'] == 0, log
+    assert result['robot_started'], log
+    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
+    assert result['hops'] >= 8, result
+    assert result['messages_known_lost'] == 0
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
 def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

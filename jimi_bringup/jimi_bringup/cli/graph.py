@@ -61,11 +61,12 @@ class CliNode:
         self.node = Node(name, context=self.context, start_parameter_services=False)
         self.executor = make_executor(executor, context=self.context)
         self.executor.add_node(self.node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok():
+        while not self._stop.is_set() and self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except rclpy.executors.ExternalShutdownException:
@@ -74,10 +75,15 @@ class CliNode:
                 return
 
     def close(self) -> None:
-        """Stop spinning, destroy the node, shut the context down (idempotent)."""
+        """Stop spinning, destroy the node, shut the context down (idempotent).
+
+        The spin thread ends first: a context shut down under a spin_once in progress makes
+        its next wait set fail (RCLError) in that thread.
+        """
+        self._stop.set()
+        self._thread.join(timeout=5.0)
         if self.context.ok():
             self.context.try_shutdown()
-        self._thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
 

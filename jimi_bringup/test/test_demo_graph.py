@@ -142,6 +142,19 @@ def test_jimi_hops_over_dds_in_place_then_forward(
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
 
 
+def hops_without_a_fall(tmp_path: Path, run: GraphRun, min_hops: int) -> tuple[dict, str]:
+    """Run the graph; it started, ended cleanly, hopped min_hops or more and is still armed."""
+    from jimi_bringup.demo_graph import run_graph
+
+    result = run_graph(tmp_path, run)
+    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
+    assert result['launch_exit_code'] == 0, log
+    assert result['robot_started'], log
+    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
+    assert result['hops'] >= min_hops, result
+    return result, log
+
+
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_jimi_keeps_hopping_with_a_fifth_of_the_board_states_lost(
@@ -149,20 +162,13 @@ def test_jimi_keeps_hopping_with_a_fifth_of_the_board_states_lost(
 ) -> None:
     """20 % of each actuator's states lost (the packet-loss case), lockstep, ideal actuators:
     the torque loops answer the 800 Hz that arrive (above their min_rate) and JIMI hops on."""
-    from jimi_bringup.demo_graph import run_graph
-
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
     run = GraphRun(
         seconds=150.0, until_hops=10, state='ground_truth', forward_after_hops=1000,
         simulator_parameters=(('status_loss', 0.2),),
     )  # fmt: skip
-    result = run_graph(tmp_path, run)
-    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
-    assert result['launch_exit_code'] == 0, log
-    assert result['robot_started'], log
-    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
-    assert result['hops'] >= 8, result
+    result, _ = hops_without_a_fall(tmp_path, run, min_hops=8)
     assert result['messages_known_lost'] == 0
 
 
@@ -177,8 +183,6 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     holds every contract topic, read back whole by rosbags and mcap."""
     from test_launch_robot_e2e import check_bag
 
-    from jimi_bringup.demo_graph import run_graph
-
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
     # Lockstep runs at the machine's pace: run to 12 hops, within 150 s on a slow machine.
@@ -186,12 +190,7 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
         seconds=150.0, until_hops=12, state='estimated', actuators='hyposea', source='sim_udp',
         forward_after_hops=1000,  # in place only: forward over DDS on HypoSEAs falls (CONTROL.md)
     )  # fmt: skip
-    result = run_graph(tmp_path, run)
-    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
-    assert result['launch_exit_code'] == 0, log
-    assert result['robot_started'], log
-    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
-    assert result['hops'] >= 8, result
+    result, log = hops_without_a_fall(tmp_path, run, min_hops=8)
     assert 0.03 <= result['mean_apex_height_m'] <= 0.09, result  # commanded 0.06 m
     assert result['lockstep_timeouts'] <= 20, result  # start-up only: each costs 1 s of wall
     assert result['messages_known_lost'] == 0

@@ -332,13 +332,19 @@ class _Resolver:
                 out.append((name, value))
         return out
 
+    def env(
+        self, options: ProcessOptions, ctx: Context, where: str
+    ) -> tuple[tuple[str, str], ...]:
+        """The ``env`` entries, substituted."""
+        return tuple(
+            (self.text(k, ctx, f'{where}.env'), self.text(v, ctx, f'{where}.env.{k}'))
+            for k, v in options.env
+        )
+
     def options(self, options: ProcessOptions, ctx: Context, where: str) -> dict[str, Any]:
         """ProcessSpec fields of launch's ExecuteProcess attributes."""
         return {
-            'env': tuple(
-                (self.text(k, ctx, f'{where}.env'), self.text(v, ctx, f'{where}.env.{k}'))
-                for k, v in options.env
-            ),
+            'env': self.env(options, ctx, where),
             'respawn': self.boolean(options.respawn, ctx, f'{where}.respawn'),
             'respawn_delay': self.number(
                 options.respawn_delay, ctx, f'{where}.respawn_delay', 0.0
@@ -393,7 +399,7 @@ class _Resolver:
                 for a, b in decl.remappings
             ),
             args=self.words(decl.args, ctx, f'{w}.args'),
-            env=self.options(decl.process, ctx, w)['env'],
+            env=self.env(decl.process, ctx, w),
             where=w,
         )
         if spec.fqn in self._fqns:

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from jimi_common.contact import Contact
 from jimi_control.dynamics import RobotDynamics, Snapshot, finite
 from jimi_control.errors import ControlParameterError, QPError, StateError
 from jimi_control.flight import (
@@ -92,7 +93,7 @@ class EstimatedState:
     stamp: float  # time the state refers to [s] (node clock)
     q: FloatArray  # [x_h, z_h, theta_b, hip, knee] [m, m, rad, rad, rad]
     v: FloatArray  # dq/dt
-    contact: int = 0  # RobotState.contact: 0 unknown, 1 flight, 2 stance
+    contact: int = Contact.UNKNOWN  # RobotState.contact: a Contact value
     grf: FloatArray = field(default_factory=lambda: np.full(2, np.nan))  # (x, z) [N]
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+from jimi_common.contact import Contact
+
 
 class Phase(IntEnum):
     """Hop phase (values match jimi_msgs/ControllerStatus PHASE_*)."""
@@ -17,13 +19,10 @@ class Phase(IntEnum):
 class ContactEvidence:
     """One sample of what the state says about the foot."""
 
-    reported: int  # RobotState.contact: 0 unknown, 1 flight, 2 stance
+    reported: int  # RobotState.contact: a Contact value
     grf_z: float  # estimated vertical GRF on the foot [N] (NaN if unknown)
     foot_z: float  # foot height [m]
     foot_z_rate: float  # [m/s]
-
-
-CONTACT_UNKNOWN, CONTACT_FLIGHT, CONTACT_STANCE = 0, 1, 2
 
 
 def foot_loaded(ev: ContactEvidence, force_threshold: float, height_threshold: float) -> bool:
@@ -33,9 +32,9 @@ def foot_loaded(ev: ContactEvidence, force_threshold: float, height_threshold: f
     vertical GRF exceeds the threshold, or (no force estimate) when it is at the ground and
     not rising.
     """
-    if ev.reported == CONTACT_STANCE:
+    if ev.reported == Contact.STANCE:
         return True
-    if ev.reported == CONTACT_FLIGHT:
+    if ev.reported == Contact.FLIGHT:
         return False
     if ev.grf_z == ev.grf_z:  # not NaN
         return ev.grf_z > force_threshold

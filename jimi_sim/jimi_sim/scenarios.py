@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 import pinocchio as pin
 
+from jimi_common.contact import Contact
 from jimi_control.controller import CentroidalController, ControlStatus, EstimatedState, Safety
 from jimi_control.errors import PlantError
 from jimi_control.gains import ControlGains, offline_gains
@@ -81,7 +82,11 @@ class HarnessPlant:
         """Ground truth."""
         s = self.sim
         return EstimatedState(
-            stamp=s.t, q=s.q.copy(), v=s.v.copy(), contact=2 if s.in_contact else 1, grf=s.grf
+            stamp=s.t,
+            q=s.q.copy(),
+            v=s.v.copy(),
+            contact=Contact.STANCE if s.in_contact else Contact.FLIGHT,
+            grf=s.grf,
         )
 
     def apply(self, tau: FloatArray, duration: float) -> None:

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from jimi_common.contact import Contact
 from jimi_control.controller import EstimatedState
 from jimi_control.errors import PlantError
 from jimi_control.hyposea_torque import (
@@ -77,7 +78,7 @@ class JimiSimPlant:
             stamp=s.t,
             q=np.array(s.q, dtype=float),
             v=np.array(s.v, dtype=float),
-            contact=2 if s.in_contact else 1,
+            contact=Contact.STANCE if s.in_contact else Contact.FLIGHT,
             grf=np.array(s.grf, dtype=float),
         )
 

@@ -77,17 +77,18 @@ def test_derivative_equals_pinocchio_in_every_mode(robot, actuators, mode):
         u = list(rng.normal(0.0, 5.0, 2))
         push = tuple(rng.normal(0.0, 20.0, 2)) if trial % 2 else (0.0, 0.0)
         for sim in (fast, reference):
-            sim._u = list(u)
-            sim._push_force = push
-            sim._anchor = (0.05, -0.01)
-            sim._slip_dir = -1.0 if trial % 3 else 1.0
-        xd, lx, lz = fast._deriv(x, mode)
-        xd_ref, lx_ref, lz_ref = reference._deriv(x, mode)
+            sim.plant.u = list(u)
+            sim.plant.push_force = push
+            sim.plant.anchor = (0.05, -0.01)
+            sim.plant.slip_dir = -1.0 if trial % 3 else 1.0
+        xd, lx, lz = fast.plant.deriv(x, mode)
+        xd_ref, lx_ref, lz_ref = reference.plant.deriv(x, mode)
         scale = 1.0 + np.abs(xd_ref)
         assert np.max(np.abs(xd - xd_ref) / scale) < 1e-10, (trial, xd - xd_ref)
         assert lx == pytest.approx(lx_ref, rel=1e-10, abs=1e-9)
         assert lz == pytest.approx(lz_ref, rel=1e-10, abs=1e-9)
-        assert fast._joint_tau == pytest.approx(reference._joint_tau, rel=1e-12, abs=1e-12)
+        tau, tau_ref = fast.plant.joint_tau, reference.plant.joint_tau
+        assert tau == pytest.approx(tau_ref, rel=1e-12, abs=1e-12)
 
 
 def test_a_drop_is_the_same_trajectory_with_either_backend(robot):

@@ -1,7 +1,7 @@
 """Compiled (numba) hybrid derivative and RK4 step of the simulator: the simulator's hot path.
 
-The same equations as `Simulator._deriv_pinocchio`, written out for planar JIMI so that numba
-compiles one RK4 step (four derivatives) into machine code:
+The same equations as `PlantDynamics._deriv_pinocchio` (plant.py), written out for planar
+JIMI so that numba compiles one RK4 step (four derivatives) into machine code:
 
 - rigid-body dynamics M(q) vdot + h(q, v) = tau by Kane's method in absolute link angles
   r = (x_h, z_h, theta_b, theta_t, theta_s), then mapped to the model's joint coordinates by
@@ -27,6 +27,7 @@ from numba import njit
 import numpy as np
 
 from jimi_description.params import RobotParams
+from jimi_sim.physics.layout import NX, HyposeaConstants
 
 # ---- layout of the parameter array P (indices) --------------------------------------------
 P_LS, P_LT, P_AB = 0, 1, 2  # shank and thigh lengths, body CoM above the hip [m]
@@ -39,13 +40,10 @@ P_FLAGS = 22  # hyposea, duty input, regeneration (1.0 / 0.0)
 P_DRY_V = 25  # tanh smoothing velocity of rotor dry friction [rad/s]
 P_V_NOM, P_R_BLEED, P_CAP = 26, 27, 28  # supply: nominal [V], bleed [Ohm], capacitance [F]
 P_KGP, P_KGD, P_MU, P_OMEGA = 29, 30, 31, 32  # soft ground [N/m, N s/m], mu, Baumgarte [rad/s]
-P_ACT = 33  # two blocks of N_ACT actuator constants (hip, knee), order as ACTUATOR_KEYS
-N_ACT = 12
+P_ACT = 33  # two blocks of N_ACT actuator constants (hip, knee), as layout.HyposeaConstants
+N_ACT = len(HyposeaConstants._fields)
 N_P = P_ACT + 2 * N_ACT
-ACTUATOR_KEYS = ('G_er', 'G_je', 'K_e*2r', '2r', 'l_p', 'b_e', 'dry', 'R_m', 'K_T', 'L_m', 'b_r')
-# (the 12th is I_r)
 
-NX = 21
 # workspace of deriv(): matrices Mr, Mr T, M, L; vectors (rows of `vecs`)
 N_MATS = 4
 V_HR, V_H, V_TAU, V_RHS, V_ACC, V_A0, V_JROW, V_MX, V_MZ, V_Y = range(10)
@@ -57,7 +55,7 @@ def parameters(
     robot: RobotParams,
     *,
     joint_friction: tuple[float, float],
-    actuators: list[tuple[float, ...]],
+    actuators: list[HyposeaConstants],
     duty_input: bool,
     regeneration: bool,
     dry_friction_velocity: float,

@@ -8,6 +8,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from jimi_common.contact import Contact
+
 FloatArray = NDArray[np.float64]
 
 
@@ -165,6 +167,6 @@ class RobotStateData:
     leg_length: float
     leg_angle_rate: float
     leg_length_rate: float
-    contact: int  # RobotState CONTACT_FLIGHT = 1, CONTACT_STANCE = 2
+    contact: Contact  # FLIGHT or STANCE
     grf_x: float
     grf_z: float

@@ -19,7 +19,7 @@ def warm_up(robot: RobotParams, config: SimConfig) -> None:
     sim.reset('drop')
     sim.step(dict.fromkeys(robot.actuators, 0.0))
     for mode in ContactMode:
-        sim._deriv(sim.x, mode)
+        sim.plant.deriv(sim.x, mode)
 
 
 def main() -> None:

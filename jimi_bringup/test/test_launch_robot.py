@@ -244,7 +244,7 @@ def declared_parameters(node_name: str) -> dict[str, object]:
 
         table = dict(PARAMETERS)
         if node_name == 'board_emulator':
-            from jimi_sim.board_emulator_node import EMULATOR_PARAMETERS
+            from jimi_sim.settings import EMULATOR_PARAMETERS
 
             table.update(EMULATOR_PARAMETERS)
         return {k: v[0] for k, v in table.items()}

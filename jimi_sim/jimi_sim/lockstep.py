@@ -163,6 +163,19 @@ class LockstepGate:
         self.counters.dropouts += len(gone)
         self.last_dropped = gone
 
+    def diagnostic_values(self) -> dict[str, str]:
+        """The gate's counters and waits, as diagnostics key-values (times in seconds)."""
+        c = self.counters
+        return {
+            'lockstep_steps': str(c.steps),
+            'lockstep_timeouts': str(c.timeouts),
+            'lockstep_wait_mean_s': f'{c.wait_total / max(c.steps, 1):.6f}',
+            'lockstep_wait_max_s': f'{c.wait_max:.6f}',
+            'lockstep_waiting_for': ','.join(self.waiting_for()),
+            'lockstep_dropouts': str(c.dropouts),
+            'lockstep_not_followed': ','.join(self.dropped()),
+        }
+
     def reset(self) -> None:
         """Forget what was heard (a simulation reset restarts sim time)."""
         self._answered.clear()

@@ -1,4 +1,4 @@
-"""The lockstep gate's ears: the subscriptions that tell it the graph has answered a step.
+"""The lockstep gate's ROS side: what tells it the graph has answered, and what it says.
 
 Shared by the two lockstep sources (simulator_node, board_emulator_node): each also counts its
 actuators' answers itself (it reads actuators/<name>/command for its own reasons).
@@ -7,6 +7,7 @@ actuators' answers itself (it reads actuators/<name>/command for its own reasons
 from __future__ import annotations
 
 from collections.abc import Callable
+import time
 
 from rclpy.node import Node
 
@@ -37,3 +38,16 @@ def follow_the_graph(node: Node, gate: LockstepGate, answered: Callable[[], None
         )
     if gate.follow_robot_state:
         node.create_subscription(RobotState, topics.ROBOT_STATE, on_state, sensor)
+
+
+def gate_ready(node: Node, gate: LockstepGate) -> bool:
+    """Whether `gate` releases the next step now; a publisher it stops waiting for is logged."""
+    dropouts = gate.counters.dropouts
+    if not gate.ready(time.monotonic()):
+        return False
+    if gate.counters.dropouts > dropouts:
+        node.get_logger().warning(
+            f'lockstep: no answer within lockstep_timeout from '
+            f'{", ".join(gate.last_dropped)}: not waited for until heard again'
+        )
+    return True

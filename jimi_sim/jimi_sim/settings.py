@@ -145,6 +145,30 @@ PARAMETERS: dict[str, Spec] = {
 }
 
 
+# the board emulator's own parameters (besides PARAMETERS)
+EMULATOR_PARAMETERS: dict[str, Spec] = {
+    'boards_file': (
+        'boards_sim.yaml',
+        'jimi_driver boards YAML (name in its config or path)',
+        None,
+        True,
+    ),
+    'bind_address': ('127.0.0.1', 'address the emulated boards bind', None, True),
+    'codec': ('jimi_v1', "the emulated boards' wire format (the driver's codec)", None, True),
+    'status_loss': (0.0, 'STATUS packet loss probability per board [-]', (0.0, 1.0), True),
+    'vicon': (True, 'also stream Vicon Tracker UDP frames of the same simulation', None, True),
+    'vicon_host': ('127.0.0.1', 'Vicon stream destination host', None, True),
+    'vicon_port': (51001, 'Vicon stream destination UDP port', (1, 65535), True),
+    'truth_rate': (100.0, 'ground truth robot_state rate [Hz]', (0.1, 1000.0), True),
+    'calibration_file': (
+        '',
+        "write the emulated encoders' calibration here before the boards start ('' = do not)",
+        None,
+        True,
+    ),
+}
+
+
 def terrain(flat: list[float]) -> TerrainConfig:
     """TerrainConfig of the flat list [x_min, x_max, height, ...] ([0.0] or [] = flat)."""
     values = [float(v) for v in flat]

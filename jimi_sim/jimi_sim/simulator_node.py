@@ -15,13 +15,9 @@ from functools import partial
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
@@ -31,19 +27,15 @@ from jimi_common.params import declare
 from jimi_description.params import ACTUATOR_NAMES, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
-    ActuatorState,
-    ContactEvent,
-    RobotState,
-    SimEnergy,
 )
 from jimi_msgs.srv import Calibrate, Push, Reset, Step  # type: ignore[attr-defined]
 from jimi_sim import conversions as cv
 from jimi_sim.errors import SimError
 from jimi_sim.lockstep import LockstepGate, gate_from_parameters
-from jimi_sim.lockstep_topics import follow_the_graph
-from jimi_sim.physics.sensors import VICON_BODIES
+from jimi_sim.lockstep_topics import follow_the_graph, gate_ready
 from jimi_sim.runner import SimRunner, StepOutput
 from jimi_sim.settings import PARAMETERS, sim_config
+from jimi_sim.step_topics import step_publishers
 
 
 class SimulatorNode(Node):
@@ -59,22 +51,7 @@ class SimulatorNode(Node):
             robot, config, p['initial_state'], p['command_timeout'], clamp, p['armed']
         )
         self.runner.paused = bool(p['start_paused'])
-        pub = self.create_publisher
-        truth = pub(RobotState, topics.TRUTH_STATE, qos.RELIABLE)
-        self.topics: dict[str, list[Any]] = {
-            'clock': [pub(ClockMsg, topics.CLOCK, qos.RELIABLE)],
-            'joint_states': [pub(JointState, topics.JOINT_STATES, qos.SENSOR)],
-            'truth': [truth, pub(RobotState, topics.ROBOT_STATE, qos.SENSOR)]
-            if p['ground_truth_state']
-            else [truth],
-            'energy': [pub(SimEnergy, topics.TRUTH_ENERGY, qos.RELIABLE)],
-            'event': [pub(ContactEvent, topics.TRUTH_EVENTS, qos.RELIABLE)],
-            'diagnostics': [pub(DiagnosticArray, topics.DIAGNOSTICS, qos.RELIABLE)],
-        }
-        for n in ACTUATOR_NAMES:
-            self.topics[f'state/{n}'] = [pub(ActuatorState, topics.actuator_state(n), qos.SENSOR)]
-        for b in VICON_BODIES:
-            self.topics[f'pose/{b}'] = [pub(PoseStamped, topics.vicon_pose(b), qos.SENSOR)]
+        self.topics = step_publishers(self, bool(p['ground_truth_state']))
         for n in ACTUATOR_NAMES:
             callback = partial(self._on_command, n)
             self.create_subscription(
@@ -141,15 +118,8 @@ class SimulatorNode(Node):
         gated: stop early when the lockstep gate is still waiting for the graph's answer.
         """
         for k in range(n):
-            if gated and self.gate is not None:
-                dropouts = self.gate.counters.dropouts
-                if not self.gate.ready(time.monotonic()):
-                    return k
-                if self.gate.counters.dropouts > dropouts:
-                    self.get_logger().warning(
-                        f'lockstep: no answer within lockstep_timeout from '
-                        f'{", ".join(self.gate.last_dropped)}: not waited for until heard again'
-                    )
+            if gated and self.gate is not None and not gate_ready(self, self.gate):
+                return k
             try:
                 out = self.runner.step()
             except SimError as exc:
@@ -215,16 +185,7 @@ class SimulatorNode(Node):
         achieved = sim / wall if wall > 0.0 else 0.0  # negative after a reset: shown as 0
         extra = {'real_time_factor_achieved': f'{max(achieved, 0.0):.2f}'}
         if self.gate is not None:
-            c = self.gate.counters
-            extra.update(
-                lockstep_steps=str(c.steps),
-                lockstep_timeouts=str(c.timeouts),
-                lockstep_wait_mean_s=f'{c.wait_total / max(c.steps, 1):.6f}',
-                lockstep_wait_max_s=f'{c.wait_max:.6f}',
-                lockstep_waiting_for=','.join(self.gate.waiting_for()),
-                lockstep_dropouts=str(c.dropouts),
-                lockstep_not_followed=','.join(self.gate.dropped()),
-            )
+            extra |= self.gate.diagnostic_values()
         msg = cv.diagnostics(self.runner, self.faults, self.last_fault, extra)
         self.topics['diagnostics'][0].publish(msg)
 

@@ -13,8 +13,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 import numpy as np
 
-from jimi_bringup.plotting.dashboard import COLUMNS, ROWS, Dashboard, Panel
 from jimi_bringup.plotting.errors import NothingToPlotError
+from jimi_bringup.plotting.panels import COLUMNS, ROWS, Dashboard, Panel
 from jimi_bringup.plotting.series import Series
 
 MAX_POINTS = 8_000

@@ -192,7 +192,7 @@ class CentroidalControllerNode(Node):
     def _diagnostics(self) -> None:
         st = self.core.status
         level = DiagnosticStatus.OK if st.safety_state == Safety.ARMED else DiagnosticStatus.WARN
-        if st.safety_state in (4, 5):
+        if st.safety_state in (Safety.FALLEN, Safety.FAULT):
             level = DiagnosticStatus.ERROR
         values = {
             'safety_state': st.safety_state,

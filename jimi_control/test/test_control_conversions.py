@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from jimi_common.contact import Contact
 from jimi_control.controller import ControlStatus
 from jimi_control.conversions import (
     actuator_measurement,
@@ -37,7 +38,7 @@ def test_robot_state_round_trip_through_the_message():
         est = robot_state_to_estimate(msg, robot)
         np.testing.assert_allclose(est.q, q, atol=1e-12)
         np.testing.assert_allclose(est.v, v, atol=1e-10)
-        assert est.stamp == 12.5 and est.contact == 2
+        assert est.stamp == 12.5 and est.contact == Contact.STANCE
         np.testing.assert_allclose(est.grf, [3.0, 250.0])
 
 

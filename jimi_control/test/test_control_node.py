@@ -75,9 +75,12 @@ def test_controller_node_arms_and_publishes_torques_and_status(context):
     assert _spin_until(ex, future.done)
     assert future.result().success
     n = len(statuses)
-    assert _spin_until(ex, lambda: len(statuses) > n + 5 and statuses[-1].safety_state == 1), (
-        statuses[-1].safety_reason
-    )
+    assert _spin_until(
+        ex,
+        lambda: (
+            len(statuses) > n + 5 and statuses[-1].safety_state == ControllerStatus.SAFETY_ARMED
+        ),
+    ), statuses[-1].safety_reason
     assert torques and list(torques[-1].name) == ['hip', 'knee']
     assert all(np.isfinite(torques[-1].torque))
     # re-tuning: a valid value is taken, an out-of-range one refused with its range

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from jimi_control.controller import CentroidalController, EstimatedState, Safety
+from jimi_control.controller import CentroidalController, EstimatedState, QPStatus, Safety
 from jimi_control.errors import ControlParameterError
 from jimi_control.gains import ControlGains
 from jimi_control.phase import ContactEvidence, Phase, PhaseMachine, foot_loaded
@@ -145,7 +145,7 @@ def test_failed_qp_falls_back_to_the_thesis_solve_and_is_counted():
         tau, status = ctrl.step(k * 1e-3, st)
         assert np.all(np.isfinite(tau))
     assert status.qp_failures >= 4
-    assert status.qp_status == 4  # QP_LATE
+    assert status.qp_status == QPStatus.LATE
 
 
 @pytest.mark.parametrize('unload', [0.0, 1.0])

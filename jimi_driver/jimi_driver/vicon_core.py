@@ -12,6 +12,7 @@ import math
 import socket
 from typing import Any, Protocol
 
+from jimi_driver.board_link import DiagnosticLevel
 from jimi_driver.errors import ConfigError, DecodeError, SourceUnavailableError
 from jimi_driver.link_stats import RateMeter
 from jimi_driver.udp_queue import take_queued
@@ -240,7 +241,7 @@ class ViconReport:
     """Diagnostics of the bridge (one per body + one for the stream)."""
 
     name: str
-    level: int  # 0 OK, 1 WARN, 2 ERROR
+    level: DiagnosticLevel
     message: str
     values: dict[str, str]
 
@@ -329,11 +330,11 @@ class ViconBridgeCore:
         for body, s in self.stats.items():
             age = now - s.last_seen
             if s.published == 0:
-                level, message = 2, 'never seen'
+                level, message = DiagnosticLevel.ERROR, 'never seen'
             elif age > self.stale_timeout:
-                level, message = 1, f'stale: last pose {age:.3f} s ago'
+                level, message = DiagnosticLevel.WARN, f'stale: last pose {age:.3f} s ago'
             else:
-                level, message = 0, 'tracking'
+                level, message = DiagnosticLevel.OK, 'tracking'
             out.append(
                 ViconReport(
                     body,
@@ -348,7 +349,7 @@ class ViconBridgeCore:
                     },
                 )
             )
-        all_stale = all(r.level > 0 for r in out)
+        all_stale = all(r.level != DiagnosticLevel.OK for r in out)
         values = {
             'frames': str(self.frames),
             'frame_gaps': str(self.frame_gaps),
@@ -363,7 +364,7 @@ class ViconBridgeCore:
         out.append(
             ViconReport(
                 'stream',
-                2 if all_stale else 0,
+                DiagnosticLevel.ERROR if all_stale else DiagnosticLevel.OK,
                 'no body visible (state must come from joints)' if all_stale else 'ok',
                 values,
             )

@@ -117,7 +117,9 @@ def test_the_driver_runs_unchanged_on_a_different_codec(json_rig) -> None:
         assert board.counters.decode_errors == 0
         sequences = [s.sequence for s in samples[name]]
         assert sequences == sorted(set(sequences))
-    duty = [r.packet for r in boards['hip'].received(proto.Command) if r.packet.mode == 1]
+    duty = [
+        r.packet for r in boards['hip'].received(proto.Command) if r.packet.mode == proto.Mode.DUTY
+    ]
     assert duty and all(c.setpoint == pytest.approx(0.2) for c in duty)
     assert boards['hip'].status_log()[-1].applied_duty == pytest.approx(0.2)
     core.set_estop(True)  # the safety path is the driver's, whatever the wire format

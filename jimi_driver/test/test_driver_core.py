@@ -15,6 +15,7 @@ import pytest
 
 from jimi_description.hyposea import spring_torque
 from jimi_description.params import load_robot
+from jimi_driver.board_link import DiagnosticLevel
 from jimi_driver.driver_core import BoardSample, DriverCore, DriverSettings
 from jimi_driver.errors import DecodeError, SessionError
 from jimi_hardware import protocol as proto
@@ -195,7 +196,7 @@ def test_packets_from_unknown_senders_are_counted_and_dropped(rig: Rig):
     assert wait_for(lambda: sum(rig.core.unknown_senders.values()) == 50)
     assert all(s.sequence < 10**6 for s in rig.samples['hip'])
     socket_report = rig.core.reports()[-1]
-    assert socket_report.level == 1 and '50 datagrams' in socket_report.message
+    assert socket_report.level == DiagnosticLevel.WARN and '50 datagrams' in socket_report.message
 
 
 def test_a_silent_board_is_reported_and_recovered(rig: Rig):
@@ -204,7 +205,7 @@ def test_a_silent_board_is_reported_and_recovered(rig: Rig):
     board.faults.silent = True
     assert wait_for(lambda: link.silent)
     report = next(r for r in rig.core.reports() if r.name == 'knee')
-    assert report.level == 2 and report.message.startswith('silent')
+    assert report.level == DiagnosticLevel.ERROR and report.message.startswith('silent')
     generated = board.counters.status_generated
     time.sleep(0.3)
     missed = board.counters.status_generated - generated
@@ -513,7 +514,10 @@ def test_a_failing_sample_consumer_makes_the_boards_safe_and_is_reported():
         assert wait_for(lambda: bool(r.core.io_error))
         assert r.commands('hip')[-1].mode == proto.Mode.DISABLED
         socket_report = r.core.reports()[-1]
-        assert socket_report.level == 2 and 'publisher gone' in socket_report.message
+        assert (
+            socket_report.level == DiagnosticLevel.ERROR
+            and 'publisher gone' in socket_report.message
+        )
     finally:
         r.stop()
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from jimi_driver.board_link import DiagnosticLevel
 from jimi_driver.errors import ConfigError, SourceUnavailableError
 from jimi_driver.vicon_core import SourceFrame, ViconBridgeCore, make_source, parse_bodies
 from jimi_hardware.vicon_frames import (
@@ -166,12 +167,20 @@ def test_stale_and_never_seen_bodies_on_diagnostics():
     bridge.process(SourceFrame(1, (item('body', (1, 1, 1)), item('thigh', (1, 1, 1))), None), 1.0)
     bridge.process(SourceFrame(2, (item('body', (1, 1, 1)),), None), 1.1)
     reports = {r.name: r for r in bridge.reports(1.12, Counter({'short': 2}))}
-    assert reports['body'].level == 0
-    assert reports['thigh'].level == 1 and reports['thigh'].message.startswith('stale')
-    assert reports['shank'].level == 2 and reports['shank'].message == 'never seen'
-    assert reports['stream'].level == 0 and reports['stream'].values['decode error short'] == '2'
+    assert reports['body'].level == DiagnosticLevel.OK
+    assert reports['thigh'].level == DiagnosticLevel.WARN and reports['thigh'].message.startswith(
+        'stale'
+    )
+    assert (
+        reports['shank'].level == DiagnosticLevel.ERROR
+        and reports['shank'].message == 'never seen'
+    )
+    assert (
+        reports['stream'].level == DiagnosticLevel.OK
+        and reports['stream'].values['decode error short'] == '2'
+    )
     later = {r.name: r for r in bridge.reports(5.0, Counter())}
-    assert later['stream'].level == 2  # no body visible at all
+    assert later['stream'].level == DiagnosticLevel.ERROR  # no body visible at all
 
 
 def test_configuration_errors_name_the_value():

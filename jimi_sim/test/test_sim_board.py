@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
+from jimi_hardware.protocol import Mode
 from jimi_hardware.safety import CommandRequest
 from jimi_sim.physics import SimConfig, SimState
 from jimi_sim.runner import SimRunner
@@ -32,7 +33,7 @@ def test_a_stale_command_gives_zero_duty_and_a_timeout_fault(robot):
     for _ in range(25):
         out = r.step()
     assert out.board['knee'].duty == 0.0
-    assert out.board['knee'].faults & TIMEOUT and out.board['knee'].mode == 0
+    assert out.board['knee'].faults & TIMEOUT and out.board['knee'].mode == Mode.DISABLED
     assert out.board['hip'].faults & TIMEOUT  # never commanded
 
 

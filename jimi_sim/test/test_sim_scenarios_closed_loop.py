@@ -12,6 +12,7 @@ import pytest
 
 from jimi_control.controller import CentroidalController
 from jimi_control.gains import offline_gains
+from jimi_control.phase import Phase
 from jimi_description.params import load_robot
 from jimi_sim import scenarios
 from jimi_sim.scenarios import make_plant, run
@@ -100,12 +101,12 @@ def test_apex_record_matches_ballistics():
 
     def events(t, p, c):
         st = c.status
-        if st.hop_count == 6 and 'vz' not in seen and st.phase == 0:
+        if st.hop_count == 6 and 'vz' not in seen and st.phase == Phase.FLIGHT:
             from jimi_control.dynamics import RobotDynamics
 
             s = RobotDynamics(robot).snapshot(p.sim.q, p.sim.v)
             seen['vz'] = s.com_vel[1]
-        if st.hop_count == 6 and st.phase == 1 and 'apex' not in seen:
+        if st.hop_count == 6 and st.phase == Phase.STANCE and 'apex' not in seen:
             seen['apex'] = st.apex_height
 
     run(plant, ctrl, duration=4.0, events=events)

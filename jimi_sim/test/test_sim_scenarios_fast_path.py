@@ -11,6 +11,7 @@ import pytest
 from jimi_control.controller import CentroidalController, Safety
 from jimi_control.dynamics import RobotDynamics
 from jimi_control.gains import offline_gains
+from jimi_control.phase import Phase
 from jimi_control.stance_qp import StanceQP, StanceTargets, build_qp
 from jimi_description.params import load_robot
 from jimi_sim.sim_plant import JimiSimPlant
@@ -42,7 +43,7 @@ def test_compiled_controller_answers_the_references_torques(recorded):
         tau, status = fast.step(t, state)
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
         assert (status.phase, status.qp_status) == (phase, qp_status)
-        stance_steps += status.phase == 1
+        stance_steps += status.phase == Phase.STANCE
     assert stance_steps > 300  # the QP path was compared, not only the flight
 
 
@@ -87,6 +88,6 @@ def test_compiled_controller_equals_the_reference_on_the_hyposea_gait():
         tau, fast_status = fast.step(plant.t, state)
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
         assert fast_status.phase == status.phase
-        flight_steps += status.phase == 0
+        flight_steps += status.phase == Phase.FLIGHT
         plant.apply(tau_ref, 1e-3)
     assert ref.status.hop_count >= 1 and flight_steps > 200

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 from scipy.optimize import brentq
 
+from jimi_common.contact import Contact
 from jimi_description.model import build_model, thesis_to_model
 from jimi_description.params import load_robot
 from jimi_sim.physics import Box, EventKind, SimConfig, SimState, Simulator, TerrainConfig
@@ -49,7 +50,7 @@ def test_static_standing_is_held_and_the_grf_is_the_weight(robot):
     assert fx == pytest.approx(0.0, abs=1e-6)
     assert fz == pytest.approx(robot.total_mass * robot.plane_gravity, rel=1e-9)
     state = sim.robot_state()
-    assert state.contact == 2 and state.grf_z == pytest.approx(fz)
+    assert state.contact == Contact.STANCE and state.grf_z == pytest.approx(fz)
 
 
 def test_grf_equals_the_rate_of_change_of_the_linear_momentum(robot):

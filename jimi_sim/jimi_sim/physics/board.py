@@ -109,13 +109,13 @@ class BoardFirmware:
     def update(self, now: float, s: ActuatorTruth) -> BoardOutput:
         """The duty for the next period given the board's measurements `s` at `now` [s]."""
         command = self.command
-        executing = command.mode if command is not None else 0
+        executing = command.mode if command is not None else Mode.DISABLED
         if command is not None and command.mode == MODE_JOINT_TORQUE:
             command = self._torque_to_current(command, s)
         fb = Feedback(s.joint_angle, s.bus_voltage, s.motor_current)
         decision: Decision = self.safety.decide(now, command, fb)
         duty = self._duty(decision, s)
-        mode = 0 if decision.safe else executing
+        mode = Mode.DISABLED if decision.safe else executing
         self.last = BoardOutput(duty, mode, int(decision.faults), decision.reason)
         return self.last
 

@@ -15,9 +15,9 @@ from collections import deque
 from collections.abc import Callable
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -29,11 +29,17 @@ from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import run_node
 from jimi_control import warm_up
-from jimi_control.controller import CentroidalController, EstimatedState, Safety
-from jimi_control.conversions import fill_status, fill_torque_command, robot_state_to_estimate
+from jimi_control.controller import CentroidalController, EstimatedState
+from jimi_control.controller_node_params import declare_parameters
+from jimi_control.conversions import (
+    controller_diagnostics,
+    fill_status,
+    fill_torque_command,
+    robot_state_to_estimate,
+)
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
-from jimi_control.ros_helpers import diagnostics, float_descriptor, int_descriptor
+from jimi_control.ros_helpers import diagnostics
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,
@@ -41,57 +47,15 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
     RobotState,
 )
 
-TRIGGERS = ('timer', 'state')
-
 
 class CentroidalControllerNode(Node):
     """Wires the CentroidalController core to topics, parameters and a 1 kHz timer."""
 
     def __init__(self, **kwargs):
         super().__init__('centroidal_controller', **kwargs)
-        robot_name = self.declare_parameter(
-            'robot',
-            'design',
-            ParameterDescriptor(
-                description='robot description (jimi_description: design, as_built or a path)',
-                read_only=True,
-            ),
-        ).value
-        backend = self.declare_parameter(
-            'backend',
-            'compiled',
-            ParameterDescriptor(
-                description='rigid-body evaluation: compiled (jimi_description.planar) or '
-                'pinocchio (the reference, ~3x the CPU per step)',
-                read_only=True,
-            ),
-        ).value
-        values = {
-            name: self.declare_parameter(
-                name,
-                spec.default,
-                float_descriptor(
-                    f'{spec.description} [{spec.unit}]', spec.low, spec.high, spec.read_only
-                ),
-            ).value
-            for name, spec in PARAMETERS.items()
-        }
-        self.trigger = self.declare_parameter(
-            'trigger',
-            'timer',
-            ParameterDescriptor(
-                description='when a control step runs: timer (every 1/rate s) or state (at '
-                'each robot_state, in its thread: one wake-up less per period when composed '
-                'with the state estimator; a slow timer then keeps safety)',
-                read_only=True,
-            ),
-        ).value
-        if self.trigger not in TRIGGERS:
-            raise ControlError(f'trigger = {self.trigger!r}: allowed {list(TRIGGERS)}')
-        text = 'publish controller/status every N control steps (1 = every step)'
-        self.status_every = self.declare_parameter(
-            'status_every', 10, int_descriptor(text, 1, 1000, True)
-        ).value
+        settings = declare_parameters(self)
+        values, backend, robot_name = settings.values, settings.backend, settings.robot
+        self.trigger, self.status_every = settings.trigger, settings.status_every
         self.robot = load_robot(robot_name)
         gains = ControlGains.from_dict(values)
         warm_up.controller(self.robot, gains, str(backend))
@@ -190,24 +154,9 @@ class CentroidalControllerNode(Node):
             status.step_overruns += 1
 
     def _diagnostics(self) -> None:
-        st = self.core.status
-        level = DiagnosticStatus.OK if st.safety_state == Safety.ARMED else DiagnosticStatus.WARN
-        if st.safety_state in (Safety.FALLEN, Safety.FAULT):
-            level = DiagnosticStatus.ERROR
-        values = {
-            'safety_state': st.safety_state,
-            'safety_reason': st.safety_reason,
-            'hop_count': st.hop_count,
-            'qp_failures': st.qp_failures,
-            'step_overruns': st.step_overruns,
-            'steps': self.step_count,
-            'friction_cone_clips': st.friction_cone_violations,
-            'rejected_states': self.rejected_states + st.bad_states,
-            'rejected_commands': self.rejected_commands,
-            'rocket_rise_m': f'{st.rocket_rise:.4f}',
-            'qp_solve_time_s': f'{st.qp_solve_time:.6f}',
-        }
-        message = st.safety_reason or 'armed'
+        level, message, values = controller_diagnostics(
+            self.core.status, self.step_count, self.rejected_states, self.rejected_commands
+        )
         self.diag_pub.publish(diagnostics(self, [(level, 'controller', message, 'jimi', values)]))
 
 

@@ -9,10 +9,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from numpy.typing import NDArray
 
-from jimi_control.controller import ControlStatus, EstimatedState
+from jimi_control.controller import ControlStatus, EstimatedState, Safety
 from jimi_control.errors import StateError
 from jimi_control.hyposea_torque import ActuatorMeasurement, TorqueCommand
 from jimi_description.model import model_to_thesis, thesis_velocity_map
@@ -190,3 +191,33 @@ def fill_actuator_command(
     msg.max_current = float(max_current)
     msg.max_duty = float(max_duty)
     return msg
+
+
+def controller_diagnostics(
+    st: ControlStatus, steps: int, rejected_states: int, rejected_commands: int
+) -> tuple[bytes, str, dict[str, Any]]:
+    """(level, message, values) of the controller's DiagnosticStatus.
+
+    OK while armed, WARN when disarmed, in e-stop or on a stale state, ERROR once fallen or
+    faulted (diagnostic_msgs/DiagnosticStatus levels, bytes as rclpy has them).
+    """
+    if st.safety_state == Safety.ARMED:
+        level = DiagnosticStatus.OK
+    elif st.safety_state in (Safety.FALLEN, Safety.FAULT):
+        level = DiagnosticStatus.ERROR
+    else:
+        level = DiagnosticStatus.WARN
+    values = {
+        'safety_state': st.safety_state,
+        'safety_reason': st.safety_reason,
+        'hop_count': st.hop_count,
+        'qp_failures': st.qp_failures,
+        'step_overruns': st.step_overruns,
+        'steps': steps,
+        'friction_cone_clips': st.friction_cone_violations,
+        'rejected_states': rejected_states + st.bad_states,
+        'rejected_commands': rejected_commands,
+        'rocket_rise_m': f'{st.rocket_rise:.4f}',
+        'qp_solve_time_s': f'{st.qp_solve_time:.6f}',
+    }
+    return level, st.safety_reason or 'armed', values

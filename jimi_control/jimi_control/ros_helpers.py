@@ -27,7 +27,7 @@ def int_descriptor(text: str, low: int, high: int, read_only: bool) -> Parameter
     )
 
 
-def diagnostics(node: Node, entries: list[tuple[int, str, str, str, dict[str, Any]]]) -> Any:
+def diagnostics(node: Node, entries: list[tuple[bytes, str, str, str, dict[str, Any]]]) -> Any:
     """A DiagnosticArray stamped now from (level, name, message, hardware_id, values)."""
     statuses = [
         DiagnosticStatus(

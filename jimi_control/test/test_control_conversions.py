@@ -1,10 +1,12 @@
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 
 from jimi_common.contact import Contact
-from jimi_control.controller import ControlStatus
+from jimi_control.controller import ControlStatus, Safety
 from jimi_control.conversions import (
     actuator_measurement,
+    controller_diagnostics,
     estimate_to_thesis,
     fill_status,
     fill_torque_command,
@@ -102,3 +104,29 @@ def test_an_estimate_is_used_for_its_own_sample_only():
     older = actuator_measurement(state, estimate, knee.G_je, knee.G_er)
     assert older.rotor_velocity == 50.0 and np.isnan(older.deflection_rate)
     assert older.stamp == pytest.approx(10.0)
+
+
+@pytest.mark.parametrize(
+    ('safety', 'level'),
+    [
+        (Safety.ARMED, DiagnosticStatus.OK),
+        (Safety.DISARMED, DiagnosticStatus.WARN),
+        (Safety.ESTOP, DiagnosticStatus.WARN),
+        (Safety.STALE_STATE, DiagnosticStatus.WARN),
+        (Safety.FALLEN, DiagnosticStatus.ERROR),
+        (Safety.FAULT, DiagnosticStatus.ERROR),
+    ],
+)
+def test_controller_diagnostics_level_follows_the_safety_state(safety, level):
+    """OK only while armed; a fall or a fault is an ERROR; the counters are all there."""
+    st = ControlStatus(
+        safety_state=int(safety), safety_reason='' if safety == Safety.ARMED else 'why'
+    )
+    st.bad_states = 2
+    got, message, values = controller_diagnostics(
+        st, steps=7, rejected_states=3, rejected_commands=1
+    )
+    assert got == level
+    assert message == ('armed' if safety == Safety.ARMED else 'why')
+    assert values['steps'] == 7 and values['rejected_states'] == 5
+    assert values['rejected_commands'] == 1 and values['safety_state'] == int(safety)

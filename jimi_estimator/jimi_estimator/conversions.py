@@ -4,16 +4,26 @@ from __future__ import annotations
 
 from array import array
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from jimi_description.params import PHI_NAMES, HypoSeaParams
+from jimi_estimator.derived_quantities import RobotStateEstimate
 from jimi_estimator.errors import MeasurementError
 from jimi_estimator.filters import Counters, Estimate, Measurement
-from jimi_estimator.robot_state import Pose, RobotStateEstimate, pose_from_quaternion
+from jimi_estimator.pose import Pose, pose_from_quaternion
 
 _NAMES = list(PHI_NAMES)
+
+
+class JointSample(NamedTuple):
+    """The hip and knee of a sensor_msgs/JointState."""
+
+    t: float  # stamp [s]
+    hip: float  # [rad]
+    knee: float  # [rad]
+    rates: np.ndarray | None  # (hip, knee) [rad/s], None if the message has no velocities
 
 
 def stamp_to_seconds(stamp: Any) -> float:
@@ -125,7 +135,7 @@ def fill_estimate_values(
     seconds_to_stamp(t, msg.header.stamp)
     if msg.name != name:  # a refilled message keeps what does not change
         msg.name = name
-        msg.filter = 0  # FILTER_EKF
+        msg.filter = msg.FILTER_EKF
         msg.parameter_names = _NAMES
     msg.state = out[k.O_X : k.O_X + 4].copy()
     msg.state_covariance = out[k.O_P : k.O_P + 16].copy()
@@ -161,8 +171,8 @@ def pose_from_msg(body: str, msg: Any) -> Pose:
     )
 
 
-def joints_from_joint_state(msg: Any) -> tuple[float, float, float, np.ndarray | None]:
-    """sensor_msgs/JointState -> (t, hip, knee, rates or None); names must include hip, knee."""
+def joints_from_joint_state(msg: Any) -> JointSample:
+    """sensor_msgs/JointState -> JointSample; names must include hip, knee."""
     names = list(msg.name)
     try:
         i_h, i_k = names.index('hip'), names.index('knee')
@@ -171,7 +181,7 @@ def joints_from_joint_state(msg: Any) -> tuple[float, float, float, np.ndarray |
     rates = None
     if len(msg.velocity) == len(names):
         rates = np.array([msg.velocity[i_h], msg.velocity[i_k]], dtype=float)
-    return (
+    return JointSample(
         stamp_to_seconds(msg.header.stamp),
         float(msg.position[i_h]),
         float(msg.position[i_k]),
@@ -185,6 +195,14 @@ def joint_efforts_from_joint_state(msg: Any) -> np.ndarray | None:
     if len(msg.effort) != len(names) or 'hip' not in names or 'knee' not in names:
         return None
     return np.array([msg.effort[names.index('hip')], msg.effort[names.index('knee')]], float)
+
+
+def fill_joint_state(msg: Any, t: float, hip: float, knee: float) -> Any:
+    """Fill a sensor_msgs/JointState with the hip and knee angles [rad] at t [s]; returns msg."""
+    msg.name = ['hip', 'knee']
+    msg.position = [hip, knee]
+    seconds_to_stamp(t, msg.header.stamp)
+    return msg
 
 
 def fill_robot_state(msg: Any, est: RobotStateEstimate) -> Any:

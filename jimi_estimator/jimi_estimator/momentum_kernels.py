@@ -1,7 +1,7 @@
-"""Compiled (numba) steps of the robot state estimator's momentum EKF (robot_state.py).
+"""Compiled (numba) steps of the robot state estimator's momentum EKF (momentum_ekf.py).
 
-The equations are those of `robot_state._MomentumEkf` and `RobotStateEstimator._step` /
-`_contact_force`, in the same order; the rigid-body quantities come from
+The equations are those of `momentum_ekf.MomentumEkf`, `RobotStateEstimator._step` and
+`StateKinematics.contact_force`, in the same order; the rigid-body quantities come from
 jimi_description.planar instead of Pinocchio. `RobotStateEstimator` runs these when its
 config says backend 'compiled' (default) and the numpy/Pinocchio code when 'pinocchio' (the
 reference; test_estimator_robot_state_compiled.py holds the two equal on a recorded run).
@@ -88,7 +88,7 @@ def kinematics(
 
 @njit(cache=True)
 def contact_force(out_planar: np.ndarray, efforts: np.ndarray, f: np.ndarray) -> None:
-    """Ground force (x, z) [N] keeping the foot fixed (robot_state._contact_force, 3.34).
+    """Ground force (x, z) [N] keeping the foot fixed (StateKinematics.contact_force, 3.34).
 
     f = -(J M^-1 J^T)^-1 (J M^-1 (S^T tau - b) + Jdot v), b = nonlinear effects.
     """
@@ -132,7 +132,7 @@ def predict(
     foot_r: np.ndarray,
     noise: np.ndarray,
 ) -> None:
-    """_MomentumEkf.predict without its bookkeeping (displacement, history)."""
+    """MomentumEkf.predict without its bookkeeping (displacement, history)."""
     for k in range(3):
         x[k] += dt * vb[k]
     x[3] += dt * x[6]
@@ -164,7 +164,7 @@ def predict(
 
 @njit(cache=True)
 def update(x: np.ndarray, P: np.ndarray, H: np.ndarray, residual: np.ndarray, Rdiag: np.ndarray):
-    """_MomentumEkf.update: Joseph-form update with a diagonal R, then symmetrization."""
+    """MomentumEkf.update: Joseph-form update with a diagonal R, then symmetrization."""
     kk.joseph_update(x, P, H, residual, Rdiag)
 
 

@@ -7,7 +7,8 @@ estimates,
     v_a i_m - L_m i_m di_m/dt = R_m i_m^2 + K_T i_m thetadot_r        [W]
 
 so the stator resistance (which rises with winding temperature, Table 6.1: 2.5-4 ohm) and the
-torque constant are tracked; the tracked R_m is fed back to the filter (hyposea_estimator).
+torque constant are tracked; the tracked R_m is fed back to the filter (track_resistance, as
+hyposea_estimator does).
 CompiledElectricalTracker is the same tracker as one compiled (numba) call per sample, for the
 1 kHz node (test_estimator_online_id.py holds the two equal).
 """
@@ -15,6 +16,7 @@ CompiledElectricalTracker is the same tracker as one compiled (numba) call per s
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from numba import njit
 import numpy as np
@@ -22,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from jimi_estimator.errors import EstimatorParameterError, MeasurementError, check_range
 from jimi_estimator.finite_diff import BackwardDifferentiator
+from jimi_estimator.phs import with_parameters
 
 FloatArray = NDArray[np.float64]
 
@@ -212,3 +215,30 @@ class CompiledElectricalTracker:
     def reset_derivative(self) -> None:
         """After a gap the current derivative must restart."""
         self._s[S_COUNT] = 0.0
+
+
+FEED_EVERY = 100  # tracker updates between two R_m fed to the filter
+
+
+def tracker_base(f: Any) -> float:
+    """The configured (not tracked) R_m of a filter [ohm], the centre of the clamp."""
+    return float(f.base_params.R_m)
+
+
+def track_resistance(
+    tracker: ElectricalTracker | CompiledElectricalTracker,
+    f: Any,
+    t: float,
+    v_a: float,
+    i_m: float,
+    w_r: float,
+) -> None:
+    """Feed the tracker one sample of the filter f's estimates (as its update).
+
+    Every FEED_EVERY-th update sets f's R_m to the tracked one, clamped to 0.5-2 times the
+    configured value (a HypoSeaFilter or CompiledHypoSeaEkf: set_params, base_params).
+    """
+    theta = tracker.update(t, v_a, i_m, w_r)
+    if theta is not None and tracker.rls.updates % FEED_EVERY == 0:
+        r_m = min(max(float(theta[0]), 0.5 * tracker_base(f)), 2.0 * tracker_base(f))
+        f.set_params(with_parameters(f.base_params, {'R_m': r_m}))

@@ -16,7 +16,12 @@ from jimi_control.controller import CentroidalController
 from jimi_control.gains import offline_gains
 from jimi_description.params import load_robot
 from jimi_estimator.errors import EstimatorParameterError
-from jimi_estimator.robot_state import RobotStateEstimator, StateConfig, pose_from_quaternion
+from jimi_estimator.robot_state import (
+    CONTACT_STANCE,
+    RobotStateEstimator,
+    StateConfig,
+    pose_from_quaternion,
+)
 from jimi_sim.physics import SensorConfig
 from jimi_sim.physics.sensors import SensorSuite
 from jimi_sim.sim_plant import JimiSimPlant
@@ -73,7 +78,7 @@ def test_compiled_estimator_equals_the_reference_on_a_recorded_run(inputs):
         if a is None:
             continue
         compared += 1
-        stances += a.contact == 2
+        stances += a.contact == CONTACT_STANCE
         assert (a.contact, a.status_flags, a.source_body) == (
             b.contact,
             b.status_flags,

@@ -21,8 +21,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys.store import Typestore
 
 from jimi_bringup.bag.typestore import workspace_typestore
+from jimi_common.contact import Contact
 from jimi_description.hyposea import spring_torque
 from jimi_description.params import RobotParams, load_robot
+from jimi_sim.physics.types import EventKind
+
+STATUS_GROUND_TRUTH = 8  # jimi_msgs/RobotState: published by the simulator from ground truth
 
 _NUMPY = {
     'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8, 'int8': np.int8, 'uint8': np.uint8,
@@ -194,7 +198,7 @@ def write_synthetic_bag(
     if ground_truth:
         state_topics.append('simulator/ground_truth/robot_state')
     for topic in state_topics:
-        flags = 8 if 'ground_truth' in topic else 0
+        flags = STATUS_GROUND_TRUTH if 'ground_truth' in topic else 0
         for i, t in enumerate(ts):
             add(
                 topic, 'jimi_msgs/msg/RobotState', t,
@@ -205,7 +209,7 @@ def write_synthetic_bag(
                 knee_angle=knee[i], hip_angle=hip[i], knee_rate=knee_rate[i], hip_rate=hip_rate[i],
                 total_mass=params.total_mass, p_cx=1.0 + 0.0 * t, p_cz=-2.0 * t, l_c=lc[i],
                 grf_x=10.0 * np.sin(sig.w * t), grf_z=100.0 + 50.0 * np.cos(sig.w * t),
-                contact=2, status_flags=flags,
+                contact=Contact.STANCE, status_flags=flags,
             )  # fmt: skip
     if sim_truth:
         for t in ts:
@@ -215,9 +219,9 @@ def write_synthetic_bag(
                 power_joint_hip=1.0, power_joint_knee=-1.0,
             )  # fmt: skip
         for t in np.arange(0.25, duration, 0.25):
-            kind = 1 if round(t / 0.25) % 2 else 2
+            kind = EventKind.TOUCHDOWN if round(t / 0.25) % 2 else EventKind.LIFTOFF
             add('simulator/ground_truth/contact_events', 'jimi_msgs/msg/ContactEvent', t,
-                kind=kind, kind_name='TOUCHDOWN' if kind == 1 else 'LIFTOFF')  # fmt: skip
+                kind=int(kind), kind_name=kind.name)  # fmt: skip
     ta = times(actuator_rate)
     for board, name in enumerate(('hip', 'knee')):
         p = params.actuators[name]

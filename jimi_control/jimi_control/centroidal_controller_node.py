@@ -30,7 +30,6 @@ from jimi_common.clock import now_seconds
 from jimi_common.executor import run_node
 from jimi_control import warm_up
 from jimi_control.controller import CentroidalController, EstimatedState
-from jimi_control.controller_node_params import declare_parameters
 from jimi_control.conversions import (
     controller_diagnostics,
     fill_status,
@@ -39,6 +38,7 @@ from jimi_control.conversions import (
 )
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
+from jimi_control.node_params import declare_controller_parameters
 from jimi_control.ros_helpers import diagnostics
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
@@ -53,7 +53,7 @@ class CentroidalControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('centroidal_controller', **kwargs)
-        settings = declare_parameters(self)
+        settings = declare_controller_parameters(self)
         values, backend, robot_name = settings.values, settings.backend, settings.robot
         self.trigger, self.status_every = settings.trigger, settings.status_every
         self.robot = load_robot(robot_name)

@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from jimi_common import intra_process as ipc
@@ -23,8 +22,9 @@ from jimi_control.conversions import (
     torque_command_to_dict,
 )
 from jimi_control.errors import ControlError
-from jimi_control.hyposea_torque import HypoSeaTorqueController, TorqueGains
-from jimi_control.ros_helpers import diagnostics, float_descriptor
+from jimi_control.hyposea_torque import HypoSeaTorqueController
+from jimi_control.node_params import declare_torque_parameters
+from jimi_control.ros_helpers import diagnostics
 from jimi_description.params import load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
@@ -33,43 +33,14 @@ from jimi_msgs.msg import (  # type: ignore[attr-defined]
     JointTorqueCommand,
 )
 
-GAINS = {  # name: (default, low, high, description)
-    'K_P': (20.0, 0.0, 1000.0, 'rotor torque per deflection error (4.26) [N m/rad]'),
-    'K_D': (0.3, 0.0, 100.0, 'rotor torque per deflection rate error (4.26) [N m s/rad]'),
-    'K_i': (0.0, 0.0, 1000.0, 'voltage per current error (added to 4.28) [V/A]'),
-    'max_current': (0.0, 0.0, 500.0, '|i_md| limit, 0 = actuator max_current [A]'),
-    'max_duty': (0.95, 0.0, 1.0, '|duty| limit [-]'),
-    'timeout': (0.02, 1e-4, 10.0, 'older torque command or state -> output disabled [s]'),
-    'min_rate': (500.0, 0.0, 1e5, 'states handled less often -> output disabled, 0 = off [Hz]'),
-}
-
 
 class HypoSeaTorqueControllerNode(Node):
     """One torque loop per actuator, run at the actuator state rate."""
 
     def __init__(self, **kwargs):
         super().__init__('hyposea_torque_controller', **kwargs)
-        ro = ParameterDescriptor(read_only=True)  # output: voltage, duty or joint_torque
-        robot_name = self.declare_parameter('robot', 'design', ro).value
-        names = self.declare_parameter('actuators', ['hip', 'knee'], ro).value
-        output = self.declare_parameter('output', 'voltage', ro).value
-        derivative = self.declare_parameter(
-            'derivative',
-            'error',
-            ParameterDescriptor(
-                description="K_D on the deflection error rate ('error', 4.26) or on the "
-                "measured deflection rate only ('measurement': no kick when the torque steps)",
-                read_only=True,
-            ),
-        ).value
-        values = {
-            name: self.declare_parameter(
-                name, default, float_descriptor(text, low, high, True)
-            ).value
-            for name, (default, low, high, text) in GAINS.items()
-        }
-        robot = load_robot(robot_name)
-        gains = TorqueGains(output=output, derivative=derivative, **values)
+        settings = declare_torque_parameters(self)
+        robot, names, gains = load_robot(settings.robot), settings.actuators, settings.gains
         self.loops = {n: HypoSeaTorqueController(robot.actuators[n], gains) for n in names}
         self.desired: dict[str, tuple[float, float]] = {}  # name -> (torque, stamp)
         self.estimates: dict[str, HypoSeaEstimate] = {}

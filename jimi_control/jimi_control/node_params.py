@@ -1,4 +1,4 @@
-"""The centroidal_controller node's parameters: declared with descriptors, read once."""
+"""The jimi_control nodes' parameters: declared with descriptors and ranges, read once."""
 
 from __future__ import annotations
 
@@ -9,9 +9,23 @@ from rclpy.node import Node
 
 from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS
+from jimi_control.hyposea_torque import TorqueGains
 from jimi_control.ros_helpers import float_descriptor, int_descriptor
 
 TRIGGERS = ('timer', 'state')
+TORQUE_GAINS = {  # name: (default, low, high, description)
+    'K_P': (20.0, 0.0, 1000.0, 'rotor torque per deflection error (4.26) [N m/rad]'),
+    'K_D': (0.3, 0.0, 100.0, 'rotor torque per deflection rate error (4.26) [N m s/rad]'),
+    'K_i': (0.0, 0.0, 1000.0, 'voltage per current error (added to 4.28) [V/A]'),
+    'max_current': (0.0, 0.0, 500.0, '|i_md| limit, 0 = actuator max_current [A]'),
+    'max_duty': (0.95, 0.0, 1.0, '|duty| limit [-]'),
+    'timeout': (0.02, 1e-4, 10.0, 'older torque command or state -> output disabled [s]'),
+    'min_rate': (500.0, 0.0, 1e5, 'states handled less often -> output disabled, 0 = off [Hz]'),
+}
+DERIVATIVE_TEXT = (
+    "K_D on the deflection error rate ('error', 4.26) or on the measured deflection rate "
+    "only ('measurement': no kick when the torque steps)"
+)
 BACKENDS_TEXT = (
     'rigid-body evaluation: compiled (jimi_description.planar) or '
     'pinocchio (the reference, ~3x the CPU per step)'
@@ -34,7 +48,7 @@ class ControllerNodeSettings:
     values: dict[str, float]
 
 
-def declare_parameters(node: Node) -> ControllerNodeSettings:
+def declare_controller_parameters(node: Node) -> ControllerNodeSettings:
     """Declare every parameter of the node; ControlError names a trigger that is not allowed."""
 
     def read_only(name: str, default: str, text: str) -> str:
@@ -63,3 +77,29 @@ def declare_parameters(node: Node) -> ControllerNodeSettings:
         'status_every', 10, int_descriptor(text, 1, 1000, True)
     ).value
     return ControllerNodeSettings(robot, backend, trigger, int(status_every), values)
+
+
+@dataclass(frozen=True)
+class TorqueNodeSettings:
+    """What hyposea_torque_controller was started with."""
+
+    robot: str  # jimi_description name or path
+    actuators: list[str]  # one torque loop each
+    gains: TorqueGains
+
+
+def declare_torque_parameters(node: Node) -> TorqueNodeSettings:
+    """Declare every parameter of hyposea_torque_controller (all read-only)."""
+    ro = ParameterDescriptor(read_only=True)  # output: voltage, duty or joint_torque
+    robot = node.declare_parameter('robot', 'design', ro).value
+    names = node.declare_parameter('actuators', ['hip', 'knee'], ro).value
+    output = node.declare_parameter('output', 'voltage', ro).value
+    derivative = node.declare_parameter(
+        'derivative', 'error', ParameterDescriptor(description=DERIVATIVE_TEXT, read_only=True)
+    ).value
+    values = {
+        name: node.declare_parameter(name, default, float_descriptor(text, low, high, True)).value
+        for name, (default, low, high, text) in TORQUE_GAINS.items()
+    }
+    gains = TorqueGains(output=output, derivative=derivative, **values)
+    return TorqueNodeSettings(str(robot), list(names), gains)

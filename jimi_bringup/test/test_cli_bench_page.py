@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from jimi_bringup.cli import main
-from jimi_bringup.cli.bench_page import render
+from jimi_bringup.cli.bench_page import merge, render
 from jimi_bringup.cli.errors import CliError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,3 +83,42 @@ def test_run_all_json_carries_the_run_and_each_command() -> None:
     # --quick reaches only the scripts that take it
     assert results['control_steps']['command'].startswith('python bench/control_steps.py --json')
     assert '## control_steps' in render(results)
+
+
+def _part(date: str, command: str, machine: dict, **benchmarks) -> dict:
+    return {'_run': {'date': date, 'machine': machine, 'command': command}, **benchmarks}
+
+
+def test_later_results_replace_the_benchmarks_they_ran_again_and_the_run_names_each_part(
+    tmp_path,
+) -> None:
+    machine = RESULTS['_run']['machine']
+    full = _part('2026-12-22 13:40', 'jimi bench --json', machine, a={'x': 1.0}, b={'y': 2.0})
+    again = _part('2026-12-23 10:00', 'jimi bench --json --only b', machine, b={'y': 3.0})
+    merged = merge([full, again])
+    assert merged['a'] == {'x': 1.0} and merged['b'] == {'y': 3.0}
+    assert merged['_run']['date'] == '2026-12-23 10:00'
+    assert merged['_run']['command'] == (
+        'jimi bench --json at 2026-12-22 13:40 UTC; '
+        'b: jimi bench --json --only b at 2026-12-23 10:00 UTC'
+    )
+    # a part whose every benchmark ran again later is no longer named
+    assert 'only b' not in merge([again, full])['_run']['command']
+    files = []
+    for k, part in enumerate((full, again)):
+        files.append(tmp_path / f'{k}.json')
+        files[-1].write_text(json.dumps(part))
+    page, out = tmp_path / 'BENCHMARKS.md', tmp_path / 'merged.json'
+    argv = ['bench', '--page', str(page), '--from', *map(str, files), '--merged', str(out)]
+    assert main.main(argv) == 0
+    assert json.loads(out.read_text()) == merged
+    assert page.read_text() == render(merged)
+
+
+def test_results_of_two_machines_are_not_merged() -> None:
+    one = _part('2026-12-22 13:40', 'jimi bench --json', {'cpu_count': 2}, a={'x': 1.0})
+    other = _part('2026-12-23 10:00', 'jimi bench --json', {'cpu_count': 8}, a={'x': 2.0})
+    with pytest.raises(CliError, match='one page holds the figures of one machine'):
+        merge([one, other])
+    with pytest.raises(CliError, match="part 2 has no '_run' entry"):
+        merge([one, {'a': {'x': 1.0}}])

@@ -5,6 +5,10 @@ per benchmark, its figures plus the `command` that produced them. `render` turns
 Markdown page: a header naming the run, then one section per benchmark with its command and a
 table of its figures (nested objects flattened to `a.b` rows). An `error` entry is shown as
 what it is, never dropped.
+
+Several results files merge into one page (`merge`): a benchmark run again replaces its older
+figures, and the run line names each part with its command and date. Parts from different
+machines are refused: one page compares figures of one machine.
 """
 
 from __future__ import annotations
@@ -67,8 +71,49 @@ def render(results: dict[str, Any]) -> str:
     return '\n'.join(out).rstrip() + '\n'
 
 
-def write_page(results_file: str | Path, page: str | Path) -> Path:
-    """Render `results_file` (JSON) to `page`; refuse unreadable or malformed results."""
+def merge(parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """One results object from several, later parts replacing the benchmarks they ran again.
+
+    The `_run` entry keeps the latest date and names every part still on the page:
+    '<command> at <date> UTC' for the first, '<benchmarks>: <command> at <date> UTC' after it.
+    """
+    if not parts:
+        raise CliError('no results to merge')
+    merged: dict[str, Any] = {}
+    origin: dict[str, int] = {}  # benchmark -> the part its figures come from
+    runs: list[dict[str, Any]] = []
+    for k, part in enumerate(parts):
+        run = part.get('_run')
+        if not isinstance(run, dict) or not {'date', 'machine', 'command'} <= set(run):
+            raise CliError(
+                f"results part {k + 1} has no '_run' entry with date, machine and command"
+            )
+        if runs and run['machine'] != runs[0]['machine']:
+            raise CliError(
+                f'results part {k + 1} ran on {run["machine"]}, part 1 on '
+                f'{runs[0]["machine"]}: one page holds the figures of one machine'
+            )
+        runs.append(run)
+        for name, figures in part.items():
+            if name != '_run':
+                merged[name] = figures
+                origin[name] = k
+    if len(parts) == 1:
+        return {'_run': runs[0], **merged}
+    described = []
+    for k, run in enumerate(runs):
+        names = sorted(n for n, o in origin.items() if o == k)
+        if not names:
+            continue  # every benchmark of this part was run again later
+        label = f'{run["command"]} at {run["date"]} UTC'
+        described.append(label if k == 0 else f'{", ".join(names)}: {label}')
+    latest = max(run['date'] for run in runs)
+    summary = {'date': latest, 'machine': runs[0]['machine'], 'command': '; '.join(described)}
+    return {'_run': summary, **merged}
+
+
+def read_results(results_file: str | Path) -> dict[str, Any]:
+    """One `jimi bench --json` object from a file; refuse unreadable or malformed ones."""
     try:
         results = json.loads(Path(results_file).read_text())
     except OSError as exc:
@@ -77,6 +122,19 @@ def write_page(results_file: str | Path, page: str | Path) -> Path:
         raise CliError(f'{results_file} is not JSON ({exc.msg}, line {exc.lineno})') from None
     if not isinstance(results, dict):
         raise CliError(f'{results_file}: expected one JSON object keyed by benchmark')
+    return results
+
+
+def write_page(
+    results_files: list[str | Path] | str | Path,
+    page: str | Path,
+    merged_out: str | Path | None = None,
+) -> Path:
+    """Render the merged results files to `page` (and the merged JSON to `merged_out`)."""
+    files = [results_files] if isinstance(results_files, str | Path) else list(results_files)
+    results = merge([read_results(f) for f in files])
+    if merged_out is not None:
+        Path(merged_out).write_text(json.dumps(results, indent=1, sort_keys=True) + '\n')
     target = Path(page)
     target.write_text(render(results))
     return target

@@ -26,8 +26,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--from',
         dest='results',
+        nargs='+',
         metavar='JSON',
-        help='with --page: the `jimi bench --json` output',
+        help='with --page: `jimi bench --json` outputs, merged (later ones replace the '
+        'benchmarks they ran again)',
+    )
+    parser.add_argument(
+        '--merged',
+        metavar='JSON',
+        help='with --page: also write the merged results here (e.g. docs/benchmarks.json)',
     )
 
 
@@ -49,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     if args.page:
         if not args.results:
             raise CliError('--page needs --from RESULTS.json (the output of jimi bench --json)')
-        print(f'wrote {write_page(args.results, args.page)}')
+        print(f'wrote {write_page(args.results, args.page, args.merged)}')
         return 0
     cmd = [sys.executable, str(_bench_dir() / 'run_all.py')]
     if args.json:

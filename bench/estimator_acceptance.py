@@ -1,10 +1,13 @@
-"""Issue-5 acceptance figures: simulated bag -> `jimi sysid` -> EKF while hopping.
+"""Estimator acceptance figures: simulated bag -> `jimi sysid` -> EKF while hopping.
 
     python bench/estimator_acceptance.py [--json] [--out DIR]
 
 1. jimi_estimator.make_dataset: 60 s bench bag (knee), true parameters TRUE_DEVIATION (not the
    as_built YAML), quantized encoders, current noise, 5 % packet loss; written as MCAP.
-2. `jimi sysid` (jimi_estimator.sysid_cli) on it with the known bench load.
+2. `jimi sysid` (jimi_estimator.sysid_cli) on it with the known bench load, with
+   --write-unseparated: the figures are how close identification gets, also for the
+   parameters the record does not separate (a plain `jimi sysid` keeps their priors and says
+   so; test_acceptance_sysid_ekf_and_power_balance checks both).
 3. The EKF with the identified parameters on 60 s of simulated hopping (seed 8): joint-torque RMS
    error vs the truth and mean unmodelled vs mean electrical power.
 The data is from the estimator's own independent truth simulation (simulate.py), not jimi_sim.
@@ -65,6 +68,7 @@ def main() -> int:
                 '0.05',
                 '--load-mgl',
                 '2.0',
+                '--write-unseparated',
             ]
         )
     sysid_s = time.perf_counter() - c0

@@ -1,4 +1,9 @@
-"""One board's runtime state (BoardLink), its samples in SI (BoardSample) and reports."""
+"""One board's runtime state (BoardLink), its samples in SI (BoardSample) and reports.
+
+`make_links` builds one link per configured board. Every part of the driver core (sessions,
+status conversion, command arbitration, routines) reads and writes the same `BoardLink` of a
+board, under the core's lock where it says so.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +13,15 @@ from enum import IntEnum
 import math
 import threading
 
-from jimi_description.params import HypoSeaParams
+from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver.calibration import CalibrationRoutine
 from jimi_driver.direction_check import DirectionCheck
+from jimi_driver.errors import ConfigError
 from jimi_driver.link_stats import BoardClock, LatencyMeter, RateMeter, SequenceTracker
+from jimi_driver.settings import DriverSettings
 from jimi_hardware import protocol as proto
 from jimi_hardware.board_config import BoardConfig, Calibration
-from jimi_hardware.safety import CommandRequest, SafetyLayer
+from jimi_hardware.safety import CommandRequest, SafetyLayer, SafetyLimits
 
 
 @dataclass(slots=True)
@@ -86,6 +93,51 @@ class BoardLink:
     def calibrated(self) -> bool:
         """A calibration valid for this power-up is loaded."""
         return self.calibration is not None
+
+    @property
+    def routine_running(self) -> bool:
+        """A calibration or direction check drives the board (it takes no commands)."""
+        routine = self.routine
+        return routine is not None and not routine.finished
+
+    def note_fault(self, bits: int, text: str) -> None:
+        """Record a fault event (a change of the fault word; DISARMED alone is a state)."""
+        self.last_fault_flags = bits
+        if bits & ~proto.Fault.DISARMED:
+            self.last_fault = f'{fault_names(bits)}: {text}'
+            self.fault_history.append(self.last_fault)
+
+
+def make_links(
+    boards: dict[str, BoardConfig], robot: RobotParams, settings: DriverSettings
+) -> dict[str, BoardLink]:
+    """One link per configured board, its safety layer set from its config and the settings.
+
+    Raises ConfigError for a board whose actuator the robot description does not have.
+    """
+    links = {}
+    for name, cfg in boards.items():
+        if cfg.actuator not in robot.actuators:
+            raise ConfigError(
+                f'boards.{name}.actuator = {cfg.actuator!r}: not in the robot description '
+                f'(allowed: {sorted(robot.actuators)})'
+            )
+        act = robot.actuators[cfg.actuator]
+        limits = SafetyLimits(
+            max_current=cfg.max_current,
+            max_duty=cfg.max_duty,
+            max_voltage=cfg.max_voltage,
+            overvoltage=settings.overvoltage,
+            overvoltage_hysteresis=settings.overvoltage_hysteresis,
+            joint_min=cfg.joint_min,
+            joint_max=cfg.joint_max,
+            wiring_limit=cfg.wiring_limit,
+            command_timeout=settings.command_timeout,
+            rotor_direction=cfg.rotor_direction,
+            clamp=settings.limit_policy == 'clamp',
+        )
+        links[name] = BoardLink(cfg, act, SafetyLayer(limits, settings.allow_uncalibrated))
+    return links
 
 
 class DiagnosticLevel(IntEnum):

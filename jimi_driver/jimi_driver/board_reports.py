@@ -1,9 +1,16 @@
-"""Diagnostics of one board link: level, one-line message and every counter, as text."""
+"""Diagnostics of the driver: level, one-line message and every counter, as text.
+
+One report per board link, and one for the socket (datagrams of no board, the I/O thread).
+"""
 
 from __future__ import annotations
 
+from collections import Counter
+
 from jimi_driver.board_link import BoardLink, BoardReport, DiagnosticLevel
 from jimi_hardware.errors import DecodeError
+
+SOCKET_REPORT_ID = 0xFFFF  # board_id of the socket's report (no board has it)
 
 
 def link_report(name: str, link: BoardLink, now: float) -> BoardReport:
@@ -63,3 +70,31 @@ def link_report(name: str, link: BoardLink, now: float) -> BoardReport:
         values[f'safe output: {key}'] = str(count)
     address = f'{link.address[0]}:{link.address[1]}' if link.address else ''
     return BoardReport(name, link.config.board_id, address, level, message, values)
+
+
+def socket_report(
+    address: str,
+    unknown_senders: Counter[str],
+    decode_errors: Counter[str],
+    io_thread_policy: str,
+    io_error: str,
+) -> BoardReport:
+    """The socket's report: drops by unknown sender and decode error, the I/O thread's state."""
+    senders = dict(unknown_senders)  # copy: the I/O thread writes
+    values = {f'unknown sender {k}': str(v) for k, v in sorted(senders.items())}
+    values['io_thread'] = io_thread_policy
+    values['io_error'] = io_error
+    errors = dict(decode_errors)
+    values.update({f'decode error {k}': str(v) for k, v in sorted(errors.items())})
+    total = sum(senders.values()) + sum(errors.values())
+    level, message = (
+        (DiagnosticLevel.WARN, f'{total} datagrams dropped from unknown senders')
+        if total
+        else (DiagnosticLevel.OK, 'ok')
+    )
+    if io_error:
+        level, message = (
+            DiagnosticLevel.ERROR,
+            f'I/O thread died ({io_error}): boards sent zero duty',
+        )
+    return BoardReport('socket', SOCKET_REPORT_ID, address, level, message, values)

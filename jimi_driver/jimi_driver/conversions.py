@@ -1,8 +1,9 @@
-"""Message <-> core conversions of jimi_driver (the only module that touches both).
+"""Message <-> core conversions of jimi_driver, in one place (its nodes and their parts).
 
 ActuatorState / JointState from `BoardSample`, `CommandRequest` from ActuatorCommand,
-DiagnosticArray from `BoardReport`s, PoseStamped from `vicon_core.BodyPose` (stamps with
-jimi_common.stamps). Units follow the messages' comments (SI).
+DiagnosticArray from `BoardReport`s, the Calibrate / CheckDirections responses from the
+core's results, PoseStamped from `vicon_core.BodyPose` (stamps with jimi_common.stamps).
+Units follow the messages' comments (SI).
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
 from jimi_common.stamps import set_stamp, to_time
-from jimi_driver.driver_core import BoardReport, BoardSample
+from jimi_driver.direction_check import DirectionReport
+from jimi_driver.driver_core import BoardReport, BoardSample, DiagnosticLevel
 from jimi_driver.vicon_core import BodyPose, ViconReport
+from jimi_hardware.board_config import Calibration
 from jimi_hardware.safety import CommandRequest
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
 
@@ -85,7 +88,11 @@ def command_request(
     )
 
 
-_LEVELS = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+_LEVELS: dict[int, int] = {
+    DiagnosticLevel.OK: DiagnosticStatus.OK,
+    DiagnosticLevel.WARN: DiagnosticStatus.WARN,
+    DiagnosticLevel.ERROR: DiagnosticStatus.ERROR,
+}
 
 
 def diagnostic_status(
@@ -117,6 +124,36 @@ def diagnostics(prefix: str, reports: Iterable[BoardReport], stamp: float) -> Di
         for r in reports
     ]
     return msg
+
+
+def refused(response: Any, message: str) -> Any:
+    """A service response that reports failure (success false, the reason in message)."""
+    response.success, response.message = False, message
+    return response
+
+
+def fill_calibrate_response(
+    response: Any, names: list[str], results: dict[str, Calibration]
+) -> Any:
+    """jimi_msgs/Calibrate response: the boards calibrated and their offsets [rad]."""
+    response.success, response.message = True, f'calibrated {names}'
+    response.spring_zero_offsets = [results[n].spring_zero for n in names]
+    response.joint_offsets = [results[n].joint_offset for n in names]
+    return response
+
+
+def fill_check_directions_response(response: Any, reports: dict[str, DirectionReport]) -> Any:
+    """jimi_msgs/CheckDirections response; per board 1 right, 0 wrong, -1 undecided."""
+
+    def code(value: bool | None) -> int:
+        return -1 if value is None else int(value)
+
+    response.checked = list(reports)
+    response.rotor_ok = [code(r.rotor_ok) for r in reports.values()]
+    response.hypo_ok = [code(r.hypo_ok) for r in reports.values()]
+    response.success = all(r.ok for r in reports.values())
+    response.message = '\n'.join(f'{n}: {r.message}' for n, r in reports.items())
+    return response
 
 
 def pose_stamped(pose: BodyPose, frame_id: str, msg: PoseStamped | None = None) -> PoseStamped:

@@ -52,6 +52,7 @@ class HybridAutomaton:
         # (state, lambda_x, lambda_z, from the hint) of the last stance guard evaluation
         self.glam: tuple[FloatArray | None, float, float, bool] = (None, 0.0, 0.0, False)
         self.mode_before = _FLIGHT
+        self._integrate = plant.integrate  # bound once: the step loop's hot call
         self.reset()
 
     def reset(self) -> None:
@@ -63,9 +64,6 @@ class HybridAutomaton:
         # that leaving does not immediately count as a new touch-down [m]
         self.lift_offset = 0.0
         self.zeno_steps = 0  # steps cut short by an event storm (reported as ZENO events)
-
-    def _integrate(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
-        return self.plant.integrate(x, h, mode)
 
     # ------------------------------------------------------------------ one step
     def advance(

@@ -95,6 +95,7 @@ class PlantDynamics:
         self._dry_v = cfg.dry_friction_velocity
         self._ac = [HyposeaConstants.of(a) for a in self.acts]
         self._tau = np.zeros(5)
+        self._substeps = cfg.substeps
         self.compiled: Any = None
         if cfg.dynamics == 'compiled':
             self.compiled = _load_compiled()
@@ -356,7 +357,7 @@ class PlantDynamics:
 
     def integrate(self, x: FloatArray, h: float, mode: ContactMode) -> FloatArray:
         """RK4 over h with config.substeps sub-steps."""
-        n = self.config.substeps
+        n = self._substeps
         if n == 1:
             return self.rk4(x, h, mode)
         for _ in range(n):

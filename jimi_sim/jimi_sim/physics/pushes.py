@@ -11,6 +11,8 @@ FORCE_LIMIT = 1e4  # |force| [N] or |impulse| [N s] a push may have
 DURATION_LIMIT = 60.0  # [s]
 DELAY_LIMIT = 3600.0  # [s]
 _EARLY = 1e-12  # [s]: a push due this close to a step's end acts in that step
+_NO_IMPULSES: list[tuple[float, float]] = []  # returned, never changed
+_NO_FORCE = (0.0, 0.0)
 
 
 class Push(NamedTuple):
@@ -50,6 +52,8 @@ class PushSchedule:
 
         Impulses are consumed; forces stay pending until their duration has passed.
         """
+        if not self._pending:  # the common case, every step
+            return _NO_IMPULSES, _NO_FORCE
         impulses: list[tuple[float, float]] = []
         fx = fz = 0.0
         keep = []

@@ -184,19 +184,9 @@ class HybridAutomaton:
         ratio = abs(lam[0]) / (p.mu * lam[1]) if lam[1] > 0.0 else math.inf
         mode = _STICK
         if ratio > 1.0:
-            self.events.append(
-                ContactEvent(
-                    EventKind.FRICTION_VIOLATION,
-                    t,
-                    xf,
-                    zf,
-                    float(lam[0]),
-                    float(lam[1]),
-                    0.0,
-                    ratio,
-                    'impact impulse outside the friction cone',
-                )
-            )
+            impulse = (float(lam[0]), float(lam[1]))
+            why = 'impact impulse outside the friction cone'
+            self.events.append(ContactEvent.friction_violation(t, (xf, zf), impulse, ratio, why))
             if self.config.friction_slip:
                 p.slip_dir = 1.0 if Jv[0] > 0.0 else -1.0
                 v_new, lam = sliding_impact_map(p.model, p.data, q, v, J, p.mu, p.slip_dir)
@@ -256,20 +246,10 @@ class HybridAutomaton:
             p.slip_mu = 0.0
         ratio = abs(lx) / (p.mu * lz) if lz > 0.0 else math.inf
         if forced:
-            self.events.append(
-                ContactEvent(
-                    EventKind.FRICTION_VIOLATION,
-                    t,
-                    xf,
-                    zf,
-                    lx,
-                    lz,
-                    0.0,
-                    ratio,
-                    'forced slip: sticking would pull the ground'
-                    + (' (frictionless)' if p.slip_mu == 0.0 else ''),
-                )
+            why = 'forced slip: sticking would pull the ground' + (
+                ' (frictionless)' if p.slip_mu == 0.0 else ''
             )
+            self.events.append(ContactEvent.friction_violation(t, (xf, zf), (lx, lz), ratio, why))
         self.events.append(ContactEvent(EventKind.SLIP_START, t, xf, zf, lx, lz, 0.0, ratio))
         return _SLIP
 

@@ -30,6 +30,7 @@ class StepMonitors:
         self.automaton = automaton
         self.plant = automaton.plant
         self.events = events
+        self._thigh, self._body = robot.thigh.length, robot.body.length  # [m], fall check
         self.reset()
 
     def reset(self) -> None:
@@ -67,20 +68,9 @@ class StepMonitors:
         if ratio > 1.0:
             self.friction_violations += 1
             if not self.in_violation:
-                xf, zf = self._foot_position(x)
-                self.events.append(
-                    ContactEvent(
-                        EventKind.FRICTION_VIOLATION,
-                        t,
-                        xf,
-                        zf,
-                        lx,
-                        lz,
-                        0.0,
-                        ratio,
-                        'stance force outside the friction cone',
-                    )
-                )
+                why = 'stance force outside the friction cone'
+                foot = self._foot_position(x)
+                self.events.append(ContactEvent.friction_violation(t, foot, (lx, lz), ratio, why))
             self.in_violation = True
         else:
             self.in_violation = False
@@ -94,7 +84,7 @@ class StepMonitors:
             return
         tt = x[2] + x[3]
         hip_x, hip_z = x[0], x[1]
-        lt, body = self.robot.thigh.length, self.robot.body.length
+        lt, body = self._thigh, self._body
         knee_x = hip_x + lt * math.sin(tt)
         knee_z = hip_z - lt * math.cos(tt)
         head_x = hip_x - body * math.sin(x[2])

@@ -54,6 +54,18 @@ class ContactEvent:
     friction_ratio: float = 0.0  # |F_x| / (mu F_z): > 1 = outside the cone [-]
     detail: str = ''
 
+    @classmethod
+    def friction_violation(
+        cls,
+        t: float,
+        foot: tuple[float, float],
+        force: tuple[float, float],
+        ratio: float,
+        why: str,
+    ) -> ContactEvent:
+        """A FRICTION_VIOLATION at foot (x, z) [m]: force [N] or impulse [N s] (x, z), ratio."""
+        return cls(EventKind.FRICTION_VIOLATION, t, *foot, *force, 0.0, ratio, why)
+
 
 @dataclass(frozen=True)
 class SimState:

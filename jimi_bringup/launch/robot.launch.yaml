@@ -82,6 +82,14 @@ launch:
       default: $(find-pkg-share jimi_hardware)/config/$(if $(equals $(var source) hardware) boards.yaml boards_sim.yaml)
       description: motor board table of the driver (and of the board emulator under sim_udp)
   - arg:
+      name: vicon_latency
+      default: $(if $(equals $(var source) sim_udp) 0.0075 0.0)
+      description: >-
+        capture-to-receipt latency of the Vicon stream [s], which the Tracker UDP stream does
+        not carry: vicon_bridge stamps each pose at receipt minus this. Default: the board
+        emulator's mean (vicon_latency_min/max, 5-10 ms) under sim_udp, 0 on hardware until
+        measured (docs/HARDWARE.md); lockstep stamps the emulated frames exactly instead
+  - arg:
       name: record
       default: 'false'
       choice: [{value: 'true'}, {value: 'false'}]
@@ -216,6 +224,7 @@ launch:
               # apart in sim time from 0 s: stamped from their frame number, exactly
               - name: stamp_frame_period
                 value: $(if $(and $(equals $(var source) sim_udp) $(var lockstep)) 0.002 0.0)
+              - {name: latency, value: $(var vicon_latency)}
         # --- estimation and control: the same for every source ---------------------------
         - include:
             file: $(dirname)/estimation_control.launch.yaml

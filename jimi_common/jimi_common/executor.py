@@ -73,10 +73,13 @@ def spin(*nodes: Any, kind: str | None = None) -> None:
 
     rclpy.spin's contract, as spin_executor's loop.
     """
+    from jimi_common import heap
+
     context = nodes[0].context
     executor = make_executor(kind or executor_kind(), context=context)
     for node in nodes:
         executor.add_node(node)
+    heap.settle()  # the nodes are built: no full collection of start-up objects while running
     stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C ends the loop between callbacks: a KeyboardInterrupt raised inside one would

@@ -199,7 +199,9 @@ class EmulatedBoard:
         """Bind the socket now; `start()` runs the board. `clock` [s] is the board clock.
 
         `status_log` > 0 keeps the last that many STATUS packets generated (`status_log()`);
-        `received()` keeps the last `received_log` packets received (bounded for long runs).
+        `received()` keeps the last `received_log` packets received (bounded for long runs; 0
+        keeps none: a long-running emulator whose log nobody reads would hold ~2000 packets a
+        second, and every one lengthens the garbage collector's full passes).
         """
         if not 0 <= board_id < 0xFFFF:
             raise ValueError(f'board_id = {board_id} out of range: allowed [0, 65534]')
@@ -223,6 +225,7 @@ class EmulatedBoard:
         self._received: deque[Received] = deque(maxlen=max(received_log, 1))
         self._status_log: deque[proto.Status] = deque(maxlen=max(status_log, 1))
         self._log_status = status_log > 0
+        self._log_received = received_log > 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -370,8 +373,9 @@ class EmulatedBoard:
                 self.counters.decode_errors += 1
                 continue
             now = self.clock()
-            with self._lock:
-                self._received.append(Received(now, sender, packet))
+            if self._log_received:
+                with self._lock:
+                    self._received.append(Received(now, sender, packet))
             self._handle(packet, sender, now)
 
     def _reply(self, packet: proto.Packet, to: tuple[str, int]) -> None:
@@ -473,17 +477,20 @@ class EmulatedBoard:
     ) -> None:
         """Step the physics dt [s] and send the STATUS of board time `now` [s].
 
-        Free-running, the latest command sets the duty of the NEXT period (the board latches it
-        at its tick) and the STATUS reports that duty. apply_first (paced): the command that
-        arrived before this call drives THIS period, as on a board that applies a command on
-        receipt, and the STATUS reports the duty applied over the period it closes.
+        A board applies a command on receipt. Free-running, the period closing now therefore
+        ran the previous duty until the newest command arrived and that command's duty after
+        it: the physics, one step per period, is driven by their time-weighted mean (the mean
+        PWM voltage), and the STATUS reports the duty in force now. apply_first (paced, the
+        board clock stopped while the host answers): the command that arrived before this call
+        drove the whole period.
         """
-        if apply_first:
-            duty, mode, faults = self._duty(session, now, self._bus_voltage)
+        duty, mode, faults = self._duty(session, now, self._bus_voltage)
+        if apply_first or dt <= 0.0:
             sample = self.physics.step(dt, duty)
         else:
-            sample = self.physics.step(dt, self.applied_duty)
-            duty, mode, faults = self._duty(session, now, sample.bus_voltage)
+            in_force = min(max((now - session.last_command_time) / dt, 0.0), 1.0)  # [-]
+            previous = self.applied_duty
+            sample = self.physics.step(dt, previous + in_force * (duty - previous))
         self._bus_voltage = sample.bus_voltage
         self.applied_duty = duty
         self.fault_flags = faults

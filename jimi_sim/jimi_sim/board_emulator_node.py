@@ -74,6 +74,7 @@ class BoardEmulatorNode(Node):
                 counts_per_rev=b.counts_per_rev,
                 clock=clock,
                 codec=codec,
+                received_log=0,  # nothing here reads it
             )
             for k, (name, b) in enumerate(boards.items())
         }

@@ -51,6 +51,7 @@ from jimi_bringup.cli.conversions import resolve_type
 from jimi_bringup.cli.errors import CliError, OutputExistsError, UnknownTypeError
 from jimi_bringup.cli.graph import CliNode, absolute, qos_for
 from jimi_bringup.launching import batch_cdr
+from jimi_common import heap
 from jimi_common.executor import executor_kind
 
 BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'
@@ -201,6 +202,7 @@ class BagRecorder:
         # Wall (steady) time: with use_sim_time a paused simulator would stop the re-scan too.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_timer(self.rescan_period, self._scan, clock=steady)
+        heap.settle()  # a full collection would stall the takes for tens of ms
 
     def stop(self) -> RecordSummary:
         """Stop recording, close the bag (metadata written) and return the summary."""

@@ -81,6 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from jimi_common import heap
     from jimi_common.executor import make_executor, spin
 
     rclpy.init()
@@ -114,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor = make_executor('multi', threads=threads)
             for node in nodes:
                 executor.add_node(node)
+            heap.settle()
             executor.spin()
         else:
             spin(*nodes)

@@ -468,12 +468,14 @@ def summarize_bag(
     status, truth = msgs['/controller/status'], msgs[truth_topic]
     events = msgs[events_topic]
     diag: dict[str, dict[str, str]] = {}
-    factors = []  # the simulator's achieved real-time factor, one per second while running
+    factors = []  # the achieved real-time factor, one per second while the robot runs
     for array in msgs['/diagnostics']:
         for s in array.status:
             diag[s.name] = {kv.key: kv.value for kv in s.values}
             if s.name == 'simulator' and s.message == 'running':
                 factors.append(float(diag[s.name].get('real_time_factor_achieved', 0.0)))
+            elif s.name == truth_node and 'real_time_factor_achieved' in diag[s.name]:
+                factors.append(float(diag[s.name]['real_time_factor_achieved']))  # free-running
     sim, ctrl = diag.get(truth_node, {}), diag.get('centroidal_controller: controller', {})
     last = status[-1] if status else None
     hops_at_forward = forward_hop or 0

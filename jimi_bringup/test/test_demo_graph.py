@@ -203,6 +203,48 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     assert result['sim_time_s'] > 3.0 and result['real_time_factor'] < 1.0
 
 
+@pytest.mark.e2e
+@pytest.mark.slow
+def test_jimi_hops_through_the_real_driver_over_udp_in_real_time(
+    ros_env: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """source:=sim_udp on the wall clock, no lockstep: the emulated boards send a STATUS every
+    1 ms whether or not the graph keeps up, as the robot's do. JIMI hops on the HypoSEA gait,
+    in place and then forward, while everything is recorded, and nothing is lost.
+
+    The premise is a machine that holds the graph's rates in real time: if the state estimator
+    ran below 80 % of its 500 Hz the run says nothing about the controller, and the test skips,
+    saying so (docs/BENCHMARKS.md: cpu_budget, graph_soak)."""
+    from test_launch_robot_e2e import check_bag
+
+    for key, value in ros_env.items():
+        monkeypatch.setenv(key, value)
+    run = GraphRun(
+        seconds=40.0, until_hops=35, state='estimated', actuators='hyposea', source='sim_udp',
+        forward_speed=0.25, forward_after_hops=5, lockstep=False,
+    )  # fmt: skip
+    from jimi_bringup.demo_graph import run_graph
+
+    result = run_graph(tmp_path, run)
+    log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
+    assert result['launch_exit_code'] == 0, log
+    assert result['robot_started'], log
+    rate = result['robot_state_rate_hz_sim'] or 0.0  # per wall second here
+    if result['falls'] and rate < 400.0:
+        pytest.skip(
+            f'this machine did not hold the graph in real time: robot_state at {rate:.0f} Hz '
+            f'of 500 (cores used {result.get("cores_for_real_time")}); the robot fell'
+        )
+    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
+    assert result['hops'] >= 30, result
+    assert result['forward_command_at_hop'] == 5
+    assert result['mean_forward_speed_m_s'] is not None and result['mean_forward_speed_m_s'] > 0.1
+    assert 0.03 <= result['mean_apex_height_m'] <= 0.09, result  # commanded 0.06 m
+    assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 30_000
+    assert 0.9 <= result['real_time_factor'] <= 1.1, result  # the wall clock, not lockstep
+    check_bag(tmp_path / 'graph', log, without=('/clock',))  # no sim time in real time
+
+
 def test_estimator_figures_are_rates_per_sim_second_and_rejections_summed() -> None:
     from jimi_bringup.demo_graph import estimator_figures
 

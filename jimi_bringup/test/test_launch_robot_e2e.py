@@ -74,9 +74,9 @@ def private_ports(tmp_path: Path) -> list[str]:
     return [f'boards_file:={boards_file}', f'overrides:={overrides}']
 
 
-def check_bag(bag: Path, output: str) -> None:
-    """The bag of record:=true holds every contract topic and as many messages as the recorder
-    says it wrote, read back by both rosbags and mcap."""
+def check_bag(bag: Path, output: str, without: tuple[str, ...] = ()) -> None:
+    """The bag of record:=true holds every contract topic (but `without`) and as many messages
+    as the recorder says it wrote, read back by both rosbags and mcap."""
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader
 
@@ -89,7 +89,7 @@ def check_bag(bag: Path, output: str) -> None:
     with mcap_file.open('rb') as f:
         by_mcap = sum(1 for _ in make_reader(f).iter_messages())
     assert by_rosbags == by_mcap == int(written[-1])
-    missing = {t for t, ty in SIM_TOPICS.items() if topics.get(t) != ty}
+    missing = {t for t, ty in SIM_TOPICS.items() if topics.get(t) != ty and t not in without}
     assert not missing, f'not in the bag: {missing}'
 
 

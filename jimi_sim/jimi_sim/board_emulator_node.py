@@ -5,7 +5,7 @@ per actuator at the address/port of the boards file (default jimi_driver's board
 all driven by one simulation (jimi_sim.emulation.SharedRobot), so the unchanged
 motor_board_driver runs against it. With vicon:=true the same simulation also streams the
 Vicon Tracker UDP frames the vicon_bridge reads. Publishes ~/ground_truth/robot_state,
-~/ground_truth/contact_events (every simulator event, sim time) and diagnostics. With
+~/ground_truth/contact_events (every simulator event) on the boards' clock, and diagnostics. With
 calibration_file set it first writes the encoder calibration the driver's routine would find
 on these boards (the driver reads it once its sessions are open).
 
@@ -101,6 +101,7 @@ class BoardEmulatorNode(Node):
             self.paused = self.shared.paused = bool(p['start_paused'])
             self.create_service(SetBool, '~/pause', self._on_pause)
             self._frozen_vicon_due = 0.0  # wall time of the next frame while paused [s]
+            self._factor_from = (time.monotonic(), self.shared.sim.t)  # (wall, sim) [s]
             self.create_timer(0.002, self._on_vicon)
             self.create_timer(1.0 / p['truth_rate'], self._on_truth)
 
@@ -135,12 +136,18 @@ class BoardEmulatorNode(Node):
             state, t = sim.robot_state(), sim.t
             events = sim.events[self._event_index :]
             self._event_index = sim.event_count
-        for event in events:  # touch-down, lift-off, slip, cone, fall: every one, sim time
-            self.pub_events.publish(cv.contact_event(event))
-        msg = cv.robot_state(state, t)
-        if not self.lockstep:  # lockstep: the sim time cv.robot_state stamped
-            msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_truth.publish(msg)
+        # lockstep: stamped with sim time, the graph's clock; free-running: with the wall
+        # clock, the sim time t being now (an event at sim time e.t happened t - e.t ago)
+        now = None if self.lockstep else self.get_clock().now().nanoseconds
+        for event in events:  # touch-down, lift-off, slip, cone, fall: every one
+            msg = cv.contact_event(event)
+            if now is not None:
+                msg.header.stamp = cv.to_time(now * 1e-9 - (t - event.t))
+            self.pub_events.publish(msg)
+        truth = cv.robot_state(state, t)
+        if now is not None:
+            truth.header.stamp = cv.to_time(now * 1e-9)
+        self.pub_truth.publish(truth)
 
     def _on_diagnostics(self) -> None:
         s = self.shared
@@ -160,6 +167,13 @@ class BoardEmulatorNode(Node):
             values['vicon_send_errors'] = self.vicon.errors
         if self.stepper is not None:
             values |= {'paused': self.stepper.paused, **self.stepper.gate.diagnostic_values()}
+        else:
+            values['paused'] = self.paused
+            wall, sim_t = time.monotonic(), s.sim.t
+            if not self.paused and wall > self._factor_from[0]:  # sim s per wall s, last period
+                factor = (sim_t - self._factor_from[1]) / (wall - self._factor_from[0])
+                values['real_time_factor_achieved'] = f'{factor:.3f}'
+            self._factor_from = (wall, sim_t)
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self.get_clock().now().to_msg()

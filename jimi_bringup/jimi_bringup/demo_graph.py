@@ -1,18 +1,19 @@
-"""The demo's DDS part: the whole graph as separate processes, JIMI hopping, then recorded figures.
+"""The demo's DDS part: the whole graph, JIMI hopping, then recorded figures.
 
-``jimi launch robot source:=sim lockstep:=true arm:=true record:=true`` with the ideal-actuator
-overrides (config/overrides/sim_ideal_actuators.yaml), or with ``actuators='hyposea'`` the
-simulated HypoSEAs and their gait (config/overrides/hyposea_gait.yaml). With
-``source='sim_udp'`` (``jimi demo``'s default) the HypoSEAs are behind emulated motor boards
-and a Vicon stream on loopback UDP ports of the run's own (``board_emulator`` in lockstep), read
-by the real ``motor_board_driver`` and ``vicon_bridge``. Then: the simulator,
-``hyposea_estimator``, ``robot_state_estimator`` (or the simulator's ground truth with
-``state='ground_truth'``), ``centroidal_controller`` and ``hyposea_torque_controller``, each
-its own process, exchanging typed messages over DDS. The simulator runs in lockstep with the
-graph (jimi_sim/lockstep.py), so the loop is the same on a loaded 2-core machine, only slower
-than real time. After ``forward_after_hops`` hops a `cmd_vel` of ``forward_speed`` [m/s] is
-published (a node of this process watching controller/status). Figures come from the recorded
-bag afterwards.
+``jimi launch robot source:=sim arm:=true record:=true`` with the ideal-actuator overrides
+(config/overrides/sim_ideal_actuators.yaml), or with ``actuators='hyposea'`` the simulated
+HypoSEAs and their gait (config/overrides/hyposea_gait.yaml). With ``source='sim_udp'``
+(``jimi demo``'s default) the HypoSEAs are behind emulated motor boards and a Vicon stream on
+loopback UDP ports of the run's own (``board_emulator``), read by the real
+``motor_board_driver`` and ``vicon_bridge``. Then ``hyposea_estimator``,
+``robot_state_estimator`` (or the simulator's ground truth with ``state='ground_truth'``),
+``centroidal_controller`` and ``hyposea_torque_controller`` close the loop over typed
+messages (in the jimi_robot container, as ``jimi launch`` composes them by default). By
+default the simulation keeps the wall clock, as the robot does; ``lockstep=True`` makes it
+wait for the graph after every step (jimi_sim/lockstep.py), so the loop is the same on a
+loaded machine, only slower than real time. After ``forward_after_hops`` hops a `cmd_vel` of
+``forward_speed`` [m/s] is published (a node of this process watching controller/status).
+Figures come from the recorded bag afterwards.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ class GraphRun:
     forward_after_hops: int = 8
     simulator_parameters: tuple[tuple[str, Any], ...] = ()  # e.g. (('status_loss', 0.2),)
     rss_warmup: float = 30.0  # resident memory is compared from this wall time on [s]
-    lockstep: bool = True  # False: real time on the wall clock (sim_udp only)
+    lockstep: bool = False  # True: the simulation waits for the graph after every step
     until_hops: int = 0  # stop as soon as the controller reports this many hops (0: never)
 
     def __post_init__(self) -> None:
@@ -71,11 +72,6 @@ class GraphRun:
                 f'graph source sim_udp with actuators {self.actuators!r}, state {self.state!r}: '
                 'the emulated boards are HypoSEAs and publish no robot_state (allowed: '
                 "actuators 'hyposea', state 'estimated')"
-            )
-        if not self.lockstep and self.source != 'sim_udp':
-            raise ValueError(
-                f'graph source {self.source!r} without lockstep: only sim_udp runs in real '
-                'time (the board emulator keeps wall time; the simulator keeps /clock)'
             )
         if not 5.0 <= self.seconds <= 600.0:
             raise ValueError(f'graph seconds = {self.seconds}: allowed [5, 600] s')
@@ -133,19 +129,21 @@ class ForwardCommander:
 def overrides_file(out: Path, run: GraphRun) -> Path:
     """The shipped overrides of run.actuators, plus run.simulator_parameters (written to out/).
 
-    With HypoSEAs the controller's QP deadline is lifted as the ideal file lifts it: lockstep
-    waits for the controller, so a wall-clock deadline only discards good solutions.
+    The controller's QP deadline: lifted in lockstep (the simulation waits for the controller,
+    so a wall-clock deadline only discards good solutions on a loaded machine); in real time
+    the controller's own (a late solution is not used), whatever the shipped file says.
     """
     import yaml
 
     from jimi_bringup.cli.ament import share_dir
 
     shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / OVERRIDES[run.actuators]
-    if not run.simulator_parameters and run.actuators == 'ideal':
-        return shipped
     data = yaml.safe_load(shipped.read_text())
-    if run.actuators == 'hyposea':
-        data['/**/centroidal_controller']['ros__parameters']['qp_time_limit'] = 0.1
+    controller = data['/**/centroidal_controller']['ros__parameters']
+    if run.lockstep:
+        controller['qp_time_limit'] = 0.1
+    else:
+        controller.pop('qp_time_limit', None)
     if run.simulator_parameters:
         section = f'/**/{SIMULATION_NODE[run.source]}'
         data.setdefault(section, {'ros__parameters': {}})

@@ -3,15 +3,17 @@
 1. Hopping: the chapter-5 controller on the simulator in lockstep (jimi_bringup.hopping_demo):
    JIMI hops in place, then forward at 0.5 m/s; every step is recorded to ``DIR/hopping``
    (rosbag2 MCAP) and drawn as the thesis' Fig 3.8 dashboard (``DIR/dashboard.png``).
-2. The graph (jimi_bringup.demo_graph): ``jimi launch robot source:=sim_udp lockstep:=true
-   arm:=true record:=true`` -- the simulated HypoSEAs behind emulated motor boards and a Vicon
-   stream on loopback UDP, the real driver and Vicon bridge, estimators and controllers, each
-   its own process over DDS, the board emulator in lockstep with them -- JIMI hops in place,
-   then forward; recorded to ``DIR/graph`` and drawn as ``DIR/dashboard_graph.png`` (from the
-   estimated state). ``--graph-source sim`` runs the topic-level swap
-   (the simulator publishing the driver's topics) instead.
+2. The graph (jimi_bringup.demo_graph): ``jimi launch robot source:=sim_udp arm:=true
+   record:=true`` in real time -- the simulated HypoSEAs behind emulated motor boards and a
+   Vicon stream on loopback UDP, sending on the wall clock as the robot's boards do; the real
+   driver and Vicon bridge, the estimators and controllers in the jimi_robot container, over
+   DDS and UDP -- JIMI hops in place, then forward; recorded to ``DIR/graph`` and drawn as
+   ``DIR/dashboard_graph.png`` (from the estimated state). ``--graph-source sim`` runs the
+   topic-level swap (the simulator publishing the driver's topics) instead;
+   ``--graph-lockstep`` makes the simulation wait for the graph (a loaded machine).
 3. ``DIR/summary.json``: hops, falls, mean apex height, mean forward speed, friction-cone
-   violations, loop rates and overruns, messages recorded and known lost, for both parts.
+   violations, loop rates and overruns, real-time factor, CPU per process, messages recorded
+   and known lost, for both parts.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from jimi_bringup.cli.errors import CliError
 
 HELP = 'Run the main demo: JIMI hops (recorded, dashboard), then the whole graph over DDS.'
 GROUP = 'project'  # the suite's own tool, not a ros2cli verb
-HYPOSEA_GRAPH_SPEED = 0.25  # [m/s] forward over DDS on HypoSEAs: 17 hops no fall (0.5: fell)
+HYPOSEA_GRAPH_SPEED = 0.25  # [m/s] forward over DDS on HypoSEAs (0.5 falls: docs/CONTROL.md)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,6 +70,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='the simulated joints in the DDS part: torque sources, or the simulated HypoSEAs '
         '(with config/overrides/hyposea_gait.yaml); default hyposea for sim_udp (its only '
         'choice), ideal for sim',
+    )
+    parser.add_argument(
+        '--graph-lockstep',
+        action='store_true',
+        help='DDS part: the simulation waits for the graph after every step (slower than real '
+        'time, the same loop on a loaded machine); default: real time on the wall clock',
     )
     parser.add_argument('--skip-graph', action='store_true', help='only the hopping part')
 
@@ -123,6 +131,7 @@ def _graph_run(args: argparse.Namespace) -> Any:
             if args.graph_speed is not None
             else (HYPOSEA_GRAPH_SPEED if actuators == 'hyposea' else args.speed),
             forward_after_hops=args.graph_forward_after,
+            lockstep=args.graph_lockstep,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
@@ -134,7 +143,8 @@ def _graph(out: Path, run: Any) -> dict[str, Any]:
     from jimi_bringup.plotting.render import render_dashboard
 
     print(
-        f'demo: 2/2 graph: jimi launch robot source:={run.source} lockstep:=true arm:=true for '
+        f'demo: 2/2 graph: jimi launch robot source:={run.source} '
+        f'lockstep:={"true" if run.lockstep else "false"} arm:=true for '
         f'{run.seconds:g} s, state {run.state}, {run.actuators} actuators, forward '
         f'{run.forward_speed:g} m/s after {run.forward_after_hops} hops '
         f'(log {out / "graph_launch.log"})',
@@ -176,7 +186,8 @@ def run(args: argparse.Namespace) -> int:
             f'control {g.get("control_rate_hz_sim")} Hz, robot_state '
             f'{g.get("robot_state_rate_hz_sim")} Hz (sim time), '
             f'{g.get("messages_recorded")} messages recorded, '
-            f'{g.get("messages_known_lost")} known lost; bag {g.get("bag")}; dashboard '
+            f'{g.get("messages_known_lost")} known lost; CPU s per sim s '
+            f'{g.get("cpu_s_per_sim_s")}; bag {g.get("bag")}; dashboard '
             f'{g.get("dashboard")}'
         )
     print(

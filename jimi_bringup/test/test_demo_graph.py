@@ -275,9 +275,9 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     graph keeps their pace (estimators at their rates, the torque loops never starved), the
     controller hops the HypoSEA gait, everything is recorded and nothing is lost.
 
-    Not asserted: a hop count. On this gait the robot falls within its first 3-6 hops in
-    about a third of the runs, in lockstep or not (the HypoSEA envelope, docs/CONTROL.md);
-    the runs that pass those hop 80-150 hops in 40-75 s."""
+    Not asserted: a hop count. In real time the HypoSEA gait falls within its first 3-6 hops
+    in about a third of the runs (9 of 24 measured); the runs that pass those hop on, 80-150
+    hops in 40-75 s. The gait's margin on HypoSEAs is docs/CONTROL.md's open item."""
     from test_launch_robot_e2e import check_bag
 
     for key, value in ros_env.items():

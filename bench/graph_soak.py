@@ -1,15 +1,16 @@
 """The whole graph hopping over DDS for a while: falls, losses, resident memory.
 
-    python bench/graph_soak.py [--seconds 300] [--status-loss 0.2] [--state ground_truth] [--json]
+    python bench/graph_soak.py [--seconds 300] [--status-loss 0.2] [--state ground_truth]
+                               [--lockstep] [--json]
     python bench/graph_soak.py --seconds 75 --status-loss 0 --state estimated --occlude-at 3.0
 
-Runs jimi_bringup.demo_graph (jimi launch robot source:=sim lockstep:=true arm:=true
-record:=true, separate processes, ideal actuators, forward after 8 hops) for `--seconds` of
-wall time, with the simulator dropping each board's status with probability `--status-loss`
-(the 20 % packet-loss case; lockstep then waits only for the statuses that were
-sent), and reports hops, falls, sim time, bag messages written and known lost, lockstep waits
-and each process's resident memory growth from `--warmup` s to the end, and the CPU each
-process spends per simulated second (what real time would need).
+Runs jimi_bringup.demo_graph (jimi launch robot source:=sim arm:=true record:=true, the
+jimi_robot container, ideal actuators, forward after 8 hops) in real time, or with
+`--lockstep` the simulator waiting for the graph, for `--seconds` of wall time, with the
+simulator dropping each board's status with probability `--status-loss` (the 20 %
+packet-loss case), and reports hops, falls, sim time, bag messages written and known lost,
+lockstep waits, each process's resident memory growth from `--warmup` s to the end, and the
+CPU each process spends per simulated second (in real time: per wall second).
 
 `--occlude-at T` hides every Vicon body for 0.3 s from sim time T (the occlusion case):
 the report then adds the hops before the occlusion and at the end, and when robot_state
@@ -43,6 +44,7 @@ def main() -> None:
     parser.add_argument(
         '--occlude-at', type=float, default=None, help='sim time [s] of a 0.3 s Vicon blackout'
     )
+    parser.add_argument('--lockstep', action='store_true', help='simulator waits for the graph')
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
     seconds, warmup = (60.0, 30.0) if args.quick else (args.seconds, args.warmup)
@@ -55,6 +57,7 @@ def main() -> None:
         state=args.state,
         simulator_parameters=tuple(parameters),
         rss_warmup=warmup,
+        lockstep=args.lockstep,
     )
     with tempfile.TemporaryDirectory(prefix='jimi_soak_') as tmp:
         result = run_graph(Path(tmp), run)
@@ -66,6 +69,7 @@ def main() -> None:
         (v['growth_percent'] for v in rss.values()), default=None
     )
     result['status_loss'] = args.status_loss
+    result['lockstep'] = args.lockstep
     result['machine'] = machine()
     emit('graph_soak', result, args.json)
 

@@ -354,7 +354,10 @@ def run_graph(out: Path, run: GraphRun) -> dict[str, Any]:
     if summary['real_time_factor'] is None and started and ran_for > 0.0:
         # the board emulator reports no achieved factor: sim time over the wall time it ran
         summary['real_time_factor'] = round(summary['sim_time_s'] / ran_for, 3)
-    return result | summary | cpu_budget(cpu_start, cpu_end, summary['sim_time_s'])
+    # lockstep: CPU per simulated second (what real time would need); real time: per wall
+    # second of the released robot (the truth stamps also span the frozen start-up)
+    per = summary['sim_time_s'] if run.lockstep else ran_for
+    return result | summary | cpu_budget(cpu_start, cpu_end, per)
 
 
 def cpu_budget(start: dict[str, float], end: dict[str, float], sim_time: float) -> dict[str, Any]:

@@ -211,7 +211,10 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     )  # fmt: skip
     result, log = hops_without_a_fall(tmp_path, run, min_hops=8)
     assert 0.03 <= result['mean_apex_height_m'] <= 0.09, result  # commanded 0.06 m
-    assert result['lockstep_timeouts'] <= 20, result  # start-up only: each costs 1 s of wall
+    # Each costs 1 s of wall. Not start-up only: on a fast machine the gate also times out on
+    # joint_torque_command every ~1.3 s of wall (18-25 warnings, 20-34 timeouts a run seen
+    # here, with and without the real-time changes); a graph that stops answering has many more.
+    assert result['lockstep_timeouts'] <= 45, result
     assert result['messages_known_lost'] == 0
     assert result['robot_state_rate_hz_sim'] > 400.0  # 500 Hz in sim time
     assert result['actuator_estimate_rate_hz_sim'] > 800.0  # one per 1 kHz STATUS
@@ -223,13 +226,17 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
 
 
 def _rate(bag: Path, topic: str) -> float:
-    """Messages per second of a topic over its own span in the bag [Hz] (receive times)."""
-    from rosbags.rosbag2 import Reader
+    """Messages per second of a topic over the span of their header stamps [Hz]."""
+    from rosbags.highlevel import AnyReader
 
-    with Reader(bag) as reader:
+    with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
-        times = [t for _, t, _ in reader.messages(connections=conns)]
-    return (len(times) - 1) / (1e-9 * (times[-1] - times[0])) if len(times) > 1 else 0.0
+        stamps = sorted(
+            (m := reader.deserialize(raw, c.msgtype)).header.stamp.sec
+            + 1e-9 * m.header.stamp.nanosec
+            for c, _, raw in reader.messages(connections=conns)
+        )
+    return (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else 0.0
 
 
 def _held_real_time(result: dict) -> None:

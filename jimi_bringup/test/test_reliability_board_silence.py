@@ -48,8 +48,12 @@ class RecordingPhysics(DcMotorPhysics):
 
 
 def driven(duty: float) -> bool:
-    """The board applied the commanded duty (either sign)."""
-    return abs(abs(duty) - DUTY) < 1e-9
+    """The board applied the commanded duty (either sign), not its watchdog's zero.
+
+    Across a sign change the step sees the mean of the two duties over its period (a board
+    applies a command on receipt), so anything non-zero within the commanded magnitude.
+    """
+    return duty != 0.0 and abs(duty) <= DUTY + 1e-9
 
 
 def window(log: list[tuple[float, float]], t0: float, t1: float) -> list[float]:

@@ -13,7 +13,9 @@ time (CLOCK_THREAD_CPUTIME_ID: not inflated when other processes preempt this on
   of each actuator);
 - robot_state_estimator: its core on jimi_sim's sensor streams (Vicon poses at 500 Hz, joint
   samples at 1 kHz, the state estimated at `--estimator-rate`, as the node publishes it);
-- centroidal_controller: `CentroidalController.step` on that estimate (it hops: ideal plant);
+- centroidal_controller: `CentroidalController.step` on each estimate, as the composed
+  real-time graph steps it (`trigger:=state`, so at `--estimator-rate`; its torque is held
+  between them; it hops: ideal plant);
 - hyposea_torque_controller: two torque-loop steps;
 - messages: every message of one period filled and read back field by field (the conversion
   each hop costs, 2 ActuatorState, 2 HypoSeaEstimate, JointState, RobotState at the estimator
@@ -138,6 +140,7 @@ class _Chain:
         self.torque = {n: HypoSeaTorqueController(robot.actuators[n]) for n in NAMES}
         self.estimate_every = max(1, round(1.0 / (rate * PERIOD)))
         self.state: EstimatedState | None = None
+        self.held: tuple[np.ndarray, Any] | None = None  # the last step's (torque, status)
         self.cpu = dict.fromkeys(NODES, 0)  # [ns]
 
     def hyposea(self, k: int) -> None:
@@ -163,8 +166,11 @@ class _Chain:
             if e is not None:
                 self.state = EstimatedState(stamp=t, q=e.q, v=e.v, contact=e.contact, grf=e.grf)
 
-    def control(self, t: float, truth: EstimatedState) -> tuple[np.ndarray, Any]:
-        return self.controller.step(t, self.state if self.state is not None else truth)
+    def control(self, k: int, t: float, truth: EstimatedState) -> tuple[np.ndarray, Any]:
+        """A step at each new estimate (trigger:=state); the held torque in between."""
+        if self.held is None or k % self.estimate_every == 0:
+            self.held = self.controller.step(t, self.state if self.state is not None else truth)
+        return self.held
 
     def torque_loops(self, k: int, t: float, tau: np.ndarray) -> None:
         for j, n in enumerate(NAMES):
@@ -235,7 +241,7 @@ def run(seconds: float, estimator_rate: float) -> dict[str, object]:
             t2 = clock()
             chain.robot_state(k, t, poses, joints)
             t3 = clock()
-            tau, status = chain.control(t, truth)
+            tau, status = chain.control(k, t, truth)
             t4 = clock()
             chain.torque_loops(k, t, tau)
             t5 = clock()
@@ -276,6 +282,8 @@ def run(seconds: float, estimator_rate: float) -> dict[str, object]:
         'hops': hops,
         'fallen': fallen,
         'estimator_rate_hz': estimator_rate,
+        # node-to-node messages per period (composed: intra-process hand-overs, no DDS)
+        'messages_per_period': round(sum(per for *_, per in traffic), 2),
         'cpu_us_per_period': table,
         'total_us_per_period': totals,
         'fast_over_reference': round(totals['fast'] / totals['reference'], 3),

@@ -31,6 +31,7 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 TIMEOUT = 90.0  # s
 MODE_DISABLED, MODE_VOLTAGE = 0, 2
 V_LIMIT = 0.95 * 42.0  # [V] the loop's voltage limit on the emulated 42 V bus
+SETTLE = 3.0  # [s] from the first command: the unheld robot has fallen and lies still
 
 
 class CommandProbe:
@@ -104,6 +105,14 @@ def _baseline(probe: CommandProbe, deadline: float) -> float:
     recovery is then to what the machine had before the hogs.
     """
     best = 0.0
+    # Not armed and not held, the robot falls from standing as the emulator starts; a loop that
+    # comes up during the fall may rightly run at its limits to keep its spring unloaded. The
+    # windows are judged from SETTLE s after the first command on.
+    while not probe.since(0.0) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    settled = probe.since(0.0)[0][0] + SETTLE if probe.since(0.0) else 0.0
+    while time.monotonic() < settled:
+        time.sleep(0.1)
     while time.monotonic() < deadline:
         window = probe.since(time.monotonic() - 1.0)
         if len(window) > 200:

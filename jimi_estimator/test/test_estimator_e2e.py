@@ -92,7 +92,11 @@ def test_estimators_follow_the_simulator(ros_env):
     # our state against the truth at (nearly) the same sim time
     t_truth = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in truth])
     checked = 0
-    for m in ours[-30:]:
+    # the newest states may be newer than the newest truth received (its reliable stream can be
+    # delivered later on a loaded machine): the last 30 within the truth's span
+    span = [m for m in ours if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+            <= t_truth.max() + 0.002]  # fmt: skip
+    for m in span[-30:]:
         t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
         k = int(np.argmin(np.abs(t_truth - t)))
         if abs(t_truth[k] - t) > 0.002:

@@ -225,18 +225,32 @@ def test_jimi_hops_through_the_real_driver_over_udp_in_lockstep(
     assert result['sim_time_s'] > 3.0 and result['real_time_factor'] < 1.0
 
 
-def _rate(bag: Path, topic: str) -> float:
-    """Messages per second of a topic over the span of their header stamps [Hz]."""
+def _messages(bag: Path, topic: str) -> list:
+    """Every message of a topic in the bag, deserialized, in bag order."""
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
-        stamps = sorted(
-            (m := reader.deserialize(raw, c.msgtype)).header.stamp.sec
-            + 1e-9 * m.header.stamp.nanosec
-            for c, _, raw in reader.messages(connections=conns)
-        )
+        found = reader.messages(connections=conns)
+        return [reader.deserialize(raw, c.msgtype) for c, _, raw in found]
+
+
+def _rate(bag: Path, topic: str) -> float:
+    """Messages per second of a topic over the span of their header stamps [Hz]."""
+    stamps = sorted(
+        m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in _messages(bag, topic)
+    )
     return (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else 0.0
+
+
+def _last_diagnostics(bag: Path, prefix: str) -> dict[str, dict[str, str]]:
+    """The last key-values of every diagnostics status whose name starts with `prefix`."""
+    last: dict[str, dict[str, str]] = {}
+    for array in _messages(bag, '/diagnostics'):
+        for st in array.status:
+            if st.name.startswith(prefix):
+                last[st.name] = {kv.key: kv.value for kv in st.values}
+    return last
 
 
 def _held_real_time(result: dict) -> None:
@@ -301,7 +315,9 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     assert result['robot_started'], log
     assert result['controller_safety_state_at_end'] in (1, 4), result  # armed, or fallen
     _held_real_time(result)
-    assert 'states_handled_too_rarely' not in log  # (the counts are in the bag's diagnostics)
+    loops = _last_diagnostics(Path(result['bag']), 'hyposea_torque_controller')
+    assert len(loops) == 2, loops  # hip and knee
+    assert all(v['states_handled_too_rarely'] == '0' for v in loops.values()), loops
     check_bag(tmp_path / 'graph', log, without=('/clock',))  # no sim time in real time
     print(f'real time on HypoSEAs: {result["hops"]} hops, {result["falls"]} falls')
 

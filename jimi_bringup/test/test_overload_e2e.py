@@ -108,11 +108,10 @@ def _baseline(probe: CommandProbe, deadline: float) -> float:
     # Not armed and not held, the robot falls from standing as the emulator starts; a loop that
     # comes up during the fall may rightly run at its limits to keep its spring unloaded. The
     # windows are judged from SETTLE s after the first command on.
-    while not probe.since(0.0) and time.monotonic() < deadline:
+    while not (seen := probe.since(0.0)) and time.monotonic() < deadline:
         time.sleep(0.05)
-    settled = probe.since(0.0)[0][0] + SETTLE if probe.since(0.0) else 0.0
-    while time.monotonic() < settled:
-        time.sleep(0.1)
+    if seen:
+        time.sleep(max(seen[0][0] + SETTLE - time.monotonic(), 0.0))
     while time.monotonic() < deadline:
         window = probe.since(time.monotonic() - 1.0)
         if len(window) > 200:

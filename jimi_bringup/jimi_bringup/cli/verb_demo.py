@@ -186,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
             f'control {g.get("control_rate_hz_sim")} Hz, robot_state '
             f'{g.get("robot_state_rate_hz_sim")} Hz (sim time), '
             f'{g.get("messages_recorded")} messages recorded, '
-            f'{g.get("messages_known_lost")} known lost; CPU s per sim s '
+            f'{g.get("messages_known_lost")} known lost; CPU s per sim s (per s in real time) '
             f'{g.get("cpu_s_per_sim_s")}; bag {g.get("bag")}; dashboard '
             f'{g.get("dashboard")}'
         )

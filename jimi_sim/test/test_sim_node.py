@@ -85,6 +85,15 @@ def test_publishes_the_driver_and_bridge_topics_and_ground_truth(running):
     clocks = _collect(client, Clock, '/clock', RELIABLE)
     events = _collect(client, ContactEvent, 'simulator/ground_truth/contact_events', RELIABLE)
     diagnostics = _collect(client, DiagnosticArray, 'diagnostics', RELIABLE)
+    # The sim runs as fast as it can from construction: its first drop can touch down before
+    # these subscriptions match. Drop again, paused, once they have, and judge that drop.
+    assert _wait(lambda: client.count_publishers('simulator/ground_truth/contact_events') > 0)
+    assert _call(client, SetBool, 'simulator/pause', SetBool.Request(data=True)).success
+    time.sleep(0.2)  # the messages of the first drop still in flight arrive before the clear
+    assert _call(client, Reset, 'simulator/reset', Reset.Request(initial_state='drop')).success
+    for box in (states, joints, poses, truth, clocks, events):
+        box.clear()
+    assert _call(client, SetBool, 'simulator/pause', SetBool.Request(data=False)).success
     assert _wait(lambda: len(states) > 20 and len(poses) > 5 and len(truth) > 20 and events)
     assert _wait(lambda: len(diagnostics) > 0, timeout=10.0)
     values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}

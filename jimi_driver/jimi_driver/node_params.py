@@ -8,6 +8,7 @@ a YAML file that bypasses the descriptor's range is still refused with its allow
 from __future__ import annotations
 
 from jimi_common.params import Spec
+from jimi_hardware.vicon_calibration import DEFAULT_MARKER_NAMES, Backboard
 from jimi_hardware.vicon_frames import BACKBOARD_TILT
 
 DRIVER_PARAMS: dict[str, Spec] = {
@@ -129,4 +130,29 @@ VICON_PARAMS: dict[str, Spec] = {
         True,
     ),
     'diagnostics_period': (1.0, 'diagnostics publishing period [s]', (0.05, 60.0), True),
+    'backboard_markers': (
+        list(DEFAULT_MARKER_NAMES),
+        'Vicon names of the backboard markers: bottom-left, bottom-right, top-left, top-right',
+        None,
+        True,
+    ),
+    'backboard_size': (
+        [Backboard.width, Backboard.height],
+        'marker spacing along the bottom edge and up the board [m] (7.2)',
+        None,
+        True,
+    ),
+    'backboard_bottom_left': (
+        list(Backboard.bottom_left),
+        'world position of the bottom-left marker [m] (x, y off the plane, z above the floor)',
+        None,
+        True,
+    ),
+    'calibration_file': (
+        '',
+        'frame/latency calibration YAML: read at start if it exists, written by '
+        '~/calibrate_frame and jimi vicon latency --write',
+        None,
+        True,
+    ),
 }

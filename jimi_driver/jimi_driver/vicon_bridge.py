@@ -4,6 +4,11 @@ A reader thread takes frames from the configured source (Tracker UDP stream, Dat
 or the simulator's Tracker stream), maps them into the robot's sagittal frame with the
 backboard tilt (7.2) and publishes the visible configured bodies, stamped with capture time.
 Occluded bodies are not published; stale/occluded/unknown counts go to `diagnostics`.
+
+The frame (tilt, yaw, origin) and the latency come from the parameters, or from
+`calibration_file` when it exists; `~/calibrate_frame` (std_srvs/Trigger) fits the frame to
+the backboard markers' recent positions (jimi_hardware.vicon_calibration), uses it at once and
+writes it to `calibration_file` when one is set.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from jimi_common import intra_process as ipc
 from jimi_common import io_loop, qos, topics
@@ -30,6 +36,12 @@ from jimi_driver.vicon_core import (
     make_source,
     parse_bodies,
 )
+from jimi_hardware.vicon_calibration import (
+    Backboard,
+    CalibrationError,
+    load_calibration,
+    save_calibration,
+)
 from jimi_hardware.vicon_frames import ViconToWorld
 
 
@@ -41,12 +53,34 @@ class ViconBridge(Node):
         p = declare(self, VICON_PARAMS)
         names = [n for n in p['vicon_names'] if n]
         bodies = parse_bodies(list(p['bodies']), names)
+        transform = ViconToWorld(p['backboard_tilt'], p['yaw'], tuple(p['origin']))
+        latency = p['latency']
+        self.calibration_file = p['calibration_file']
+        stored = load_calibration(self.calibration_file) if self.calibration_file else None
+        if stored is not None:
+            transform = stored.transform or transform
+            latency = stored.latency if stored.latency is not None else latency
+            self.get_logger().info(
+                f'{stored.path}: frame {"calibrated" if stored.transform else "from parameters"}'
+                f', latency {latency} s {"calibrated" if stored.latency is not None else ""}'
+                ' (the file overrides the parameters)'
+            )
+        size, bottom_left = list(p['backboard_size']), list(p['backboard_bottom_left'])
+        if len(size) != 2 or len(bottom_left) != 3:
+            raise ValueError(
+                f'backboard_size = {size} (expected [width, height] m), backboard_bottom_left'
+                f' = {bottom_left} (expected [x, y, z] m)'
+            )
+        self.backboard = Backboard(
+            size[0], size[1], (bottom_left[0], bottom_left[1], bottom_left[2])
+        )
         self.core = ViconBridgeCore(
             bodies,
-            ViconToWorld(p['backboard_tilt'], p['yaw'], tuple(p['origin'])),
-            latency=p['latency'],
+            transform,
+            latency=latency,
             stale_timeout=p['stale_timeout'],
             frame_period=p['stamp_frame_period'],
+            markers=[n for n in p['backboard_markers'] if n],
         )
         self.frame_id = p['frame_id']
         self.source: PoseSource = make_source(p['source'], p['address'], p['port'])
@@ -60,6 +94,7 @@ class ViconBridge(Node):
         self.tf_pub = self._make_tf_publisher() if p['publish_tf'] else None
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self.create_service(Trigger, '~/calibrate_frame', self._on_calibrate_frame)
         self._stop = threading.Event()
         self._loop = io_loop.loop_for(self.context)
         sock = getattr(self.source, 'sock', None)
@@ -106,6 +141,22 @@ class ViconBridge(Node):
         self.pubs[pose.body].publish(msg)
         if self.tf_pub is not None:
             self.tf_pub.publish(conv.tf_message(msg, f'vicon/{pose.body}'))
+
+    def _on_calibrate_frame(
+        self, _req: Trigger.Request, res: Trigger.Response
+    ) -> Trigger.Response:
+        try:
+            fit = self.core.calibrate_frame(self.backboard)
+        except CalibrationError as exc:
+            res.success, res.message = False, str(exc)
+            self.get_logger().error(f'frame calibration refused: {exc}')
+            return res
+        res.success, res.message = True, fit.summary()
+        if self.calibration_file:
+            written = save_calibration(self.calibration_file, transform=fit.transform)
+            res.message += f'; written to {written}'
+        self.get_logger().info(f'frame calibrated: {res.message}')
+        return res
 
     def _publish_diagnostics(self) -> None:
         reports = self.core.reports(self.now(), self.source.decode_errors)

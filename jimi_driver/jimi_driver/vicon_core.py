@@ -5,17 +5,26 @@ The Vicon -> robot frame map (the tilted backboard, thesis 7.2) is jimi_hardware
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 import math
 import socket
 from typing import Any, Protocol
 
+import numpy as np
+
 from jimi_driver.board_link import DiagnosticLevel
 from jimi_driver.errors import ConfigError, DecodeError, SourceUnavailableError
 from jimi_driver.link_stats import RateMeter
 from jimi_driver.udp_queue import take_queued
+from jimi_hardware.vicon_calibration import (
+    MARKERS,
+    Backboard,
+    CalibrationError,
+    FrameFit,
+    fit_frame,
+)
 from jimi_hardware.vicon_frames import (
     FloatArray,
     ViconToWorld,
@@ -47,6 +56,8 @@ class BodyPose:
 
 
 MAX_DRAIN = 512  # datagrams taken in one read: ~1 s of a 500 Hz Vicon
+MARKER_WINDOW = 500  # backboard marker positions kept per marker: 1 s at 500 Hz
+MIN_MARKER_FRAMES = 50  # a frame calibration averages at least this many per marker
 
 
 @dataclass(frozen=True)
@@ -256,8 +267,12 @@ class ViconBridgeCore:
         latency: float = 0.0,
         stale_timeout: float = 0.05,
         frame_period: float = 0.0,
+        markers: Sequence[str] = (),
     ) -> None:
         """bodies: published body name -> Vicon object name; latency [s] when unknown.
+
+        markers: Vicon names of the backboard markers in jimi_hardware.vicon_calibration.MARKERS
+        order ((): none); their latest positions are kept for `calibrate_frame`.
 
         frame_period [s] > 0: the Vicon's frame counter runs on the node clock (an emulated
         Vicon on sim time, frame 1 captured at 0 s): frame n is stamped (n - 1) frame_period,
@@ -286,6 +301,18 @@ class ViconBridgeCore:
         self.out_of_order = 0
         self.superseded = 0  # frames skipped for a newer one queued behind them
         self._last_frame: int | None = None
+        if markers and len(markers) != len(MARKERS):
+            raise ConfigError(
+                f'backboard_markers = {list(markers)}: give {len(MARKERS)} names, '
+                f'{list(MARKERS)} in this order'
+            )
+        clash = set(markers) & set(self.by_vicon_name)
+        if clash:
+            raise ConfigError(f'backboard_markers {sorted(clash)} are also bodies')
+        self.marker_roles = dict(zip(markers, MARKERS, strict=True)) if markers else {}
+        self.marker_window: dict[str, deque[tuple[float, float, float]]] = {
+            role: deque(maxlen=MARKER_WINDOW) for role in MARKERS
+        }
 
     def process(self, frame: SourceFrame, received: float) -> list[BodyPose]:
         """Poses of the visible configured bodies in one frame (received: node clock [s])."""
@@ -310,7 +337,11 @@ class ViconBridgeCore:
         for item in frame.items:
             body = self.by_vicon_name.get(item.name)
             if body is None:
-                self.unknown[item.name] += 1
+                role = self.marker_roles.get(item.name)
+                if role is None:
+                    self.unknown[item.name] += 1
+                elif not item.occluded:
+                    self.marker_window[role].append(item.translation_mm)
                 continue
             stats = self.stats[body]
             if item.occluded:
@@ -323,6 +354,27 @@ class ViconBridgeCore:
             stats.out_of_plane = abs(float(position[1]))
             poses.append(BodyPose(body, stamp, position, rotation, frame.frame_number))
         return poses
+
+    def calibrate_frame(self, board: Backboard) -> FrameFit:
+        """Fit the frame to the mean of the markers' recent positions and use it from now on.
+
+        CalibrationError (nothing changed) when a marker is missing or the fit is refused.
+        """
+        if not self.marker_roles:
+            raise CalibrationError('no backboard_markers configured')
+        means = {}
+        for name, role in self.marker_roles.items():
+            window = list(self.marker_window[role])  # the reader thread appends
+            if len(window) < MIN_MARKER_FRAMES:
+                raise CalibrationError(
+                    f'backboard marker {name!r} ({role}) seen in {len(window)} recent frames '
+                    f'(needs {MIN_MARKER_FRAMES}): is it an object of the Tracker stream, and '
+                    'visible?'
+                )
+            means[role] = np.mean(np.asarray(window), axis=0) * 1e-3
+        fit = fit_frame(means, board)
+        self.transform = fit.transform
+        return fit
 
     def reports(self, now: float, decode_errors: Counter[str]) -> list[ViconReport]:
         """One report per body (stale / occluded / rate) and one for the stream."""
@@ -357,6 +409,13 @@ class ViconBridgeCore:
             'out_of_order': str(self.out_of_order),
             'frames_superseded (reader behind)': str(self.superseded),
             'unknown_bodies': str(sum(dict(self.unknown).values())),
+            'backboard_tilt_rad': f'{self.transform.tilt:.6f}',
+            'yaw_rad': f'{self.transform.yaw:.6f}',
+            'origin_m': ' '.join(f'{v:.5f}' for v in self.transform.origin),
+            'latency_s': f'{self.latency:.5f}',
+            'backboard_markers_seen': ' '.join(
+                str(len(self.marker_window[r])) for r in self.marker_roles.values()
+            ),
         }
         unknown, errors = dict(self.unknown), dict(decode_errors)  # the reader thread writes
         values.update({f'unknown body {k}': str(v) for k, v in sorted(unknown.items())})

@@ -79,7 +79,13 @@ class BoardEmulatorNode(Node):
             for k, (name, b) in enumerate(boards.items())
         }
         self.fleet = BoardFleet(list(self.boards.values()))
-        self.vicon = ViconStreamer((p['vicon_host'], int(p['vicon_port']))) if p['vicon'] else None
+        self.vicon = (
+            ViconStreamer(
+                (p['vicon_host'], int(p['vicon_port'])), self.shared.sensors.backboard_markers
+            )
+            if p['vicon']
+            else None
+        )
         if self.vicon is not None and not self.lockstep:
             self.shared.on_vicon = self.vicon.send  # from the boards' physics threads
         if not self.lockstep:

@@ -28,6 +28,7 @@ from jimi_hardware.vicon_stream import ViconFrame, ViconItem, encode_frame
 from jimi_sim.physics.config import SimConfig
 from jimi_sim.physics.sensors import VICON_BODIES, SensorSuite, ViconReading
 from jimi_sim.physics.simulator import Simulator
+from jimi_sim.physics.types import FloatArray
 from jimi_sim.physics.warm_cache import warm_up
 
 _TWO_PI = 2.0 * math.pi
@@ -174,8 +175,19 @@ class RobotBoardPhysics:
         return self.shared.sample(self.name, self.counts, *self.directions)
 
 
-def tracker_frame(frame_number: int, readings: list[ViconReading]) -> ViconFrame:
-    """A Tracker frame of one capture: every body, occluded ones as all-zero poses."""
+Markers = Callable[[], list[tuple[str, FloatArray]]]
+"""Static single-marker objects of a frame: (Vicon name, Vicon position [m]) each."""
+
+
+def tracker_frame(
+    frame_number: int,
+    readings: list[ViconReading],
+    markers: list[tuple[str, FloatArray]] | None = None,
+) -> ViconFrame:
+    """A Tracker frame of one capture: every body (occluded: all-zero), then the markers.
+
+    A single-marker object has a position and no orientation.
+    """
     items = []
     by_body = {r.body: r for r in readings}
     for body in VICON_BODIES:
@@ -189,15 +201,19 @@ def tracker_frame(frame_number: int, readings: list[ViconReading]) -> ViconFrame
         rz = math.atan2(-float(R[0, 1]), float(R[0, 0]))
         mm = tuple(float(c) * 1e3 for c in r.vicon_position)
         items.append(ViconItem(body, (mm[0], mm[1], mm[2]), (rx, ry, rz)))
+    for name, position in markers or ():
+        x, y, z = (float(c) * 1e3 for c in position)
+        items.append(ViconItem(name, (x, y, z), (0.0, 0.0, 0.0)))
     return ViconFrame(frame_number % (1 << 32), tuple(items))
 
 
 class ViconStreamer:
     """Sends Tracker frames of Vicon readings to a UDP address (the bridge's port)."""
 
-    def __init__(self, target: tuple[str, int]) -> None:
-        """UDP socket towards target (host, port)."""
+    def __init__(self, target: tuple[str, int], markers: Markers | None = None) -> None:
+        """UDP socket towards target (host, port); `markers` adds static objects per frame."""
         self.target = target
+        self.markers = markers
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sent = 0
         self.errors = 0
@@ -209,7 +225,9 @@ class ViconStreamer:
             frames.setdefault(r.frame_number, []).append(r)
         for number in sorted(frames):
             try:
-                self.sock.sendto(encode_frame(tracker_frame(number, frames[number])), self.target)
+                markers = self.markers() if self.markers is not None else None
+                frame = tracker_frame(number, frames[number], markers)
+                self.sock.sendto(encode_frame(frame), self.target)
                 self.sent += 1
             except OSError:
                 self.errors += 1  # nobody listening: UDP semantics, counted

@@ -82,6 +82,14 @@ PARAMETERS: dict[str, Spec] = {
         (-1.0, 1.0),
         True,
     ),
+    'vicon_yaw': (0.0, "backboard edge's yaw about Vicon z [rad]", (-3.1416, 3.1416), True),
+    'vicon_origin': ([0.0, 0.0, 0.0], 'world origin in the Vicon frame [m]', None, True),
+    'backboard_markers': (
+        False,
+        'stream the four backboard markers (Vicon frame calibration)',
+        None,
+        True,
+    ),
     'seed': (0, 'seed of every random draw [-]', (0, 2**31 - 1), True),
     'real_time_factor': (
         1.0,
@@ -202,6 +210,13 @@ def occlusions(entries: list[str]) -> dict[str, tuple[tuple[float, float], ...]]
     return {body: tuple(w) for body, w in windows.items()}
 
 
+def vicon_origin(values: list[float]) -> tuple[float, float, float]:
+    """The `vicon_origin` parameter as a point [m]; refuses another length."""
+    if len(values) != 3:
+        raise SimConfigError(f'vicon_origin = {values}: expected 3 values [x, y, z] m')
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
 def sim_config(v: dict[str, Any]) -> SimConfig:
     """The validated SimConfig of the node's parameter values (names as in PARAMETERS)."""
     for name, (_, _, bounds, _) in PARAMETERS.items():
@@ -226,6 +241,9 @@ def sim_config(v: dict[str, Any]) -> SimConfig:
         vicon_position_noise_std=float(v['vicon_position_noise_std']),
         vicon_angle_noise_std=float(v['vicon_angle_noise_std']),
         backboard_tilt=float(v['backboard_tilt']),
+        vicon_yaw=float(v['vicon_yaw']),
+        vicon_origin=vicon_origin(list(v['vicon_origin'])),
+        backboard_markers=bool(v['backboard_markers']),
         occlusions=occlusions(list(v['vicon_occlusions'])),
     )
     config = SimConfig(

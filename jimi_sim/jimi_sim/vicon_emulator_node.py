@@ -33,7 +33,9 @@ class ViconEmulatorNode(Node):
         super().__init__('vicon_emulator', **kwargs)
         p = declare(self, {**PARAMETERS, **VICON_PARAMETERS})
         self.shared = SharedRobot(load_robot(p['robot']), sim_config(p), p['initial_state'])
-        self.streamer = ViconStreamer((p['vicon_host'], int(p['vicon_port'])))
+        self.streamer = ViconStreamer(
+            (p['vicon_host'], int(p['vicon_port'])), self.shared.sensors.backboard_markers
+        )
         self.last = time.monotonic()
         self.create_timer(0.002, self._on_tick)
 

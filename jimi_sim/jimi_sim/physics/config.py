@@ -115,6 +115,12 @@ class SensorConfig:
     # Per-body occlusion windows: body -> ((t_start, t_end) [s], ...)
     occlusions: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     backboard_tilt: float = BACKBOARD_TILT  # robot plane tilt in the Vicon frame [rad] (7.2)
+    # where the Vicon frame is: yaw of the backboard's edge about Vicon z [rad], and the world
+    # origin in the Vicon frame [m] (what the bridge's frame calibration finds)
+    vicon_yaw: float = 0.0
+    vicon_origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # stream the four backboard markers (jimi_hardware.vicon_calibration.Backboard defaults)
+    backboard_markers: bool = False
 
     def validate(self) -> None:
         """Refuse rates, probabilities and noise levels out of range."""
@@ -132,6 +138,13 @@ class SensorConfig:
         check_range('sensors.vicon_angle_noise_std', self.vicon_angle_noise_std, 0.0, 0.5)
         check_range('sensors.vicon_loss', self.vicon_loss, 0.0, 1.0)
         check_range('sensors.backboard_tilt', self.backboard_tilt, -1.0, 1.0)
+        check_range('sensors.vicon_yaw', self.vicon_yaw, -math.pi, math.pi)
+        if len(self.vicon_origin) != 3:
+            raise SimConfigError(
+                f'sensors.vicon_origin = {self.vicon_origin}: expected 3 values [m]'
+            )
+        for k, c in enumerate(self.vicon_origin):
+            check_range(f'sensors.vicon_origin[{k}]', c, -100.0, 100.0)
         for body, windows in self.occlusions.items():
             for t0, t1 in windows:
                 check_range(f'sensors.occlusions[{body}] end', t1, t0, math.inf)

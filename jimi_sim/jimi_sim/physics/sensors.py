@@ -8,8 +8,10 @@
   link's CoM frame (origin at the link CoM, axes of the link: local z along the link towards
   the head), with position / angle noise, a latency uniform in [latency_min, latency_max]
   (5-10 ms, 8.1), occlusion windows per body, and frame loss. Poses are produced in `world`
-  and in the Vicon frame of the tilted backboard (vicon_R_world = Rx(-theta_B), 7.2), which is
-  what jimi_hardware.vicon_frames.ViconToWorld undoes.
+  and in the Vicon frame of the tilted backboard (vicon_R_world = Rz(yaw) Rx(-theta_B), 7.2,
+  the world origin at `vicon_origin`), which is what jimi_hardware.vicon_frames.ViconToWorld
+  undoes. With `backboard_markers`, the four backboard markers (static, with position noise
+  per frame) for the bridge's frame calibration (jimi_hardware.vicon_calibration).
 
 With `SensorConfig.enabled = False` every reading is exact (no quantization, noise, loss,
 jitter or latency).
@@ -25,7 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from jimi_description.params import ACTUATOR_NAMES
-from jimi_hardware.vicon_frames import rot_x, rot_y
+from jimi_hardware.vicon_calibration import DEFAULT_MARKER_NAMES, Backboard
+from jimi_hardware.vicon_frames import rot_x, rot_y, rot_z
 from jimi_sim.physics.config import SensorConfig
 from jimi_sim.physics.simulator import Simulator
 from jimi_sim.physics.types import ActuatorTruth, FloatArray
@@ -90,7 +93,18 @@ class SensorSuite:
         self._pending: deque[ViconReading] = deque()
         self._frame_ids = {b: sim.jimi.model.getFrameId(f) for b, f in _LINK_FRAMES.items()}
         self._data = sim.jimi.model.createData()
-        self.vicon_R_world = rot_x(-config.backboard_tilt)
+        self.vicon_R_world = rot_z(config.vicon_yaw) @ rot_x(-config.backboard_tilt)
+        self.vicon_p_origin = np.asarray(config.vicon_origin, dtype=float)
+        self._markers = (
+            [
+                (name, self.to_vicon(p))
+                for name, p in zip(
+                    DEFAULT_MARKER_NAMES, Backboard().world_positions().values(), strict=True
+                )
+            ]
+            if config.backboard_markers
+            else []
+        )
         self.lost_status = 0
         self.lost_vicon = 0
 
@@ -197,10 +211,20 @@ class SensorSuite:
                     occluded=occluded,
                     position=position,
                     rotation=rotation,
-                    vicon_position=self.vicon_R_world @ position,
+                    vicon_position=self.to_vicon(position),
                     vicon_rotation=self.vicon_R_world @ rotation,
                 )
             )
+
+    def to_vicon(self, world_position: FloatArray) -> FloatArray:
+        """A world point [m] in the Vicon frame [m]."""
+        return self.vicon_R_world @ world_position + self.vicon_p_origin
+
+    def backboard_markers(self) -> list[tuple[str, FloatArray]]:
+        """(Vicon object name, Vicon position [m]) of each backboard marker, noise drawn now."""
+        cfg = self.config
+        std = cfg.vicon_position_noise_std if cfg.enabled else 0.0
+        return [(name, p + std * self._rng.standard_normal(3)) for name, p in self._markers]
 
     def vicon_now(self) -> list[ViconReading]:
         """Capture a frame now and deliver it at once, whatever the time.

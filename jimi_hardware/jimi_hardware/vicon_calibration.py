@@ -148,12 +148,12 @@ def fit_frame(markers_vicon: Mapping[str, FloatArray], board: Backboard) -> Fram
     z_board = rot_z(-yaw) @ z_w  # (~0, sin theta_B, cos theta_B)
     tilt = math.atan2(float(z_board[1]), float(z_board[2]))
     vicon_R_world = rot_z(yaw) @ rot_x(-tilt)
-    nominal = board.world_positions()
-    origin = np.mean([p[m] - vicon_R_world @ nominal[m] for m in MARKERS], axis=0)
+    corners = board.world_positions()
+    origin = np.mean([p[m] - vicon_R_world @ corners[m] for m in MARKERS], axis=0)
     transform = ViconToWorld(tilt, yaw, (float(origin[0]), float(origin[1]), float(origin[2])))
     world_R_vicon = transform.world_rotation
     misfit = max(
-        float(np.linalg.norm(world_R_vicon @ (p[m] - origin) - nominal[m])) for m in MARKERS
+        float(np.linalg.norm(world_R_vicon @ (p[m] - origin) - corners[m])) for m in MARKERS
     )
     if misfit > board.tolerance:
         raise CalibrationError(

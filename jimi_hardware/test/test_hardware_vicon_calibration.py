@@ -34,7 +34,9 @@ def _markers(board, tilt, yaw, origin, rng=None, noise=0.0):
 @pytest.mark.parametrize('seed', range(5))
 def test_the_frame_of_a_randomly_placed_board_is_recovered_from_noisy_markers(seed):
     rng = np.random.default_rng(seed)
-    board = Backboard(bottom_left=(rng.uniform(-1, 0), rng.uniform(-0.2, 0.2), rng.uniform(0, 0.3)))
+    board = Backboard(
+        bottom_left=(rng.uniform(-1, 0), rng.uniform(-0.2, 0.2), rng.uniform(0, 0.3))
+    )
     tilt, yaw = rng.uniform(0.05, 0.5), rng.uniform(-math.pi, math.pi)
     origin = rng.uniform(-3.0, 3.0, 3)
     fit = fit_frame(_markers(board, tilt, yaw, origin, rng, noise=2e-4), board)
@@ -65,7 +67,7 @@ def test_bad_marker_sets_are_refused_naming_what_is_wrong():
     with pytest.raises(CalibrationError, match=r"not seen: \['top_right'\]"):
         fit_frame({k: v for k, v in good.items() if k != 'top_right'}, board)
     diagonal = dict(good, bottom_left=good['top_right'], top_right=good['bottom_left'])
-    with pytest.raises(CalibrationError, match='1.000 m in width, the board says 1.700'):
+    with pytest.raises(CalibrationError, match=r'1\.000 m in width, the board says 1\.700'):
         fit_frame(diagonal, board)
     upside_down = dict(
         good,
@@ -85,7 +87,7 @@ def test_bad_marker_sets_are_refused_naming_what_is_wrong():
     roll = np.array([[math.cos(a), 0, -math.sin(a)], [0, 1, 0], [math.sin(a), 0, math.cos(a)]])
     with pytest.raises(CalibrationError, match='not level'):
         fit_frame({k: roll @ v for k, v in rolled.items()}, board)
-    with pytest.raises(ConfigError, match='width = 0.01 m'):
+    with pytest.raises(ConfigError, match=r'width = 0\.01 m'):
         Backboard(width=0.01)
 
 

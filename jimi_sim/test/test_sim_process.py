@@ -6,6 +6,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -204,3 +205,89 @@ def test_the_real_vicon_bridge_reads_the_emulated_stream_back_into_the_plane(ros
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert emulator.returncode == 0, emulator.stdout.read() if emulator.stdout else ''
+
+
+def _spin_until(executor, done, procs, timeout=60.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not done():
+        executor.spin_once(timeout_sec=0.1)
+        for proc in procs:
+            assert proc.poll() is None, proc.stdout.read() if proc.stdout else ''
+    return done()
+
+
+def _stop(procs):
+    for proc in procs:
+        proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not BRIDGE.exists(), reason='jimi_driver not built')
+def test_the_bridge_calibrates_its_frame_from_the_backboard_markers_and_keeps_it(
+    ros_env, tmp_path
+):
+    """A Vicon frame placed anywhere (yaw, origin) is found from the four backboard markers by
+    ~/calibrate_frame: before it the poses leave the robot's plane, after it they are back in
+    it, and a bridge started later reads the written calibration file."""
+    from geometry_msgs.msg import PoseStamped
+    from std_srvs.srv import Trigger
+
+    from jimi_hardware.vicon_calibration import load_calibration
+
+    port, file = _free_udp_port(), tmp_path / 'vicon_calibration.yaml'
+    bridge_cmd = [str(BRIDGE), '--ros-args', '-p', f'port:={port}', '-p', 'address:=127.0.0.1',
+                  '-p', f'calibration_file:={file}']  # fmt: skip
+    emulator = subprocess.Popen(
+        [str(VICON_EMULATOR), '--ros-args', '-p', f'vicon_port:={port}',
+         '-p', 'initial_state:=standing', '-p', 'vicon_yaw:=0.6',
+         '-p', 'vicon_origin:=[1.5, -0.7, 0.2]', '-p', 'backboard_markers:=true',
+         '-p', 'vicon_position_noise_std:=0.0005', '-p', 'vicon_angle_noise_std:=0.0'],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    bridge = subprocess.Popen(
+        bridge_cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('vicon_calibration_client', context=context)
+    poses: list = []
+    node.create_subscription(PoseStamped, 'vicon/body/pose', poses.append, qos_profile_sensor_data)
+    client = node.create_client(Trigger, 'vicon_bridge/calibrate_frame')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    procs = [emulator, bridge]
+    try:
+        assert _spin_until(executor, lambda: len(poses) >= 100, procs)
+        assert abs(poses[-1].pose.position.y) > 0.1  # the default frame is wrong here
+        assert client.wait_for_service(timeout_sec=20.0)
+        future = client.call_async(Trigger.Request())
+        assert _spin_until(executor, future.done, procs, timeout=20.0)
+        response = future.result()
+        assert response.success, response.message
+        assert 'written to' in response.message
+        stored = load_calibration(file)
+        assert stored is not None and stored.transform is not None
+        assert stored.transform.yaw == pytest.approx(0.6, abs=2e-3)
+        assert np.allclose(stored.transform.origin, (1.5, -0.7, 0.2), atol=3e-3)
+        poses.clear()
+        assert _spin_until(executor, lambda: len(poses) >= 50, procs)
+        assert all(abs(p.pose.position.y) < 5e-3 for p in poses[-20:])  # back in the plane
+        _stop([bridge])
+        procs = [emulator, subprocess.Popen(
+            bridge_cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True,
+        )]  # fmt: skip
+        poses.clear()
+        assert _spin_until(executor, lambda: len(poses) >= 50, procs)
+        assert all(abs(p.pose.position.y) < 5e-3 for p in poses[-20:])  # read from the file
+    finally:
+        _stop(procs)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -90,6 +90,14 @@ launch:
         emulator's mean (vicon_latency_min/max, 5-10 ms) under sim_udp, 0 on hardware until
         measured (docs/HARDWARE.md); lockstep stamps the emulated frames exactly instead
   - arg:
+      name: vicon_calibration_file
+      default: $(if $(equals $(var source) hardware) ~/.ros/jimi_vicon_calibration.yaml '')
+      description: >-
+        vicon_bridge's frame and latency calibration YAML (written by its ~/calibrate_frame
+        and by jimi vicon latency --write): read at start when it exists, and then its values
+        win over backboard_tilt, yaw, origin and vicon_latency; '' = none (default under
+        simulation, where the emulated frame is the configured one)
+  - arg:
       name: record
       default: 'false'
       choice: [{value: 'true'}, {value: 'false'}]
@@ -225,6 +233,7 @@ launch:
               - name: stamp_frame_period
                 value: $(if $(and $(equals $(var source) sim_udp) $(var lockstep)) 0.002 0.0)
               - {name: latency, value: $(var vicon_latency)}
+              - {name: calibration_file, value: $(var vicon_calibration_file)}
         # --- estimation and control: the same for every source ---------------------------
         - include:
             file: $(dirname)/estimation_control.launch.yaml

@@ -319,7 +319,15 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     assert len(loops) == 2, loops  # hip and knee
     assert all(v['states_handled_too_rarely'] == '0' for v in loops.values()), loops
     check_bag(tmp_path / 'graph', log, without=('/clock',))  # no sim time in real time
-    print(f'real time on HypoSEAs: {result["hops"]} hops, {result["falls"]} falls')
+    # The Vicon stream arrives 5-10 ms after capture (uniform): the latency found from the
+    # bag's Vicon and encoder joint angles is their mean, whatever the bridge was told.
+    from jimi_bringup.vicon_latency import measure_latency
+
+    latency = measure_latency(Path(result['bag']))
+    assert latency.recorded_latency == pytest.approx(0.0075)  # robot.launch.yaml's default
+    assert 0.006 <= latency.latency <= 0.0105, latency
+    print(f'real time on HypoSEAs: {result["hops"]} hops, {result["falls"]} falls, Vicon '
+          f'latency {latency.latency * 1e3:.2f} ms')  # fmt: skip
 
 
 def test_estimator_figures_are_rates_per_sim_second_and_rejections_summed() -> None:

@@ -17,6 +17,7 @@ from jimi_description.params import HypoSeaParams, RobotParams
 from jimi_driver.calibration import CalibrationRoutine
 from jimi_driver.direction_check import DirectionCheck
 from jimi_driver.errors import ConfigError
+from jimi_driver.limit_sweep import LimitSweep
 from jimi_driver.link_stats import BoardClock, LatencyMeter, RateMeter, SequenceTracker
 from jimi_driver.settings import DriverSettings
 from jimi_hardware import protocol as proto
@@ -86,7 +87,7 @@ class BoardLink:
     last_reason: str = ''
     last: BoardSample | None = None
     pushed: bool = False  # command_push: a command was pushed since the last STATUS
-    routine: CalibrationRoutine | DirectionCheck | None = None  # the board's duty meanwhile
+    routine: CalibrationRoutine | DirectionCheck | LimitSweep | None = None  # duty meanwhile
     routine_done: threading.Event = field(default_factory=threading.Event)
 
     @property
@@ -96,7 +97,7 @@ class BoardLink:
 
     @property
     def routine_running(self) -> bool:
-        """A calibration or direction check drives the board (it takes no commands)."""
+        """A calibration, direction check or limit sweep drives the board (no commands)."""
         routine = self.routine
         return routine is not None and not routine.finished
 

@@ -83,7 +83,7 @@ class CalibrationResult:
     board_time: float  # board clock at the end [s]
 
 
-class _Window:
+class SampleWindow:
     """(time, value) samples over the last `span` seconds."""
 
     def __init__(self, span: float) -> None:
@@ -92,29 +92,36 @@ class _Window:
         self._dropped = False  # a sample aged out: the window has covered its whole span
 
     def add(self, t: float, v: float) -> None:
+        """Append a sample at t [s]; drop those older than the span."""
         self.items.append((t, v))
         while self.items and self.items[0][0] < t - self.span:
             self.items.popleft()
             self._dropped = True
 
     def clear(self) -> None:
+        """Forget every sample."""
         self.items.clear()
         self._dropped = False
 
     def full(self, t: float) -> bool:
+        """The samples cover the whole span at t [s]."""
         # (the age test alone can miss by one sample period: the sample span old is dropped)
         return bool(self.items) and (self._dropped or t - self.items[0][0] >= self.span * 0.999)
 
     def spread(self) -> float:
+        """The largest minus the smallest value."""
         values = [v for _, v in self.items]
         return max(values) - min(values)
 
     def mean(self) -> float:
+        """Mean of the values."""
         return sum(v for _, v in self.items) / len(self.items)
 
 
 class CalibrationRoutine:
     """One board's routine. Feed it every status sample with `step`; send the duty it returns."""
+
+    NAME = 'calibration'  # in the driver's messages (e-stop during ...)
 
     def __init__(
         self,
@@ -140,8 +147,8 @@ class CalibrationRoutine:
         self.error = ''
         self.result: CalibrationResult | None = None
         self._start: float | None = None
-        self._spring = _Window(self.settings.settle_time)
-        self._joint = _Window(self.settings.stall_time)
+        self._spring = SampleWindow(self.settings.settle_time)
+        self._joint = SampleWindow(self.settings.stall_time)
         self._spring_zero = math.nan
         self._not_stalled = ''  # why the last HOMING sample could not count as a stall
 

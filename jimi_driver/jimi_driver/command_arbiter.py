@@ -65,7 +65,7 @@ class CommandArbiter:
                 link.safety.set_estop(active)
                 if active:
                     if link.routine is not None:
-                        link.routine.fail('e-stop during calibration')
+                        link.routine.fail(f'e-stop during {link.routine.NAME}')
                     self.send_safe(link)
 
     def arm(self, enable: bool) -> tuple[bool, str]:

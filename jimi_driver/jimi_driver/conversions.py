@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from jimi_common.stamps import set_stamp, to_time
 from jimi_driver.direction_check import DirectionReport
 from jimi_driver.driver_core import BoardReport, BoardSample, DiagnosticLevel
+from jimi_driver.limit_sweep import SweepResult
 from jimi_driver.vicon_core import BodyPose, ViconReport
 from jimi_hardware.board_config import Calibration
 from jimi_hardware.safety import CommandRequest
@@ -153,6 +154,24 @@ def fill_check_directions_response(response: Any, reports: dict[str, DirectionRe
     response.hypo_ok = [code(r.hypo_ok) for r in reports.values()]
     response.success = all(r.ok for r in reports.values())
     response.message = '\n'.join(f'{n}: {r.message}' for n, r in reports.items())
+    return response
+
+
+def fill_sweep_limits_response(response: Any, results: dict[str, SweepResult]) -> Any:
+    """jimi_msgs/SweepLimits response: the stops and ranges per swept board [rad]."""
+    response.swept = list(results)
+    response.stop_min = [r.stop_min for r in results.values()]
+    response.stop_max = [r.stop_max for r in results.values()]
+    response.joint_min = [r.joint_min for r in results.values()]
+    response.joint_max = [r.joint_max for r in results.values()]
+    response.reference_error = [r.reference_error for r in results.values()]
+    response.success = True
+    response.message = '\n'.join(
+        f'{n}: stops [{r.stop_min:.4f}, {r.stop_max:.4f}] rad, joint_min {r.joint_min:.4f}, '
+        f'joint_max {r.joint_max:.4f}; calibration-side stop {r.reference_error:+.4f} rad from '
+        'reference_angle'
+        for n, r in results.items()
+    )
     return response
 
 

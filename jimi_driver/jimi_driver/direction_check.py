@@ -87,6 +87,8 @@ class DirectionReport:
 class DirectionCheck:
     """One board's check. Feed it every status sample with `step`; send the duty it returns."""
 
+    NAME = 'direction check'  # in the driver's messages (e-stop during ...)
+
     def __init__(self, rotor_direction: int, settings: DirectionCheckSettings | None = None):
         """rotor_direction (+1/-1): the configured sign from rotor counts to theta_r."""
         if rotor_direction not in (1, -1):

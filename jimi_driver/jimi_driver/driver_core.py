@@ -42,6 +42,7 @@ from jimi_driver.command_arbiter import CommandArbiter
 from jimi_driver.core_state import CoreState
 from jimi_driver.direction_check import DirectionCheckSettings, DirectionReport
 from jimi_driver.errors import HardwareError, SessionError
+from jimi_driver.limit_sweep import SweepResult, SweepSettings
 from jimi_driver.routines import Routines
 from jimi_driver.sessions import Sessions
 from jimi_driver.settings import DriverSettings, settings_from_parameters
@@ -239,6 +240,15 @@ class DriverCore:
         run one after the other, so only one joint moves at a time.
         """
         return self.routines.check_directions(names, timeout, settings)
+
+    def sweep_limits(
+        self, names: list[str], timeout: float, settings: SweepSettings | None = None
+    ) -> dict[str, SweepResult]:
+        """Drive each named joint ([] = all) to both its stops, one after the other.
+
+        Preconditions of the calibration, and calibrated; the stops per joint.
+        """
+        return self.routines.sweep_limits(names, timeout, settings)
 
     def install_calibrations(self, calibrations: dict[str, Calibration]) -> list[str]:
         """Use these calibrations (a file's); returns the boards they apply to.

@@ -1,4 +1,4 @@
-"""The driver node's services: ~/arm, ~/calibrate, ~/check_directions.
+"""The driver node's services: ~/arm, ~/calibrate, ~/check_directions, ~/sweep_limits.
 
 Each turns its request into a core call and the result, or the refusal (not configured, or
 the core's HardwareError), into its response (conversions.py). They run synchronously: the
@@ -9,6 +9,7 @@ node's executor until it ends; the e-stop stays live meanwhile (estop_listener.p
 from __future__ import annotations
 
 from collections.abc import Callable
+import time
 from typing import Any
 
 from rclpy.node import Node
@@ -17,10 +18,17 @@ from std_srvs.srv import SetBool
 from jimi_driver import conversions as conv
 from jimi_driver.driver_core import DriverCore
 from jimi_driver.errors import HardwareError
+from jimi_driver.limit_sweep import SweepSettings
 from jimi_hardware.board_config import save_calibrations
-from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
+from jimi_hardware.boards_file_edit import set_board_values
+from jimi_msgs.srv import (  # type: ignore[attr-defined]
+    Calibrate,
+    CheckDirections,
+    SweepLimits,
+)
 
 DIRECTION_CHECK_TIMEOUT = 10.0  # [s] per board
+SWEEP_TIMEOUT = 40.0  # [s] per board: two travels of at most SweepSettings.travel_timeout
 
 
 class DriverServices:
@@ -32,15 +40,21 @@ class DriverServices:
         core: Callable[[], DriverCore | None],
         calibration_timeout: float,
         calibration_file: str,
+        boards_file: str = '',
     ) -> None:
-        """Create the services on `node`; calibrations are written to `calibration_file`."""
+        """Create the services on `node`.
+
+        Calibrations are written to `calibration_file`, swept joint ranges to `boards_file`.
+        """
         self._core = core
         self._timeout = calibration_timeout
         self._file = calibration_file
+        self._boards_file = boards_file
         self.services = [
             node.create_service(SetBool, '~/arm', self._on_arm),
             node.create_service(Calibrate, '~/calibrate', self._on_calibrate),
             node.create_service(CheckDirections, '~/check_directions', self._on_check),
+            node.create_service(SweepLimits, '~/sweep_limits', self._on_sweep),
         ]
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
@@ -75,3 +89,35 @@ class DriverServices:
         except HardwareError as exc:
             return conv.refused(response, str(exc))
         return conv.fill_check_directions_response(response, reports)
+
+    def _on_sweep(self, request: SweepLimits.Request, response: SweepLimits.Response) -> Any:
+        """Sweep the joints to their stops, synchronously like ~/calibrate.
+
+        write_file: the ranges go into the boards file (used from the driver's next configure).
+        """
+        core = self._core()
+        if core is None:
+            return conv.refused(response, 'not configured')
+        try:
+            settings = SweepSettings(margin=request.margin) if request.margin > 0.0 else None
+            names = list(request.actuators)
+            timeout = SWEEP_TIMEOUT * (len(names) or len(core.state.links))
+            results = core.sweep_limits(names, timeout, settings)
+        except HardwareError as exc:
+            return conv.refused(response, str(exc))
+        conv.fill_sweep_limits_response(response, results)
+        if request.write_file:
+            if not self._boards_file:
+                return conv.refused(response, 'write_file: the driver has no boards_file')
+            values = {n: {'joint_min': r.joint_min, 'joint_max': r.joint_max}
+                      for n, r in results.items()}  # fmt: skip
+            stamp = time.strftime('%Y-%m-%d')
+            try:
+                written = set_board_values(
+                    self._boards_file, values, f'[rad] ~/sweep_limits {stamp}'
+                )
+            except HardwareError as exc:
+                return conv.refused(response, f'swept, not written: {exc}')
+            response.boards_file = str(written)
+            response.message += f'\nwritten to {written} (used from the next configure)'
+        return response

@@ -76,7 +76,11 @@ class MotorBoardDriver(LifecycleNode):
         if not push:
             core.command_source = self._commands.take
         services = DriverServices(
-            self, lambda: self.core, p['calibration_timeout'], p['calibration_file']
+            self,
+            lambda: self.core,
+            p['calibration_timeout'],
+            p['calibration_file'],
+            p['boards_file'],
         )
         self._entities = [
             *((partial(ipc.destroy_publisher, self), pub) for pub in self._states.publishers),

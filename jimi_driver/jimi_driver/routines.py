@@ -1,10 +1,11 @@
-"""The duty routines a disarmed board runs through the driver: calibration, direction check.
+"""The duty routines a disarmed board runs through the driver (calibration, checks, sweeps).
 
-A routine (calibration.py, direction_check.py) is a pure state machine; here it is started on
-the boards it may run on (session open, disarmed, no e-stop, no routine running), stepped by
-the I/O thread on every STATUS in place of the controller's command (`routine_duty`), waited
-for by the caller's thread, and its result installed on the board. An e-stop, a bus
-over-voltage or a lost session fails it; the caller then gets the routine's CalibrationError.
+A routine (calibration.py, direction_check.py, limit_sweep.py) is a pure state machine; here it
+is started on the boards it may run on (session open, disarmed, no e-stop, no routine
+running), stepped by the I/O thread on every STATUS in place of the controller's command
+(`routine_duty`), waited for by the caller's thread, and its result installed on the board. An
+e-stop, a bus over-voltage or a lost session fails it; the caller then gets the routine's
+CalibrationError.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings
 from jimi_driver.core_state import CoreState
 from jimi_driver.direction_check import DirectionCheck, DirectionCheckSettings, DirectionReport
 from jimi_driver.errors import CalibrationError, ConfigError, SessionError
+from jimi_driver.limit_sweep import LimitSweep, SweepResult, SweepSettings
 from jimi_hardware.board_config import Calibration
 
 
@@ -34,9 +36,9 @@ def routine_duty(
     routine = link.routine
     if routine is not None and not routine.finished:
         if link.safety.estop:
-            routine.fail('e-stop during calibration')
+            routine.fail(f'e-stop during {routine.NAME}')
         elif sample.bus_voltage > overvoltage:
-            routine.fail(f'bus over-voltage {sample.bus_voltage:.2f} V during calibration')
+            routine.fail(f'bus over-voltage {sample.bus_voltage:.2f} V during {routine.NAME}')
         else:
             duty = routine.step(sample.board_time, rotor_raw, hypo_raw, sample.applied_duty)
             if routine.finished:
@@ -169,3 +171,46 @@ class Routines:
                 raise CalibrationError(f'check_directions {name}: {check.error or "no result"}')
             reports[name] = check.result
         return reports
+
+    def sweep_limits(
+        self, names: list[str], timeout: float, settings: SweepSettings | None = None
+    ) -> dict[str, SweepResult]:
+        """Drive each named joint ([] = all) to both stops, one after the other; the stops.
+
+        Refused as the other routines, and for a board without a calibration (the stops are
+        read as calibrated joint angles). Raises CalibrationError with the first failure.
+        """
+        with self.state.lock:
+            targets = self.targets('sweep_limits', names)
+            uncalibrated = [n for n in targets if self.state.links[n].calibration is None]
+            if uncalibrated:
+                raise SessionError(
+                    f'sweep_limits {uncalibrated}: refused, not calibrated (run ~/calibrate '
+                    'first: the stops are read as calibrated joint angles)'
+                )
+        results = {}
+        for name in targets:
+            link = self.state.links[name]
+            with self.state.lock:
+                cfg, cal = link.config, link.calibration
+                assert cal is not None
+                link.routine_done.clear()
+                sweep = LimitSweep(
+                    link.actuator.G_er,
+                    link.actuator.G_je,
+                    cal,
+                    cfg.rotor_direction,
+                    cfg.reference_angle,
+                    cfg.reference_direction,
+                    cfg.wiring_limit,
+                    settings,
+                )
+                link.routine = sweep
+            if not link.routine_done.wait(timeout):
+                sweep.fail(f'no result within {timeout:g} s')
+            with self.state.lock:
+                link.routine = None
+            if sweep.result is None:
+                raise CalibrationError(f'sweep_limits {name}: {sweep.error or "no result"}')
+            results[name] = sweep.result
+        return results

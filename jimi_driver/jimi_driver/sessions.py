@@ -110,7 +110,7 @@ class Sessions:
                     link.session_open = False  # re-open (board may have closed or rebooted)
                     link.drops['session re-opened after silence'] += 1
                     if link.routine is not None:
-                        link.routine.fail('session lost during calibration')
+                        link.routine.fail(f'session lost during {link.routine.NAME}')
                         link.routine_done.set()
             if now - self._last_heartbeat >= s.heartbeat_period:
                 self._last_heartbeat = now

@@ -20,10 +20,10 @@ import yaml
 from jimi_common.executor import make_executor, spin_executor
 from jimi_driver.motor_board_driver import MotorBoardDriver
 from jimi_hardware import protocol as proto
-from jimi_hardware.board_config import default_path, load_calibrations
+from jimi_hardware.board_config import default_path, load_boards, load_calibrations
 from jimi_hardware.board_emulator_core import DcMotorPhysics, EmulatedBoard
 from jimi_msgs.msg import ActuatorCommand, ActuatorState  # type: ignore[attr-defined]
-from jimi_msgs.srv import Calibrate, CheckDirections  # type: ignore[attr-defined]
+from jimi_msgs.srv import Calibrate, CheckDirections, SweepLimits  # type: ignore[attr-defined]
 
 CONFIG = default_path('boards_sim.yaml')
 
@@ -311,3 +311,59 @@ def test_check_directions_service_reports_each_board_and_refuses_while_armed(
         assert not refused.success and 'refused, disarm first' in refused.message
     finally:
         rig.close()
+
+
+def test_bring_up_dry_run_from_power_on_to_armed_against_emulated_boards(node_rig: NodeRig):
+    """docs/HARDWARE.md steps 1-3, 5 and 6 in order, on emulated boards whose joints each have
+    two stops: discovery, the direction check, calibration, the limit sweep writing the range
+    into the boards file, a reconfigure that loads it (the calibration file keeps the zeros),
+    and arming. (Step 4, the Vicon frame: test_sim_process.py; its latency and the first hop:
+    test_demo_graph.py.)"""
+    node = node_rig.node
+    node_rig.physics['hip'].other_stop = 1.2  # the hip's upper stop [rad]
+    node_rig.physics['knee'].other_stop = -0.4  # the knee's lower stop [rad]
+    # 1. discovery: a session with every board of the boards file
+    assert wait_for(lambda: all(b.session_open for b in node_rig.boards.values()))
+    # 2. directions: the rotor encoders count with their motors (the free joints' springs do
+    # not load: that check says it cannot decide, as the docs say)
+    check = node_rig.probe.create_client(CheckDirections, 'motor_board_driver/check_directions')
+    directions = node_rig.call(check, CheckDirections.Request(actuators=[]))
+    assert list(directions.rotor_ok) == [1, 1], directions.message
+    # 5 before 3 is refused: the stops are read as calibrated joint angles
+    sweep = node_rig.probe.create_client(SweepLimits, 'motor_board_driver/sweep_limits')
+    refused = node_rig.call(sweep, SweepLimits.Request(actuators=[], write_file=True))
+    assert not refused.success and 'not calibrated' in refused.message
+    # 3. calibration, written to the calibration file
+    calibrated = node_rig.call(
+        node_rig.calibrate, Calibrate.Request(actuators=[], write_file=True)
+    )
+    assert calibrated.success, calibrated.message
+    # 5. the sweep: both stops of each joint, the range inside them written to boards_file
+    request = SweepLimits.Request(actuators=[], margin=0.1, write_file=True)
+    response = node_rig.call(sweep, request, timeout=90.0)
+    assert response.success, response.message
+    assert list(response.swept) == ['hip', 'knee']
+    assert list(response.stop_min) == pytest.approx([-2.5, -0.4], abs=5e-3)
+    assert list(response.stop_max) == pytest.approx([1.2, 2.8], abs=5e-3)
+    assert list(response.reference_error) == pytest.approx([0.0, 0.0], abs=5e-3)
+    assert 'written to' in response.message
+    boards = load_boards(response.boards_file)
+    assert (boards['hip'].joint_min, boards['hip'].joint_max) == pytest.approx(
+        (-2.4, 1.1), abs=5e-3
+    )
+    assert (boards['knee'].joint_min, boards['knee'].joint_max) == pytest.approx(
+        (-0.3, 2.7), abs=5e-3
+    )
+    # the next configure uses the swept range, and the written calibration
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    core = node.core
+    assert core is not None
+    assert core.links['knee'].config.joint_min == pytest.approx(-0.3, abs=5e-3)
+    assert wait_for(lambda: all(link.session_open for link in core.links.values()))
+    assert all(link.calibrated for link in core.links.values())
+    # 6. arming (the first hop: test_demo_graph.py)
+    armed = node_rig.call(node_rig.arm, SetBool.Request(data=True))
+    assert armed.success, armed.message

@@ -76,9 +76,10 @@ class DcMotorPhysics:
     Quasi-static electrical part (L_m neglected): i = (duty v_bus - K_T w) / R_m; rotor
     I_r dw/dt = K_T i - b_r w - tau_e / G_er. Free joint: theta_e = 0 and theta_j =
     theta_r / G_er (the spring is unloaded). With `joint_stop` set, the joint cannot pass it on
-    the side `stop_side` (-1: lower end, +1: upper end); past it the rotor loads the spring
-    linearly, theta_e = theta_r / G_er - joint_stop, tau_e = spring_stiffness theta_e (a
-    linearization of 4.4 around its incremental stiffness, 4.8.1: ~75 N m/rad).
+    the side `stop_side` (-1: lower end, +1: upper end), nor `other_stop` on the other side;
+    past a stop the rotor loads the spring linearly, theta_e = theta_r / G_er - stop, tau_e =
+    spring_stiffness theta_e (a linearization of 4.4 around its incremental stiffness, 4.8.1:
+    ~75 N m/rad).
 
     The encoders are incremental: they count from `rotor_zero` / `hypo_zero` [rad] (the
     power-up position), which the driver's calibration must find. Defaults: thesis Table 4.1
@@ -95,6 +96,7 @@ class DcMotorPhysics:
     counts_per_rev: int = 8192  # [counts/rev]
     joint_stop: float | None = None  # true joint angle of the end stop [rad]
     stop_side: int = -1  # -1: stop limits the joint from below, +1: from above
+    other_stop: float | None = None  # the stop on the other side (a joint range) [rad]
     rotor_zero: float = 0.0  # true rotor angle at encoder power-up [rad]
     hypo_zero: float = 0.0  # hypocycloid encoder reading at zero deflection [rad]
     rotor_angle: float = 0.0  # true theta_r [rad]
@@ -106,10 +108,11 @@ class DcMotorPhysics:
     @property
     def spring_deflection(self) -> float:
         """theta_e [rad]: nonzero only while the joint is pressed against its stop."""
-        if self.joint_stop is None:
-            return 0.0
-        past = self.rotor_angle / self.G_er - self.joint_stop
-        return past if past * self.stop_side > 0.0 else 0.0
+        free = self.rotor_angle / self.G_er
+        for stop, side in ((self.joint_stop, self.stop_side), (self.other_stop, -self.stop_side)):
+            if stop is not None and (free - stop) * side > 0.0:
+                return free - stop
+        return 0.0
 
     @property
     def joint_angle(self) -> float:

@@ -23,6 +23,15 @@ launch:
       choice: [{value: sim_udp}, {value: sim}, {value: hardware}]
       description: where sensor data comes from and commands go (see the header of this file)
   - arg:
+      name: part
+      default: all
+      choice: [{value: all}, {value: robot}, {value: devices}]
+      description: >-
+        source:=sim_udp across hosts: all (one host), robot (driver, Vicon bridge, estimators,
+        controllers, arming: the robot's computer), devices (the board emulator alone: the
+        lab's boards and Vicon PC; its boards_file addresses and vicon_host point across the
+        network); docs/launch.md, "Across hosts"
+  - arg:
       name: robot
       default: $(if $(equals $(var source) hardware) as_built design)
       description: >-
@@ -168,7 +177,7 @@ launch:
               - {name: start_paused, value: $(var arm)} # arm_robot un-pauses it once armed
               - {name: lockstep, value: $(var lockstep)}
         - node:
-            if: $(equals $(var source) sim_udp)
+            if: $(and $(equals $(var source) sim_udp) $(not $(equals $(var part) robot)))
             pkg: jimi_sim
             exec: board_emulator
             name: board_emulator
@@ -189,7 +198,7 @@ launch:
         # controller run after them on the newest sample; lockstep waits for them all
         - let: {name: jimi_container_lanes, value: "$(not $(var lockstep))"}
         - node:
-            unless: $(equals $(var source) sim)
+            if: $(and $(not $(equals $(var source) sim)) $(not $(equals $(var part) devices)))
             pkg: jimi_driver
             exec: motor_board_driver
             name: motor_board_driver
@@ -218,7 +227,7 @@ launch:
               - name: resession_timeout
                 value: $(if $(and $(equals $(var source) sim_udp) $(var lockstep)) 60.0 1.0)
         - node:
-            unless: $(equals $(var source) sim)
+            if: $(and $(not $(equals $(var source) sim)) $(not $(equals $(var part) devices)))
             pkg: jimi_driver
             exec: vicon_bridge
             name: vicon_bridge
@@ -236,6 +245,7 @@ launch:
               - {name: calibration_file, value: $(var vicon_calibration_file)}
         # --- estimation and control: the same for every source ---------------------------
         - include:
+            unless: $(equals $(var part) devices)
             file: $(dirname)/estimation_control.launch.yaml
             arg:
               - name: state_estimator
@@ -266,7 +276,7 @@ launch:
   # waits frozen until then (it does not fall while the other nodes start) and is un-paused
   # right after.
   - node:
-      if: $(var arm)
+      if: $(and $(var arm) $(not $(equals $(var part) devices)))
       pkg: jimi_bringup
       exec: arm_robot
       name: arm_robot

@@ -5,7 +5,8 @@
 - robot: `part:=robot`, the onboard computer: the driver, the Vicon bridge, the estimators and
   controllers in one container (its 1 kHz loop is in-process and over UDP to the boards),
   firewalled to accept only the vicon and workstation hosts;
-- workstation: `jimi bag record`, which takes the container's topics as telemetry batches;
+- workstation: `jimi bag record`, which takes the container's topics as telemetry batches,
+  and a live `jimi plot`;
 - stranger: a participant with default DDS settings that knows the robot's address.
 
 Discovery is the docs/launch.md lab setting: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and
@@ -158,6 +159,15 @@ def test_three_hosts_hop_record_and_keep_a_stranger_out(lab, ros_env, tmp_path):
         assert reach['status_received'] == 0 and reach['command_subscribers'] == 0, reach
         assert not reach['arm_ready'] and reach['arm_answer'] is None, reach
         assert lab.dropped('robot') > 0  # it tried: the firewall dropped its packets
+        # plotting on the workstation: a live plot of the robot's status while it hops
+        plot = lab.popen('workstation', [sys.executable, '-m', 'jimi_bringup.cli.main', 'plot',
+                         'controller/status/hop_count', '--headless', '--duration', '6',
+                         '-o', str(tmp_path / 'live.png'), '--csv', str(tmp_path / 'live.csv')],
+                         env['workstation'], **text)  # fmt: skip
+        plotted, _ = plot.communicate(timeout=120)
+        assert plot.returncode == 0, plotted
+        rows = (tmp_path / 'live.csv').read_text().splitlines()[1:]
+        assert len(rows) > 10 and (tmp_path / 'live.png').stat().st_size > 0, plotted
         assert _wait(lambda: _hops(hops) >= 3, 150.0, running), robot.text[-4000:]
         # only telemetry crosses to the workstation: the UDP datagrams it receives are a
         # fraction of the messages it records (the 1 kHz topics come in batches)

@@ -16,7 +16,9 @@ launch:
   - arg:
       name: params
       default: ''
-      description: "`jimi sysid` actuator YAML for the HypoSEA estimator ('' = robot:='s)"
+      description: >-
+        `jimi sysid` actuator YAML merged over robot:='s actuators by every node that uses
+        them (HypoSEA estimator, centroidal controller, torque loops; '' = robot:='s)
   - arg:
       name: overrides
       default: $(find-pkg-share jimi_bringup)/config/overrides/none.yaml
@@ -86,6 +88,7 @@ launch:
               - from: $(var overrides)
               - {name: use_sim_time, value: $(var use_sim_time)}
               - {name: robot, value: $(var robot)}
+              - {name: params_file, value: $(var params)}
               # composed in real time: a step at each robot_state (500 Hz, estimator.yaml
               # rate), in the thread that estimated it, instead of a 1 kHz timer of its own
               - name: trigger
@@ -102,3 +105,4 @@ launch:
               - from: $(var overrides)
               - {name: use_sim_time, value: $(var use_sim_time)}
               - {name: robot, value: $(var robot)}
+              - {name: params_file, value: $(var params)}

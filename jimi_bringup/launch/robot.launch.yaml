@@ -41,8 +41,8 @@ launch:
       name: params
       default: ''
       description: >-
-        `jimi sysid` actuator YAML: the HypoSEA estimator uses the identified parameters
-        ('' = those of robot:=)
+        `jimi sysid` actuator YAML: every node that uses actuator parameters (driver, HypoSEA
+        estimator, centroidal controller, torque loops) merges it over robot:='s ('' = none)
   - arg:
       name: overrides
       default: $(find-pkg-share jimi_bringup)/config/overrides/none.yaml
@@ -209,6 +209,7 @@ launch:
               - from: $(var overrides)
               - {name: use_sim_time, value: $(var use_sim_time)}
               - {name: robot_description, value: $(var robot)}
+              - {name: params_file, value: $(var params)}
               - {name: boards_file, value: $(var boards_file)}
               - {name: calibration_file, value: $(var calibration_file)}
               # The emulated boards start with the driver (and take seconds to build their

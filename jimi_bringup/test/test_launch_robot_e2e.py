@@ -195,3 +195,56 @@ def test_robot_brings_up_the_whole_topic_graph(
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
+
+
+def test_one_identified_yaml_reaches_every_node_that_uses_actuator_parameters(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """`params:=` (a `jimi sysid` YAML) is merged by the driver (spring torque), the HypoSEA
+    estimator, the centroidal controller and the torque loops: each reports the values it
+    loaded on diagnostics (`actuator_params`), and each shows the file's, not the robot's."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from test_launch_e2e import Launch
+
+    skip_unless_installed('sim_udp')
+    identified = tmp_path / 'identified.yaml'
+    identified.write_text('actuators:\n  hip: {K_e: 23456.7, l_p: 0.00421, R_m: 1.987}\n')
+    wanted = {  # diagnostics status name -> the value key that holds hip's parameters
+        'motor_board_driver: hip': 'actuator_params',
+        'hyposea_estimator: hip': 'actuator_params',
+        'hyposea_torque_controller: hip': 'actuator_params',
+        'centroidal_controller: controller': 'actuator_params hip',
+    }
+    seen: dict[str, str] = {}
+
+    def on(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name in wanted:
+                values = {kv.key: kv.value for kv in st.values}
+                seen[st.name] = values.get(wanted[st.name], '')
+
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('params_probe', context=context)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on, 50)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    launch = Launch(ros_env, 'robot', 'source:=sim_udp', f'params:={identified}',
+                    *private_ports(tmp_path))  # fmt: skip
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while len(seen) < len(wanted) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.2)
+        launch.proc.send_signal(signal.SIGINT)
+        assert launch.finish(timeout=TIMEOUT) == 0
+    finally:
+        launch.kill_all()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert set(seen) == set(wanted), (seen, launch.text()[-3000:])
+    for name, summary in seen.items():
+        values = dict(item.split('=') for item in summary.split())
+        assert (values['K_e'], values['l_p'], values['R_m']) == ('23456.7', '0.00421', '1.987'), (
+            name, summary,
+        )  # fmt: skip

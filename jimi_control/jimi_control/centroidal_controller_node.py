@@ -40,7 +40,7 @@ from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
 from jimi_control.node_params import declare_controller_parameters
 from jimi_control.ros_helpers import diagnostics
-from jimi_description.params import load_robot
+from jimi_description.params import actuator_summary, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,
     JointTorqueCommand,
@@ -56,7 +56,10 @@ class CentroidalControllerNode(Node):
         settings = declare_controller_parameters(self)
         values, backend, robot_name = settings.values, settings.backend, settings.robot
         self.trigger, self.status_every = settings.trigger, settings.status_every
-        self.robot = load_robot(robot_name)
+        self.robot = load_robot(robot_name, settings.params_file)
+        self.actuator_params = {
+            f'actuator_params {n}': actuator_summary(a) for n, a in self.robot.actuators.items()
+        }
         gains = ControlGains.from_dict(values)
         warm_up.controller(self.robot, gains, str(backend))
         self.core = CentroidalController(self.robot, gains, backend=str(backend))
@@ -157,6 +160,7 @@ class CentroidalControllerNode(Node):
         level, message, values = controller_diagnostics(
             self.core.status, self.step_count, self.rejected_states, self.rejected_commands
         )
+        values.update(self.actuator_params)
         self.diag_pub.publish(diagnostics(self, [(level, 'controller', message, 'jimi', values)]))
 
 

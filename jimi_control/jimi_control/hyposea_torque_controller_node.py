@@ -25,7 +25,7 @@ from jimi_control.errors import ControlError
 from jimi_control.hyposea_torque import HypoSeaTorqueController
 from jimi_control.node_params import declare_torque_parameters
 from jimi_control.ros_helpers import diagnostics
-from jimi_description.params import load_robot
+from jimi_description.params import actuator_summary, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ActuatorCommand,
     ActuatorState,
@@ -40,7 +40,9 @@ class HypoSeaTorqueControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('hyposea_torque_controller', **kwargs)
         settings = declare_torque_parameters(self)
-        robot, names, gains = load_robot(settings.robot), settings.actuators, settings.gains
+        robot = load_robot(settings.robot, settings.params_file)
+        names, gains = settings.actuators, settings.gains
+        self.actuator_params = {n: actuator_summary(robot.actuators[n]) for n in names}
         self.loops = {n: HypoSeaTorqueController(robot.actuators[n], gains) for n in names}
         self.desired: dict[str, tuple[float, float]] = {}  # name -> (torque, stamp)
         self.estimates: dict[str, HypoSeaEstimate] = {}
@@ -120,6 +122,7 @@ class HypoSeaTorqueControllerNode(Node):
                 'states_handled_too_rarely': loop.too_slow,
                 'rejected_torque_commands': self.rejected,
                 'disabled_reason': reason,
+                'actuator_params': self.actuator_params[n],
             }
             level = DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
             entries.append((level, n, reason or 'running', n, values))

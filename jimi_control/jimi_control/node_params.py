@@ -37,11 +37,15 @@ TRIGGER_TEXT = (
 )
 
 
+PARAMS_FILE_TEXT = '`jimi sysid` actuator YAML merged over the robot description ("" = none)'
+
+
 @dataclass(frozen=True)
 class ControllerNodeSettings:
     """What the node was started with; `values` are the gains' parameters (gains.PARAMETERS)."""
 
     robot: str  # jimi_description name or path
+    params_file: str  # identified actuator YAML merged over the robot's ('' = none)
     backend: str  # 'compiled' or 'pinocchio'
     trigger: str  # one of TRIGGERS
     status_every: int  # publish controller/status every N steps
@@ -58,6 +62,7 @@ def declare_controller_parameters(node: Node) -> ControllerNodeSettings:
     robot = read_only(
         'robot', 'design', 'robot description (jimi_description: design, as_built or a path)'
     )
+    params_file = read_only('params_file', '', PARAMS_FILE_TEXT)
     backend = read_only('backend', 'compiled', BACKENDS_TEXT)
     values = {
         name: node.declare_parameter(
@@ -76,7 +81,7 @@ def declare_controller_parameters(node: Node) -> ControllerNodeSettings:
     status_every = node.declare_parameter(
         'status_every', 10, int_descriptor(text, 1, 1000, True)
     ).value
-    return ControllerNodeSettings(robot, backend, trigger, int(status_every), values)
+    return ControllerNodeSettings(robot, params_file, backend, trigger, int(status_every), values)
 
 
 @dataclass(frozen=True)
@@ -84,6 +89,7 @@ class TorqueNodeSettings:
     """What hyposea_torque_controller was started with."""
 
     robot: str  # jimi_description name or path
+    params_file: str  # identified actuator YAML merged over the robot's ('' = none)
     actuators: list[str]  # one torque loop each
     gains: TorqueGains
 
@@ -92,6 +98,9 @@ def declare_torque_parameters(node: Node) -> TorqueNodeSettings:
     """Declare every parameter of hyposea_torque_controller (all read-only)."""
     ro = ParameterDescriptor(read_only=True)  # output: voltage, duty or joint_torque
     robot = node.declare_parameter('robot', 'design', ro).value
+    params_file = node.declare_parameter(
+        'params_file', '', ParameterDescriptor(description=PARAMS_FILE_TEXT, read_only=True)
+    ).value
     names = node.declare_parameter('actuators', ['hip', 'knee'], ro).value
     output = node.declare_parameter('output', 'voltage', ro).value
     derivative = node.declare_parameter(
@@ -102,4 +111,4 @@ def declare_torque_parameters(node: Node) -> TorqueNodeSettings:
         for name, (default, low, high, text) in TORQUE_GAINS.items()
     }
     gains = TorqueGains(output=output, derivative=derivative, **values)
-    return TorqueNodeSettings(str(robot), list(names), gains)
+    return TorqueNodeSettings(str(robot), str(params_file), list(names), gains)

@@ -248,8 +248,12 @@ def config_path(name: str) -> Path:
     raise DescriptionError(f'unknown robot description {name!r}; shipped: {shipped}')
 
 
-def load_robot(name_or_path: str | Path = 'design') -> RobotParams:
-    """Load and validate a robot description ('design', 'as_built' or a YAML path)."""
+def load_robot(name_or_path: str | Path = 'design', params_file: str | Path = '') -> RobotParams:
+    """Load and validate a robot description ('design', 'as_built' or a YAML path).
+
+    params_file: a YAML whose `actuators:` section (e.g. `jimi sysid`'s) is merged over the
+    description's, key by key, before validation ('' = none).
+    """
     path = config_path(str(name_or_path))
     if not path.exists():
         raise DescriptionError(f'robot description file not found: {path}')
@@ -257,4 +261,40 @@ def load_robot(name_or_path: str | Path = 'design') -> RobotParams:
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise DescriptionError(f'{path}: not valid YAML: {exc}') from None
-    return robot_from_dict(raw, str(path))
+    if params_file:
+        raw = _with_actuators_of(raw, Path(params_file))
+    return robot_from_dict(raw, f'{path} + {params_file}' if params_file else str(path))
+
+
+def _with_actuators_of(raw: Any, params_file: Path) -> Any:
+    """`raw` with the `actuators:` entries of `params_file` merged over its own."""
+    try:
+        extra = yaml.safe_load(params_file.read_text()) or {}
+    except OSError as exc:
+        raise DescriptionError(f'params_file {params_file}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise DescriptionError(f'params_file {params_file}: not valid YAML: {exc}') from None
+    section = extra.get('actuators') if isinstance(extra, dict) else None
+    if not isinstance(section, dict) or not isinstance(raw, dict):
+        raise DescriptionError(
+            f'params_file {params_file}: no "actuators:" mapping (expected the YAML of '
+            '`jimi sysid`: actuators: {hip: {K_e: ...}, ...})'
+        )
+    merged = dict(raw.get('actuators') or {})
+    for name, values in section.items():
+        if name not in merged:
+            raise DescriptionError(
+                f'params_file {params_file}: actuator {name!r} is not in the description '
+                f'(allowed {sorted(merged)})'
+            )
+        merged[name] = {**dict(merged[name] or {}), **dict(values or {})}
+    return {**raw, 'actuators': merged}
+
+
+IDENTIFIED = ('R_m', 'K_T', 'I_r', 'b_r', 'b_j', 'K_e', 'l_p')
+"""The actuator values `jimi sysid` identifies that the nodes' diagnostics report."""
+
+
+def actuator_summary(params: HypoSeaParams) -> str:
+    """The identified values of one actuator in use, for diagnostics ('K_e=1234 ...')."""
+    return ' '.join(f'{name}={getattr(params, name):.6g}' for name in IDENTIFIED)

@@ -150,3 +150,29 @@ def test_the_as_built_planar_models_see_the_backboards_gravity_g_cos_theta_b():
                 }
             }
         )  # fmt: skip
+
+
+def test_an_identified_actuator_yaml_is_merged_over_the_description(tmp_path):
+    """`jimi sysid`'s YAML (params_file) overrides only the values it names, validated."""
+    from jimi_description.params import actuator_summary
+
+    base = load_robot('as_built')
+    file = tmp_path / 'identified.yaml'
+    file.write_text('actuators:\n  hip: {K_e: 12345.0, l_p: 0.0042}\n')
+    merged = load_robot('as_built', file)
+    hip, knee = merged.actuators['hip'], merged.actuators['knee']
+    assert (hip.K_e, hip.l_p) == (12345.0, 0.0042)
+    assert hip.R_m == base.actuators['hip'].R_m and knee == base.actuators['knee']
+    assert (merged.shank, merged.thigh, merged.body) == (base.shank, base.thigh, base.body)
+    assert 'K_e=12345 ' in actuator_summary(hip) and 'l_p=0.0042' in actuator_summary(hip)
+    file.write_text('actuators:\n  hip: {K_e: -1.0}\n')
+    with pytest.raises(DescriptionError, match='K_e'):
+        load_robot('as_built', file)
+    file.write_text('actuators:\n  ankle: {K_e: 100.0}\n')
+    with pytest.raises(DescriptionError, match="actuator 'ankle' is not in the description"):
+        load_robot('as_built', file)
+    file.write_text('links: {}\n')
+    with pytest.raises(DescriptionError, match='no "actuators:" mapping'):
+        load_robot('as_built', file)
+    with pytest.raises(DescriptionError, match=r'params_file .*missing\.yaml'):
+        load_robot('as_built', tmp_path / 'missing.yaml')

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+from jimi_description.params import actuator_summary
 from jimi_driver.board_link import BoardLink, BoardReport, DiagnosticLevel
 from jimi_hardware.errors import DecodeError
 
@@ -63,6 +64,7 @@ def link_report(name: str, link: BoardLink, now: float) -> BoardReport:
         'last_fault': link.last_fault,
         'safety_reason': link.last_reason,
         'bus_voltage': f'{link.last.bus_voltage:.2f}' if link.last else 'nan',
+        'actuator_params': actuator_summary(link.actuator),
     }
     for key, count in sorted(dict(link.drops).items()):  # copies: the I/O thread writes
         values[f'dropped: {key}'] = str(count)

@@ -59,7 +59,7 @@ class MotorBoardDriver(LifecycleNode):
             boards = load_boards(p['boards_file'])
             core = open_core(
                 boards,
-                load_robot(p['robot_description']),
+                load_robot(p['robot_description'], p['params_file']),
                 settings_from_parameters(p),
                 p['calibration_file'],
                 clock=self.now,

@@ -14,6 +14,12 @@ from jimi_hardware.vicon_frames import BACKBOARD_TILT
 DRIVER_PARAMS: dict[str, Spec] = {
     'boards_file': ('', "boards YAML ('' = shipped config/boards.yaml)", None, True),
     'robot_description': ('as_built', 'jimi_description robot (name or YAML path)', None, True),
+    'params_file': (
+        '',
+        "`jimi sysid` actuator YAML merged over robot_description's (spring torque; '' = none)",
+        None,
+        True,
+    ),
     'calibration_file': (
         '~/.ros/jimi_calibration.yaml',
         'calibration YAML read at configure once the sessions are open, written by ~/calibrate',

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from jimi_common import intra_process as ipc
 from jimi_common import qos, topics
 from jimi_common.executor import run_node
-from jimi_description.params import PHI_NAMES
+from jimi_description.params import PHI_NAMES, actuator_summary
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
     fill_estimate,
@@ -57,6 +57,7 @@ class HypoSeaEstimatorNode(Node):
         self._parameter_std = {n: array('d', [0.0] * len(PHI_NAMES)) for n in names}
         self.trackers: dict[str, ElectricalTracker | CompiledElectricalTracker] = {}
         self.pubs = {}
+        self.actuator_params = {n: actuator_summary(settings.actuators[n]) for n in names}
         for name in names:
             p = settings.actuators[name]
             self.filters[name] = make_filter(p, config, settings.backend)
@@ -136,7 +137,8 @@ class HypoSeaEstimatorNode(Node):
         self.pubs[name].publish(estimate)
 
     def _diagnostics(self) -> None:
-        self.diag_pub.publish(diagnostic_array(self, hyposea_statuses(self.filters, self.kind)))
+        statuses = hyposea_statuses(self.filters, self.kind, self.actuator_params)
+        self.diag_pub.publish(diagnostic_array(self, statuses))
 
 
 def main(args: list[str] | None = None) -> int:

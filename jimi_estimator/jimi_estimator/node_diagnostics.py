@@ -40,8 +40,13 @@ def robot_state_status(core: RobotStateEstimator, node_rejected: int) -> Diagnos
     return _status('robot_state_estimator', 'robot', node_rejected == 0, message, values)
 
 
-def hyposea_statuses(filters: dict[str, Any], kind: int) -> list[DiagnosticStatus]:
-    """hyposea_estimator: one status per actuator's filter (HypoSeaEstimate FILTER_* kind)."""
+def hyposea_statuses(
+    filters: dict[str, Any], kind: int, actuator_params: dict[str, str] | None = None
+) -> list[DiagnosticStatus]:
+    """hyposea_estimator: one status per actuator's filter (HypoSeaEstimate FILTER_* kind).
+
+    actuator_params: per actuator, the loaded values (jimi_description.actuator_summary).
+    """
     statuses = []
     for name, f in filters.items():
         c = f.counters
@@ -55,6 +60,8 @@ def hyposea_statuses(filters: dict[str, Any], kind: int) -> list[DiagnosticStatu
             'divergences (restarted)': c.divergences,
             'R_m': f.params.R_m,
         }
+        if actuator_params and name in actuator_params:
+            values['actuator_params'] = actuator_params[name]
         healthy = c.rejected == 0 and c.divergences == 0
         message = 'ok' if c.fused else 'no samples yet'
         statuses.append(_status(f'hyposea_estimator: {name}', name, healthy, message, values))

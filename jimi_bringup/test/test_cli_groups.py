@@ -10,7 +10,7 @@ import pytest
 from jimi_bringup.cli import main
 from jimi_bringup.cli.ros2_extension import JimiCommand
 
-PROJECT_VERBS = {'demo', 'plot', 'sysid', 'bench'}
+PROJECT_VERBS = {'demo', 'plot', 'sysid', 'bench', 'vicon'}
 ROS2_VERBS = {'run', 'topic', 'bag', 'launch', 'node', 'param', 'service'}
 
 

@@ -1,5 +1,6 @@
 """The demo's DDS part: JIMI hops over DDS (separate processes, lockstep), and its bag figures."""
 
+import importlib.util
 from pathlib import Path
 import sys
 from types import SimpleNamespace
@@ -270,13 +271,16 @@ keep 1 kHz by construction; there the shortfall is reported as a skip with its f
 
 def _host_fast_path_us() -> float:
     """bench/cpu_budget.py's fast path on this host now [us per 1 ms period] (~6 s)."""
-    bench = str(Path(__file__).resolve().parents[2] / 'bench')
-    sys.path.insert(0, bench)
+    bench = Path(__file__).resolve().parents[2] / 'bench'
+    spec = importlib.util.spec_from_file_location('jimi_bench_cpu_budget', bench / 'cpu_budget.py')
+    assert spec is not None and spec.loader is not None, bench
+    module = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(bench))  # for its own `from common import ...`
     try:
-        import cpu_budget
+        spec.loader.exec_module(module)
     finally:
-        sys.path.remove(bench)
-    return float(cpu_budget.run(1.0, 500.0)['total_us_per_period']['fast'])
+        sys.path.remove(str(bench))
+    return float(module.run(1.0, 500.0)['total_us_per_period']['fast'])
 
 
 def _capacity_shortfalls(bag: Path, torque_loops: bool) -> list[str]:

@@ -172,6 +172,8 @@ class HypoSeaFilter:
         """Model parameters (e.g. identified) and tuning."""
         self.config = config or FilterConfig()
         self.counters = Counters()
+        # as configured: online identification moves base_params, never this (its clamp's centre)
+        self.configured_params = params
         self.on_step: Callable[[StepRecord], None] | None = None  # EKF only: smoother hook
         self.set_params(params)
         q = 2.0 * math.pi / params.encoder_counts  # encoder quantum [rad]

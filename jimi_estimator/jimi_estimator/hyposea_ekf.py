@@ -284,6 +284,11 @@ class CompiledHypoSeaEkf:
         return self._ref.params
 
     @property
+    def configured_params(self) -> HypoSeaParams:
+        """The parameters the filter was made with (online identification never moves them)."""
+        return self._ref.configured_params
+
+    @property
     def base_params(self) -> HypoSeaParams:
         """The parameters as given (without config.load_inertia)."""
         return self._ref.base_params

@@ -221,8 +221,11 @@ FEED_EVERY = 100  # tracker updates between two R_m fed to the filter
 
 
 def tracker_base(f: Any) -> float:
-    """The configured (not tracked) R_m of a filter [ohm], the centre of the clamp."""
-    return float(f.base_params.R_m)
+    """The configured (not tracked) R_m of a filter [ohm], the centre of the clamp.
+
+    (base_params follows every R_m fed: a clamp around it would let R_m drift without bound.)
+    """
+    return float(f.configured_params.R_m)
 
 
 def track_resistance(
@@ -236,7 +239,7 @@ def track_resistance(
     """Feed the tracker one sample of the filter f's estimates (as its update).
 
     Every FEED_EVERY-th update sets f's R_m to the tracked one, clamped to 0.5-2 times the
-    configured value (a HypoSeaFilter or CompiledHypoSeaEkf: set_params, base_params).
+    configured value (a HypoSeaFilter or CompiledHypoSeaEkf: set_params, configured_params).
     """
     theta = tracker.update(t, v_a, i_m, w_r)
     if theta is not None and tracker.rls.updates % FEED_EVERY == 0:

@@ -110,3 +110,30 @@ def test_a_nan_voltage_or_speed_is_no_evidence_and_does_not_stick():
         np.testing.assert_array_equal(tracker.rls.theta, theta)
         after = tracker.update(t + 3e-3, p.R_m * i + p.K_T * 10.0, i, 10.0)
         assert after is not None and np.isfinite(after).all()
+
+
+class _TrackerSayingZero:
+    """A tracker whose every update claims R_m ~ 0 (a record with no electrical evidence)."""
+
+    def __init__(self) -> None:
+        self.rls = type('Rls', (), {'updates': 0})()
+
+    def update(self, t, v_a, i_m, w_r):
+        self.rls.updates += 1
+        return np.array([1e-9, 0.3])
+
+
+@pytest.mark.parametrize('compiled', [False, True])
+def test_tracked_resistance_stays_within_half_to_twice_the_configured_value(compiled):
+    """Each feed clamps to 0.5-2x the configured R_m, not the last fed one: fed ~0 ohm for
+    thousands of updates, the filter's R_m stops at half (it drifted to 1e-24 ohm)."""
+    from jimi_estimator.hyposea_ekf import CompiledHypoSeaEkf
+    from jimi_estimator.online_id import FEED_EVERY, track_resistance
+
+    params = load_robot('as_built').actuators['knee']
+    f = CompiledHypoSeaEkf(params) if compiled else HypoSeaFilter(params)
+    tracker = _TrackerSayingZero()
+    for k in range(50 * FEED_EVERY):
+        track_resistance(tracker, f, k * 1e-3, 10.0, 1.0, 5.0)
+    assert f.params.R_m == pytest.approx(0.5 * params.R_m)
+    assert f.configured_params.R_m == params.R_m

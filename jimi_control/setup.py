@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'centroidal_controller = jimi_control.centroidal_controller_node:main',
             'hyposea_torque_controller = jimi_control.hyposea_torque_controller_node:main',
+            'sysid_exciter = jimi_control.sysid_exciter_node:main',
         ],
         # composable nodes, by executable name (jimi launch composes them: docs/launch.md)
         'jimi_components': [
@@ -32,6 +33,7 @@ setup(
             'jimi_control.centroidal_controller_node:CentroidalControllerNode',
             'hyposea_torque_controller = '
             'jimi_control.hyposea_torque_controller_node:HypoSeaTorqueControllerNode',
+            'sysid_exciter = jimi_control.sysid_exciter_node:SysIdExciterNode',
         ],
     },
 )

@@ -20,6 +20,13 @@ launch:
         `jimi sysid` actuator YAML merged over robot:='s actuators by every node that uses
         them (HypoSEA estimator, centroidal controller, torque loops; '' = robot:='s)
   - arg:
+      name: controller
+      default: centroidal
+      choice: [{value: centroidal}, {value: exciter}]
+      description: >-
+        what commands the joint torques: centroidal (the hopping controller) or exciter
+        (sysid_exciter: the guarded multisine for identification, robot in its harness)
+  - arg:
       name: overrides
       default: $(find-pkg-share jimi_bringup)/config/overrides/none.yaml
       description: extra ROS 2 parameter file given to every node after the shipped ones
@@ -79,6 +86,15 @@ launch:
               - {name: use_sim_time, value: $(var use_sim_time)}
               - {name: robot, value: $(var robot)}
         - node:
+            if: $(equals $(var controller) exciter)
+            pkg: jimi_control
+            exec: sysid_exciter
+            name: sysid_exciter
+            param:
+              - from: $(var overrides)
+              - {name: use_sim_time, value: $(var use_sim_time)}
+        - node:
+            if: $(equals $(var controller) centroidal)
             pkg: jimi_control
             exec: centroidal_controller
             name: centroidal_controller

@@ -32,6 +32,14 @@ launch:
         lab's boards and Vicon PC; its boards_file addresses and vicon_host point across the
         network); docs/launch.md, "Across hosts"
   - arg:
+      name: controller
+      default: centroidal
+      choice: [{value: centroidal}, {value: exciter}]
+      description: >-
+        centroidal (hopping) or exciter (sysid_exciter's guarded multisine, for
+        identification with the robot in its harness; in simulation with
+        config/overrides/harness_excitation.yaml); docs/HARDWARE.md
+  - arg:
       name: robot
       default: $(if $(equals $(var source) hardware) as_built design)
       description: >-
@@ -287,6 +295,7 @@ launch:
         - name: simulator
           value: $(if $(equals $(var source) sim) simulator board_emulator)
         - {name: arm_driver, value: $(equals $(var source) sim_udp)} # the real driver: arm its boards too
+        - {name: arm_controller, value: $(equals $(var controller) centroidal)}
         - {name: timeout, value: 60.0}
         # every estimator and controller is up (each publishes one of these)
         - name: ready_topics

@@ -332,12 +332,17 @@ def test_jimi_hops_over_dds_in_real_time(
     log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
     assert result['launch_exit_code'] == 0, log
     assert result['robot_started'], log
-    assert result['falls'] == 0 and result['controller_safety_state_at_end'] == 1, result
-    assert result['hops'] >= 30, result
-    assert result['forward_command_at_hop'] == 5
-    assert result['mean_forward_speed_m_s'] is not None and result['mean_forward_speed_m_s'] > 0.2
     _held_real_time(result)
-    _judge_capacity(_capacity_shortfalls(Path(result['bag']), torque_loops=False), host_us)
+    # a graph that cannot keep 1 kHz falls: the hops are judged with the capacity
+    shortfalls = _capacity_shortfalls(Path(result['bag']), torque_loops=False)
+    if result['falls'] != 0 or result['controller_safety_state_at_end'] != 1:
+        shortfalls.append(f'{result["falls"]} falls, {result["controller_safety_reason_at_end"]}')
+    if result['hops'] < 30:
+        shortfalls.append(f'{result["hops"]} hops (needs 30)')
+    speed = result['mean_forward_speed_m_s']
+    if result['forward_command_at_hop'] != 5 or speed is None or not speed > 0.2:
+        shortfalls.append(f'forward at hop {result["forward_command_at_hop"]}, {speed} m/s')
+    _judge_capacity(shortfalls, host_us)
 
 
 @pytest.mark.e2e

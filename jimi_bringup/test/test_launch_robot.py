@@ -212,7 +212,7 @@ def test_cli_refuses_to_launch_with_missing_executables(
 # -- shipped parameter files ---------------------------------------------------------------
 
 CONFIGS = sorted((BRINGUP / 'config').glob('*.yaml'))
-LAUNCHED = set(CORE) | {n for names in SENSORS.values() for n in names}
+LAUNCHED = set(CORE) | {n for names in SENSORS.values() for n in names} | {'sysid_exciter'}
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=lambda p: p.name)
@@ -266,6 +266,7 @@ def declared_parameters(node_name: str) -> dict[str, object]:
         'CentroidalControllerNode',
         'hyposea_torque_controller': 'jimi_control.hyposea_torque_controller_node:'
         'HypoSeaTorqueControllerNode',
+        'sysid_exciter': 'jimi_control.sysid_exciter_node:SysIdExciterNode',
     }[node_name]
     module, cls = plugin.split(':')
     context = Context()

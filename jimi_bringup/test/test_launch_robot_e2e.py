@@ -248,3 +248,54 @@ def test_one_identified_yaml_reaches_every_node_that_uses_actuator_parameters(
         assert (values['K_e'], values['l_p'], values['R_m']) == ('23456.7', '0.00421', '1.987'), (
             name, summary,
         )  # fmt: skip
+
+
+def test_the_hung_robot_is_excited_and_recorded_for_identification(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """`controller:=exciter` with overrides/harness_excitation.yaml: the simulated robot hangs
+    in its harness, sysid_exciter drives both joints through the torque loops, the sysid
+    profile records it; the springs deflect over the ~0.5 rad identification needs, the foot
+    never reaches the ground. `jimi sysid` then names what it lacks for a robot record (the
+    links' dynamics as the joint load) instead of writing biased values."""
+    import subprocess
+    import sys
+
+    from rosbags.highlevel import AnyReader
+    from test_launch_e2e import Launch
+
+    from jimi_bringup.bag.typestore import workspace_typestore
+    from jimi_bringup.cli.ament import share_dir
+    from jimi_estimator.bag_io import read_actuator_states
+
+    skip_unless_installed('sim')
+    shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / 'harness_excitation.yaml'
+    overrides = yaml.safe_load(shipped.read_text())
+    overrides['/**/sysid_exciter']['ros__parameters'].update(duration=10.0, fade=1.0)
+    file = tmp_path / 'overrides.yaml'
+    file.write_text(yaml.safe_dump(overrides))
+    bag = tmp_path / 'bag'
+    launch = Launch(ros_env, 'robot', 'source:=sim', 'controller:=exciter', 'arm:=true',
+                    f'overrides:={file}', 'record:=true', 'record_profile:=sysid',
+                    f'bag:={bag}')  # fmt: skip
+    try:
+        launch.wait_for(r'excitation done', timeout=TIMEOUT + 60.0)
+        launch.proc.send_signal(signal.SIGINT)
+        assert launch.finish(timeout=TIMEOUT) == 0
+    finally:
+        launch.kill_all()
+    records = read_actuator_states(bag)
+    for name in ('hip', 'knee'):
+        deflection = records[name].spring_deflection
+        assert float(deflection.max() - deflection.min()) > 0.45, name  # [rad]
+    with AnyReader([bag], default_typestore=workspace_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == '/simulator/ground_truth/robot_state']
+        feet = [reader.deserialize(raw, c.msgtype).foot_z for c, _, raw in reader.messages(conns)]
+    assert feet and min(feet) > 0.02  # [m] hung: the foot never reaches the ground
+    result = subprocess.run(
+        [sys.executable, '-m', 'jimi_bringup.cli.main', 'sysid', str(bag), '-o',
+         str(tmp_path / 'id.yaml'), '--no-progress'],
+        capture_output=True, text=True, env=ros_env, timeout=600,
+    )  # fmt: skip
+    assert result.returncode != 0 and "links' dynamics" in result.stderr, result.stderr
+    assert not (tmp_path / 'id.yaml').exists()

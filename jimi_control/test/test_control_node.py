@@ -127,3 +127,66 @@ def test_torque_node_turns_a_torque_command_into_a_voltage(context):
     ex.shutdown()
     node.destroy_node()
     peer.destroy_node()
+
+
+def test_the_exciter_publishes_guarded_torques_and_stops_for_good_on_estop(context):
+    """sysid_exciter: zero torque without actuator states, the multisine once they come, cut
+    at the joint range (and counted on diagnostics), zero for good after an e-stop."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Bool
+
+    from jimi_common import qos
+    from jimi_control.sysid_exciter_node import SysIdExciterNode
+
+    node = SysIdExciterNode(
+        context=context,
+        parameter_overrides=[Parameter('fade', value=0.0), Parameter('duration', value=60.0)],
+    )
+    peer = rclpy.create_node('exciter_peer', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    ex.add_node(peer)
+    torques, diags = [], []
+    peer.create_subscription(
+        JointTorqueCommand, 'joint_torque_command', torques.append, qos_profile_sensor_data
+    )
+    peer.create_subscription(DiagnosticArray, 'diagnostics', diags.append, 10)
+    pubs = {
+        n: peer.create_publisher(ActuatorState, f'actuators/{n}/state', qos_profile_sensor_data)
+        for n in ('hip', 'knee')
+    }
+    estop = peer.create_publisher(Bool, 'estop', qos.LATCHED)
+    assert _spin_until(ex, lambda: len(torques) > 20)
+    assert all(list(m.torque) == [0.0, 0.0] for m in torques)  # no state: nothing moves
+    hip_angle = [0.0]
+
+    def publish_states():
+        for name, pub in pubs.items():
+            msg = ActuatorState(name=name, joint_angle=hip_angle[0] if name == 'hip' else 1.0)
+            msg.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(msg)
+
+    peer.create_timer(0.002, publish_states)
+    torques.clear()
+    assert _spin_until(ex, lambda: len(torques) > 200)
+    hip = [m.torque[0] for m in torques[-150:]]
+    assert max(hip) > 0.5 and min(hip) < -0.5  # the multisine, both signs [N m]
+    assert max(abs(t) for t in hip) <= 20.0  # its amplitude (the default)
+    hip_angle[0] = 2.0  # far beyond the range: outward torque is cut
+    torques.clear()
+    assert _spin_until(ex, lambda: len(torques) > 200)
+    assert (
+        max(m.torque[0] for m in torques[-150:])
+        <= 0.0
+        < max(abs(m.torque[1]) for m in torques[-150:])
+    )
+    assert _spin_until(ex, lambda: any(
+        kv.key == 'cut: hip: joint range' for d in diags for s in d.status for kv in s.values
+    ), timeout=5.0)  # fmt: skip
+    estop.publish(Bool(data=True))
+    assert _spin_until(ex, lambda: bool(node.excitation.stopped))
+    torques.clear()
+    assert _spin_until(ex, lambda: len(torques) > 50)
+    assert all(list(m.torque) == [0.0, 0.0] for m in torques[-40:])  # (older ones in flight)
+    node.destroy_node()
+    peer.destroy_node()

@@ -391,14 +391,25 @@ def identify(
     )
 
 
+EXCITED_DEFLECTION = 0.5  # [rad] spring deflection span that excites the spring terms
+
+
 def _excitation(signals: tuple[FloatArray, FloatArray, FloatArray, FloatArray]) -> str:
     """What the record spans: the reason a parameter came out unphysical."""
     _theta_r, theta_e, current, voltage = signals
-    return (
+    spans = (
         f'the record spans spring deflection {1e3 * float(np.ptp(theta_e)):.1f} mrad, motor '
-        f'current {float(np.ptp(current)):.2f} A, voltage {float(np.ptp(voltage)):.1f} V: it '
-        'does not excite the actuator enough (deflect the spring over ~0.5 rad or more, e.g. '
-        'a chirp or multisine torque within the limits)'
+        f'current {float(np.ptp(current)):.2f} A, voltage {float(np.ptp(voltage)):.1f} V'
+    )
+    if float(np.ptp(theta_e)) >= EXCITED_DEFLECTION:
+        return (
+            f"{spans}: enough excitation, so the joint equation's load is wrong: it is a bench "
+            'load (--load-inertia, --load-mgl); a record of the robot (harness, hopping) '
+            "loads the joint with the links' dynamics, which jimi sysid does not model yet"
+        )
+    return (
+        f'{spans}: it does not excite the actuator enough (deflect the spring over ~0.5 rad '
+        'or more, e.g. a chirp or multisine torque within the limits: sysid_exciter)'
     )
 
 

@@ -34,3 +34,10 @@ hop_apex:
   foot_z: 0.15
   foot_x_rate: 1.0
   contact: flight
+hung:
+  theta_shank: 0.30        # the standing posture in the bring-up harness, the foot 0.15 m clear
+  theta_thigh: -0.30       # (harness: true holds the torso here; the leg swings free)
+  theta_body: 0.0
+  foot_x: 0.0
+  foot_z: 0.15
+  contact: flight

@@ -13,6 +13,7 @@ from jimi_sim.errors import SimConfigError
 from jimi_sim.physics.config import (
     BACKBOARD_TILT,
     Box,
+    HarnessConfig,
     SensorConfig,
     SimConfig,
     SupplyConfig,
@@ -46,6 +47,14 @@ PARAMETERS: dict[str, Spec] = {
         (-1.0, 1.0),
         True,
     ),
+    'harness': (
+        False,
+        'hang the robot in the bring-up harness where it is reset (ch. 8; initial_state hung)',
+        None,
+        True,
+    ),
+    'harness_stiffness': (3000.0, 'harness shock cord and guides [N/m]', (10.0, 1e6), True),
+    'harness_damping': (150.0, 'harness damping [N s/m]', (0.0, 1e5), True),
     'regeneration': (True, 'the bus can sink regenerated current (4.6.4)', None, True),
     'bus_capacitance': (
         2e-3,
@@ -256,6 +265,11 @@ def sim_config(v: dict[str, Any]) -> SimConfig:
         joint_friction=bool(v['joint_friction']),
         plane_tilt=float(v['plane_tilt']),
         terrain=terrain(list(v['terrain_boxes'])),
+        harness=HarnessConfig(
+            enabled=bool(v['harness']),
+            stiffness=float(v['harness_stiffness']),
+            damping=float(v['harness_damping']),
+        ),
         supply=SupplyConfig(
             regeneration=bool(v['regeneration']), capacitance=float(v['bus_capacitance'])
         ),

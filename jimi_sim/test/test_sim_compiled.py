@@ -69,16 +69,18 @@ def test_mass_matrix_and_bias_equal_pinocchio_at_random_states(robot):
 @pytest.mark.parametrize('mode', list(ContactMode))
 def test_derivative_equals_pinocchio_in_every_mode(robot, actuators, mode):
     """Whole hybrid derivative (state rates, energy powers, GRF) at random states and inputs,
-    with a torso push force, an anchor and a slip direction set."""
+    with a torso push force and torque, an anchor and a slip direction set."""
     fast, reference = _pair(robot, actuators=actuators)
     rng = np.random.default_rng(int(mode) * 10 + len(actuators))
     for trial in range(40):
         x = _random_state(rng)
         u = list(rng.normal(0.0, 5.0, 2))
         push = tuple(rng.normal(0.0, 20.0, 2)) if trial % 2 else (0.0, 0.0)
+        torque = float(rng.normal(0.0, 10.0)) if trial % 4 < 2 else 0.0  # the harness's
         for sim in (fast, reference):
             sim.plant.u = list(u)
             sim.plant.push_force = push
+            sim.plant.push_torque = torque
             sim.plant.anchor = (0.05, -0.01)
             sim.plant.slip_dir = -1.0 if trial % 3 else 1.0
         xd, lx, lz = fast.plant.deriv(x, mode)

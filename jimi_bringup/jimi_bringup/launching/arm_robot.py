@@ -127,6 +127,17 @@ def main(args: list[str] | None = None) -> int:
                 ),
             ).value
         )
+        arm_controller = bool(
+            node.declare_parameter(
+                'arm_controller',
+                True,
+                ParameterDescriptor(
+                    description='arm centroidal_controller (false: another node commands, '
+                    'e.g. sysid_exciter)',
+                    read_only=True,
+                ),
+            ).value
+        )
         ready = [
             str(t)
             for t in node.declare_parameter(
@@ -157,7 +168,8 @@ def main(args: list[str] | None = None) -> int:
         # the simulator at once after it: an armed controller on a frozen robot runs its phase
         # machine on a state that does not move, and the robot would start from that.
         steps = [('motor_board_driver/arm', True)] if arm_driver else []
-        steps.append(('centroidal_controller/arm', True))
+        if arm_controller:
+            steps.append(('centroidal_controller/arm', True))
         if unpause:
             steps.append((f'{simulator}/pause', False))
         clients, problem = clients_ready(node, [name for name, _ in steps], timeout)

@@ -245,6 +245,9 @@ def deriv(
         tau[0], tau[1] = fxp, fzp
         tau[2] = -ab * cb * fxp - ab * sb * fzp
         p_ext = fxp * (v0 - ab * cb * v2) + fzp * (v1 - ab * sb * v2)
+    if ctx[5] != 0.0:  # a torque on the torso (its angle's generalized force)
+        tau[2] += ctx[5]
+        p_ext += ctx[5] * v2
     tau[3], tau[4] = th, tk
     M, L = mats[2], mats[3]
     hb, rhs, acc, y = vecs[V_H], vecs[V_RHS], vecs[V_ACC], vecs[V_Y]

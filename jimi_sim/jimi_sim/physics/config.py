@@ -151,6 +151,29 @@ class SensorConfig:
 
 
 @dataclass(frozen=True)
+class HarnessConfig:
+    """The bring-up harness (thesis ch. 8: harness, rope, shock cord), off by default.
+
+    Holds the torso where the robot was reset: a rope with a shock cord pulls the torso CoM up
+    (tension only, sized so the robot hangs at its reset height), guides hold it horizontally,
+    and the harness keeps the torso upright; the leg is free. Forces act on the torso CoM.
+    """
+
+    enabled: bool = False
+    stiffness: float = 3000.0  # shock cord and guides [N/m]
+    damping: float = 150.0  # [N s/m]
+    angular_stiffness: float = 300.0  # holding the torso upright [N m/rad]
+    angular_damping: float = 20.0  # [N m s/rad]
+
+    def validate(self) -> None:
+        """Refuse stiffness and damping out of range."""
+        check_range('harness.stiffness', self.stiffness, 10.0, 1e6)
+        check_range('harness.damping', self.damping, 0.0, 1e5)
+        check_range('harness.angular_stiffness', self.angular_stiffness, 0.0, 1e5)
+        check_range('harness.angular_damping', self.angular_damping, 0.0, 1e4)
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """Settings of one simulation (see the package docstring for their meaning)."""
 
@@ -167,6 +190,7 @@ class SimConfig:
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     supply: SupplyConfig = field(default_factory=SupplyConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    harness: HarnessConfig = field(default_factory=HarnessConfig)
     seed: int = 0  # seed of every random draw (sensor noise, loss, jitter)
     baumgarte_frequency: float = 10.0  # stance drift stabilization natural frequency [Hz]
     event_time_tolerance: float = 1.0e-14  # root-finding tolerance on event times [s]
@@ -198,6 +222,7 @@ class SimConfig:
         self.terrain.validate()
         self.supply.validate()
         self.sensors.validate()
+        self.harness.validate()
 
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> SimConfig:
@@ -216,6 +241,8 @@ class SimConfig:
             values['supply'] = SupplyConfig(**values['supply'])
         if isinstance(values.get('sensors'), dict):
             values['sensors'] = SensorConfig(**values['sensors'])
+        if isinstance(values.get('harness'), dict):
+            values['harness'] = HarnessConfig(**values['harness'])
         config = cls(**values)
         config.validate()
         return config

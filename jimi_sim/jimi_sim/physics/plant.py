@@ -112,7 +112,7 @@ class PlantDynamics:
                 baumgarte_omega=self.omega_b,
             )
             self._u_arr = np.zeros(2)
-            self._ctx = np.zeros(5)  # push F_x, F_z [N], anchor x, z [m], slip ratio
+            self._ctx = np.zeros(6)  # push F_x, F_z [N], anchor x, z [m], slip, torque
             self._mats = np.empty((self.compiled.N_MATS, 5, 5))  # scratch of deriv()
             self._vecs = np.empty((self.compiled.N_VECS, 5))
         self.J = np.zeros((2, 5))  # foot Jacobian d(x_f, z_f)/dv, rewritten in place
@@ -120,6 +120,7 @@ class PlantDynamics:
         self.Jt = self.J.T
         self.u = [0.0, 0.0]  # held input: joint torques [N m], voltages [V] or duties
         self.push_force = (0.0, 0.0)  # on the torso CoM, world [N]
+        self.push_torque = 0.0  # on the torso, about world -y like theta_b [N m]
         self.anchor = (0.0, 0.0)  # stance foot point (soft: the spring's anchor) [m]
         self.slip_dir = 0.0  # sign of the sliding foot velocity
         self.slip_mu = self.mu  # friction coefficient of the current slip (0: forced)
@@ -181,6 +182,7 @@ class PlantDynamics:
         c[0], c[1] = self.push_force
         c[2], c[3] = self.anchor
         c[4] = -self.slip_mu * self.slip_dir
+        c[5] = self.push_torque
 
     def deriv(self, x: FloatArray, mode: ContactMode) -> tuple[FloatArray, float, float]:
         """dx/dt in a given mode, and the ground force (lambda_x, lambda_z) [N]."""
@@ -256,6 +258,9 @@ class PlantDynamics:
             t0, t1 = fx_push, fz_push
             t2 = -ab * cb * fx_push - ab * sb * fz_push
             p_ext = fx_push * (v0 - ab * cb * v2) + fz_push * (v1 - ab * sb * v2)
+        if self.push_torque != 0.0:  # a torque on the torso (its angle's generalized force)
+            t2 += self.push_torque
+            p_ext += self.push_torque * v2
         lx = lz = 0.0
         p_contact = 0.0
         model, data = self.model, self.data

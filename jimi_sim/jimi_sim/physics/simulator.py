@@ -72,6 +72,7 @@ class Simulator:
         self._automaton = HybridAutomaton(self.plant, cfg, self._events)
         self._monitors = StepMonitors(robot, cfg, self._automaton, self._events)
         self._pushes = PushSchedule()
+        self._harness_anchor: tuple[float, float] | None = None  # (x, rope rest z) [m]
         # (state array, input, mode, torques): joint_torques() once per state (boards, sensors)
         self._torque_cache: tuple[Any, ...] = (None, 0.0, 0.0, None, (0.0, 0.0))
         self._initial_states = load_initial_states(cfg.initial_states_file)
@@ -188,9 +189,40 @@ class Simulator:
     def _apply_pushes(self) -> None:
         """Impulses due in this step act now; forces held over the step (ZOH)."""
         impulses, self.plant.push_force = self._pushes.due(self._t, self.config.dt)
+        if self._harness_anchor is not None:
+            fx, fz, torque = self._harness_wrench()
+            px, pz = self.plant.push_force
+            self.plant.push_force = (px + fx, pz + fz)
+            self.plant.push_torque = torque
         for px, pz in impulses:
             self._mode = self._automaton.apply_impulse(self._x, self._mode, self._t, px, pz)
             self._torque_cache = (None, 0.0, 0.0, None, (0.0, 0.0))  # x changed in place
+
+    def _torso_com(self) -> tuple[float, float, float, float]:
+        """World position [m] and velocity [m/s] of the torso CoM: (x, z, vx, vz)."""
+        q, v = self._x[IQ], self._x[IV]
+        ab, sb, cb = self.plant.ab, math.sin(q[2]), math.cos(q[2])
+        return (
+            float(q[0] - ab * sb), float(q[1] + ab * cb),
+            float(v[0] - ab * cb * v[2]), float(v[1] - ab * sb * v[2]),
+        )  # fmt: skip
+
+    def _harness_wrench(self) -> tuple[float, float, float]:
+        """The harness's force on the torso CoM (F_x, F_z) [N] and torque [N m] now.
+
+        The rope pulls only (tension >= 0); its rest length makes the robot hang where it was
+        reset (HarnessConfig).
+        """
+        h = self.config.harness
+        assert self._harness_anchor is not None
+        x0, z_rest = self._harness_anchor
+        x, z, vx, vz = self._torso_com()
+        fz = max(0.0, h.stiffness * (z_rest - z) - h.damping * vz)
+        fx = -h.stiffness * (x - x0) - h.damping * vx
+        torque = -h.angular_stiffness * float(self._x[IQ][2]) - h.angular_damping * float(
+            self._x[IV][2]
+        )
+        return fx, fz, torque
 
     def step(self, u: Any = None) -> None:
         """Advance one step dt with input u held (zero-order hold).
@@ -235,6 +267,12 @@ class Simulator:
         self._events.clear()
         self._pushes.clear()
         self.plant.push_force = (0.0, 0.0)
+        self.plant.push_torque = 0.0
+        self._harness_anchor = None
+        if self.config.harness.enabled:  # hung where it starts: weight = cord force there
+            x_c, z_c, _, _ = self._torso_com()
+            weight = self.robot.total_mass * self.robot.plane_gravity
+            self._harness_anchor = (x_c, z_c + weight / self.config.harness.stiffness)
         self.plant.u = [0.0, 0.0]
         self._automaton.reset()
         self._monitors.reset()

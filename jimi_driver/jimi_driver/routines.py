@@ -10,7 +10,9 @@ CalibrationError.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import time
+from typing import Any
 
 from jimi_driver.board_link import BoardLink, BoardSample
 from jimi_driver.calibration import CalibrationRoutine, CalibrationSettings
@@ -156,21 +158,12 @@ class Routines:
         """
         with self.state.lock:
             targets = self.targets('check_directions', names)
-        reports = {}
-        for name in targets:
-            link = self.state.links[name]
-            with self.state.lock:
-                link.routine_done.clear()
-                check = DirectionCheck(link.config.rotor_direction, settings)
-                link.routine = check
-            if not link.routine_done.wait(timeout):
-                check.fail(f'no result within {timeout:g} s')
-            with self.state.lock:
-                link.routine = None
-            if check.result is None:
-                raise CalibrationError(f'check_directions {name}: {check.error or "no result"}')
-            reports[name] = check.result
-        return reports
+        return self._one_after_the_other(
+            'check_directions',
+            targets,
+            lambda link: DirectionCheck(link.config.rotor_direction, settings),
+            timeout,
+        )
 
     def sweep_limits(
         self, names: list[str], timeout: float, settings: SweepSettings | None = None
@@ -188,29 +181,40 @@ class Routines:
                     f'sweep_limits {uncalibrated}: refused, not calibrated (run ~/calibrate '
                     'first: the stops are read as calibrated joint angles)'
                 )
+
+        def sweep(link: BoardLink) -> LimitSweep:
+            cfg, cal = link.config, link.calibration
+            assert cal is not None
+            return LimitSweep(
+                link.actuator.G_er, link.actuator.G_je, cal, cfg.rotor_direction,
+                cfg.reference_angle, cfg.reference_direction, cfg.wiring_limit, settings,
+            )  # fmt: skip
+
+        return self._one_after_the_other('sweep_limits', targets, sweep, timeout)
+
+    def _one_after_the_other(
+        self,
+        verb: str,
+        targets: list[str],
+        make: Callable[[BoardLink], DirectionCheck | LimitSweep],
+        timeout: float,
+    ) -> dict[str, Any]:
+        """Run the routine `make` builds for each board in turn, waiting for each; results.
+
+        Raises CalibrationError (naming the board) for the first that fails or times out.
+        """
         results = {}
         for name in targets:
             link = self.state.links[name]
             with self.state.lock:
-                cfg, cal = link.config, link.calibration
-                assert cal is not None
                 link.routine_done.clear()
-                sweep = LimitSweep(
-                    link.actuator.G_er,
-                    link.actuator.G_je,
-                    cal,
-                    cfg.rotor_direction,
-                    cfg.reference_angle,
-                    cfg.reference_direction,
-                    cfg.wiring_limit,
-                    settings,
-                )
-                link.routine = sweep
+                routine = make(link)
+                link.routine = routine
             if not link.routine_done.wait(timeout):
-                sweep.fail(f'no result within {timeout:g} s')
+                routine.fail(f'no result within {timeout:g} s')
             with self.state.lock:
                 link.routine = None
-            if sweep.result is None:
-                raise CalibrationError(f'sweep_limits {name}: {sweep.error or "no result"}')
-            results[name] = sweep.result
+            if routine.result is None:
+                raise CalibrationError(f'{verb} {name}: {routine.error or "no result"}')
+            results[name] = routine.result
         return results

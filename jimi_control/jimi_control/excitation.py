@@ -16,7 +16,7 @@ Every cut is counted by reason (`cuts`). The torques go to the torque loops
 (JointTorqueCommand), which turn them into motor voltages like in hopping; the guard acts on
 the command, so a joint's momentum and the torque loop's lag carry it past: measured on the
 hung simulated HypoSEAs at 20 N m, up to 0.1 rad past the range and 4 rad/s over the speed
-limit (test_control_excitation.py). Keep the range well inside the swept stops.
+limit (jimi_sim/test/test_sim_harness.py). Keep the range well inside the swept stops.
 """
 
 from __future__ import annotations

@@ -93,15 +93,20 @@ def test_estimators_follow_the_simulator(ros_env):
     t_truth = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in truth])
     checked = 0
     # the newest states may be newer than the newest truth received (its reliable stream can be
-    # delivered later on a loaded machine): the last 30 within the truth's span
+    # delivered later on a loaded machine), and a reader that falls behind the 1 kHz truth
+    # gets it with gaps (keep-last history): the latest 30 states within the truth's span that
+    # have a truth sample within 2 ms are compared (the collapse is over by then)
     span = [m for m in ours if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
             <= t_truth.max() + 0.002]  # fmt: skip
-    for m in span[-30:]:
+    pairs = []
+    for m in reversed(span):
         t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
         k = int(np.argmin(np.abs(t_truth - t)))
-        if abs(t_truth[k] - t) > 0.002:
-            continue
-        g = truth[k]
+        if abs(t_truth[k] - t) <= 0.002:
+            pairs.append((m, truth[k]))
+        if len(pairs) == 30:
+            break
+    for m, g in pairs:
         # the unpowered robot sags: joints move at up to a few rad/s, and the joint angles
         # are the newest encoder readings (quantized) at most one status period old
         assert m.knee_angle == pytest.approx(g.knee_angle, abs=0.03)
@@ -111,7 +116,10 @@ def test_estimators_follow_the_simulator(ros_env):
         assert m.com_z == pytest.approx(g.com_z, abs=0.02)
         assert m.total_mass == pytest.approx(g.total_mass, rel=1e-6)
         checked += 1
-    assert checked > 0, 'no robot_state within 2 ms of a ground-truth sample'
+    assert checked > 0, (
+        f'no robot_state within 2 ms of a ground-truth sample ({len(span)} states in the span of '
+        f'{len(truth)} truth samples, {t_truth.min():.3f}-{t_truth.max():.3f} s)'
+    )
     last = knee[-1]
     assert np.isfinite(last.joint_torque) and last.samples_fused > 200
     assert last.samples_rejected == 0

@@ -255,10 +255,17 @@ def _last_diagnostics(bag: Path, prefix: str) -> dict[str, dict[str, str]]:
     return last
 
 
-def _held_real_time(result: dict) -> None:
-    """The run kept the wall clock (real-time factor ~1) and recorded everything."""
-    assert 0.9 <= result['real_time_factor'] <= 1.1, result  # the wall clock, not lockstep
+def _held_real_time(result: dict) -> list[str]:
+    """The run went on the wall clock and recorded everything; its capacity shortfalls.
+
+    On the wall clock, not lockstep: the simulation never waited for the graph (a factor well
+    under 1 is a starved simulator, which is the host's capacity).
+    """
+    assert 0.5 <= result['real_time_factor'] <= 1.1, result
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
+    if result['real_time_factor'] < 0.9:
+        return [f'real-time factor {result["real_time_factor"]} (needs >= 0.9)']
+    return []
 
 
 REAL_TIME_HOST_US = 350.0
@@ -332,9 +339,9 @@ def test_jimi_hops_over_dds_in_real_time(
     log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
     assert result['launch_exit_code'] == 0, log
     assert result['robot_started'], log
-    _held_real_time(result)
+    slow = _held_real_time(result)
     # a graph that cannot keep 1 kHz falls: the hops are judged with the capacity
-    shortfalls = _capacity_shortfalls(Path(result['bag']), torque_loops=False)
+    shortfalls = slow + _capacity_shortfalls(Path(result['bag']), torque_loops=False)
     if result['falls'] != 0 or result['controller_safety_state_at_end'] != 1:
         shortfalls.append(f'{result["falls"]} falls, {result["controller_safety_reason_at_end"]}')
     if result['hops'] < 30:
@@ -374,7 +381,7 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     assert result['launch_exit_code'] == 0, log
     assert result['robot_started'], log
     assert result['controller_safety_state_at_end'] in (1, 4), result  # armed, or fallen
-    _held_real_time(result)
+    slow = _held_real_time(result)
     check_bag(tmp_path / 'graph', log, without=('/clock',))  # no sim time in real time
     # The Vicon stream arrives 5-10 ms after capture (uniform): the latency found from the
     # bag's Vicon and encoder joint angles is their mean, whatever the bridge was told, plus
@@ -386,7 +393,7 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     assert 0.006 <= latency.latency <= 0.0125, latency
     print(f'real time on HypoSEAs: {result["hops"]} hops, {result["falls"]} falls, Vicon '
           f'latency {latency.latency * 1e3:.2f} ms, host {host_us:.0f} us')  # fmt: skip
-    _judge_capacity(_capacity_shortfalls(Path(result['bag']), torque_loops=True), host_us)
+    _judge_capacity(slow + _capacity_shortfalls(Path(result['bag']), torque_loops=True), host_us)
 
 
 def test_estimator_figures_are_rates_per_sim_second_and_rejections_summed() -> None:

@@ -13,6 +13,7 @@ import statistics
 import threading
 import time
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -138,6 +139,21 @@ class Graph:
         rclpy.try_shutdown(context=self.context)
 
 
+def _await_messages(node, topic: str, deadline: float) -> bool:
+    """Wait (until `deadline`, monotonic [s]) for a message on `topic` in the node's context."""
+    from jimi_msgs.msg import RobotState  # type: ignore[attr-defined]
+
+    got: list[object] = []
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    sub = node.create_subscription(RobotState, topic, got.append, qos)
+    try:
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.1)  # the Graph's executor thread spins the node
+        return bool(got)
+    finally:
+        node.destroy_subscription(sub)
+
+
 @pytest.fixture
 def graph(ros_env: dict[str, str]) -> Iterator[Graph]:
     g = Graph()
@@ -177,6 +193,12 @@ def test_robot_brings_up_the_whole_topic_graph(
                 time.sleep(0.2)
             assert not unrecorded, f'recorder never subscribed to {unrecorded}'
         assert len(graph.stamps) >= 300, launch.text()
+        if source == 'sim':
+            # the composed nodes are up (a slow host builds their models for seconds) and a
+            # telemetry batch has had time to reach the recorder before the stop
+            composed = _await_messages(graph.node, '/robot_state', deadline)
+            assert composed, f'no robot_state before the deadline\n{launch.text()}'
+            time.sleep(1.0)
         if source == 'sim':
             # joint_states at the simulator's status_rate (1000 Hz) in its own (sim) time.
             # Only pairs received back to back count (a drop makes a 2 ms gap): the simulated
@@ -269,6 +291,9 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
     from jimi_estimator.bag_io import read_actuator_states
 
     skip_unless_installed('sim')
+    from test_demo_graph import _host_fast_path_us
+
+    host_us = _host_fast_path_us()  # real time: the torque loops' capacity
     shipped = share_dir('jimi_bringup') / 'config' / 'overrides' / 'harness_excitation.yaml'
     overrides = yaml.safe_load(shipped.read_text())
     overrides['/**/sysid_exciter']['ros__parameters'].update(duration=10.0, fade=1.0)
@@ -285,9 +310,7 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
     finally:
         launch.kill_all()
     records = read_actuator_states(bag)
-    for name in ('hip', 'knee'):
-        deflection = records[name].spring_deflection
-        assert float(deflection.max() - deflection.min()) > 0.45, name  # [rad]
+    spans = {n: float(np.ptp(records[n].spring_deflection)) for n in ('hip', 'knee')}  # [rad]
     with AnyReader([bag], default_typestore=workspace_typestore()) as reader:
         conns = [c for c in reader.connections if c.topic == '/simulator/ground_truth/robot_state']
         feet = [reader.deserialize(raw, c.msgtype).foot_z for c, _, raw in reader.messages(conns)]
@@ -297,5 +320,11 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
          str(tmp_path / 'id.yaml'), '--no-progress'],
         capture_output=True, text=True, env=ros_env, timeout=600,
     )  # fmt: skip
-    assert result.returncode != 0 and "links' dynamics" in result.stderr, result.stderr
+    # refused either way, saying why: the load model once the springs moved enough
+    reason = "links' dynamics" if min(spans.values()) >= 0.5 else 'does not excite'
+    assert result.returncode != 0 and reason in result.stderr, (spans, result.stderr)
     assert not (tmp_path / 'id.yaml').exists()
+    if min(spans.values()) <= 0.45:  # starved torque loops track less torque on a slow host
+        from test_demo_graph import _judge_capacity
+
+        _judge_capacity([f'spring deflection spans {spans} rad (needs > 0.45)'], host_us)

@@ -108,7 +108,7 @@ class SysIdResult:
         return with_parameters(base, keep)
 
 
-def _regressors(
+def actuator_signals(
     grid: FloatArray,
     t: FloatArray,
     theta_r: FloatArray,
@@ -116,9 +116,8 @@ def _regressors(
     current: FloatArray,
     voltage: FloatArray,
     p: HypoSeaParams,
-    load: BenchLoad,
 ) -> dict[str, FloatArray]:
-    """Signals on the uniform grid and their central differences (Table 6.3, order 4).
+    """One actuator's signals on the uniform grid and their central differences (Table 6.3).
 
     Lost samples are filled by a cubic spline through the received stamps before
     differencing: irregular stencils (central_derivative) amplify the encoder quantization in
@@ -148,14 +147,47 @@ def _regressors(
         'di': uniform_central_derivative(i, h, 1, 4),
         'w_r': uniform_central_derivative(th_r, h, 1, 4),
         'a_r': uniform_central_derivative(th_r, h, 2, 4),
+        'th_j': th_j,
         'w_j': uniform_central_derivative(th_j, h, 1, 4),
         'a_j': uniform_central_derivative(th_j, h, 2, 4),
         'w_e': uniform_central_derivative(th_e, h, 1, 4),
         'f1': two_r * sn * two_r * (1.0 - np.cos(th_e)),
         'f2': two_r * sn,
-        'tau_known': load.inertia * uniform_central_derivative(th_j, h, 2, 4)
-        + load.mgl * np.sin(th_j),
     }
+
+
+def uniform_grid(
+    t: FloatArray, start: float | None = None, end: float | None = None
+) -> FloatArray:
+    """A grid at the median sample period of stamps `t` [s], over [start, end] (default t's)."""
+    dt = float(np.median(np.diff(t)))
+    t0 = float(t[0]) if start is None else start
+    t1 = float(t[-1]) if end is None else end
+    grid = t0 + np.arange(round((t1 - t0) / dt) + 1) * dt
+    out: FloatArray = grid[grid <= t1 + 1e-12]
+    return out
+
+
+def low_pass(cutoff: float, fs: float) -> FloatArray:
+    """The zero-phase smoothing filter of every regressor column (4th-order Butterworth)."""
+    sos: FloatArray = butter(4, cutoff, fs=fs, output='sos')
+    return sos
+
+
+def _regressors(
+    grid: FloatArray,
+    t: FloatArray,
+    theta_r: FloatArray,
+    theta_e: FloatArray,
+    current: FloatArray,
+    voltage: FloatArray,
+    p: HypoSeaParams,
+    load: BenchLoad,
+) -> dict[str, FloatArray]:
+    """actuator_signals plus the known bench load on the joint (`tau_known` [N m])."""
+    sig = actuator_signals(grid, t, theta_r, theta_e, current, voltage, p)
+    sig['tau_known'] = load.inertia * sig['a_j'] + load.mgl * np.sin(sig['th_j'])
+    return sig
 
 
 @dataclass
@@ -183,10 +215,9 @@ def _fit(
     theta_r, theta_e, current, voltage = signals
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
-    grid = t[0] + np.arange(round((t[-1] - t[0]) / dt) + 1) * dt
-    grid = grid[grid <= t[-1]]
+    grid = uniform_grid(t)
     sig = _regressors(grid, t, theta_r, theta_e, current, voltage, prior, load)
-    sos = butter(4, cutoff, fs=fs, output='sos')
+    sos = low_pass(cutoff, fs)
     margin = int(0.5 * fs)  # drop filter edge transients [samples]
 
     def smooth(y: FloatArray) -> FloatArray:

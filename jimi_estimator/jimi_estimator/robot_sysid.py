@@ -1,0 +1,603 @@
+"""Identification on the robot: the HypoSEAs loaded by the rigid body, and the links' inertia.
+
+On a bench the joint's load is told (sysid.BenchLoad). On the robot it is the links: the joint
+equation E3 of sysid becomes the joint rows of the rigid-body dynamics (3.4, Pinocchio),
+
+    G_je tau_e - b_j thetadot_j = [Y(q, v, a) pi]_joint,
+
+with Y the joint-torque regressor (Pinocchio's computeJointTorqueRegressor) and pi the links'
+inertial parameters: per link the mass m, the first moments m c_x, m c_z in the link's frame
+(origin at its foot-side joint for the torso, at its head-side joint for the thigh and the
+shank; z along the link) and the inertia about the frame origin's axis normal to the plane,
+I_o = I_c + m |c|^2. Both sides are linear in the unknowns, so the HypoSEA parameters of both
+actuators and the twelve link parameters come out of one weighted least squares with the
+electrical and rotor equations (E1, E2), which fix the scale through the voltage.
+
+Which rows a sample gives depends on what else acts on the robot:
+- hung in the harness (a flight longer than HARNESS_FLIGHT): the harness pulls on the torso
+  with an unknown force, which enters only the base rows: the joint rows hold;
+- in free flight: all five rows (the base rows with zero external force);
+- in stance: the ground force at the foot is unknown: the rows are projected on the null space
+  of the foot Jacobian, N^T (Y pi - S^T tau) = 0 with J_c N = 0 (three rows: the moments about
+  the foot of everything above it, and the joint torques).
+Samples near a touch-down or a lift-off (TRANSITION_GUARD) give no rigid-body row: the impact
+is faster than the smoothing, which smears it over its neighbours.
+
+The torso's parameters appear only in base rows: a harness record alone leaves them
+unexcited; a hopping record identifies them. A parameter no row excites is held at its prior
+and reported (RobotSysIdResult.unseparated). On the robot, the actuator's joint-side inertia
+I_j turns with the link it drives and is inseparable from the link's inertia: it is lumped
+into the link, and the prior I_j is kept.
+
+State: the joint angles from the encoders (rotor and spring, 4.31), the base (hip position,
+torso angle) from the Vicon body poses, each smoothed by the same zero-phase low-pass as the
+regressor columns, the base at its own (lower) cut-off: differentiated twice, Vicon noise would
+otherwise enter the regressor as errors-in-variables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from itertools import pairwise
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+from scipy.signal import sosfiltfilt
+
+from jimi_description.model import IDX_HIP, IDX_KNEE, build_model
+from jimi_description.params import ACTUATOR_NAMES, LinkParams, RobotParams
+from jimi_estimator.errors import EstimatorParameterError, IdentificationError
+from jimi_estimator.finite_diff import uniform_central_derivative
+from jimi_estimator.robot_record import RobotRecord
+from jimi_estimator.sysid import (
+    MAX_CORRELATION,
+    MAX_CUTOFF_SPREAD,
+    MAX_RELATIVE_STD,
+    MIN_TERM_SHARE,
+    actuator_signals,
+    low_pass,
+    uniform_grid,
+)
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+LINK_NAMES = ('body', 'thigh', 'shank')  # Pinocchio bodies 1, 2, 3 (model.py)
+# per link, the regressor columns of a planar motion about -y: m, m c_x, m c_z, I_yy
+_PIN_COLUMNS = (0, 1, 3, 6)
+_WIDE_LINK = ('m', 'mc_x', 'mc_z', 'I_o')  # the regressor's, per link
+LINK_THETA = ('mass', 'inertia')  # identified per link: m, I about the CoM
+ACTUATOR_THETA = ('R_m', 'L_m', 'K_T', 'I_r', 'b_r', 'K_e', 'K_e_l_p', 'b_e', 'b_j')
+HARNESS_FLIGHT = 1.0  # [s] a longer flight is the robot hung in its harness
+TRANSITION_GUARD = 0.04  # [s] no rigid-body row this close to a touch-down or lift-off
+CONTACT_HEIGHT = 0.01  # [m] foot below this: in stance
+BALLISTIC_GUARD = 0.02  # [s] of a flight's ends left out of its ballistic rows
+RB_CUTOFF = 10.0  # [Hz] smoothing of the rigid-body rows (the Vicon noise, differentiated)
+# the link parameters' own tolerance on their standard deviation (a link's inertia is a
+# small term of the joint torque: its std is larger than an actuator constant's)
+LINK_MAX_RELATIVE_STD = 0.05
+
+
+@dataclass
+class RobotSysIdResult:
+    """Identified HypoSEA and link parameters, their standard deviations and their checks."""
+
+    actuators: dict[str, dict[str, float]]  # name -> sysid.PHI-style estimates [SI]
+    actuator_std: dict[str, dict[str, float]]
+    links: dict[str, dict[str, float]]  # name -> mass, inertia (about the CoM), com, com_x
+    link_std: dict[str, dict[str, float]]
+    unseparated: dict[str, str]  # 'hip.K_e', 'body.mass', ... -> why it is not determined
+    relative_residual: dict[str, float]  # per row group: RMS residual / RMS largest term
+    rows: dict[str, int]  # per row group: how many rows the records gave
+    phases: dict[str, float]  # seconds of harness, flight and stance rows
+
+    def link_params(self, base: RobotParams, unseparated: bool = False) -> dict[str, LinkParams]:
+        """The description's links with the identified mass, inertia and CoM.
+
+        A value the records do not determine keeps the description's, unless `unseparated`.
+        """
+        out = {}
+        for name in LINK_NAMES:
+            link: LinkParams = getattr(base, name)
+            est = self.links[name]
+
+            def pick(
+                key: str, prior: float, est: dict[str, float] = est, name: str = name
+            ) -> float:
+                ok = unseparated or f'{name}.{key}' not in self.unseparated
+                return est[key] if ok else prior
+
+            out[name] = LinkParams(
+                pick('mass', link.mass), pick('inertia', link.inertia), link.a, link.b
+            )
+        return out
+
+
+@dataclass
+class _Rows:
+    """Regression rows of one record: columns [hip ACTUATOR_THETA, knee ..., links]."""
+
+    blocks: dict[str, tuple[list[FloatArray], list[FloatArray]]] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def add(self, group: str, a: FloatArray, y: FloatArray) -> None:
+        rows, ys = self.blocks.setdefault(group, ([], []))
+        rows.append(a)
+        ys.append(y)
+
+
+def _theta_names() -> list[str]:
+    names = [f'{a}.{p}' for a in ACTUATOR_NAMES for p in ACTUATOR_THETA]
+    names += [f'{link}.{p}' for link in LINK_NAMES for p in LINK_THETA]
+    return names
+
+
+THETA_NAMES = tuple(_theta_names())
+_N_ACT = len(ACTUATOR_THETA)
+_LINK0 = len(ACTUATOR_NAMES) * _N_ACT
+_N_WIDE = _LINK0 + 4 * len(LINK_NAMES)  # the rows' columns: actuators, then _WIDE_LINK
+
+
+def _phases(foot_z: FloatArray, dt: float) -> tuple[BoolArray, BoolArray, BoolArray]:
+    """Masks (harness, free, flight) of the samples: which rows hold (module docstring).
+
+    harness: a flight longer than HARNESS_FLIGHT; free: every other sample (stance or
+    flight: the rows projected on the foot's null space hold); flight: free flight farther
+    than TRANSITION_GUARD from a touch-down or lift-off (the base rows hold).
+    """
+    stance = foot_z < CONTACT_HEIGHT
+    n = stance.size
+    harness = np.zeros(n, dtype=bool)
+    flight = np.zeros(n, dtype=bool)
+    edges = np.flatnonzero(np.diff(stance.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [n]])
+    guard = round(TRANSITION_GUARD / dt)
+    for k0, k1 in pairwise(bounds):
+        if stance[k0]:
+            continue
+        if (k1 - k0) * dt > HARNESS_FLIGHT:
+            harness[k0:k1] = True
+            continue
+        lo, hi = k0 + (guard if k0 > 0 else 0), k1 - (guard if k1 < n else 0)
+        if hi > lo:
+            flight[lo:hi] = True
+    # the filtered rows mix a harness sample's neighbours: keep free rows clear of it too
+    near_harness = np.convolve(harness, np.ones(2 * guard + 1), mode='same') > 0
+    free = ~near_harness
+    return harness, free, flight & free
+
+
+def _smooth(y: FloatArray, sos: FloatArray, margin: int) -> FloatArray:
+    out: FloatArray = sosfiltfilt(sos, y, axis=0)[margin:-margin]
+    return out
+
+
+def _record_rows(
+    record: RobotRecord, prior: RobotParams, cutoff: float, rb_cutoff: float, rows: _Rows
+) -> None:
+    """Append the rows of one record (module docstring) to `rows`.
+
+    Two smoothing stages: the signals at `cutoff` [Hz] (E1, E2 and the state the regressor
+    is evaluated at), and every rigid-body row, regressor and spring-torque columns alike,
+    at `rb_cutoff` [Hz]: the twice-differentiated Vicon noise in the base acceleration is
+    broadband, and the regressor is linear in the accelerations, so the second stage removes
+    it from the columns while both sides of the equation see the same filter.
+    """
+    acts = record.actuators
+    missing = [n for n in ACTUATOR_NAMES if n not in acts]
+    if missing:
+        raise IdentificationError(
+            f'{record.source or "record"}: no state of actuator(s) {missing}; the robot '
+            f'identification needs both {list(ACTUATOR_NAMES)}'
+        )
+    b = record.base
+    start = max(float(b.t[0]), *(float(acts[n].t[0]) for n in ACTUATOR_NAMES))
+    end = min(float(b.t[-1]), *(float(acts[n].t[-1]) for n in ACTUATOR_NAMES))
+    grid = uniform_grid(acts[ACTUATOR_NAMES[0]].t, start, end)
+    dt = float(grid[1] - grid[0])
+    fs = 1.0 / dt
+    margin = int(0.5 * fs)
+    if grid.size < 4 * margin + 2000:
+        raise IdentificationError(
+            f'{record.source or "record"}: {grid.size} samples where the actuators and the '
+            'Vicon overlap: need at least 4 s'
+        )
+    if not 0.0 < rb_cutoff <= cutoff < 0.45 * fs:
+        raise EstimatorParameterError(
+            f'cut-offs {rb_cutoff} Hz (rigid body) and {cutoff} Hz are out of range: allowed '
+            f'0 < rigid body <= cutoff < {0.45 * fs:g} Hz'
+        )
+    sos, sos_rb = low_pass(cutoff, fs), low_pass(rb_cutoff, fs)
+    sig = {}
+    for name in ACTUATOR_NAMES:
+        a = acts[name]
+        raw = actuator_signals(
+            grid, a.t, a.rotor_angle, a.spring_deflection, a.motor_current,
+            a.applied_voltage, prior.actuators[name],
+        )  # fmt: skip
+        sig[name] = {k: _smooth(v, sos, margin) for k, v in raw.items()}
+    q_cols, v_cols, a_cols = [], [], []
+    for y in (b.x_hip, b.z_hip, b.theta_body):
+        yg = CubicSpline(b.t, y)(grid)
+        q_cols.append(_smooth(yg, sos, margin))
+        v_cols.append(_smooth(uniform_central_derivative(yg, dt, 1, 4), sos, margin))
+        a_cols.append(_smooth(uniform_central_derivative(yg, dt, 2, 4), sos, margin))
+    for name in ACTUATOR_NAMES:
+        q_cols.append(sig[name]['th_j'])
+        v_cols.append(sig[name]['w_j'])
+        a_cols.append(sig[name]['a_j'])
+    q, v, acc = np.column_stack(q_cols), np.column_stack(v_cols), np.column_stack(a_cols)
+    n = q.shape[0]
+    ncol = _N_WIDE
+    inner = slice(margin, n - margin)  # the second stage's edges are dropped too
+
+    # E1, E2 of each actuator: every sample
+    for k, name in enumerate(ACTUATOR_NAMES):
+        s, p = {key: val[inner] for key, val in sig[name].items()}, prior.actuators[name]
+        m = s['v'].size
+        c0 = k * _N_ACT
+        a1 = np.zeros((m, ncol))
+        a1[:, c0 + 0], a1[:, c0 + 1], a1[:, c0 + 2] = s['i'], s['di'], s['w_r']
+        rows.add(f'electrical {name}', a1, s['v'])
+        a2 = np.zeros((m, ncol))
+        a2[:, c0 + 2], a2[:, c0 + 3], a2[:, c0 + 4] = s['i'], -s['a_r'], -s['w_r']
+        a2[:, c0 + 5] = -s['f1'] / p.G_er
+        a2[:, c0 + 6] = -s['f2'] / p.G_er
+        a2[:, c0 + 7] = -s['w_e'] / p.G_er
+        rows.add(f'rotor {name}', a2, np.zeros(m))
+
+    # rigid-body rows Y pi - S^T tau = (external), per sample: 5 x ncol
+    full = np.zeros((n, 5, ncol))
+    for k, (name, row) in enumerate(zip(ACTUATOR_NAMES, (IDX_HIP, IDX_KNEE), strict=True)):
+        s, p = sig[name], prior.actuators[name]
+        c0 = k * _N_ACT
+        full[:, row, c0 + 5] = -p.G_je * s['f1']
+        full[:, row, c0 + 6] = -p.G_je * s['f2']
+        full[:, row, c0 + 7] = -p.G_je * s['w_e']
+        full[:, row, c0 + 8] = s['w_j']  # + b_j thetadot_j on the load side
+    jm = build_model(prior)
+    model, data = jm.model, jm.new_data()
+    pin_cols = [10 * j + c for j in range(len(LINK_NAMES)) for c in _PIN_COLUMNS]
+    foot_z = np.empty(n)
+    projected = np.empty((n, 3, ncol))
+    # M p_com = sum_i (m_i p_i + R_i m c_i): the link frames' placements, per sample
+    frames = np.empty((n, len(LINK_NAMES), 2, 3))  # [p, R col x, R col z] (x, z)
+    for k in range(n):
+        Y = pin.computeJointTorqueRegressor(model, data, q[k], v[k], acc[k])
+        full[k, :, _LINK0:] = Y[:, pin_cols]
+        pin.computeJointJacobians(model, data, q[k])  # also the placements
+        pin.updateFramePlacements(model, data)
+        for j in range(len(LINK_NAMES)):
+            o = data.oMi[j + 1]
+            frames[k, j, :, 0] = o.translation[[0, 2]]
+            frames[k, j, :, 1] = o.rotation[[0, 2], 0]
+            frames[k, j, :, 2] = o.rotation[[0, 2], 2]
+        foot_z[k] = data.oMf[jm.foot_frame].translation[2]
+        J = pin.getFrameJacobian(model, data, jm.foot_frame, pin.LOCAL_WORLD_ALIGNED)
+        # N = [-B; I_3] with J_c = [I_2 | B] spans J_c's null space: rows N^T (Y pi - S^T tau)
+        projected[k] = full[k, 2:, :] - J[[0, 2], 2:].T @ full[k, :2, :]
+    harness, free, flight = _phases(foot_z[inner], dt)
+    full_f = _smooth(full, sos_rb, margin)
+    projected_f = _smooth(projected, sos_rb, margin)
+    labels = ('x', 'z', 'pitch', 'hip', 'knee')
+    for r in (IDX_HIP, IDX_KNEE):
+        if harness.any():
+            rows.add(f'joint {labels[r]}', full_f[harness, r, :], np.zeros(int(harness.sum())))
+    if free.any():
+        for j, label in enumerate(
+            ('about the foot: pitch', 'about the foot: hip', 'about the foot: knee')
+        ):
+            rows.add(label, projected_f[free, j, :], np.zeros(int(free.sum())))
+    _ballistic_rows(frames[inner], foot_z[inner], dt, -float(model.gravity.linear[2]), rows)
+    stance = free & (foot_z[inner] < CONTACT_HEIGHT)
+    for label, mask in (('harness', harness), ('flight', flight), ('stance', stance)):
+        rows.seconds[label] = rows.seconds.get(label, 0.0) + float(mask.sum()) * dt
+
+
+def _ballistic_rows(
+    frames: FloatArray, foot_z: FloatArray, dt: float, g: float, rows: _Rows
+) -> None:
+    """Rows of the free flights: the CoM flies a parabola (no differentiation: positions).
+
+    M p_com(t) = sum_i (m_i p_i(t) + R_i(t) m c_i) = P0 + V0 t - M g t^2 / 2 e_z, linear in
+    the links' masses and first moments and in the flight's unknown P0, V0, which are
+    eliminated by removing each column's linear trend over the flight. These rows tell the
+    link masses apart: in stance and in the harness a link's mass merges with its
+    neighbour's first moment (the regrouping of a fixed-base chain's parameters).
+    """
+    airborne = foot_z >= CONTACT_HEIGHT
+    edges = np.flatnonzero(np.diff(airborne.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [airborne.size]])
+    guard = round(BALLISTIC_GUARD / dt)
+    ncol = _N_WIDE
+    for k0, k1 in pairwise(bounds):
+        if not airborne[k0] or k0 == 0 or k1 == airborne.size:
+            continue  # stance, or a flight the record does not hold whole
+        if (k1 - k0) * dt > HARNESS_FLIGHT:
+            continue
+        lo, hi = k0 + guard, k1 - guard
+        if hi - lo < 20:
+            continue
+        tau = (np.arange(lo, hi) - lo) * dt
+        f = frames[lo:hi]
+        for axis, label in ((0, 'x'), (1, 'z')):
+            a = np.zeros((hi - lo, ncol))
+            for j in range(len(LINK_NAMES)):
+                c = _LINK0 + 4 * j
+                lift = 0.5 * g * tau**2 if axis == 1 else 0.0
+                a[:, c] = f[:, j, axis, 0] + lift  # m
+                a[:, c + 1] = f[:, j, axis, 1]  # m c_x
+                a[:, c + 2] = f[:, j, axis, 2]  # m c_z
+            trend = np.column_stack([np.ones_like(tau), tau])
+            a -= trend @ np.linalg.lstsq(trend, a, rcond=None)[0]
+            rows.add(f'ballistic {label}', a, np.zeros(hi - lo))
+
+
+def _link_com(prior: RobotParams, name: str) -> float:
+    """The CoM's coordinate along a link's frame z axis [m] (the description's geometry)."""
+    link: LinkParams = getattr(prior, name)
+    return link.a if name == 'body' else -link.b
+
+
+def _link_map(prior: RobotParams) -> FloatArray:
+    """(12 x 6): the regressor's (m, m c_x, m c_z, I_o) per link from (m, I_c) per link.
+
+    The CoM sits where the description puts it: the records alone cannot tell a mass at a
+    joint from the neighbour link's (module docstring), so m c = m c_prior, I_o = I_c + m c^2.
+    """
+    out = np.zeros((4 * len(LINK_NAMES), 2 * len(LINK_NAMES)))
+    for j, name in enumerate(LINK_NAMES):
+        c = _link_com(prior, name)
+        out[4 * j + 0, 2 * j] = 1.0
+        out[4 * j + 2, 2 * j] = c
+        out[4 * j + 3, 2 * j] = c * c
+        out[4 * j + 3, 2 * j + 1] = 1.0
+    return out
+
+
+def _prior_theta(prior: RobotParams) -> FloatArray:
+    """The prior's values of THETA_NAMES (the scale of each column)."""
+    values = []
+    for name in ACTUATOR_NAMES:
+        p = prior.actuators[name]
+        values += [p.R_m, p.L_m, p.K_T, p.I_r, p.b_r, p.K_e, p.K_e * p.l_p, p.b_e, p.b_j]
+    for name in LINK_NAMES:
+        link: LinkParams = getattr(prior, name)
+        values += [link.mass, link.inertia]
+    return np.array(values)
+
+
+def _column_scale(prior: RobotParams) -> FloatArray:
+    theta = _prior_theta(prior)
+    floors = []
+    for name in ACTUATOR_NAMES:
+        p = prior.actuators[name]
+        floors += [0, 0, 0, 0, 1e-5, 0, 1e-3 * p.K_e, 1e-4, 1e-3]
+    floors += [0.0] * (2 * len(LINK_NAMES))
+    return np.maximum(np.abs(theta), np.array(floors, dtype=float))
+
+
+@dataclass
+class _Solve:
+    theta: FloatArray
+    cov: FloatArray
+    relative: dict[str, float]
+    share: dict[str, float]
+    fixed: dict[str, str]
+    counts: dict[str, int]
+
+
+def _solve(rows: _Rows, prior: RobotParams, cutoff_factor: float, iterations: int = 3) -> _Solve:
+    """Iterated weighted least squares over the row groups; unexcited columns held at prior."""
+    link_map = _link_map(prior)
+    groups = []
+    for g, (blocks, ys) in rows.blocks.items():
+        wide = np.vstack(blocks)
+        groups.append(
+            (g, np.hstack([wide[:, :_LINK0], wide[:, _LINK0:] @ link_map]), np.concatenate(ys))
+        )
+    scale = _column_scale(prior)
+    prior_theta = _prior_theta(prior)
+    ncol = len(THETA_NAMES)
+    # first pass: every group weighs the same (rows in V, N m, kg m: no common unit)
+    weights = {
+        g: 1.0 / max(float(np.mean(np.sum((a * scale) ** 2, axis=1))), 1e-30)
+        for g, a, _y in groups
+    }
+    free = np.ones(ncol, dtype=bool)
+    fixed: dict[str, str] = {}
+    theta = prior_theta.copy()
+    cov = np.zeros((ncol, ncol))
+    for it in range(max(1, iterations)):
+        A = np.vstack([a * scale * math.sqrt(weights[g]) for g, a, _y in groups])
+        y = np.concatenate([yy * math.sqrt(weights[g]) for g, _a, yy in groups])
+        if it == 0:  # columns the rows do not excite: hold them at the prior
+            while True:
+                _u, sv, vt = np.linalg.svd(A[:, free], full_matrices=False)
+                if sv[-1] > 1e-6 * sv[0]:
+                    break
+                j = np.flatnonzero(free)[int(np.argmax(np.abs(vt[-1])))]
+                free[j] = False
+                fixed[THETA_NAMES[j]] = 'no row of these records excites it'
+        known = A[:, ~free] @ (prior_theta[~free] / scale[~free])
+        sol, *_ = np.linalg.lstsq(A[:, free], y - known, rcond=None)
+        theta = prior_theta.copy()
+        theta[free] = sol * scale[free]
+        AtA = A[:, free].T @ A[:, free]
+        cov = np.zeros((ncol, ncol))
+        sub = np.linalg.inv(AtA) * np.outer(scale[free], scale[free])
+        cov[np.ix_(free, free)] = sub * cutoff_factor
+        weights = {
+            g: 1.0 / max(float(np.mean((yy - a @ theta) ** 2)), 1e-30) for g, a, yy in groups
+        }
+    relative, share = {}, dict.fromkeys(THETA_NAMES, 0.0)
+    for g, a, yy in groups:
+        terms = np.sqrt(np.mean((a * theta) ** 2, axis=0))
+        largest = max(float(terms.max()), float(np.sqrt(np.mean(yy**2))), 1e-12)
+        relative[g] = float(np.sqrt(np.mean((yy - a @ theta) ** 2))) / largest
+        for j, name in enumerate(THETA_NAMES):
+            share[name] = max(share[name], float(terms[j]) / largest)
+    counts = {g: int(a.shape[0]) for g, a, _y in groups}
+    return _Solve(theta, cov, relative, share, fixed, counts)
+
+
+def _physical(
+    sol: _Solve,
+) -> tuple[
+    dict[str, dict[str, float]],
+    dict[str, dict[str, float]],
+    dict[str, dict[str, float]],
+    dict[str, dict[str, float]],
+    dict[str, tuple[float, str]],
+]:
+    """Actuator and link estimates with standard deviations (delta method)."""
+    est = dict(zip(THETA_NAMES, sol.theta, strict=True))
+    idx = {n: i for i, n in enumerate(THETA_NAMES)}
+    cov = sol.cov
+
+    def var(grad: dict[str, float]) -> float:
+        keys = list(grad)
+        g = np.array([grad[k] for k in keys])
+        ii = [idx[k] for k in keys]
+        return float(max(g @ cov[np.ix_(ii, ii)] @ g, 0.0))
+
+    acts: dict[str, dict[str, float]] = {}
+    act_std: dict[str, dict[str, float]] = {}
+    for name in ACTUATOR_NAMES:
+        e = {p: float(est[f'{name}.{p}']) for p in ACTUATOR_THETA}
+        s = {p: math.sqrt(var({f'{name}.{p}': 1.0})) for p in ACTUATOR_THETA}
+        K_e, Kl = e['K_e'], e.pop('K_e_l_p')
+        s.pop('K_e_l_p')
+        e['l_p'] = Kl / K_e if K_e else math.nan
+        s['l_p'] = (
+            math.sqrt(var({f'{name}.K_e_l_p': 1.0 / K_e, f'{name}.K_e': -Kl / K_e**2}))
+            if K_e
+            else math.inf
+        )
+        acts[name], act_std[name] = e, s
+    links = {n: {p: float(est[f'{n}.{p}']) for p in LINK_THETA} for n in LINK_NAMES}
+    link_std = {n: {p: math.sqrt(var({f'{n}.{p}': 1.0})) for p in LINK_THETA} for n in LINK_NAMES}
+    return acts, act_std, links, link_std, _correlations(cov)
+
+
+def _correlations(cov: FloatArray) -> dict[str, tuple[float, str]]:
+    d = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    out = {}
+    for j, name in enumerate(THETA_NAMES):
+        if d[j] == 0.0:
+            continue
+        rho = cov[j] / np.where(d > 0, d * d[j], np.inf)
+        rho[j] = 0.0
+        if name.endswith('.K_e_l_p'):  # l_p's own factor
+            rho[THETA_NAMES.index(name.replace('K_e_l_p', 'K_e'))] = 0.0
+        i = int(np.argmax(np.abs(rho)))
+        out[name] = (float(abs(rho[i])), THETA_NAMES[i])
+    return out
+
+
+# the regression columns each reported parameter rests on
+_ACT_COLUMNS = {p: (p,) for p in ACTUATOR_THETA if p != 'K_e_l_p'} | {'l_p': ('K_e', 'K_e_l_p')}
+_LINK_COLUMNS = {'mass': ('mass',), 'inertia': ('inertia',)}
+
+
+def identify_robot(
+    records: Sequence[RobotRecord],
+    prior: RobotParams,
+    cutoff: float = 30.0,
+    rb_cutoff: float = RB_CUTOFF,
+    robustness: bool = True,
+) -> RobotSysIdResult:
+    """Identify both HypoSEAs and the three links from records of the robot (module doc).
+
+    `robustness`: also solve at 2/3 and 1.5 x the cut-offs, for the spread of the estimates.
+    """
+    if not records:
+        raise IdentificationError('no record to identify from')
+    for name in ACTUATOR_NAMES:
+        if name not in prior.actuators:
+            raise IdentificationError(f'the prior description has no actuator {name!r}')
+
+    def solve(factor: float) -> tuple[_Solve, _Rows]:
+        rows = _Rows()
+        for rec in records:
+            _record_rows(
+                rec, prior, cutoff * factor, min(rb_cutoff * factor, cutoff * factor), rows
+            )
+        fs = 1.0 / float(np.median(np.diff(records[0].actuators[ACTUATOR_NAMES[0]].t)))
+        return _solve(rows, prior, fs / (2.0 * cutoff * factor)), rows
+
+    sol, rows = solve(1.0)
+    acts, act_std, links, link_std, correlation = _physical(sol)
+    for name, e in acts.items():
+        for k in ('R_m', 'L_m', 'K_T', 'I_r', 'K_e'):
+            if e[k] <= 0.0:
+                raise IdentificationError(
+                    f'{name}: identified {k} = {e[k]:g} is not positive: the records do not '
+                    'excite the actuator (harness excitation: sysid_exciter)'
+                )
+    spread: dict[str, float] = {}
+    if robustness:
+        others = []
+        for factor in (2.0 / 3.0, 1.5):
+            try:
+                o_sol, _ = solve(factor)
+                o_acts, _, o_links, _, _ = _physical(o_sol)
+                others.append((o_acts, o_links))
+            except (IdentificationError, EstimatorParameterError):
+                continue
+        for group, table in (('act', acts), ('link', links)):
+            for owner, values in table.items():
+                for k, v in values.items():
+                    alt = [o[0 if group == 'act' else 1][owner][k] for o in others]
+                    span = max([v, *alt]) - min([v, *alt])
+                    spread[f'{owner}.{k}'] = span / abs(v) if v else math.inf
+    unseparated: dict[str, str] = {}
+
+    def check(
+        owner: str, key: str, value: float, std: float, columns: tuple[str, ...], max_std: float
+    ) -> None:
+        label = f'{owner}.{key}'
+        reasons = []
+        cols = [f'{owner}.{c}' for c in columns]
+        held = [c for c in cols if c in sol.fixed]
+        if held:
+            reasons.append(f'{", ".join(held)}: {sol.fixed[held[0]]}')
+        else:
+            share = min(sol.share[c] for c in cols)
+            if share < MIN_TERM_SHARE:
+                reasons.append(f'its term is {100 * share:.1f} % of its equation: not excited')
+            rel = std / abs(value) if value else math.inf
+            if rel > max_std:
+                reasons.append(f'std {100 * rel:.1f} % of the estimate')
+            if spread.get(label, 0.0) > MAX_CUTOFF_SPREAD:
+                reasons.append(f'moves {100 * spread[label]:.1f} % with the smoothing cut-off')
+            rho, partner = max(correlation.get(c, (0.0, '')) for c in cols)
+            if rho > MAX_CORRELATION:
+                reasons.append(f'correlation {rho:.3f} with {partner}')
+        if reasons:
+            unseparated[label] = '; '.join(reasons)
+
+    for name in ACTUATOR_NAMES:
+        for key, cols in _ACT_COLUMNS.items():
+            check(name, key, acts[name][key], act_std[name][key], cols, MAX_RELATIVE_STD)
+        unseparated[f'{name}.I_j'] = 'turns with its link: lumped into the link inertia'
+    for name in LINK_NAMES:
+        for key, cols in _LINK_COLUMNS.items():
+            check(name, key, links[name][key], link_std[name][key], cols, LINK_MAX_RELATIVE_STD)
+    for name in ACTUATOR_NAMES:
+        for k in ('b_r', 'b_e', 'b_j', 'l_p'):
+            acts[name][k] = max(acts[name][k], 0.0)  # a tiny negative friction is noise
+    return RobotSysIdResult(
+        actuators=acts,
+        actuator_std=act_std,
+        links=links,
+        link_std=link_std,
+        unseparated=unseparated,
+        relative_residual=sol.relative,
+        rows=sol.counts,
+        phases=dict(rows.seconds),
+    )

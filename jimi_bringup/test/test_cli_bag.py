@@ -35,9 +35,11 @@ def test_sysid_profile_selects_the_identification_topics_of_the_graph_contract()
         '/simulator/ground_truth/robot_state',
         '/simulator/ground_truth/energy',
         '/diagnostics',
+        '/vicon/body/pose',  # the robot identification's base
+        '/vicon/shank/pose',
     ):
         assert sysid.matches(topic), topic
-    for topic in ('/cmd_vel', '/vicon/body/pose', '/controller/status', '/clock', '/estop'):
+    for topic in ('/cmd_vel', '/controller/status', '/clock', '/estop'):
         assert not sysid.matches(topic), topic
 
 

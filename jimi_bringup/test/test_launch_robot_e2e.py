@@ -278,8 +278,9 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
     """`controller:=exciter` with overrides/harness_excitation.yaml: the simulated robot hangs
     in its harness, sysid_exciter drives both joints through the torque loops, the sysid
     profile records it; the springs deflect over the ~0.5 rad identification needs, the foot
-    never reaches the ground. `jimi sysid` then names what it lacks for a robot record (the
-    links' dynamics as the joint load) instead of writing biased values."""
+    never reaches the ground. `jimi sysid` identifies it as a robot record (the Vicon poses
+    are in the bag): the HypoSEAs and the legs' links, the torso said to be unexcited (it
+    hangs on the cord) and kept at its prior."""
     import subprocess
     import sys
 
@@ -315,15 +316,24 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
         conns = [c for c in reader.connections if c.topic == '/simulator/ground_truth/robot_state']
         feet = [reader.deserialize(raw, c.msgtype).foot_z for c, _, raw in reader.messages(conns)]
     assert feet and min(feet) > 0.02  # [m] hung: the foot never reaches the ground
+    out = tmp_path / 'id.yaml'
     result = subprocess.run(
-        [sys.executable, '-m', 'jimi_bringup.cli.main', 'sysid', str(bag), '-o',
-         str(tmp_path / 'id.yaml'), '--no-progress'],
+        [sys.executable, '-m', 'jimi_bringup.cli.main', 'sysid', str(bag), '-o', str(out),
+         '--no-progress'],
         capture_output=True, text=True, env=ros_env, timeout=600,
     )  # fmt: skip
-    # refused either way, saying why: the load model once the springs moved enough
-    reason = "links' dynamics" if min(spans.values()) >= 0.5 else 'does not excite'
-    assert result.returncode != 0 and reason in result.stderr, (spans, result.stderr)
-    assert not (tmp_path / 'id.yaml').exists()
+    assert result.returncode == 0, (spans, result.stderr)
+    assert 'rigid-body rows: harness' in result.stdout, result.stdout
+    assert 'body: mass = ' in result.stderr  # the torso: not excited, the prior kept
+    identified = yaml.safe_load(out.read_text())
+    assert set(identified['links']) == {'body', 'thigh', 'shank'}
+    from jimi_description.params import load_robot
+
+    prior = load_robot('as_built')
+    assert identified['links']['body']['mass'] == prior.body.mass
+    for name in ('hip', 'knee'):
+        values = identified['actuators'][name]
+        assert all(values[k] > 0 for k in ('R_m', 'K_T', 'K_e', 'I_r')), values
     if min(spans.values()) <= 0.45:  # starved torque loops track less torque on a slow host
         from test_demo_graph import _judge_capacity
 

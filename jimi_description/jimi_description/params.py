@@ -251,8 +251,9 @@ def config_path(name: str) -> Path:
 def load_robot(name_or_path: str | Path = 'design', params_file: str | Path = '') -> RobotParams:
     """Load and validate a robot description ('design', 'as_built' or a YAML path).
 
-    params_file: a YAML whose `actuators:` section (e.g. `jimi sysid`'s) is merged over the
-    description's, key by key, before validation ('' = none).
+    params_file: a YAML whose `actuators:` section, and `links:` section if it has one (e.g.
+    `jimi sysid`'s), are merged over the description's, key by key, before validation
+    ('' = none).
     """
     path = config_path(str(name_or_path))
     if not path.exists():
@@ -288,7 +289,22 @@ def _with_actuators_of(raw: Any, params_file: Path) -> Any:
                 f'(allowed {sorted(merged)})'
             )
         merged[name] = {**dict(merged[name] or {}), **dict(values or {})}
-    return {**raw, 'actuators': merged}
+    out = {**raw, 'actuators': merged}
+    links = extra.get('links')
+    if links is not None:
+        robot = dict(raw.get('robot') or {})
+        known = dict(robot.get('links') or {})
+        if not isinstance(links, dict):
+            raise DescriptionError(f'params_file {params_file}: "links:" is not a mapping')
+        for name, values in links.items():
+            if name not in known:
+                raise DescriptionError(
+                    f'params_file {params_file}: link {name!r} is not in the description '
+                    f'(allowed {sorted(known)})'
+                )
+            known[name] = {**dict(known[name] or {}), **dict(values or {})}
+        out['robot'] = {**robot, 'links': known}
+    return out
 
 
 IDENTIFIED = ('R_m', 'K_T', 'I_r', 'b_r', 'b_j', 'K_e', 'l_p')

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -143,8 +144,33 @@ class StateSample:
     board_id: int = 0
 
 
-def write_actuator_bag(bag: Path | str, streams: dict[str, Iterable[StateSample]]) -> int:
-    """Write `actuators/<name>/state` streams into a new MCAP bag; returns messages written."""
+@dataclass(frozen=True)
+class PlanarPose:
+    """One Vicon body pose to write: the link's CoM frame in the sagittal plane."""
+
+    t: float  # capture time [s]
+    x: float  # [m], world
+    z: float  # [m], world
+    theta: float  # link angle, thesis CCW positive (a rotation about -y) [rad]
+
+
+def _stamp(t: float) -> tuple[int, int]:
+    sec = int(np.floor(t))
+    nsec = round((t - sec) * 1e9)
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return sec, nsec
+
+
+def write_actuator_bag(
+    bag: Path | str,
+    streams: dict[str, Iterable[StateSample]],
+    poses: dict[str, Iterable[PlanarPose]] | None = None,
+) -> int:
+    """Write `actuators/<name>/state` streams into a new MCAP bag; returns messages written.
+
+    poses: `vicon/<body>/pose` streams (geometry_msgs/PoseStamped) to write too.
+    """
     path = Path(bag)
     if path.exists():
         raise BagError(f'{path} exists; refusing to overwrite')
@@ -159,10 +185,7 @@ def write_actuator_bag(bag: Path | str, streams: dict[str, Iterable[StateSample]
                 f'/actuators/{name}/state', ACTUATOR_STATE, typestore=store
             )
             for s in samples:
-                sec = int(np.floor(s.t))
-                nsec = round((s.t - sec) * 1e9)
-                if nsec >= 1_000_000_000:
-                    sec, nsec = sec + 1, nsec - 1_000_000_000
+                sec, nsec = _stamp(s.t)
                 msg = cls(
                     header=header_cls(stamp=time_cls(sec=sec, nanosec=nsec), frame_id=''),
                     name=name,
@@ -187,4 +210,38 @@ def write_actuator_bag(bag: Path | str, streams: dict[str, Iterable[StateSample]
                     conn, sec * 1_000_000_000 + nsec, store.serialize_cdr(msg, cls.__msgtype__)
                 )
                 count += 1
+        count += _write_poses(writer, store, poses or {})
+    return count
+
+
+def _write_poses(writer: Writer, store: Typestore, poses: dict[str, Iterable[PlanarPose]]) -> int:
+    """The Vicon streams of write_actuator_bag."""
+    t = store.types
+    pose_cls, header_cls, time_cls = (
+        t['geometry_msgs/msg/PoseStamped'],
+        t['std_msgs/msg/Header'],
+        t['builtin_interfaces/msg/Time'],
+    )
+    point_cls, quat_cls, p_cls = (
+        t['geometry_msgs/msg/Point'],
+        t['geometry_msgs/msg/Quaternion'],
+        t['geometry_msgs/msg/Pose'],
+    )
+    count = 0
+    for body, samples in poses.items():
+        conn = writer.add_connection(f'/vicon/{body}/pose', pose_cls.__msgtype__, typestore=store)
+        for s in samples:
+            sec, nsec = _stamp(s.t)
+            half = -0.5 * s.theta  # a rotation of theta about -y
+            msg = pose_cls(
+                header=header_cls(stamp=time_cls(sec=sec, nanosec=nsec), frame_id='world'),
+                pose=p_cls(
+                    position=point_cls(x=s.x, y=0.0, z=s.z),
+                    orientation=quat_cls(x=0.0, y=math.sin(half), z=0.0, w=math.cos(half)),
+                ),
+            )
+            writer.write(
+                conn, sec * 1_000_000_000 + nsec, store.serialize_cdr(msg, pose_cls.__msgtype__)
+            )
+            count += 1
     return count

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
-from jimi_description.params import PHI_NAMES, HypoSeaParams
+from jimi_description.params import PHI_NAMES, HypoSeaParams, RobotParams
+from jimi_estimator.robot_sysid import RobotSysIdResult
 from jimi_estimator.sysid import EQUATIONS, SysIdResult
 
 _UNITS = {
@@ -148,3 +149,73 @@ def write_report(
 
     path.write_text('\n'.join(out) + '\n')
     return images
+
+
+_LINK_UNITS = {'mass': 'kg', 'inertia': 'kg m^2'}
+
+
+def links_yaml(
+    result: RobotSysIdResult, prior: RobotParams, write_unseparated: bool = False
+) -> str:
+    """The `links:` section (jimi_description format) with the identified masses and inertias.
+
+    The CoM distances a, b are the description's (the records cannot separate them from the
+    masses); a value the records do not determine keeps the prior, unless `write_unseparated`.
+    """
+    fitted = result.link_params(prior, write_unseparated)
+    lines = ['links:  # identified masses and inertias; a, b (CoM) from the prior description']
+    for name, link in fitted.items():
+        lines.append(f'  {name}:')
+        for key in ('mass', 'inertia'):
+            why = result.unseparated.get(f'{name}.{key}')
+            unit = _LINK_UNITS[key]
+            est, sd = result.links[name][key], result.link_std[name][key]
+            prior_value = getattr(getattr(prior, name), key)
+            if why and not write_unseparated:
+                comment = (
+                    f'[{unit}] prior kept: the records do not separate it ({why}; '
+                    f'it gave {est:.4g})'
+                )
+            else:
+                comment = f'[{unit}] identified, +- {sd:.3g} (prior {prior_value:.6g})'
+                if why:
+                    comment += f'; NOT SEPARATED by these records: {why}'
+            lines.append(f'    {key}: {getattr(link, key)!r}  # {comment}')
+        lines.append(f'    a: {link.a!r}  # [m]')
+        lines.append(f'    b: {link.b!r}  # [m]')
+    return '\n'.join(lines) + '\n'
+
+
+def write_robot_report(
+    path: Path, result: RobotSysIdResult, prior: RobotParams, source: str
+) -> None:
+    """Markdown report of a robot identification: estimates, checks, rows per phase."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = [f'# Robot identification report: {source}', '']
+    phases = ', '.join(f'{k} {v:.1f} s' for k, v in result.phases.items())
+    out += [f'Rigid-body rows from: {phases}.', '']
+    for name, values in result.actuators.items():
+        p = prior.actuators[name]
+        out += [f'## {name}', '', '| parameter | estimate | std dev | prior | separated? |']
+        out.append('|---|---|---|---|---|')
+        for k, v in values.items():
+            why = result.unseparated.get(f'{name}.{k}')
+            out.append(
+                f'| {k} [{_UNITS[k]}] | {v:.5g} | {result.actuator_std[name][k]:.2g} '
+                f'| {getattr(p, k):.5g} | {f"**no**: {why}" if why else "yes"} |'
+            )
+        out.append('')
+    out += ['## Links', '', '| link | parameter | estimate | std dev | prior | separated? |']
+    out.append('|---|---|---|---|---|---|')
+    for name, values in result.links.items():
+        link = getattr(prior, name)
+        for k, v in values.items():
+            why = result.unseparated.get(f'{name}.{k}')
+            out.append(
+                f'| {name} | {k} [{_LINK_UNITS[k]}] | {v:.5g} | {result.link_std[name][k]:.2g} '
+                f'| {getattr(link, k):.5g} | {f"**no**: {why}" if why else "yes"} |'
+            )
+    out += ['', '## Rows', '', '| rows | count | residual RMS / largest term |', '|---|---|---|']
+    for g, n in result.rows.items():
+        out.append(f'| {g} | {n} | {100.0 * result.relative_residual[g]:.1f} % |')
+    path.write_text('\n'.join(out) + '\n')

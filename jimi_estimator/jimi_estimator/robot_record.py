@@ -115,19 +115,35 @@ def base_from_poses(
     return BaseSamples(t=t, x_hip=mean[0], z_hip=mean[1], theta_body=mean[2])
 
 
+def _is_vicon_pose(topic: str, msgtype: str) -> bool:
+    parts = topic.strip('/').split('/')
+    return (
+        msgtype == POSE_STAMPED and len(parts) == 3 and parts[0] == 'vicon' and parts[1] in BODIES
+    )
+
+
+def has_vicon_poses(bag: Path | str) -> bool:
+    """Whether a bag has a `vicon/<body>/pose` topic with messages."""
+    if not Path(bag).exists():
+        raise BagError(f'bag not found: {bag}')
+    try:
+        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+            return any(
+                _is_vicon_pose(c.topic, c.msgtype) and c.msgcount > 0 for c in reader.connections
+            )
+    except (OSError, ValueError, KeyError) as exc:
+        raise BagError(f'{bag}: cannot read: {exc}') from None
+    except AnyReaderError as exc:
+        raise BagError(f'{bag}: cannot read (corrupt or truncated bag?): {exc}') from None
+
+
 def read_vicon_poses(bag: Path | str) -> dict[str, BodyPoses]:
     """Every `vicon/<body>/pose` of a bag, occluded and invalid poses dropped."""
     path = Path(bag)
     rows: dict[str, list[tuple[float, float, float, float]]] = {}
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
-            conns = [
-                c
-                for c in reader.connections
-                if c.msgtype == POSE_STAMPED
-                and c.topic.strip('/').startswith('vicon/')
-                and c.topic.strip('/').split('/')[1] in BODIES
-            ]
+            conns = [c for c in reader.connections if _is_vicon_pose(c.topic, c.msgtype)]
             for conn, _stamp, raw in reader.messages(connections=conns):
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 body = conn.topic.strip('/').split('/')[1]

@@ -49,7 +49,7 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import sosfiltfilt
 
 from jimi_description.model import IDX_HIP, IDX_KNEE, build_model
-from jimi_description.params import ACTUATOR_NAMES, LinkParams, RobotParams
+from jimi_description.params import ACTUATOR_NAMES, HypoSeaParams, LinkParams, RobotParams
 from jimi_estimator.errors import EstimatorParameterError, IdentificationError
 from jimi_estimator.finite_diff import uniform_central_derivative
 from jimi_estimator.robot_record import RobotRecord
@@ -58,6 +58,7 @@ from jimi_estimator.sysid import (
     MAX_CUTOFF_SPREAD,
     MAX_RELATIVE_STD,
     MIN_TERM_SHARE,
+    SysIdResult,
     actuator_signals,
     low_pass,
     uniform_grid,
@@ -75,6 +76,9 @@ ACTUATOR_THETA = ('R_m', 'L_m', 'K_T', 'I_r', 'b_r', 'K_e', 'K_e_l_p', 'b_e', 'b
 HARNESS_FLIGHT = 1.0  # [s] a longer flight is the robot hung in its harness
 TRANSITION_GUARD = 0.04  # [s] no rigid-body row this close to a touch-down or lift-off
 CONTACT_HEIGHT = 0.01  # [m] foot below this: in stance
+VOLTAGE_SHIFTS = tuple(
+    float(s) for s in np.arange(-2.0, 2.01, 0.25)
+)  # [samples] candidate voltage timings
 BALLISTIC_GUARD = 0.02  # [s] of a flight's ends left out of its ballistic rows
 RB_CUTOFF = 10.0  # [Hz] smoothing of the rigid-body rows (the Vicon noise, differentiated)
 # the link parameters' own tolerance on their standard deviation (a link's inertia is a
@@ -94,6 +98,30 @@ class RobotSysIdResult:
     relative_residual: dict[str, float]  # per row group: RMS residual / RMS largest term
     rows: dict[str, int]  # per row group: how many rows the records gave
     phases: dict[str, float]  # seconds of harness, flight and stance rows
+    # per actuator and record, the reported voltage's timing found (_voltage_shift) [samples]
+    voltage_shift: dict[str, list[float]] = field(default_factory=dict)
+
+    def actuator_result(self, name: str, prior: HypoSeaParams) -> SysIdResult:
+        """One actuator's results in the bench identification's form (for its YAML writer)."""
+        estimates = dict(self.actuators[name], I_j=prior.I_j)
+        std = dict(self.actuator_std[name], I_j=0.0)
+        prefix = f'{name}.'
+        unseparated = {
+            k.removeprefix(prefix): why
+            for k, why in self.unseparated.items()
+            if k.startswith(prefix)
+        }
+        return SysIdResult(
+            estimates=estimates,
+            std=std,
+            prior=prior.parameter_vector(),
+            residual_rms={},
+            t=np.zeros(0),
+            relative_residual={
+                g: r for g, r in self.relative_residual.items() if g.endswith(f' {name}')
+            },
+            unseparated=unseparated,
+        )
 
     def link_params(self, base: RobotParams, unseparated: bool = False) -> dict[str, LinkParams]:
         """The description's links with the identified mass, inertia and CoM.
@@ -123,6 +151,7 @@ class _Rows:
 
     blocks: dict[str, tuple[list[FloatArray], list[FloatArray]]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
+    voltage_shift: dict[str, list[float]] = field(default_factory=dict)  # [samples] per record
 
     def add(self, group: str, a: FloatArray, y: FloatArray) -> None:
         rows, ys = self.blocks.setdefault(group, ([], []))
@@ -176,6 +205,33 @@ def _smooth(y: FloatArray, sos: FloatArray, margin: int) -> FloatArray:
     return out
 
 
+def _shifted(y: FloatArray, shift: float) -> FloatArray:
+    """The signal advanced by `shift` samples (linear interpolation; the ends held)."""
+    k = np.arange(y.size, dtype=float)
+    out: FloatArray = np.interp(k + shift, k, y)
+    return out
+
+
+def _voltage_shift(raw: dict[str, FloatArray], sos: FloatArray, margin: int) -> float:
+    """The timing of the reported voltage that explains the electrical equation best.
+
+    Boards report the duty applied before the sample or from it on (and a driver may stamp
+    later than it samples): each is a shift of the voltage by a fraction of a period. E1
+    (v = R i + L di/dt + K_T w_r) alone is solved for each candidate shift [samples]; the
+    one with the smallest residual is taken.
+    """
+    A = np.column_stack([_smooth(raw[k], sos, margin) for k in ('i', 'di', 'w_r')])
+
+    def residual(shift: float) -> float:
+        y = _smooth(_shifted(raw['v'], shift), sos, margin)
+        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        return float(np.mean((y - A @ sol) ** 2))
+
+    coarse = min(VOLTAGE_SHIFTS, key=residual)
+    fine = coarse + np.arange(-0.25, 0.2501, 0.025)  # L_m moves by R_m h per sample
+    return float(min(fine, key=residual))
+
+
 def _record_rows(
     record: RobotRecord, prior: RobotParams, cutoff: float, rb_cutoff: float, rows: _Rows
 ) -> None:
@@ -219,6 +275,9 @@ def _record_rows(
             grid, a.t, a.rotor_angle, a.spring_deflection, a.motor_current,
             a.applied_voltage, prior.actuators[name],
         )  # fmt: skip
+        shift = _voltage_shift(raw, sos, margin)
+        raw['v'] = _shifted(raw['v'], shift)
+        rows.voltage_shift.setdefault(name, []).append(shift)
         sig[name] = {k: _smooth(v, sos, margin) for k, v in raw.items()}
     q_cols, v_cols, a_cols = [], [], []
     for y in (b.x_hip, b.z_hip, b.theta_body):
@@ -533,7 +592,7 @@ def identify_robot(
     sol, rows = solve(1.0)
     acts, act_std, links, link_std, correlation = _physical(sol)
     for name, e in acts.items():
-        for k in ('R_m', 'L_m', 'K_T', 'I_r', 'K_e'):
+        for k in ('R_m', 'K_T', 'K_e'):
             if e[k] <= 0.0:
                 raise IdentificationError(
                     f'{name}: identified {k} = {e[k]:g} is not positive: the records do not '
@@ -562,6 +621,8 @@ def identify_robot(
     ) -> None:
         label = f'{owner}.{key}'
         reasons = []
+        if value <= 0.0 and key in ('L_m', 'I_r', 'mass', 'inertia'):
+            reasons.append(f'{value:.3g} is not physical')
         cols = [f'{owner}.{c}' for c in columns]
         held = [c for c in cols if c in sol.fixed]
         if held:
@@ -600,4 +661,5 @@ def identify_robot(
         relative_residual=sol.relative,
         rows=sol.counts,
         phases=dict(rows.seconds),
+        voltage_shift=rows.voltage_shift,
     )

@@ -163,9 +163,8 @@ def uniform_grid(
     dt = float(np.median(np.diff(t)))
     t0 = float(t[0]) if start is None else start
     t1 = float(t[-1]) if end is None else end
-    grid = t0 + np.arange(round((t1 - t0) / dt) + 1) * dt
-    out: FloatArray = grid[grid <= t1 + 1e-12]
-    return out
+    grid: FloatArray = t0 + np.arange(round((t1 - t0) / dt) + 1, dtype=np.float64) * dt
+    return grid[grid <= t1 + 1e-12]
 
 
 def low_pass(cutoff: float, fs: float) -> FloatArray:
@@ -435,8 +434,9 @@ def _excitation(signals: tuple[FloatArray, FloatArray, FloatArray, FloatArray]) 
     if float(np.ptp(theta_e)) >= EXCITED_DEFLECTION:
         return (
             f"{spans}: enough excitation, so the joint equation's load is wrong: it is a bench "
-            'load (--load-inertia, --load-mgl); a record of the robot (harness, hopping) '
-            "loads the joint with the links' dynamics, which jimi sysid does not model yet"
+            'load (--load-inertia, --load-mgl); for a record of the robot (harness, hopping), '
+            'whose joints the links load, record the Vicon poses too (record profile sysid) '
+            'and identify with --load robot'
         )
     return (
         f'{spans}: it does not excite the actuator enough (deflect the spring over ~0.5 rad '

@@ -1,9 +1,15 @@
-"""`jimi sysid BAG -o params.yaml [--actuator NAME] [--report FILE]`: offline identification.
+"""`jimi sysid BAG [BAG ...] -o params.yaml [--load auto|robot|bench] [--report FILE]`.
 
-Reads every `actuators/<name>/state` of the bag (rosbags, no DDS), identifies the HypoSEA
-parameters per actuator (sysid.identify: central differences, zero-phase smoothing, iterated
-weighted least squares), runs the EKF with the identified values to check the power balance,
-and writes the `actuators:` YAML (jimi_description format) and optionally a report.
+Offline identification from bags (rosbags, no DDS), in one of two ways:
+- robot (records of the robot: both `actuators/<name>/state` and the `vicon/<body>/pose`
+  topics, e.g. a harness excitation and a hopping run): robot_sysid.identify_robot, the
+  HypoSEAs loaded by the rigid body and the links' masses and inertias; writes the
+  `actuators:` and `links:` YAML;
+- bench (one bag of actuators on a bench with a told load, --load-inertia, --load-mgl):
+  sysid.identify per actuator, then the EKF with the identified values checks the power
+  balance; writes the `actuators:` YAML.
+`--load auto` (default) takes robot when every bag has both actuators and Vicon poses.
+Both write jimi_description's format, which `params:=` loads into every node.
 """
 
 from __future__ import annotations
@@ -17,20 +23,31 @@ import numpy as np
 from tqdm import tqdm
 
 from jimi_description.errors import DescriptionError
-from jimi_description.params import HypoSeaParams, load_robot
+from jimi_description.params import HypoSeaParams, RobotParams, load_robot
 from jimi_estimator.bag_io import ActuatorRecord, read_actuator_states
 from jimi_estimator.errors import EstimatorError
 from jimi_estimator.filters import FilterConfig, HypoSeaFilter, Measurement, StepRecord
-from jimi_estimator.report import actuator_yaml, write_report
+from jimi_estimator.report import actuator_yaml, links_yaml, write_report, write_robot_report
+from jimi_estimator.robot_record import has_vicon_poses, read_robot_record
+from jimi_estimator.robot_sysid import identify_robot
 from jimi_estimator.smoother import rts_smooth, trajectory_power_flows
 from jimi_estimator.sysid import BenchLoad, SysIdResult, identify
 
-HELP = 'Identify HypoSEA parameters from a bag: writes an actuator YAML and a report.'
+HELP = 'Identify HypoSEA and link parameters from bags: writes a parameter YAML and a report.'
+LOADS = ('auto', 'robot', 'bench')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `jimi sysid`."""
-    parser.add_argument('bag', help='bag folder or .mcap file with actuators/<name>/state')
+    parser.add_argument(
+        'bags', nargs='+', metavar='BAG', help='bag folder(s) or .mcap file(s) of the records'
+    )
+    parser.add_argument(
+        '--load',
+        choices=LOADS,
+        default='auto',
+        help="the joints' load: the robot's links (bags with Vicon poses) or a told bench load",
+    )
     parser.add_argument('-o', '--output', required=True, help='parameter YAML to write')
     parser.add_argument('--actuator', default=None, help='only this actuator (hip, knee)')
     parser.add_argument('--report', default=None, help='Markdown report to write (+ PNG plots)')
@@ -87,10 +104,68 @@ def power_balance(record: ActuatorRecord, params: HypoSeaParams) -> dict[str, fl
     }
 
 
+def run_robot(args: argparse.Namespace, robot: RobotParams) -> None:
+    """The robot identification of the module docstring."""
+    if args.actuator or args.load_inertia or args.load_mgl:
+        raise EstimatorError(
+            '--actuator, --load-inertia and --load-mgl are for a bench (--load bench); the '
+            'robot identification takes both actuators and the links as the load'
+        )
+    records = [read_robot_record(bag, robot) for bag in args.bags]
+    result = identify_robot(records, robot, cutoff=args.cutoff)
+    source = ', '.join(args.bags)
+    results = {
+        name: (robot.actuators[name], result.actuator_result(name, robot.actuators[name]))
+        for name in result.actuators
+    }
+    for key, why in result.unseparated.items():
+        if key.endswith('.I_j'):
+            continue
+        owner, param = key.split('.')
+        value = (result.actuators.get(owner) or result.links[owner])[param]
+        kept = 'written anyway' if args.write_unseparated else 'the prior is kept'
+        print(
+            f'jimi sysid: warning: {owner}: {param} = {value:.4g} is not determined by these '
+            f'records ({why}); {kept}',
+            file=sys.stderr,
+        )
+    text = actuator_yaml(results, source, args.write_unseparated)
+    text += links_yaml(result, robot, args.write_unseparated)
+    Path(args.output).write_text(text)
+    print(f'sysid: wrote {args.output}')
+    phases = ', '.join(f'{k} {v:.1f} s' for k, v in result.phases.items())
+    print(f'  rigid-body rows: {phases}')
+    shifts = ', '.join(f'{n} {v}' for n, v in result.voltage_shift.items())
+    print(f'  reported voltage timing [samples after the stamp]: {shifts}')
+    for owner, values in (*result.actuators.items(), *result.links.items()):
+        line = ', '.join(
+            f'{k} {v:.4g}' + ('?' if f'{owner}.{k}' in result.unseparated else '')
+            for k, v in values.items()
+        )
+        print(f'  {owner}: {line}')
+    if result.unseparated:
+        print('  (?: not separated by these records)')
+    if args.report:
+        write_robot_report(Path(args.report), result, robot, source)
+        print(f'sysid: wrote {args.report}')
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the identification; 0 on success, 1 on an error (printed)."""
     try:
         robot = load_robot(args.robot)
+        load_kind = args.load
+        if load_kind == 'auto':
+            load_kind = 'robot' if all(has_vicon_poses(b) for b in args.bags) else 'bench'
+        if load_kind == 'robot':
+            run_robot(args, robot)
+            return 0
+        if len(args.bags) != 1:
+            raise EstimatorError(
+                f'{len(args.bags)} bags: a bench identification takes one (the robot '
+                'identification, --load robot, takes several; it needs their Vicon poses)'
+            )
+        args.bag = args.bags[0]
         load = BenchLoad(args.load_inertia, args.load_mgl)
         bars: list[tqdm] = []  # created on the first progress call (after the bag opened)
 

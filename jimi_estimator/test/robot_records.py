@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -20,7 +21,9 @@ from jimi_control.controller import CentroidalController
 from jimi_control.excitation import Excitation, ExcitationSettings, JointSample
 from jimi_control.gains import offline_gains
 from jimi_control.hyposea_torque import MODE_DISABLED, ActuatorMeasurement, HypoSeaTorqueController
+from jimi_description.hyposea import spring_torque
 from jimi_description.params import ACTUATOR_NAMES, LinkParams, RobotParams
+from jimi_estimator.bag_io import PlanarPose, StateSample, write_actuator_bag
 from jimi_estimator.robot_record import (
     ActuatorSamples,
     BodyPoses,
@@ -80,9 +83,9 @@ class _Readings:
             r = self.sensors.status(name)
             if r is None:
                 continue
-            # the voltage is the one applied from this sample on (set by `applied`)
+            # as jimi_sim's boards report it: the voltage applied over the period before
             self.status[name].append(
-                [r.stamp, r.rotor_angle, r.spring_deflection, r.motor_current, math.nan]
+                (r.stamp, r.rotor_angle, r.spring_deflection, r.motor_current, r.applied_voltage)
             )
             self.latest[name] = ActuatorMeasurement(
                 sim.t, r.joint_angle, r.spring_deflection, r.rotor_velocity, r.rotor_angle,
@@ -97,17 +100,11 @@ class _Readings:
                 (v.capture_time, v.position[0], v.position[2], theta)
             )
 
-    def applied(self, u: dict[str, float], bus_voltage: float) -> None:
-        """The voltages applied from the latest samples on, as the board reports them."""
-        for name, rows in self.status.items():
-            if rows and math.isnan(rows[-1][4]):
-                rows[-1][4] = max(-bus_voltage, min(bus_voltage, u[name]))
-
     def record(self, prior: RobotParams, source: str) -> RobotRecord:
         """The readings as the identification gets them (the prior's geometry for the base)."""
         acts = {}
         for name, rows in self.status.items():
-            a = np.array([r for r in rows if not math.isnan(r[4])])
+            a = np.array(rows)
             a = a[np.argsort(a[:, 0])]
             acts[name] = ActuatorSamples(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4])
         poses = {}
@@ -130,7 +127,6 @@ def harness_record(
     for _ in range(round(duration / 1e-3)):
         latest = readings.latest
         if len(latest) < len(ACTUATOR_NAMES):
-            readings.applied(dict.fromkeys(ACTUATOR_NAMES, 0.0), sim.bus_voltage)
             sim.step(dict.fromkeys(ACTUATOR_NAMES, 0.0))
             readings.poll(sim)
             continue
@@ -144,7 +140,6 @@ def harness_record(
         for (name, loop), tau_j in zip(loops.items(), tau, strict=True):
             cmd = loop.step(sim.t, tau_j, latest[name])
             u[name] = 0.0 if cmd.mode == MODE_DISABLED else cmd.v_md
-        readings.applied(u, sim.bus_voltage)
         sim.step(u)
         readings.poll(sim)
     return readings.record(prior, f'harness seed {seed}')
@@ -172,7 +167,6 @@ def hopping_record(
             for k, (name, loop) in enumerate(loops.items()):
                 cmd = loop.step(sim.t, float(tau[k]), readings.latest[name])
                 u[name] = 0.0 if cmd.mode == MODE_DISABLED else cmd.v_md
-        readings.applied(u, sim.bus_voltage)
         sim.step(u)
         sim.step(u)
         readings.poll(sim)
@@ -180,3 +174,43 @@ def hopping_record(
         if sim.fallen:
             break
     return readings.record(prior, f'hopping seed {seed}'), hops
+
+
+def write_bag(
+    record: RobotRecord, prior: RobotParams, path: Path, bus_voltage: float = 42.0
+) -> None:
+    """The record as a bag of the sysid profile: actuator states and the torso's Vicon pose.
+
+    The torso's pose is put back together from the record's base (its CoM frame a above the
+    hip), so reading the bag gives the same base.
+    """
+    streams = {}
+    for name, a in record.actuators.items():
+        p = prior.actuators[name]
+        joint = a.joint_angle(p.G_er, p.G_je)
+        streams[name] = [
+            StateSample(
+                t=float(a.t[k]),
+                sequence=k,
+                rotor_angle=float(a.rotor_angle[k]),
+                spring_deflection=float(a.spring_deflection[k]),
+                joint_angle=float(joint[k]),
+                spring_torque=float(spring_torque(float(a.spring_deflection[k]), p)),
+                motor_current=float(a.motor_current[k]),
+                bus_voltage=bus_voltage,
+                applied_duty=float(a.applied_voltage[k]) / bus_voltage,
+            )
+            for k in range(a.t.size)
+        ]
+    b = record.base
+    a_body = prior.body.a
+    body = [
+        PlanarPose(
+            float(t),
+            float(x - a_body * math.sin(th)),
+            float(z + a_body * math.cos(th)),
+            float(th),
+        )
+        for t, x, z, th in zip(b.t, b.x_hip, b.z_hip, b.theta_body, strict=True)
+    ]
+    write_actuator_bag(path, streams, {'body': body})

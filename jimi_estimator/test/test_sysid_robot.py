@@ -8,9 +8,10 @@ import math
 
 import numpy as np
 import pytest
-from robot_records import harness_record, hopping_record, random_truth
+from robot_records import harness_record, hopping_record, random_truth, write_bag
 
 from jimi_description.params import load_robot
+from jimi_estimator import sysid_cli
 from jimi_estimator.errors import IdentificationError
 from jimi_estimator.robot_sysid import identify_robot
 
@@ -79,3 +80,52 @@ def test_a_record_without_both_actuators_is_refused_naming_what_is_missing(prior
     with pytest.raises(IdentificationError, match='no record'):
         identify_robot([], prior)
     assert math.isfinite(rec.base.theta_body[0])
+
+
+def test_jimi_sysid_identifies_the_robot_from_its_bags_and_params_reloads_it(
+    prior, tmp_path, capsys
+):
+    """Bags of the sysid profile in, one YAML out, which load_robot(params_file) (every
+    node's `params:=`) reads back with the identified actuators and links."""
+    truth = random_truth(prior, np.random.default_rng(11))
+    bags = []
+    for label, record in (
+        ('harness', harness_record(truth, prior, 16.0, seed=11)),
+        ('hopping', hopping_record(truth, prior, 8.0, seed=111)[0]),
+    ):
+        bags.append(tmp_path / label)
+        write_bag(record, prior, bags[-1])
+    out, report = tmp_path / 'identified.yaml', tmp_path / 'report.md'
+    code = sysid_cli.main(
+        [*map(str, bags), '-o', str(out), '--report', str(report), '--no-progress']
+    )
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    assert 'rigid-body rows: harness' in printed.out and 'links:' in out.read_text()
+    loaded = load_robot('as_built', out)
+    for name in ('body', 'thigh', 'shank'):
+        assert getattr(loaded, name).mass == pytest.approx(getattr(truth, name).mass, rel=0.03)
+        assert getattr(loaded, name).a == getattr(prior, name).a
+    result_text = report.read_text()
+    assert '## Links' in result_text and '| about the foot: pitch |' in result_text
+    for name in ('hip', 'knee'):
+        got, true_p, prior_p = loaded.actuators[name], truth.actuators[name], prior.actuators[name]
+        assert got.K_T == pytest.approx(true_p.K_T, rel=0.05)
+        assert got.I_j == prior_p.I_j  # lumped into the link: the prior is kept
+        # a value the records do not separate is the prior's, and a warning said so
+        if f'{name}: b_r = ' in printed.err:
+            assert got.b_r == prior_p.b_r
+        else:
+            assert got.b_r == pytest.approx(true_p.b_r, rel=0.05)
+
+
+def test_jimi_sysid_says_which_load_needs_what(prior, tmp_path, capsys):
+    truth = random_truth(prior, np.random.default_rng(12))
+    record = harness_record(truth, prior, 6.0, seed=12)
+    bag = tmp_path / 'harness'
+    write_bag(record, prior, bag)
+    out = str(tmp_path / 'p.yaml')
+    assert sysid_cli.main([str(bag), str(bag), '--load', 'bench', '-o', out]) == 1
+    assert '2 bags: a bench identification takes one' in capsys.readouterr().err
+    assert sysid_cli.main([str(bag), '--load-mgl', '3.0', '-o', out, '--load', 'robot']) == 1
+    assert '--load-inertia and --load-mgl are for a bench' in capsys.readouterr().err

@@ -85,6 +85,7 @@ launch:
               - from: $(var overrides)
               - {name: use_sim_time, value: $(var use_sim_time)}
               - {name: robot, value: $(var robot)}
+              - {name: params_file, value: $(var params)}
         - node:
             if: $(equals $(var controller) exciter)
             pkg: jimi_control

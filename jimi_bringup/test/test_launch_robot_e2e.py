@@ -219,31 +219,42 @@ def test_robot_brings_up_the_whole_topic_graph(
             os.kill(pid, 0)
 
 
-def test_one_identified_yaml_reaches_every_node_that_uses_actuator_parameters(
+def test_one_identified_yaml_reaches_every_node_that_uses_its_parameters(
     ros_env: dict[str, str], tmp_path: Path
 ) -> None:
     """`params:=` (a `jimi sysid` YAML) is merged by the driver (spring torque), the HypoSEA
-    estimator, the centroidal controller and the torque loops: each reports the values it
-    loaded on diagnostics (`actuator_params`), and each shows the file's, not the robot's."""
+    estimator, the centroidal controller and the torque loops (actuators), and by the
+    controller and the robot state estimator (links): each reports the values it loaded on
+    diagnostics (`actuator_params`, `link_params`), and each shows the file's, not the
+    robot's."""
     from diagnostic_msgs.msg import DiagnosticArray
     from test_launch_e2e import Launch
 
     skip_unless_installed('sim_udp')
     identified = tmp_path / 'identified.yaml'
-    identified.write_text('actuators:\n  hip: {K_e: 23456.7, l_p: 0.00421, R_m: 1.987}\n')
-    wanted = {  # diagnostics status name -> the value key that holds hip's parameters
+    identified.write_text(
+        'actuators:\n  hip: {K_e: 23456.7, l_p: 0.00421, R_m: 1.987}\n'
+        'links:\n  body: {mass: 8.123, inertia: 0.2468}\n'
+    )
+    actuator_keys = {  # diagnostics status name -> the value key that holds hip's parameters
         'motor_board_driver: hip': 'actuator_params',
         'hyposea_estimator: hip': 'actuator_params',
         'hyposea_torque_controller: hip': 'actuator_params',
         'centroidal_controller: controller': 'actuator_params hip',
     }
-    seen: dict[str, str] = {}
+    link_keys = {
+        'centroidal_controller: controller': 'link_params',
+        'robot_state_estimator': 'link_params',
+    }
+    wanted = {(n, k) for n, k in actuator_keys.items()} | {(n, k) for n, k in link_keys.items()}
+    seen: dict[tuple[str, str], str] = {}
 
     def on(msg: DiagnosticArray) -> None:
         for st in msg.status:
-            if st.name in wanted:
-                values = {kv.key: kv.value for kv in st.values}
-                seen[st.name] = values.get(wanted[st.name], '')
+            values = {kv.key: kv.value for kv in st.values}
+            for name, key in wanted:
+                if st.name == name and key in values:
+                    seen[(name, key)] = values[key]
 
     context = Context()
     rclpy.init(context=context)
@@ -264,12 +275,18 @@ def test_one_identified_yaml_reaches_every_node_that_uses_actuator_parameters(
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    assert set(seen) == set(wanted), (seen, launch.text()[-3000:])
-    for name, summary in seen.items():
+    assert set(seen) == wanted, (seen, launch.text()[-3000:])
+    for (name, key), summary in seen.items():
         values = dict(item.split('=') for item in summary.split())
-        assert (values['K_e'], values['l_p'], values['R_m']) == ('23456.7', '0.00421', '1.987'), (
-            name, summary,
-        )  # fmt: skip
+        if key == 'link_params':
+            assert (values['body.mass'], values['body.inertia']) == ('8.123', '0.2468'), (
+                name, summary,
+            )  # fmt: skip
+            assert values['thigh.mass'] == '2.5'  # not in the file: the description's
+        else:
+            assert (values['K_e'], values['l_p'], values['R_m']) == (
+                '23456.7', '0.00421', '1.987',
+            ), (name, summary)  # fmt: skip
 
 
 def test_the_hung_robot_is_excited_and_recorded_for_identification(

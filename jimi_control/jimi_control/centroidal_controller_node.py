@@ -40,7 +40,7 @@ from jimi_control.errors import ControlError
 from jimi_control.gains import PARAMETERS, ControlGains
 from jimi_control.node_params import declare_controller_parameters
 from jimi_control.ros_helpers import diagnostics
-from jimi_description.params import actuator_summary, load_robot
+from jimi_description.params import actuator_summary, link_summary, load_robot
 from jimi_msgs.msg import (  # type: ignore[attr-defined]
     ControllerStatus,
     JointTorqueCommand,
@@ -58,7 +58,11 @@ class CentroidalControllerNode(Node):
         self.trigger, self.status_every = settings.trigger, settings.status_every
         self.robot = load_robot(robot_name, settings.params_file)
         self.actuator_params = {
-            f'actuator_params {n}': actuator_summary(a) for n, a in self.robot.actuators.items()
+            'link_params': link_summary(self.robot),
+            **{
+                f'actuator_params {n}': actuator_summary(a)
+                for n, a in self.robot.actuators.items()
+            },
         }
         gains = ControlGains.from_dict(values)
         warm_up.controller(self.robot, gains, str(backend))

@@ -311,6 +311,15 @@ IDENTIFIED = ('R_m', 'K_T', 'I_r', 'b_r', 'b_j', 'K_e', 'l_p')
 """The actuator values `jimi sysid` identifies that the nodes' diagnostics report."""
 
 
+def link_summary(robot: RobotParams) -> str:
+    """The link masses and inertias in use, for diagnostics ('body.mass=7.6 ...')."""
+    return ' '.join(
+        f'{name}.{key}={getattr(getattr(robot, name), key):.6g}'
+        for name in ('body', 'thigh', 'shank')
+        for key in ('mass', 'inertia')
+    )
+
+
 def actuator_summary(params: HypoSeaParams) -> str:
     """The identified values of one actuator in use, for diagnostics ('K_e=1234 ...')."""
     return ' '.join(f'{name}={getattr(params, name):.6g}' for name in IDENTIFIED)

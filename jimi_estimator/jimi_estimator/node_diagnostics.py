@@ -29,12 +29,18 @@ def _status(
     return status
 
 
-def robot_state_status(core: RobotStateEstimator, node_rejected: int) -> DiagnosticStatus:
-    """robot_state_estimator: source body, rejected inputs (node's and core's), switches."""
+def robot_state_status(
+    core: RobotStateEstimator, node_rejected: int, link_params: str = ''
+) -> DiagnosticStatus:
+    """robot_state_estimator: source body, rejected inputs (node's and core's), switches.
+
+    link_params: the link values in use (jimi_description.link_summary).
+    """
     values = {
         'rejected_inputs': node_rejected + core.rejected,
         'body_switches': core.switches,
         'source_body': core.source,
+        'link_params': link_params,
     }
     message = f'source {core.source or "none"}'
     return _status('robot_state_estimator', 'robot', node_rejected == 0, message, values)

@@ -137,8 +137,9 @@ def robot_state_settings(node: Node) -> RobotStateSettings:
         raise EstimatorParameterError(
             f'joint_source = {joint_source!r}: allowed joint_states, actuators'
         )
+    params_file = declare_read_only(node, 'params_file', '', '`jimi sysid` YAML or ""')
     rate = values.pop('rate')
-    params = load_robot(robot)
+    params = load_robot(robot, str(params_file))
     config = StateConfig(base_model=str(base_model), backend=str(backend), **values)
     return RobotStateSettings(params, joint_source, rate, config)
 

@@ -21,6 +21,7 @@ from jimi_common import intra_process as ipc
 from jimi_common import qos, topics
 from jimi_common.clock import now_seconds
 from jimi_common.executor import run_node
+from jimi_description.params import link_summary
 from jimi_estimator import warm_up
 from jimi_estimator.conversions import (
     fill_joint_state,
@@ -46,6 +47,7 @@ class RobotStateEstimatorNode(Node):
         settings = robot_state_settings(self)
         self.joint_source = settings.joint_source
         params, config = settings.params, settings.config
+        self.link_params = link_summary(params)
         if config.backend == 'compiled':
             warm_up.robot_state(params, config)
         self.core = RobotStateEstimator(params, config)
@@ -140,7 +142,7 @@ class RobotStateEstimatorNode(Node):
             self.pub.publish(fill_robot_state(self._state_msg, est))
 
     def _diagnostics(self) -> None:
-        status = robot_state_status(self.core, self.rejected)
+        status = robot_state_status(self.core, self.rejected, self.link_params)
         self.diag_pub.publish(diagnostic_array(self, [status]))
 
 

@@ -336,7 +336,7 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
     out = tmp_path / 'id.yaml'
     result = subprocess.run(
         [sys.executable, '-m', 'jimi_bringup.cli.main', 'sysid', str(bag), '-o', str(out),
-         '--no-progress'],
+         '--robot', 'design', '--no-progress'],  # the simulator's robot
         capture_output=True, text=True, env=ros_env, timeout=600,
     )  # fmt: skip
     assert result.returncode == 0, (spans, result.stderr)
@@ -346,11 +346,12 @@ def test_the_hung_robot_is_excited_and_recorded_for_identification(
     assert set(identified['links']) == {'body', 'thigh', 'shank'}
     from jimi_description.params import load_robot
 
-    prior = load_robot('as_built')
-    assert identified['links']['body']['mass'] == prior.body.mass
+    truth = load_robot('design')  # the simulated robot: also the prior here
+    assert identified['links']['body']['mass'] == truth.body.mass
     for name in ('hip', 'knee'):
         values = identified['actuators'][name]
-        assert all(values[k] > 0 for k in ('R_m', 'K_T', 'K_e', 'I_r')), values
+        assert values['K_T'] == pytest.approx(truth.actuators[name].K_T, rel=0.05), values
+        assert values['R_m'] == pytest.approx(truth.actuators[name].R_m, rel=0.05), values
     if min(spans.values()) <= 0.45:  # starved torque loops track less torque on a slow host
         from test_demo_graph import _judge_capacity
 

@@ -11,7 +11,7 @@ inertial CoM may differ from it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,7 @@ class RobotRecord:
     actuators: dict[str, ActuatorSamples]
     base: BaseSamples
     source: str = ''
+    vicon_lag: float = 0.0  # [s] removed from the Vicon stamps (vicon_lag()), 0 if not found
 
 
 @dataclass(frozen=True)
@@ -137,6 +138,46 @@ def has_vicon_poses(bag: Path | str) -> bool:
         raise BagError(f'{bag}: cannot read (corrupt or truncated bag?): {exc}') from None
 
 
+VICON_JOINTS = {'hip': ('body', 'thigh'), 'knee': ('thigh', 'shank')}
+MAX_LAG = 0.03  # [s] searched either way
+LAG_STEP = 2.5e-4  # [s]
+
+
+def vicon_lag(
+    poses: dict[str, BodyPoses], actuators: dict[str, ActuatorSamples], robot: RobotParams
+) -> float | None:
+    """How late the Vicon stamps are against the encoders' [s] (None: no two bodies moved).
+
+    The same joint angle from the Vicon bodies (theta of the link below minus the link above)
+    and from the encoders differs by a constant offset and by the time the bridge's latency
+    setting leaves uncompensated: the lag minimizing their difference, over both joints.
+    Base and joint angles a few ms apart would load the rigid-body rows with a phantom torque.
+    """
+    pairs = []
+    for name, (upper, lower) in VICON_JOINTS.items():
+        if upper not in poses or lower not in poses:
+            continue
+        a, p = actuators[name], robot.actuators[name]
+        t = poses[upper].t
+        q_vicon = np.interp(t, poses[lower].t, poses[lower].theta) - poses[upper].theta
+        if float(np.std(q_vicon)) < 0.02:  # [rad] the joint hardly moved
+            continue
+        pairs.append((t, q_vicon, a.t, a.joint_angle(p.G_er, p.G_je)))
+    if not pairs:
+        return None
+    lags = np.arange(-MAX_LAG, MAX_LAG + LAG_STEP / 2, LAG_STEP)
+
+    def cost(lag: float) -> float:
+        total = 0.0
+        for t, q_vicon, t_enc, q_enc in pairs:
+            inside = (t > t_enc[0] + MAX_LAG) & (t < t_enc[-1] - MAX_LAG)
+            d = q_vicon[inside] - np.interp(t[inside] - lag, t_enc, q_enc)
+            total += float(np.var(d))
+        return total
+
+    return float(min(lags, key=cost))
+
+
 def read_vicon_poses(bag: Path | str) -> dict[str, BodyPoses]:
     """Every `vicon/<body>/pose` of a bag, occluded and invalid poses dropped."""
     path = Path(bag)
@@ -194,4 +235,6 @@ def read_robot_record(
             f'{bag}: no vicon/<body>/pose topic: the robot identification needs the Vicon '
             'poses (record profile sysid records them)'
         )
-    return RobotRecord(actuators, base_from_poses(poses, actuators, robot), str(bag))
+    lag = vicon_lag(poses, actuators, robot) or 0.0
+    poses = {b: replace(p, t=p.t - lag) for b, p in poses.items()}
+    return RobotRecord(actuators, base_from_poses(poses, actuators, robot), str(bag), lag)

@@ -112,6 +112,8 @@ def run_robot(args: argparse.Namespace, robot: RobotParams) -> None:
             'robot identification takes both actuators and the links as the load'
         )
     records = [read_robot_record(bag, robot) for bag in args.bags]
+    lags = ', '.join(f'{1e3 * r.vicon_lag:.2f}' for r in records)
+    print(f'  Vicon stamps later than the encoders by [ms]: {lags} (removed)')
     result = identify_robot(records, robot, cutoff=args.cutoff)
     source = ', '.join(args.bags)
     results = {
@@ -135,7 +137,10 @@ def run_robot(args: argparse.Namespace, robot: RobotParams) -> None:
     print(f'sysid: wrote {args.output}')
     phases = ', '.join(f'{k} {v:.1f} s' for k, v in result.phases.items())
     print(f'  rigid-body rows: {phases}')
-    shifts = ', '.join(f'{n} {v}' for n, v in result.voltage_shift.items())
+    shifts = ', '.join(
+        f'{n} {", ".join(f"{v:.3g}" for v in values)}'
+        for n, values in result.voltage_shift.items()
+    )
     print(f'  reported voltage timing [samples after the stamp]: {shifts}')
     for owner, values in (*result.actuators.items(), *result.links.items()):
         line = ', '.join(

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from robot_records import harness_record, hopping_record, random_truth, write_bag
 
+from jimi_bringup.sysid_experiments import harness_record, hopping_record, random_truth, write_bag
 from jimi_description.params import load_robot
 from jimi_estimator import sysid_cli
 from jimi_estimator.errors import IdentificationError

@@ -1,4 +1,4 @@
-"""Simulated identification records of the robot, as its sensors would give them.
+"""Simulated identification experiments: records of the robot as its sensors would give them.
 
 The robot is jimi_sim's (HypoSEAs with their winding, rotor, gears and nonlinear spring; the
 rigid body; the harness), its true parameters drawn at random around the description; the
@@ -11,6 +11,7 @@ Vicon noise at 500 Hz). Two experiments, as in the lab:
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import replace
 import math
 from pathlib import Path
@@ -59,7 +60,9 @@ def random_truth(
             mass=link.mass * (1.0 + rng.uniform(-mass, mass)),
             inertia=link.inertia * (1.0 + rng.uniform(-mass, mass)),
         )
-    return replace(prior, actuators=acts, **links)
+    return replace(
+        prior, actuators=acts, body=links['body'], thigh=links['thigh'], shank=links['shank']
+    )
 
 
 class _Readings:
@@ -74,11 +77,9 @@ class _Readings:
         self.status: dict[str, list[tuple[float, ...]]] = {n: [] for n in ACTUATOR_NAMES}
         self.vicon: dict[str, list[tuple[float, ...]]] = {}
         self.latest: dict[str, ActuatorMeasurement] = {}
-        self.truth: list[tuple[float, ...]] = []  # (t, q, v): the simulator's state
 
     def poll(self, sim: Simulator) -> None:
         """Take a status of each actuator (if its packet arrives) and the Vicon frames due."""
-        self.truth.append((sim.t, *sim.q, *sim.v, *sim.joint_torques()))
         for name in ACTUATOR_NAMES:
             r = self.sensors.status(name)
             if r is None:
@@ -131,9 +132,10 @@ def harness_record(
             readings.poll(sim)
             continue
         # the guard on the exact joint state, as in jimi_sim's harness test
-        truth_joints = [sim.actuator_truth(n) for n in ACTUATOR_NAMES]
-        joints = tuple(
-            JointSample(a.joint_angle, a.joint_velocity, a.spring_deflection) for a in truth_joints
+        hip, knee = (sim.actuator_truth(n) for n in ACTUATOR_NAMES)
+        joints = (
+            JointSample(hip.joint_angle, hip.joint_velocity, hip.spring_deflection),
+            JointSample(knee.joint_angle, knee.joint_velocity, knee.spring_deflection),
         )
         tau = ex.torques(sim.t, joints, sim.t)
         u = {}
@@ -184,7 +186,7 @@ def write_bag(
     The torso's pose is put back together from the record's base (its CoM frame a above the
     hip), so reading the bag gives the same base.
     """
-    streams = {}
+    streams: dict[str, Iterable[StateSample]] = {}
     for name, a in record.actuators.items():
         p = prior.actuators[name]
         joint = a.joint_angle(p.G_er, p.G_je)

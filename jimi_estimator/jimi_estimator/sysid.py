@@ -173,22 +173,6 @@ def low_pass(cutoff: float, fs: float) -> FloatArray:
     return sos
 
 
-def _regressors(
-    grid: FloatArray,
-    t: FloatArray,
-    theta_r: FloatArray,
-    theta_e: FloatArray,
-    current: FloatArray,
-    voltage: FloatArray,
-    p: HypoSeaParams,
-    load: BenchLoad,
-) -> dict[str, FloatArray]:
-    """actuator_signals plus the known bench load on the joint (`tau_known` [N m])."""
-    sig = actuator_signals(grid, t, theta_r, theta_e, current, voltage, p)
-    sig['tau_known'] = load.inertia * sig['a_j'] + load.mgl * np.sin(sig['th_j'])
-    return sig
-
-
 @dataclass
 class _Fit:
     """One weighted least-squares solve at one cut-off."""
@@ -215,7 +199,8 @@ def _fit(
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
     grid = uniform_grid(t)
-    sig = _regressors(grid, t, theta_r, theta_e, current, voltage, prior, load)
+    sig = actuator_signals(grid, t, theta_r, theta_e, current, voltage, prior)
+    sig['tau_known'] = load.inertia * sig['a_j'] + load.mgl * np.sin(sig['th_j'])  # [N m]
     sos = low_pass(cutoff, fs)
     margin = int(0.5 * fs)  # drop filter edge transients [samples]
 

@@ -268,12 +268,13 @@ def _held_real_time(result: dict) -> list[str]:
     return []
 
 
-REAL_TIME_HOST_US = 350.0
+REAL_TIME_HOST_US = 280.0
 """Largest per-period work of the 1 kHz path on this host (bench/cpu_budget.py's fast path,
 measured just before the run) at which the real-time tests judge the graph's capacity. The
 composed graph is one Python process: it took 0.59 CPU s/s at 241 us (docs/BENCHMARKS.md), so
-at 350 us it needs ~0.86 of its one core, and on a slower (or loaded, shared) host it cannot
-keep 1 kHz by construction; there the shortfall is reported as a skip with its figures."""
+at 280 us it needs ~0.69 of its one core, beside the simulator or the board emulator on the
+other; on a slower (or loaded, shared) host it cannot keep 1 kHz by construction (at 330 us the
+estimators fell to 387 and 584 Hz), and the shortfall is reported as a skip with its figures."""
 
 
 def _host_fast_path_us() -> float:

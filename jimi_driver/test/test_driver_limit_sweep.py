@@ -100,14 +100,14 @@ def test_the_boards_file_gets_the_range_and_keeps_its_comments(tmp_path: Path):
     shipped = default_path().read_text()
     file.write_text(shipped)
     written = set_board_values(
-        file, {'knee': {'joint_min': -0.35, 'joint_max': 2.75}}, 'swept 2026-12-24'
+        file, {'knee': {'joint_min': -0.35, 'joint_max': 2.75}}, 'swept by the test'
     )
     assert written == file.resolve()
     text = file.read_text()
     boards = load_boards(file)
     assert (boards['knee'].joint_min, boards['knee'].joint_max) == (-0.35, 2.75)
     assert (boards['hip'].joint_min, boards['hip'].joint_max) == (-2.5, 2.5)  # untouched
-    assert '    joint_min: -0.35  # swept 2026-12-24' in text
+    assert '    joint_min: -0.35  # swept by the test' in text
     # every other line, comments included, is as it was
     changed = [a for a, b in zip(shipped.splitlines(), text.splitlines(), strict=True) if a != b]
     assert len(changed) == 2 and all('knee' not in c and 'joint_' in c for c in changed)

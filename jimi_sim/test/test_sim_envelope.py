@@ -1,0 +1,37 @@
+"""The hopping envelope search (jimi_sim.envelope): a point inside hops at its command and
+says which limit it uses most; a point beyond the robot's reach fails and names the limit
+its attempt ran into."""
+
+import pytest
+
+from jimi_description.params import load_robot
+from jimi_sim.envelope import LIMITS, evaluate, main
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_robot('as_built')
+
+
+def test_a_point_inside_the_envelope_hops_at_its_command(robot):
+    point = evaluate(robot, apex=0.06, speed=0.0, duration=8.0)
+    assert point.hopped and point.cone_violations >= 0
+    assert point.apex == pytest.approx(0.06, rel=0.15)  # [m]
+    assert abs(point.speed) < 0.05  # [m/s] in place
+    assert set(point.utilization) == set(LIMITS)
+    assert all(0.0 <= u < 3.0 for u in point.utilization.values()), point.utilization
+    assert point.utilization['spring torque'] > 0.5  # stance loads the springs
+    joint, _, limit = point.binding.partition(' ')
+    assert (joint in ('hip', 'knee') and limit in LIMITS) or point.binding == 'controller'
+
+
+def test_a_point_beyond_reach_fails_and_names_what_it_ran_into(robot):
+    point = evaluate(robot, apex=0.14, speed=0.0, duration=6.0)
+    assert not point.hopped and point.fallen and point.reason
+    assert point.binding  # a '<joint> <limit>', or 'controller' when no limit was near
+
+
+def test_the_command_refuses_a_run_too_short_to_settle(capsys):
+    with pytest.raises(SystemExit):
+        main(['--duration', '1'])
+    assert 'needs at least 2 s' in capsys.readouterr().err

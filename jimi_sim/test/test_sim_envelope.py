@@ -35,3 +35,16 @@ def test_the_command_refuses_a_run_too_short_to_settle(capsys):
     with pytest.raises(SystemExit):
         main(['--duration', '1'])
     assert 'needs at least 2 s' in capsys.readouterr().err
+
+
+def test_a_3_ms_state_to_torque_delay_keeps_the_hyposeas_hopping(robot):
+    """The floor of the loop's delay margin on the HypoSEAs (docs/CONTROL.md measures
+    the margin itself, 6 ms, with 100 hops per delay)."""
+    from jimi_control.controller import CentroidalController
+    from jimi_sim.scenarios import make_plant, plant_gains, run
+
+    plant = make_plant('jimi_sim_hyposea', robot)
+    ctrl = CentroidalController(robot, plant_gains('jimi_sim_hyposea'))
+    result = run(plant, ctrl, duration=17.0, delay_steps=3)
+    assert not result.fallen, result.reason
+    assert len(result.hops) >= 28

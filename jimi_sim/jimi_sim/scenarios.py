@@ -364,12 +364,75 @@ def step_up(plant: str, robot_name: str, height: float = 0.10):
     return out
 
 
+COMMAND_STEPS = (
+    (0.0, 0.06, 0.0),
+    (6.0, 0.08, 0.0),
+    (12.0, 0.04, 0.0),
+    (18.0, 0.06, 0.3),
+    (24.0, 0.06, 0.0),
+    (30.0, 0.08, 0.2),
+    (36.0, 0.05, 0.45),
+    (42.0, 0.06, 0.0),
+)
+"""(time [s], apex [m], speed [m/s]) commands stepped while hopping: across the HypoSEA
+envelope (jimi_sim.envelope) and back."""
+STEP_SETTLE_APEX = 0.15  # a hop is settled within this share of the apex command [-]
+STEP_SETTLE_SPEED = 0.1  # ... and this of the speed command [m/s]
+
+
+def settled_after(hops: list[Hop], apex: float, speed: float) -> int | None:
+    """Hops before three in a row are within the settling band of (apex, speed); None: never."""
+    for k in range(len(hops) - 2):
+        if all(
+            abs(h.apex_height - apex) <= STEP_SETTLE_APEX * apex
+            and abs(h.speed - speed) <= STEP_SETTLE_SPEED
+            for h in hops[k : k + 3]
+        ):
+            return k
+    return None
+
+
+def command_steps(plant: str, robot_name: str):
+    """Apex and speed commands stepped (COMMAND_STEPS) while hopping: hops to settle each."""
+    robot = load_robot(robot_name)
+    ctrl = CentroidalController(robot, plant_gains(plant))
+
+    def events(t: float, _plant: Plant, c: CentroidalController) -> None:
+        for t0, apex_cmd, speed_cmd in reversed(COMMAND_STEPS):
+            if t >= t0:
+                c.set_apex_target(apex_cmd)
+                c.set_speed_target(speed_cmd)
+                break
+
+    end = COMMAND_STEPS[-1][0] + 6.0
+    res = run(make_plant(plant, robot), ctrl, end, events=events)
+    out = _summary(res)
+    steps = []
+    bounds = [s[0] for s in COMMAND_STEPS[1:]] + [end]
+    for (t0, apex_cmd, speed_cmd), t1 in zip(COMMAND_STEPS, bounds, strict=True):
+        hops = [h for h in res.hops if t0 <= h.liftoff_time < t1]
+        steps.append(
+            {
+                'at_s': t0,
+                'apex_m': apex_cmd,
+                'speed_m_s': speed_cmd,
+                'hops': len(hops),
+                'settled_after_hops': settled_after(hops, apex_cmd, speed_cmd),
+                'last_apex_m': round(hops[-1].apex_height, 4) if hops else math.nan,
+                'last_speed_m_s': round(hops[-1].speed, 3) if hops else math.nan,
+            }
+        )
+    out['steps'] = steps
+    return out
+
+
 SCENARIOS: dict[str, Callable[..., dict[str, Any]]] = {
     'hop_in_place': hop_in_place,
     'apex': apex,
     'speed': speed,
     'push': push,
     'step_up': step_up,
+    'command_steps': command_steps,
 }
 
 

@@ -48,3 +48,28 @@ def test_a_3_ms_state_to_torque_delay_keeps_the_hyposeas_hopping(robot):
     result = run(plant, ctrl, duration=17.0, delay_steps=3)
     assert not result.fallen, result.reason
     assert len(result.hops) >= 28
+
+
+def test_settled_after_counts_the_hops_before_three_in_the_band():
+    from jimi_sim.scenarios import Hop, settled_after
+
+    def hops(apexes):
+        return [Hop(float(k), a, 0.0) for k, a in enumerate(apexes)]
+
+    assert settled_after(hops([0.02, 0.05, 0.06, 0.061, 0.059]), 0.06, 0.0) == 2
+    assert settled_after(hops([0.06, 0.06, 0.03, 0.06]), 0.06, 0.0) is None  # never 3 in a row
+    assert settled_after(hops([0.06, 0.06, 0.06]), 0.06, 0.5) is None  # speed off by 0.5 m/s
+
+
+def test_apex_and_speed_command_steps_while_hopping_on_the_hyposeas():
+    """COMMAND_STEPS across the envelope, as built: no fall over the 48 s; the steps up to
+    8 cm and into 0.2-0.3 m/s settle within 5 hops (docs/CONTROL.md has the ones that do
+    not: down to 4 cm, 0.45 m/s, and back to 0 m/s from it)."""
+    from jimi_sim.scenarios import command_steps
+
+    out = command_steps('jimi_sim_hyposea', 'as_built')
+    assert not out['fallen'], out['reason']
+    steps = {(s['apex_m'], s['speed_m_s'], s['at_s']): s for s in out['steps']}
+    for key in ((0.08, 0.0, 6.0), (0.06, 0.3, 18.0), (0.06, 0.0, 24.0), (0.08, 0.2, 30.0)):
+        settled = steps[key]['settled_after_hops']
+        assert settled is not None and settled <= 5, steps[key]

@@ -26,13 +26,33 @@ from std_srvs.srv import SetBool
 BATCH_TYPE = 'jimi_msgs/msg/MessageBatch'  # a container's telemetry (launching/telemetry.py)
 
 
-def call(node: Node, client: Any, value: bool, timeout: float) -> str | None:
-    """Call a SetBool `client` with `value`; None on success, else the reason."""
-    future = client.call_async(SetBool.Request(data=value))
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done() or future.result() is None:
+RETRY_EVERY = 5.0  # [s] an idempotent call is sent again after this long without a reply
+
+
+def call(
+    node: Node, client: Any, value: bool, timeout: float, idempotent: bool = False
+) -> str | None:
+    """Call a SetBool `client` with `value`; None on success, else the reason.
+
+    idempotent: the request is sent again every RETRY_EVERY s until a reply or `timeout`. A
+    service's reply can be lost (Fast DDS: "failed to send response (timeout)" while the
+    caller's reply reader is still being matched) although the call took effect; only a call
+    that does the same when repeated (setting a pause flag) may be sent twice.
+    """
+    deadline = time.monotonic() + timeout
+    futures = []
+    while True:
+        futures.append(client.call_async(SetBool.Request(data=value)))
+        left = deadline - time.monotonic()
+        wait = min(left, RETRY_EVERY) if idempotent else left
+        rclpy.spin_until_future_complete(node, futures[-1], timeout_sec=max(wait, 0.0))
+        done = [f for f in futures if f.done() and f.result() is not None]
+        if done or time.monotonic() >= deadline or not idempotent:
+            break
+        node.get_logger().warning(f'{client.srv_name}: no reply yet, calling again')
+    if not done:
         return f'{client.srv_name}: no reply within {timeout:g} s'
-    reply = future.result()
+    reply = done[0].result()
     assert reply is not None
     if not reply.success:
         return f'{client.srv_name} refused: {reply.message}'
@@ -173,9 +193,9 @@ def main(args: list[str] | None = None) -> int:
         if unpause:
             steps.append((f'{simulator}/pause', False))
         clients, problem = clients_ready(node, [name for name, _ in steps], timeout)
-        for client, (_, value) in zip(clients, steps, strict=True):
+        for client, (name, value) in zip(clients, steps, strict=True):
             if problem is None:
-                problem = call(node, client, value, timeout)
+                problem = call(node, client, value, timeout, idempotent=name.endswith('/pause'))
         for client in clients:
             node.destroy_client(client)
         if problem is not None:

@@ -267,8 +267,21 @@ def load_robot(name_or_path: str | Path = 'design', params_file: str | Path = ''
     return robot_from_dict(raw, f'{path} + {params_file}' if params_file else str(path))
 
 
+def _merged(base: Any, section: dict[str, Any], kind: str, params_file: Path) -> dict[str, Any]:
+    """`base`'s entries with `section`'s merged over them key by key; unknown names refused."""
+    merged = dict(base or {})
+    for name, values in section.items():
+        if name not in merged:
+            raise DescriptionError(
+                f'params_file {params_file}: {kind} {name!r} is not in the description '
+                f'(allowed {sorted(merged)})'
+            )
+        merged[name] = {**dict(merged[name] or {}), **dict(values or {})}
+    return merged
+
+
 def _with_actuators_of(raw: Any, params_file: Path) -> Any:
-    """`raw` with the `actuators:` entries of `params_file` merged over its own."""
+    """`raw` with the `actuators:` (and `links:`) entries of `params_file` merged over its own."""
     try:
         extra = yaml.safe_load(params_file.read_text()) or {}
     except OSError as exc:
@@ -281,29 +294,13 @@ def _with_actuators_of(raw: Any, params_file: Path) -> Any:
             f'params_file {params_file}: no "actuators:" mapping (expected the YAML of '
             '`jimi sysid`: actuators: {hip: {K_e: ...}, ...})'
         )
-    merged = dict(raw.get('actuators') or {})
-    for name, values in section.items():
-        if name not in merged:
-            raise DescriptionError(
-                f'params_file {params_file}: actuator {name!r} is not in the description '
-                f'(allowed {sorted(merged)})'
-            )
-        merged[name] = {**dict(merged[name] or {}), **dict(values or {})}
-    out = {**raw, 'actuators': merged}
+    out = {**raw, 'actuators': _merged(raw.get('actuators'), section, 'actuator', params_file)}
     links = extra.get('links')
     if links is not None:
-        robot = dict(raw.get('robot') or {})
-        known = dict(robot.get('links') or {})
         if not isinstance(links, dict):
             raise DescriptionError(f'params_file {params_file}: "links:" is not a mapping')
-        for name, values in links.items():
-            if name not in known:
-                raise DescriptionError(
-                    f'params_file {params_file}: link {name!r} is not in the description '
-                    f'(allowed {sorted(known)})'
-                )
-            known[name] = {**dict(known[name] or {}), **dict(values or {})}
-        out['robot'] = {**robot, 'links': known}
+        robot = dict(raw.get('robot') or {})
+        out['robot'] = {**robot, 'links': _merged(robot.get('links'), links, 'link', params_file)}
     return out
 
 

@@ -54,13 +54,11 @@ from jimi_estimator.errors import EstimatorParameterError, IdentificationError
 from jimi_estimator.finite_diff import uniform_central_derivative
 from jimi_estimator.robot_record import RobotRecord
 from jimi_estimator.sysid import (
-    MAX_CORRELATION,
-    MAX_CUTOFF_SPREAD,
     MAX_RELATIVE_STD,
-    MIN_TERM_SHARE,
     SysIdResult,
     actuator_signals,
     low_pass,
+    separation_reasons,
     uniform_grid,
 )
 
@@ -628,17 +626,14 @@ def identify_robot(
         if held:
             reasons.append(f'{", ".join(held)}: {sol.fixed[held[0]]}')
         else:
-            share = min(sol.share[c] for c in cols)
-            if share < MIN_TERM_SHARE:
-                reasons.append(f'its term is {100 * share:.1f} % of its equation: not excited')
-            rel = std / abs(value) if value else math.inf
-            if rel > max_std:
-                reasons.append(f'std {100 * rel:.1f} % of the estimate')
-            if spread.get(label, 0.0) > MAX_CUTOFF_SPREAD:
-                reasons.append(f'moves {100 * spread[label]:.1f} % with the smoothing cut-off')
-            rho, partner = max(correlation.get(c, (0.0, '')) for c in cols)
-            if rho > MAX_CORRELATION:
-                reasons.append(f'correlation {rho:.3f} with {partner}')
+            reasons += separation_reasons(
+                value,
+                std,
+                min(sol.share[c] for c in cols),
+                spread.get(label, 0.0),
+                max(correlation.get(c, (0.0, '')) for c in cols),
+                max_std,
+            )
         if reasons:
             unseparated[label] = '; '.join(reasons)
 

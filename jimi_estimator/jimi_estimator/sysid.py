@@ -436,6 +436,29 @@ def _shares(share: dict[str, float]) -> dict[str, float]:
     return out
 
 
+def separation_reasons(
+    value: float,
+    std: float,
+    share: float,
+    spread: float,
+    correlation: tuple[float, str],
+    max_relative_std: float = MAX_RELATIVE_STD,
+) -> list[str]:
+    """Why one estimate is not determined by its record (module docstring); [] if it is."""
+    reasons = []
+    if share < MIN_TERM_SHARE:
+        reasons.append(f'its term is {100 * share:.1f} % of its equation: not excited')
+    relative_std = std / abs(value) if value else math.inf
+    if relative_std > max_relative_std:
+        reasons.append(f'std {100 * relative_std:.1f} % of the estimate')
+    if spread > MAX_CUTOFF_SPREAD:
+        reasons.append(f'moves {100 * spread:.1f} % with the smoothing cut-off')
+    rho, partner = correlation
+    if rho > MAX_CORRELATION:
+        reasons.append(f'correlation {rho:.3f} with {partner}')
+    return reasons
+
+
 def _unseparated(
     estimates: dict[str, float],
     stds: dict[str, float],
@@ -446,17 +469,7 @@ def _unseparated(
     """Parameters this record does not determine, each with the reason (module docstring)."""
     out = {}
     for k, v in estimates.items():
-        reasons = []
-        if share[k] < MIN_TERM_SHARE:
-            reasons.append(f'its term is {100 * share[k]:.1f} % of its equation: not excited')
-        relative_std = stds[k] / abs(v) if v else math.inf
-        if relative_std > MAX_RELATIVE_STD:
-            reasons.append(f'std {100 * relative_std:.1f} % of the estimate')
-        if spread.get(k, 0.0) > MAX_CUTOFF_SPREAD:
-            reasons.append(f'moves {100 * spread[k]:.1f} % with the smoothing cut-off')
-        rho, partner = correlation[k]
-        if rho > MAX_CORRELATION:
-            reasons.append(f'correlation {rho:.3f} with {partner}')
+        reasons = separation_reasons(v, stds[k], share[k], spread.get(k, 0.0), correlation[k])
         if reasons:
             out[k] = '; '.join(reasons)
     return out

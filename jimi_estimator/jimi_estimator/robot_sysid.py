@@ -11,7 +11,9 @@ inertial parameters: per link the mass m, the first moments m c_x, m c_z in the 
 shank; z along the link) and the inertia about the frame origin's axis normal to the plane,
 I_o = I_c + m |c|^2. Both sides are linear in the unknowns, so the HypoSEA parameters of both
 actuators and the twelve link parameters come out of one weighted least squares with the
-electrical and rotor equations (E1, E2), which fix the scale through the voltage.
+electrical and rotor equations (E1, E2), which fix the scale through the voltage. It is solved
+twice: the second time with E2 in stencil form (_rotor_terms), on the first solve's R_m and K_T,
+which E1 gives and then no longer takes part (its sampled current biases L_m).
 
 Which rows a sample gives depends on what else acts on the robot:
 - hung in the harness (a flight longer than HARNESS_FLIGHT): the harness pulls on the torso
@@ -38,7 +40,7 @@ otherwise enter the regressor as errors-in-variables.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import pairwise
 import math
 
@@ -46,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
+from scipy.optimize import minimize_scalar
 from scipy.signal import sosfiltfilt
 
 from jimi_description.model import IDX_HIP, IDX_KNEE, build_model
@@ -55,6 +58,7 @@ from jimi_estimator.finite_diff import uniform_central_derivative
 from jimi_estimator.robot_record import RobotRecord
 from jimi_estimator.sysid import (
     MAX_RELATIVE_STD,
+    MIN_TERM_SHARE,
     SysIdResult,
     actuator_signals,
     low_pass,
@@ -79,6 +83,16 @@ VOLTAGE_SHIFTS = tuple(
 )  # [samples] candidate voltage timings
 BALLISTIC_GUARD = 0.02  # [s] of a flight's ends left out of its ballistic rows
 RB_CUTOFF = 10.0  # [Hz] smoothing of the rigid-body rows (the Vicon noise, differentiated)
+# A term under sysid.MIN_TERM_SHARE of its equation is still resolved when it outweighs the
+# equation's unexplained part this many times (b_r in the stencil-form rotor equation: 1.7 %
+# of it, the residual 0.2-0.3 %); the unexplained part is model error as well as noise, and
+# a term under it can take that error up.
+TERM_TO_RESIDUAL = 5.0
+# b_r shares the rotor velocity's column with the electrical damping K_T^2 / R_m (through the
+# back-EMF in the stencil drive): a K_T error e moves b_r by 2 e K_T^2 / (R_m b_r). E1 gives
+# K_T within about 0.03 % (model error, not in its variance): b_r is resolved only where it is
+# at least this share of the rotor's damping (as built: 0.6 %).
+MIN_DAMPING_SHARE = 0.02
 # the link parameters' own tolerance on their standard deviation (a link's inertia is a
 # small term of the joint torque: its std is larger than an actuator constant's)
 LINK_MAX_RELATIVE_STD = 0.05
@@ -230,8 +244,80 @@ def _voltage_shift(raw: dict[str, FloatArray], sos: FloatArray, margin: int) -> 
     return float(min(fine, key=residual))
 
 
+# The 4th-order central first difference (f_k-2 - 8 f_k-1 + 8 f_k+1 - f_k+2) / 12 h is exactly
+# the mean of f' weighted -1, 7, 7, -1 (/ 12) over the periods [t_k-2, t_k-1) ... [t_k+1, t_k+2).
+_PERIOD_WEIGHTS = np.array([-1.0, 7.0, 7.0, -1.0]) / 12.0
+ROTOR_SHIFT_RANGE = 0.5  # [samples] searched either side of E1's timing
+
+
+def _stencil_voltage(v_period: FloatArray) -> FloatArray:
+    """The voltage held over each period, averaged with the first difference's weights."""
+    out: FloatArray = np.convolve(v_period, _PERIOD_WEIGHTS[::-1], mode='same')
+    return out
+
+
+def _rotor_terms(
+    v_period: FloatArray, raw: dict[str, FloatArray], R_m: float, K_T: float
+) -> tuple[FloatArray, FloatArray]:
+    """The rotor equation's drive, stencil-averaged: K_T <i> = y + L_m * l_col.
+
+    A current sample is the current at t_k, but the rotor's velocity and acceleration from
+    differences of its angle are means over the stencil's periods, and within a period the
+    current moves by as much as its mean: L_m / R_m is about one period and the torque loop
+    steps the voltage every period. E2 with the sampled current leaves ~1 % of the equation
+    unexplained, which is 10-20 % of b_r. E1 integrated with the stencil's weights gives the
+    matching mean exactly, R_m <i> = <v> - L_m D(i) - K_T D(theta_r), linear in L_m once
+    K_T / R_m is known (E1 fixes both within 0.3 %).
+    """
+    g = K_T / R_m
+    y: FloatArray = g * (_stencil_voltage(v_period) - K_T * raw['w_r'])
+    l_col: FloatArray = -g * raw['di']
+    return y, l_col
+
+
+def _rotor_shift(
+    v_held: FloatArray,
+    raw: dict[str, FloatArray],
+    smooth: dict[str, FloatArray],
+    R_m: float,
+    K_T: float,
+    around: float,
+    sos: FloatArray,
+    margin: int,
+    G_er: float,
+) -> float:
+    """The voltage timing [samples] that explains the stencil-form rotor equation best.
+
+    The stencil form is exact at the true timing only, and its residual grows fast on either
+    side (0.1 sample off: 8 x), so the timing is found to 1e-4 sample, the rotor equation's
+    own parameters fitted afresh for each candidate.
+    """
+    cols = np.column_stack(
+        [smooth['a_r'], smooth['w_r']] + [smooth[k] / G_er for k in ('f1', 'f2', 'w_e')]
+    )
+    _y, l_col = _rotor_terms(v_held, raw, R_m, K_T)
+    A = np.column_stack([-_smooth(l_col, sos, margin), cols])
+
+    def residual(shift: float) -> float:
+        y, _l = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
+        yf = _smooth(y, sos, margin)
+        sol = np.linalg.lstsq(A, yf, rcond=None)[0]
+        return float(np.mean((yf - A @ sol) ** 2))
+
+    best = minimize_scalar(
+        residual, bounds=(around - ROTOR_SHIFT_RANGE, around + ROTOR_SHIFT_RANGE),
+        method='bounded', options={'xatol': 1e-4},
+    )  # fmt: skip
+    return float(best.x)
+
+
 def _record_rows(
-    record: RobotRecord, prior: RobotParams, cutoff: float, rb_cutoff: float, rows: _Rows
+    record: RobotRecord,
+    prior: RobotParams,
+    cutoff: float,
+    rb_cutoff: float,
+    rows: _Rows,
+    electrical: dict[str, tuple[float, float]] | None = None,
 ) -> None:
     """Append the rows of one record (module docstring) to `rows`.
 
@@ -275,8 +361,19 @@ def _record_rows(
         )  # fmt: skip
         shift = _voltage_shift(raw, sos, margin)
         raw['v'] = _shifted(raw['v'], shift)
-        rows.voltage_shift.setdefault(name, []).append(shift)
+        v_held = raw.pop('v_period')
         sig[name] = {k: _smooth(v, sos, margin) for k, v in raw.items()}
+        if electrical is not None:  # the rotor equation in stencil form (_rotor_terms)
+            R_m, K_T = electrical[name]
+            shift = _rotor_shift(
+                v_held, raw, sig[name], R_m, K_T, shift, sos, margin, prior.actuators[name].G_er
+            )
+            y, l_col = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
+            sig[name]['rotor_y'], sig[name]['rotor_l'] = (
+                _smooth(y, sos, margin),
+                _smooth(l_col, sos, margin),
+            )
+        rows.voltage_shift.setdefault(name, []).append(shift)
     q_cols, v_cols, a_cols = [], [], []
     for y in (b.x_hip, b.z_hip, b.theta_body):
         yg = CubicSpline(b.t, y)(grid)
@@ -299,13 +396,19 @@ def _record_rows(
         c0 = k * _N_ACT
         a1 = np.zeros((m, ncol))
         a1[:, c0 + 0], a1[:, c0 + 1], a1[:, c0 + 2] = s['i'], s['di'], s['w_r']
-        rows.add(f'electrical {name}', a1, s['v'])
+        if electrical is None:  # else E1 gave its R_m, K_T; its L_m is biased (_rotor_terms)
+            rows.add(f'electrical {name}', a1, s['v'])
         a2 = np.zeros((m, ncol))
-        a2[:, c0 + 2], a2[:, c0 + 3], a2[:, c0 + 4] = s['i'], -s['a_r'], -s['w_r']
+        a2[:, c0 + 3], a2[:, c0 + 4] = -s['a_r'], -s['w_r']
         a2[:, c0 + 5] = -s['f1'] / p.G_er
         a2[:, c0 + 6] = -s['f2'] / p.G_er
         a2[:, c0 + 7] = -s['w_e'] / p.G_er
-        rows.add(f'rotor {name}', a2, np.zeros(m))
+        if 'rotor_y' in s:  # -K_T <i> = -y - L_m l_col
+            a2[:, c0 + 1] = s['rotor_l']
+            rows.add(f'rotor {name}', a2, -s['rotor_y'])
+        else:
+            a2[:, c0 + 2] = s['i']
+            rows.add(f'rotor {name}', a2, np.zeros(m))
 
     # rigid-body rows Y pi - S^T tau = (external), per sample: 5 x ncol
     full = np.zeros((n, 5, ncol))
@@ -443,12 +546,19 @@ class _Solve:
     theta: FloatArray
     cov: FloatArray
     relative: dict[str, float]
-    share: dict[str, float]
+    share: dict[str, float]  # per parameter: its term's largest share of an equation
+    share_residual: dict[str, float]  # ... and that equation's relative residual
     fixed: dict[str, str]
     counts: dict[str, int]
 
 
-def _solve(rows: _Rows, prior: RobotParams, cutoff_factor: float, iterations: int = 3) -> _Solve:
+def _solve(
+    rows: _Rows,
+    prior: RobotParams,
+    cutoff_factor: float,
+    iterations: int = 3,
+    held: dict[str, float] | None = None,
+) -> _Solve:
     """Iterated weighted least squares over the row groups; unexcited columns held at prior."""
     link_map = _link_map(prior)
     groups = []
@@ -460,12 +570,15 @@ def _solve(rows: _Rows, prior: RobotParams, cutoff_factor: float, iterations: in
     scale = _column_scale(prior)
     prior_theta = _prior_theta(prior)
     ncol = len(THETA_NAMES)
+    free = np.ones(ncol, dtype=bool)
+    for key, value in (held or {}).items():
+        j = THETA_NAMES.index(key)
+        prior_theta[j], free[j] = value, False
     # first pass: every group weighs the same (rows in V, N m, kg m: no common unit)
     weights = {
         g: 1.0 / max(float(np.mean(np.sum((a * scale) ** 2, axis=1))), 1e-30)
         for g, a, _y in groups
     }
-    free = np.ones(ncol, dtype=bool)
     fixed: dict[str, str] = {}
     theta = prior_theta.copy()
     cov = np.zeros((ncol, ncol))
@@ -492,14 +605,36 @@ def _solve(rows: _Rows, prior: RobotParams, cutoff_factor: float, iterations: in
             g: 1.0 / max(float(np.mean((yy - a @ theta) ** 2)), 1e-30) for g, a, yy in groups
         }
     relative, share = {}, dict.fromkeys(THETA_NAMES, 0.0)
+    share_residual = dict.fromkeys(THETA_NAMES, 0.0)
     for g, a, yy in groups:
         terms = np.sqrt(np.mean((a * theta) ** 2, axis=0))
         largest = max(float(terms.max()), float(np.sqrt(np.mean(yy**2))), 1e-12)
         relative[g] = float(np.sqrt(np.mean((yy - a @ theta) ** 2))) / largest
         for j, name in enumerate(THETA_NAMES):
-            share[name] = max(share[name], float(terms[j]) / largest)
+            if float(terms[j]) / largest > share[name]:
+                share[name], share_residual[name] = float(terms[j]) / largest, relative[g]
     counts = {g: int(a.shape[0]) for g, a, _y in groups}
-    return _Solve(theta, cov, relative, share, fixed, counts)
+    return _Solve(theta, cov, relative, share, share_residual, fixed, counts)
+
+
+def _with_held(sol: _Solve, first: _Solve, held: list[str]) -> _Solve:
+    """`sol` with the held parameters' variance, share and E1 residual from `first`."""
+    idx = [THETA_NAMES.index(k) for k in held]
+    cov = sol.cov.copy()
+    cov[np.ix_(idx, idx)] = first.cov[np.ix_(idx, idx)]
+    share, residual = dict(sol.share), dict(sol.share_residual)
+    for k in held:
+        share[k], residual[k] = first.share[k], first.share_residual[k]
+    electrical = {g: v for g, v in first.relative.items() if g.startswith('electrical')}
+    counts = {g: v for g, v in first.counts.items() if g.startswith('electrical')}
+    return replace(
+        sol,
+        cov=cov,
+        share=share,
+        share_residual=residual,
+        relative=electrical | sol.relative,
+        counts=counts | sol.counts,
+    )
 
 
 def _physical(
@@ -579,13 +714,21 @@ def identify_robot(
             raise IdentificationError(f'the prior description has no actuator {name!r}')
 
     def solve(factor: float) -> tuple[_Solve, _Rows]:
+        fs = 1.0 / float(np.median(np.diff(records[0].actuators[ACTUATOR_NAMES[0]].t)))
+        cut, rb_cut = cutoff * factor, min(rb_cutoff * factor, cutoff * factor)
         rows = _Rows()
         for rec in records:
-            _record_rows(
-                rec, prior, cutoff * factor, min(rb_cutoff * factor, cutoff * factor), rows
-            )
-        fs = 1.0 / float(np.median(np.diff(records[0].actuators[ACTUATOR_NAMES[0]].t)))
-        return _solve(rows, prior, fs / (2.0 * cutoff * factor)), rows
+            _record_rows(rec, prior, cut, rb_cut, rows)
+        first = _solve(rows, prior, fs / (2.0 * cut))
+        # second pass: the rotor equation in stencil form on E1's R_m and K_T (_rotor_terms)
+        est = dict(zip(THETA_NAMES, first.theta, strict=True))
+        electrical = {n: (est[f'{n}.R_m'], est[f'{n}.K_T']) for n in ACTUATOR_NAMES}
+        rows = _Rows()
+        for rec in records:
+            _record_rows(rec, prior, cut, rb_cut, rows, electrical)
+        held = [f'{n}.{k}' for n in ACTUATOR_NAMES for k in ('R_m', 'K_T')]
+        sol = _solve(rows, prior, fs / (2.0 * cut), held={k: est[k] for k in held})
+        return _with_held(sol, first, held), rows
 
     sol, rows = solve(1.0)
     acts, act_std, links, link_std, correlation = _physical(sol)
@@ -626,13 +769,15 @@ def identify_robot(
         if held:
             reasons.append(f'{", ".join(held)}: {sol.fixed[held[0]]}')
         else:
+            weakest = min(cols, key=lambda c: sol.share[c])
             reasons += separation_reasons(
                 value,
                 std,
-                min(sol.share[c] for c in cols),
+                sol.share[weakest],
                 spread.get(label, 0.0),
                 max(correlation.get(c, (0.0, '')) for c in cols),
                 max_std,
+                min_share=min(MIN_TERM_SHARE, TERM_TO_RESIDUAL * sol.share_residual[weakest]),
             )
         if reasons:
             unseparated[label] = '; '.join(reasons)
@@ -641,6 +786,15 @@ def identify_robot(
         for key, cols in _ACT_COLUMNS.items():
             check(name, key, acts[name][key], act_std[name][key], cols, MAX_RELATIVE_STD)
         unseparated[f'{name}.I_j'] = 'turns with its link: lumped into the link inertia'
+        e = acts[name]
+        damping_share = e['b_r'] / (e['b_r'] + e['K_T'] ** 2 / e['R_m'])
+        if damping_share < MIN_DAMPING_SHARE:
+            label = f'{name}.b_r'
+            why = (
+                f'{100 * damping_share:.1f} % of the rotor damping beside K_T^2 / R_m: '
+                f'K_T off by {100 * damping_share * 0.05 / 2:.3f} % moves it by 5 %'
+            )
+            unseparated[label] = '; '.join(filter(None, (unseparated.get(label), why)))
     for name in LINK_NAMES:
         for key, cols in _LINK_COLUMNS.items():
             check(name, key, links[name][key], link_std[name][key], cols, LINK_MAX_RELATIVE_STD)

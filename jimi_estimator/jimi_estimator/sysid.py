@@ -143,6 +143,7 @@ def actuator_signals(
     sn = np.sin(th_e)
     return {
         'v': v,
+        'v_period': held,  # the voltage over [t_k, t_k+1) [V]
         'i': i,
         'di': uniform_central_derivative(i, h, 1, 4),
         'w_r': uniform_central_derivative(th_r, h, 1, 4),
@@ -443,11 +444,18 @@ def separation_reasons(
     spread: float,
     correlation: tuple[float, str],
     max_relative_std: float = MAX_RELATIVE_STD,
+    min_share: float = MIN_TERM_SHARE,
 ) -> list[str]:
-    """Why one estimate is not determined by its record (module docstring); [] if it is."""
+    """Why one estimate is not determined by its record (module docstring); [] if it is.
+
+    min_share: the share of its equation below which a term counts as not excited.
+    """
     reasons = []
-    if share < MIN_TERM_SHARE:
-        reasons.append(f'its term is {100 * share:.1f} % of its equation: not excited')
+    if share < min_share:
+        reasons.append(
+            f'its term is {100 * share:.1f} % of its equation (under {100 * min_share:.1f} %): '
+            'not excited'
+        )
     relative_std = std / abs(value) if value else math.inf
     if relative_std > max_relative_std:
         reasons.append(f'std {100 * relative_std:.1f} % of the estimate')

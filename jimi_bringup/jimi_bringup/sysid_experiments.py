@@ -65,6 +65,11 @@ def random_truth(
     )
 
 
+# [N m] hip, knee, as overrides/harness_excitation.yaml: the hip's spring must deflect past
+# ~0.4 rad for its cubic term (K_e apart from K_e l_p) to reach a few % of the spring torque
+HARNESS_AMPLITUDE = (35.0, 20.0)
+
+
 class _Readings:
     """Collects board status and Vicon readings of a simulation."""
 
@@ -116,13 +121,20 @@ class _Readings:
 
 
 def harness_record(
-    truth: RobotParams, prior: RobotParams, duration: float = 20.0, seed: int = 0
+    truth: RobotParams,
+    prior: RobotParams,
+    duration: float = 20.0,
+    seed: int = 0,
+    amplitude: tuple[float, float] = HARNESS_AMPLITUDE,
 ) -> RobotRecord:
-    """Hung in the harness, each joint driven by sysid_exciter's guarded multisine."""
+    """Hung in the harness, each joint driven by sysid_exciter's guarded multisine.
+
+    amplitude: peak joint torque of hip, knee [N m].
+    """
     sim = Simulator(truth, SimConfig(actuators='hyposea', harness=HarnessConfig(enabled=True)))
     sim.reset('hung')
     readings = _Readings(sim, seed)
-    ex = Excitation(ExcitationSettings(duration=duration, fade=1.0))
+    ex = Excitation(ExcitationSettings(duration=duration, fade=1.0, amplitude=amplitude))
     loops = {n: HypoSeaTorqueController(truth.actuators[n]) for n in ACTUATOR_NAMES}
     readings.poll(sim)
     for _ in range(round(duration / 1e-3)):

@@ -35,16 +35,15 @@ def test_a_robot_it_never_saw_is_identified_from_its_harness_and_hopping_records
     assert result.phases['harness'] > 15.0 and result.phases['stance'] > 2.0
     for name in ('hip', 'knee'):
         true_p, est = truth.actuators[name], result.actuators[name]
-        for key in ('R_m', 'K_T', 'b_j'):
+        for key in ('R_m', 'K_T', 'K_e', 'l_p', 'b_j'):
             assert abs(_relative(est[key], getattr(true_p, key))) < 0.05, (name, key, est[key])
         # the rotor equation in stencil form (_rotor_terms): I_r and L_m within 1.2 % here
         assert abs(_relative(est['I_r'], true_p.I_r)) < 0.05, (name, est['I_r'])
         assert abs(_relative(est['L_m'], true_p.L_m)) < 0.05, (name, est['L_m'])
         # b_r (0.6 % of the rotor damping beside K_T^2 / R_m: a 0.02 % K_T error moves it
-        # 5 %), K_e and l_p where the spring's cubic term is little excited (one hip here:
-        # -5.4 %), b_e (0.5 % of its equation): each within 5 % or reported as not
-        # separated, never written silently
-        for key in ('b_r', 'K_e', 'l_p', 'b_e'):
+        # 5 %; up to 7 % here) and b_e (0.5 % of its equation): each within 5 % or reported
+        # as not separated, never written silently
+        for key in ('b_r', 'b_e'):
             off = abs(_relative(est[key], getattr(true_p, key)))
             assert off < 0.05 or f'{name}.{key}' in result.unseparated, (name, key, off)
         assert f'{name}.I_j' in result.unseparated  # lumped into the link it turns with

@@ -57,6 +57,7 @@ from jimi_estimator.errors import EstimatorParameterError, IdentificationError
 from jimi_estimator.finite_diff import uniform_central_derivative
 from jimi_estimator.robot_record import RobotRecord
 from jimi_estimator.sysid import (
+    MAX_CUTOFF_SPREAD,
     MAX_RELATIVE_STD,
     MIN_TERM_SHARE,
     SysIdResult,
@@ -88,6 +89,9 @@ RB_CUTOFF = 10.0  # [Hz] smoothing of the rigid-body rows (the Vicon noise, diff
 # of it, the residual 0.2-0.3 %); the unexplained part is model error as well as noise, and
 # a term under it can take that error up.
 TERM_TO_RESIDUAL = 5.0
+# Parameters needed within 10 % rather than 5 % (inductance, rotor and link inertias): their
+# estimate may move twice sysid.MAX_CUTOFF_SPREAD with the smoothing cut-off.
+LOOSER_SPREAD = ('L_m', 'I_r', 'inertia')
 # b_r shares the rotor velocity's column with the electrical damping K_T^2 / R_m (through the
 # back-EMF in the stencil drive): a K_T error e moves b_r by 2 e K_T^2 / (R_m b_r). E1 gives
 # K_T within about 0.03 % (model error, not in its variance): b_r is resolved only where it is
@@ -760,6 +764,7 @@ def identify_robot(
     def check(
         owner: str, key: str, value: float, std: float, columns: tuple[str, ...], max_std: float
     ) -> None:
+        spread_limit = MAX_CUTOFF_SPREAD * (2.0 if key in LOOSER_SPREAD else 1.0)
         label = f'{owner}.{key}'
         reasons = []
         if value <= 0.0 and key in ('L_m', 'I_r', 'mass', 'inertia'):
@@ -778,6 +783,7 @@ def identify_robot(
                 max(correlation.get(c, (0.0, '')) for c in cols),
                 max_std,
                 min_share=min(MIN_TERM_SHARE, TERM_TO_RESIDUAL * sol.share_residual[weakest]),
+                max_spread=spread_limit,
             )
         if reasons:
             unseparated[label] = '; '.join(reasons)

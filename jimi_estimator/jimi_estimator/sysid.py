@@ -445,10 +445,12 @@ def separation_reasons(
     correlation: tuple[float, str],
     max_relative_std: float = MAX_RELATIVE_STD,
     min_share: float = MIN_TERM_SHARE,
+    max_spread: float = MAX_CUTOFF_SPREAD,
 ) -> list[str]:
     """Why one estimate is not determined by its record (module docstring); [] if it is.
 
-    min_share: the share of its equation below which a term counts as not excited.
+    min_share: the share of its equation below which a term counts as not excited;
+    max_spread: how far [relative] it may move with the smoothing cut-off.
     """
     reasons = []
     if share < min_share:
@@ -459,7 +461,7 @@ def separation_reasons(
     relative_std = std / abs(value) if value else math.inf
     if relative_std > max_relative_std:
         reasons.append(f'std {100 * relative_std:.1f} % of the estimate')
-    if spread > MAX_CUTOFF_SPREAD:
+    if spread > max_spread:
         reasons.append(f'moves {100 * spread:.1f} % with the smoothing cut-off')
     rho, partner = correlation
     if rho > MAX_CORRELATION:

@@ -13,6 +13,8 @@
 /**/sysid_exciter:
   ros__parameters:
     duration: 30.0             # [s] [30.0]
-    amplitude: [20.0, 20.0]    # peak joint torque hip, knee [N m] [[20, 20]]
+    # peak joint torque hip, knee [N m] [[20, 20]]: the hip's spring must deflect past ~0.4 rad
+    # for `jimi sysid` to tell K_e from K_e l_p (the spring's cubic term)
+    amplitude: [35.0, 20.0]
     joint_min: [-1.0, -0.2]    # excited range, hip, knee [rad] [[-1.0, -0.2]]
     joint_max: [1.0, 2.2]      # [rad] [[1.0, 2.2]]

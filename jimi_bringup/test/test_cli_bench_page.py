@@ -115,6 +115,21 @@ def test_later_results_replace_the_benchmarks_they_ran_again_and_the_run_names_e
     assert page.read_text() == render(merged)
 
 
+def test_a_merged_file_merged_again_names_only_the_runs_still_on_the_page() -> None:
+    machine = RESULTS['_run']['machine']
+    full = _part('2026-12-22 13:40', 'jimi bench --json', machine, a={'x': 1.0}, b={'y': 2.0})
+    again = _part('2026-12-23 10:00', 'jimi bench --json --only b', machine, b={'y': 3.0})
+    third = _part('2026-12-24 09:00', 'jimi bench --json --only b', machine, b={'y': 4.0})
+    merged = merge([merge([full, again]), third])
+    assert merged['b'] == {'y': 4.0}
+    assert merged['_run']['command'] == (
+        'jimi bench --json at 2026-12-22 13:40 UTC; '
+        'b: jimi bench --json --only b at 2026-12-24 09:00 UTC'
+    )
+    assert [p['benchmarks'] for p in merged['_run']['parts']] == [['a'], ['b']]
+    assert merge([merged])['_run'] == merged['_run']  # merging alone changes nothing
+
+
 def test_results_of_two_machines_are_not_merged() -> None:
     one = _part('2026-12-22 13:40', 'jimi bench --json', {'cpu_count': 2}, a={'x': 1.0})
     other = _part('2026-12-23 10:00', 'jimi bench --json', {'cpu_count': 8}, a={'x': 2.0})

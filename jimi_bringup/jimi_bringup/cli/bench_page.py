@@ -71,17 +71,36 @@ def render(results: dict[str, Any]) -> str:
     return '\n'.join(out).rstrip() + '\n'
 
 
+def _sources(run: dict[str, Any], names: list[str]) -> list[tuple[str, str, list[str]]]:
+    """(command, date, benchmarks) of each run behind one results part.
+
+    A merged part carries them in `_run.parts`; a plain `jimi bench --json` part is one run.
+    """
+    listed = run.get('parts')
+    if not isinstance(listed, list):
+        return [(run['command'], run['date'], names)]
+    out = [(p['command'], p['date'], [n for n in p['benchmarks'] if n in names]) for p in listed]
+    covered = {n for _c, _d, ns in out for n in ns}
+    rest = [n for n in names if n not in covered]
+    if rest:  # figures the parts do not account for: the part's own run
+        out.append((run['command'], run['date'], rest))
+    return out
+
+
 def merge(parts: list[dict[str, Any]]) -> dict[str, Any]:
     """One results object from several, later parts replacing the benchmarks they ran again.
 
-    The `_run` entry keeps the latest date and names every part still on the page:
-    '<command> at <date> UTC' for the first, '<benchmarks>: <command> at <date> UTC' after it.
+    The `_run` entry keeps the latest date, the run of every benchmark still on the page
+    (`parts`: benchmarks, command, date; a merged file merged again keeps them), and names
+    them in `command`: '<command> at <date> UTC' for the first run, '<benchmarks>: <command>
+    at <date> UTC' after it.
     """
     if not parts:
         raise CliError('no results to merge')
     merged: dict[str, Any] = {}
-    origin: dict[str, int] = {}  # benchmark -> the part its figures come from
+    origin: dict[str, tuple[str, str]] = {}  # benchmark -> the run its figures come from
     runs: list[dict[str, Any]] = []
+    sources: list[tuple[str, str]] = []
     for k, part in enumerate(parts):
         run = part.get('_run')
         if not isinstance(run, dict) or not {'date', 'machine', 'command'} <= set(run):
@@ -94,21 +113,31 @@ def merge(parts: list[dict[str, Any]]) -> dict[str, Any]:
                 f'{runs[0]["machine"]}: one page holds the figures of one machine'
             )
         runs.append(run)
-        for name, figures in part.items():
-            if name != '_run':
-                merged[name] = figures
-                origin[name] = k
-    if len(parts) == 1:
+        names = [n for n in part if n != '_run']
+        for name in names:
+            merged[name] = part[name]
+        for command, date, benchmarks in _sources(run, names):
+            if (command, date) not in sources:
+                sources.append((command, date))
+            for name in benchmarks:
+                origin[name] = (command, date)
+    if len(parts) == 1 and 'parts' not in runs[0]:
         return {'_run': runs[0], **merged}
-    described = []
-    for k, run in enumerate(runs):
-        names = sorted(n for n, o in origin.items() if o == k)
+    described, kept = [], []
+    for k, (command, date) in enumerate(sources):
+        names = sorted(n for n, o in origin.items() if o == (command, date))
         if not names:
-            continue  # every benchmark of this part was run again later
-        label = f'{run["command"]} at {run["date"]} UTC'
+            continue  # every benchmark of this run was run again later
+        label = f'{command} at {date} UTC'
         described.append(label if k == 0 else f'{", ".join(names)}: {label}')
+        kept.append({'benchmarks': names, 'command': command, 'date': date})
     latest = max(run['date'] for run in runs)
-    summary = {'date': latest, 'machine': runs[0]['machine'], 'command': '; '.join(described)}
+    summary = {
+        'date': latest,
+        'machine': runs[0]['machine'],
+        'command': '; '.join(described),
+        'parts': kept,
+    }
     return {'_run': summary, **merged}
 
 

@@ -348,17 +348,25 @@ def push(plant: str, robot_name: str, impulse: float = 5.0):
     return out
 
 
+# (apex [m], speed [m/s], duration [s]) of the step scenario per plant: on the HypoSEAs the
+# gait's 6 cm apex does not clear a 10 cm step up (the foot catches its edge); 8 cm does
+STEP_GAIT = {'jimi_sim_hyposea': (0.08, 0.3, 30.0)}
+STEP_GAIT_DEFAULT = (0.15, 0.5, 12.0)
+
+
 def step_up(plant: str, robot_name: str, height: float = 0.10):
-    """Hop forward at 0.5 m/s onto a `height` [m] step at x = 1 m."""
+    """Hop forward onto a `height` [m] step at x = 1 m (negative: a step down)."""
     robot = load_robot(robot_name)
+    apex_m, speed_ms, duration = STEP_GAIT.get(plant, STEP_GAIT_DEFAULT)
     ctrl = CentroidalController(robot, plant_gains(plant))
-    ctrl.set_apex_target(0.15)
+    ctrl.set_apex_target(apex_m)
 
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:
-        c.set_speed_target(0.5 * min(max(t - 1.5, 0.0) / 3.0, 1.0))
+        c.set_speed_target(speed_ms * min(max(t - 1.5, 0.0) / 3.0, 1.0))
 
-    res = run(make_plant(plant, robot, step_x=1.0, step_height=height), ctrl, 12.0, events)
+    res = run(make_plant(plant, robot, step_x=1.0, step_height=height), ctrl, duration, events)
     out = _summary(res)
+    out.update(height=height, apex_command=apex_m, speed_command=speed_ms)
     out['final_x'] = res.final_x
     out['crossed_step'] = res.final_x > 1.3 and not res.fallen
     return out
@@ -447,6 +455,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--hops', type=int, default=100)
     ap.add_argument('--model-scale', type=float, default=1.0)
     ap.add_argument('--impulse', type=float, default=5.0)
+    ap.add_argument('--height', type=float, default=0.10, help='step_up: [m], < 0 a step down')
     ap.add_argument('--delay', type=int, default=0, help='torque delay [control periods]')
     ap.add_argument(
         '--control-every', type=int, default=1, help='controller step every N periods [-]'
@@ -469,6 +478,8 @@ def main(argv: list[str] | None = None) -> int:
         out = fn(args.plant, args.robot, args.target if args.target is not None else default)
     elif args.scenario == 'push':
         out = fn(args.plant, args.robot, args.impulse)
+    elif args.scenario == 'step_up':
+        out = fn(args.plant, args.robot, args.height)
     else:
         out = fn(args.plant, args.robot)
     out = {'scenario': args.scenario, 'robot': args.robot, 'plant': args.plant, **out}

@@ -73,3 +73,13 @@ def test_apex_and_speed_command_steps_while_hopping_on_the_hyposeas():
     for key in ((0.08, 0.0, 6.0), (0.06, 0.3, 18.0), (0.06, 0.0, 24.0), (0.08, 0.2, 30.0)):
         settled = steps[key]['settled_after_hops']
         assert settled is not None and settled <= 5, steps[key]
+
+
+@pytest.mark.parametrize('height', [0.10, -0.10])
+def test_a_10_cm_step_up_or_down_is_hopped_over_on_the_hyposeas(height):
+    """As built on jimi_sim_hyposea at an 8 cm apex and 0.3 m/s (scenarios.STEP_GAIT)."""
+    from jimi_sim.scenarios import step_up
+
+    out = step_up('jimi_sim_hyposea', 'as_built', height)
+    assert not out['fallen'], out['reason']
+    assert out['crossed_step'] and out['hops'] >= 50, out

@@ -6,7 +6,8 @@ source tree's jimi_msgs/msg, or share/jimi_msgs/msg of the ament index when inst
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 import math
 import os
@@ -74,6 +75,25 @@ _FIELDS = (
 )
 
 
+@contextmanager
+def open_bag(bag: Path | str) -> Iterator[AnyReader]:
+    """An AnyReader on a bag folder or file, with the workspace's message types.
+
+    A missing, unreadable or corrupt bag (a truncated MCAP: the recorder killed mid-write) is
+    a BagError naming the bag, also when the reading inside the block fails.
+    """
+    path = Path(bag)
+    if not path.exists():
+        raise BagError(f'bag not found: {path}')
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            yield reader
+    except (OSError, ValueError, KeyError) as exc:
+        raise BagError(f'{path}: cannot read: {exc}') from None
+    except AnyReaderError as exc:
+        raise BagError(f'{path}: cannot read (corrupt or truncated bag?): {exc}') from None
+
+
 def read_actuator_states(
     bag: Path | str,
     actuator: str | None = None,
@@ -81,36 +101,28 @@ def read_actuator_states(
 ) -> dict[str, ActuatorRecord]:
     """Read every `actuators/<name>/state` topic (or only `actuator`) of a bag folder/file."""
     path = Path(bag)
-    if not path.exists():
-        raise BagError(f'bag not found: {path}')
-    store = typestore()
     rows: dict[str, list[tuple[float, ...]]] = {}
-    try:
-        with AnyReader([path], default_typestore=store) as reader:
-            conns = [c for c in reader.connections if c.msgtype == ACTUATOR_STATE]
-            if actuator is not None:
-                conns = [c for c in conns if c.topic.rstrip('/').split('/')[-2] == actuator]
-            if not conns:
-                topics = sorted({c.topic for c in reader.connections})
-                raise BagError(
-                    f'{path}: no {ACTUATOR_STATE} topic'
-                    + (f' for actuator {actuator!r}' if actuator else '')
-                    + f'; topics: {topics}'
-                )
-            total = sum(c.msgcount for c in conns)
-            for k, (conn, _stamp, raw) in enumerate(reader.messages(connections=conns)):
-                msg: Any = reader.deserialize(raw, conn.msgtype)
-                name = msg.name or conn.topic.rstrip('/').split('/')[-2]
-                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                rows.setdefault(name, []).append(
-                    (stamp, *(float(getattr(msg, f)) for f in _FIELDS), float(msg.sequence))
-                )
-                if progress is not None and k % 2000 == 0:
-                    progress(k, total)
-    except (OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{path}: cannot read: {exc}') from None
-    except AnyReaderError as exc:  # e.g. a truncated MCAP (recorder killed mid-write)
-        raise BagError(f'{path}: cannot read (corrupt or truncated bag?): {exc}') from None
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if c.msgtype == ACTUATOR_STATE]
+        if actuator is not None:
+            conns = [c for c in conns if c.topic.rstrip('/').split('/')[-2] == actuator]
+        if not conns:
+            topics = sorted({c.topic for c in reader.connections})
+            raise BagError(
+                f'{path}: no {ACTUATOR_STATE} topic'
+                + (f' for actuator {actuator!r}' if actuator else '')
+                + f'; topics: {topics}'
+            )
+        total = sum(c.msgcount for c in conns)
+        for k, (conn, _stamp, raw) in enumerate(reader.messages(connections=conns)):
+            msg: Any = reader.deserialize(raw, conn.msgtype)
+            name = msg.name or conn.topic.rstrip('/').split('/')[-2]
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            rows.setdefault(name, []).append(
+                (stamp, *(float(getattr(msg, f)) for f in _FIELDS), float(msg.sequence))
+            )
+            if progress is not None and k % 2000 == 0:
+                progress(k, total)
     out = {}
     for name, values in rows.items():
         a = np.array(values, dtype=float)

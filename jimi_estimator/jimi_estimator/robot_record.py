@@ -17,10 +17,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader, AnyReaderError
 
 from jimi_description.params import ACTUATOR_NAMES, RobotParams
-from jimi_estimator.bag_io import read_actuator_states, typestore
+from jimi_estimator.bag_io import open_bag, read_actuator_states
 from jimi_estimator.errors import BagError, IdentificationError
 from jimi_estimator.pose import BODIES, pose_from_quaternion
 
@@ -125,17 +124,10 @@ def _is_vicon_pose(topic: str, msgtype: str) -> bool:
 
 def has_vicon_poses(bag: Path | str) -> bool:
     """Whether a bag has a `vicon/<body>/pose` topic with messages."""
-    if not Path(bag).exists():
-        raise BagError(f'bag not found: {bag}')
-    try:
-        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
-            return any(
-                _is_vicon_pose(c.topic, c.msgtype) and c.msgcount > 0 for c in reader.connections
-            )
-    except (OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{bag}: cannot read: {exc}') from None
-    except AnyReaderError as exc:
-        raise BagError(f'{bag}: cannot read (corrupt or truncated bag?): {exc}') from None
+    with open_bag(bag) as reader:
+        return any(
+            _is_vicon_pose(c.topic, c.msgtype) and c.msgcount > 0 for c in reader.connections
+        )
 
 
 VICON_JOINTS = {'hip': ('body', 'thigh'), 'knee': ('thigh', 'shank')}
@@ -182,24 +174,19 @@ def read_vicon_poses(bag: Path | str) -> dict[str, BodyPoses]:
     """Every `vicon/<body>/pose` of a bag, occluded and invalid poses dropped."""
     path = Path(bag)
     rows: dict[str, list[tuple[float, float, float, float]]] = {}
-    try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            conns = [c for c in reader.connections if _is_vicon_pose(c.topic, c.msgtype)]
-            for conn, _stamp, raw in reader.messages(connections=conns):
-                msg: Any = reader.deserialize(raw, conn.msgtype)
-                body = conn.topic.strip('/').split('/')[1]
-                o, p = msg.pose.orientation, msg.pose.position
-                if o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w < 0.25:
-                    continue  # occluded: the Tracker's zeros
-                t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                pose = pose_from_quaternion(
-                    body, t, np.array([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w])
-                )
-                rows.setdefault(body, []).append((pose.t, pose.x, pose.z, pose.theta))
-    except (OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{path}: cannot read: {exc}') from None
-    except AnyReaderError as exc:
-        raise BagError(f'{path}: cannot read (corrupt or truncated bag?): {exc}') from None
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if _is_vicon_pose(c.topic, c.msgtype)]
+        for conn, _stamp, raw in reader.messages(connections=conns):
+            msg: Any = reader.deserialize(raw, conn.msgtype)
+            body = conn.topic.strip('/').split('/')[1]
+            o, p = msg.pose.orientation, msg.pose.position
+            if o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w < 0.25:
+                continue  # occluded: the Tracker's zeros
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            pose = pose_from_quaternion(
+                body, t, np.array([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w])
+            )
+            rows.setdefault(body, []).append((pose.t, pose.x, pose.z, pose.theta))
     out = {}
     for body, values in rows.items():
         a = np.array(values)

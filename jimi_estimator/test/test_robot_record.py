@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 
 from jimi_description.params import load_robot
-from jimi_estimator.errors import IdentificationError
-from jimi_estimator.robot_record import ActuatorSamples, BodyPoses, base_from_poses, vicon_lag
+from jimi_estimator.errors import BagError, IdentificationError
+from jimi_estimator.robot_record import (
+    ActuatorSamples,
+    BodyPoses,
+    base_from_poses,
+    has_vicon_poses,
+    read_vicon_poses,
+    vicon_lag,
+)
 
 
 @pytest.fixture(scope='module')
@@ -81,3 +88,13 @@ def test_the_vicon_stamps_lag_is_found_from_the_joint_angles(robot, late):
     assert (
         vicon_lag({'body': poses['body']}, _encoders(t_enc, hip_e, knee_e, robot), robot) is None
     )
+
+
+@pytest.mark.parametrize('read', [has_vicon_poses, read_vicon_poses])
+def test_a_missing_or_corrupt_bag_is_refused_naming_it(tmp_path, read):
+    with pytest.raises(BagError, match='bag not found'):
+        read(tmp_path / 'nowhere')
+    garbage = tmp_path / 'cut.mcap'
+    garbage.write_bytes(b'\x89MCAP0\r\n' + bytes(range(256)) * 4)  # a recorder killed early
+    with pytest.raises(BagError, match=r'cut\.mcap: cannot read'):
+        read(garbage)

@@ -360,6 +360,10 @@ SEA_GAINS = {
     'K_R': 2500.0,
     'stance_time': 0.25,
     'apex_height': 0.06,
+    # The Raibert gain of the ideal actuators (0.1 s) overcorrects here: a torso CoM 2.7 cm
+    # off the model set the hop speed swinging +-0.2 m/s until a fall; at 0.07 random links
+    # off by +-10 %, the torso by +-15 % and +-3 cm hop (scenarios.model_error)
+    'raibert_gain': 0.07,
     'h_R': 0.015,  # smaller first hops from standing (0.03 overshot to 9 cm; as built fell)
 }
 """Overrides used with HypoSEA actuators (the simulator's jimi_sim_hyposea plant)."""

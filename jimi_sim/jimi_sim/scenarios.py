@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
 import math
 import sys
@@ -286,6 +286,58 @@ def hop_in_place(
     return out
 
 
+LINK_ERROR = 0.10  # [-] each leg link's mass and inertia, the torso's inertia, at most off by
+TORSO_MASS_ERROR = 0.15  # [-] the torso's mass
+TORSO_COM_ERROR = 0.03  # [m] the torso's CoM along its axis
+
+
+def robot_off_its_model(robot: RobotParams, rng: np.random.Generator) -> RobotParams:
+    """`robot` with its links drawn off it: uniform within the *_ERROR bounds above.
+
+    The lab moves the battery and the laptop in the torso (thesis 8.2), and identified links
+    come with errors: the plant is this robot, the controller keeps the description's.
+    """
+
+    def off(value: float, bound: float) -> float:
+        return value * (1.0 + rng.uniform(-bound, bound))
+
+    legs = {
+        name: replace(
+            getattr(robot, name),
+            mass=off(getattr(robot, name).mass, LINK_ERROR),
+            inertia=off(getattr(robot, name).inertia, LINK_ERROR),
+        )
+        for name in ('thigh', 'shank')
+    }
+    body = robot.body
+    shift = rng.uniform(-TORSO_COM_ERROR, TORSO_COM_ERROR)  # + : away from the hip
+    body = replace(
+        body,
+        mass=off(body.mass, TORSO_MASS_ERROR),
+        inertia=off(body.inertia, LINK_ERROR),
+        a=body.a + shift,
+        b=body.b - shift,
+    )
+    return replace(robot, body=body, **legs)
+
+
+def model_error(plant: str, robot_name: str, seed: int = 0, hops: int = 50):
+    """>= `hops` hops in place on a robot drawn off the controller's model (seed: the draw)."""
+    model = load_robot(robot_name)
+    truth = robot_off_its_model(model, np.random.default_rng(seed))
+    ctrl = CentroidalController(model, plant_gains(plant))
+    res = run(make_plant(plant, truth), ctrl, duration=0.55 * (hops + 3))
+    out = _summary(res)
+    out.update(
+        seed=seed,
+        drift_x=res.final_x,
+        body_mass_off=truth.body.mass / model.body.mass - 1.0,
+        body_com_shift=truth.body.a - model.body.a,
+        hopped=len(res.hops) >= hops and not res.fallen,
+    )
+    return out
+
+
 def apex(plant: str, robot_name: str, target: float):
     """Apex command `target` [m]: mean of 20 hops after 10 settling hops."""
     robot = load_robot(robot_name)
@@ -440,6 +492,7 @@ SCENARIOS: dict[str, Callable[..., dict[str, Any]]] = {
     'speed': speed,
     'push': push,
     'step_up': step_up,
+    'model_error': model_error,
     'command_steps': command_steps,
 }
 
@@ -455,6 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--hops', type=int, default=100)
     ap.add_argument('--model-scale', type=float, default=1.0)
     ap.add_argument('--impulse', type=float, default=5.0)
+    ap.add_argument('--seed', type=int, default=0, help='model_error: the draw')
     ap.add_argument('--height', type=float, default=0.10, help='step_up: [m], < 0 a step down')
     ap.add_argument('--delay', type=int, default=0, help='torque delay [control periods]')
     ap.add_argument(
@@ -480,6 +534,8 @@ def main(argv: list[str] | None = None) -> int:
         out = fn(args.plant, args.robot, args.impulse)
     elif args.scenario == 'step_up':
         out = fn(args.plant, args.robot, args.height)
+    elif args.scenario == 'model_error':
+        out = fn(args.plant, args.robot, args.seed, args.hops)
     else:
         out = fn(args.plant, args.robot)
     out = {'scenario': args.scenario, 'robot': args.robot, 'plant': args.plant, **out}

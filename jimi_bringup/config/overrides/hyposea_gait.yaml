@@ -20,3 +20,4 @@
     stance_time: 0.25          # [s] [0.2]
     apex_height: 0.06          # [m] [0.1]
     h_R: 0.015                 # [m] [0.03]
+    raibert_gain: 0.07         # foot placement on the speed error: 0.1 overcorrects here [s] [0.1]

@@ -99,7 +99,7 @@ def test_later_results_replace_the_benchmarks_they_ran_again_and_the_run_names_e
     assert merged['a'] == {'x': 1.0} and merged['b'] == {'y': 3.0}
     assert merged['_run']['date'] == '2026-12-23 10:00'
     assert merged['_run']['command'] == (
-        'jimi bench --json at 2026-12-22 13:40 UTC; '
+        'a: jimi bench --json at 2026-12-22 13:40 UTC; '
         'b: jimi bench --json --only b at 2026-12-23 10:00 UTC'
     )
     # a part whose every benchmark ran again later is no longer named
@@ -123,7 +123,7 @@ def test_a_merged_file_merged_again_names_only_the_runs_still_on_the_page() -> N
     merged = merge([merge([full, again]), third])
     assert merged['b'] == {'y': 4.0}
     assert merged['_run']['command'] == (
-        'jimi bench --json at 2026-12-22 13:40 UTC; '
+        'a: jimi bench --json at 2026-12-22 13:40 UTC; '
         'b: jimi bench --json --only b at 2026-12-24 09:00 UTC'
     )
     assert [p['benchmarks'] for p in merged['_run']['parts']] == [['a'], ['b']]

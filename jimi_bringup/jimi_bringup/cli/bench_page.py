@@ -92,8 +92,7 @@ def merge(parts: list[dict[str, Any]]) -> dict[str, Any]:
 
     The `_run` entry keeps the latest date, the run of every benchmark still on the page
     (`parts`: benchmarks, command, date; a merged file merged again keeps them), and names
-    them in `command`: '<command> at <date> UTC' for the first run, '<benchmarks>: <command>
-    at <date> UTC' after it.
+    them in `command`: '<benchmarks>: <command> at <date> UTC' per run.
     """
     if not parts:
         raise CliError('no results to merge')
@@ -124,12 +123,11 @@ def merge(parts: list[dict[str, Any]]) -> dict[str, Any]:
     if len(parts) == 1 and 'parts' not in runs[0]:
         return {'_run': runs[0], **merged}
     described, kept = [], []
-    for k, (command, date) in enumerate(sources):
+    for command, date in sources:
         names = sorted(n for n, o in origin.items() if o == (command, date))
         if not names:
             continue  # every benchmark of this run was run again later
-        label = f'{command} at {date} UTC'
-        described.append(label if k == 0 else f'{", ".join(names)}: {label}')
+        described.append(f'{", ".join(names)}: {command} at {date} UTC')
         kept.append({'benchmarks': names, 'command': command, 'date': date})
     latest = max(run['date'] for run in runs)
     summary = {

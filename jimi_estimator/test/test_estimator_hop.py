@@ -137,3 +137,55 @@ def test_momentum_model_learns_a_holding_force():
     assert out.contact == CONTACT_FLIGHT
     np.testing.assert_allclose(out.q, q, atol=1e-4)  # [m, rad]
     np.testing.assert_allclose(out.p_c, 0.0, atol=0.02)  # [kg m/s]
+
+
+@pytest.mark.timeout(600)
+def test_the_hyposeas_hop_through_300_ms_occlusions_of_every_vicon_body_in_stance():
+    """As built on the HypoSEAs (their gait), controller on the estimate: every 2 s, at the
+    next stance, no Vicon pose of any body reaches the estimator for 300 ms."""
+    from jimi_control.phase import Phase
+
+    robot = load_robot('as_built')
+    plant = JimiSimPlant(robot, actuators='hyposea', initial='standing', substeps=2)
+    sensors = SensorSuite(plant.sim, SensorConfig(enabled=True), seed=3)
+    sensors.reset()
+    est = RobotStateEstimator(robot)
+    ctrl = CentroidalController(robot, offline_gains(hyposea=True))
+    ctrl.arm(True)
+    hidden_until, next_window = -1.0, 3.0  # [s]
+    windows, hidden, hops = 0, 0, 0
+    for _ in range(round(30.0 / 1e-3)):
+        sim = plant.sim
+        if sim.t >= next_window and ctrl.status.phase == Phase.STANCE:
+            hidden_until, next_window = sim.t + 0.3, sim.t + 2.0
+            windows += 1
+        for reading in sensors.vicon():
+            if sim.t < hidden_until:
+                hidden += 1
+                continue
+            quat = pin.Quaternion(reading.rotation).coeffs()
+            est.add_pose(
+                pose_from_quaternion(reading.body, reading.capture_time, reading.position, quat)
+            )
+        hip, knee = sim.actuator_truth('hip'), sim.actuator_truth('knee')
+        est.add_joints(
+            sim.t,
+            hip.joint_angle,
+            knee.joint_angle,
+            np.array([hip.joint_velocity, knee.joint_velocity]),
+            np.array([hip.joint_torque, knee.joint_torque]),
+        )
+        out = est.estimate(sim.t)
+        state = (
+            plant.state()
+            if out is None
+            else EstimatedState(stamp=sim.t, q=out.q, v=out.v, contact=out.contact, grf=out.grf)
+        )
+        tau, status = ctrl.step(sim.t, state)
+        hops = status.hop_count
+        assert status.safety_state == Safety.ARMED, (sim.t, hops, status.safety_reason)
+        plant.apply(tau, 1e-3)
+    assert hops >= 50
+    assert windows >= 13
+    # 3 bodies at 500 Hz for 0.3 s per window: the poses really were withheld
+    assert hidden >= 0.9 * windows * 3 * 500 * 0.3

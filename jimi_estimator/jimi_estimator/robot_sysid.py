@@ -283,6 +283,7 @@ def _rotor_shift(
     v_held: FloatArray,
     raw: dict[str, FloatArray],
     smooth: dict[str, FloatArray],
+    l_col: FloatArray,
     R_m: float,
     K_T: float,
     around: float,
@@ -294,13 +295,13 @@ def _rotor_shift(
 
     The stencil form is exact at the true timing only, and its residual grows fast on either
     side (0.1 sample off: 8 x), so the timing is found to 1e-4 sample, the rotor equation's
-    own parameters fitted afresh for each candidate.
+    own parameters fitted afresh for each candidate. l_col: the smoothed L_m column (it does
+    not depend on the timing).
     """
     cols = np.column_stack(
         [smooth['a_r'], smooth['w_r']] + [smooth[k] / G_er for k in ('f1', 'f2', 'w_e')]
     )
-    _y, l_col = _rotor_terms(v_held, raw, R_m, K_T)
-    A = np.column_stack([-_smooth(l_col, sos, margin), cols])
+    A = np.column_stack([-l_col, cols])
 
     def residual(shift: float) -> float:
         y, _l = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
@@ -369,14 +370,13 @@ def _record_rows(
         sig[name] = {k: _smooth(v, sos, margin) for k, v in raw.items()}
         if electrical is not None:  # the rotor equation in stencil form (_rotor_terms)
             R_m, K_T = electrical[name]
+            l_f = _smooth(_rotor_terms(v_held, raw, R_m, K_T)[1], sos, margin)
             shift = _rotor_shift(
-                v_held, raw, sig[name], R_m, K_T, shift, sos, margin, prior.actuators[name].G_er
-            )
-            y, l_col = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
-            sig[name]['rotor_y'], sig[name]['rotor_l'] = (
-                _smooth(y, sos, margin),
-                _smooth(l_col, sos, margin),
-            )
+                v_held, raw, sig[name], l_f, R_m, K_T, shift, sos, margin,
+                prior.actuators[name].G_er,
+            )  # fmt: skip
+            y, _l = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
+            sig[name]['rotor_y'], sig[name]['rotor_l'] = _smooth(y, sos, margin), l_f
         rows.voltage_shift.setdefault(name, []).append(shift)
     q_cols, v_cols, a_cols = [], [], []
     for y in (b.x_hip, b.z_hip, b.theta_body):

@@ -34,6 +34,33 @@ from jimi_sim.sim_plant import JimiSimPlant
 ROBOT = load_robot('design')
 
 
+def _feed(est: RobotStateEstimator, sensors: SensorSuite, sim, hide_poses: bool = False) -> int:
+    """Give the estimator this step's Vicon poses (unless `hide_poses`) and joint samples.
+
+    Returns how many poses were withheld.
+    """
+    hidden = 0
+    for reading in sensors.vicon():
+        if reading.occluded:
+            continue
+        if hide_poses:
+            hidden += 1
+            continue
+        quat = pin.Quaternion(reading.rotation).coeffs()
+        est.add_pose(
+            pose_from_quaternion(reading.body, reading.capture_time, reading.position, quat)
+        )
+    hip, knee = sim.actuator_truth('hip'), sim.actuator_truth('knee')
+    est.add_joints(
+        sim.t,
+        hip.joint_angle,
+        knee.joint_angle,
+        np.array([hip.joint_velocity, knee.joint_velocity]),
+        np.array([hip.joint_torque, knee.joint_torque]),
+    )
+    return hidden
+
+
 def run_loop(
     duration: float, config: StateConfig | None = None, seed: int = 1, settle: float = 0.1
 ) -> dict:
@@ -52,21 +79,7 @@ def run_loop(
     fallen = ''
     for _ in range(round(duration / 1e-3)):
         sim = plant.sim
-        for reading in sensors.vicon():
-            if reading.occluded:
-                continue
-            quat = pin.Quaternion(reading.rotation).coeffs()
-            est.add_pose(
-                pose_from_quaternion(reading.body, reading.capture_time, reading.position, quat)
-            )
-        hip, knee = sim.actuator_truth('hip'), sim.actuator_truth('knee')
-        est.add_joints(
-            sim.t,
-            hip.joint_angle,
-            knee.joint_angle,
-            np.array([hip.joint_velocity, knee.joint_velocity]),
-            np.array([hip.joint_torque, knee.joint_torque]),
-        )
+        _feed(est, sensors, sim)
         out = est.estimate(sim.t)
         truth = plant.state()
         if out is None:
@@ -159,22 +172,7 @@ def test_the_hyposeas_hop_through_300_ms_occlusions_of_every_vicon_body_in_stanc
         if sim.t >= next_window and ctrl.status.phase == Phase.STANCE:
             hidden_until, next_window = sim.t + 0.3, sim.t + 2.0
             windows += 1
-        for reading in sensors.vicon():
-            if sim.t < hidden_until:
-                hidden += 1
-                continue
-            quat = pin.Quaternion(reading.rotation).coeffs()
-            est.add_pose(
-                pose_from_quaternion(reading.body, reading.capture_time, reading.position, quat)
-            )
-        hip, knee = sim.actuator_truth('hip'), sim.actuator_truth('knee')
-        est.add_joints(
-            sim.t,
-            hip.joint_angle,
-            knee.joint_angle,
-            np.array([hip.joint_velocity, knee.joint_velocity]),
-            np.array([hip.joint_torque, knee.joint_torque]),
-        )
+        hidden += _feed(est, sensors, sim, hide_poses=sim.t < hidden_until)
         out = est.estimate(sim.t)
         state = (
             plant.state()

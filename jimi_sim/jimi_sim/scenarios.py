@@ -291,6 +291,30 @@ TORSO_MASS_ERROR = 0.15  # [-] the torso's mass
 TORSO_COM_ERROR = 0.03  # [m] the torso's CoM along its axis
 
 
+def robot_off_by(
+    robot: RobotParams,
+    mass: dict[str, float],
+    inertia: dict[str, float],
+    com_shift: float,
+) -> RobotParams:
+    """`robot` with its links' masses and inertias off by relative errors, its torso CoM moved.
+
+    mass, inertia: per link name, the relative error [-] (a link not named: 0); com_shift:
+    the torso's CoM along its axis [m] (+: away from the hip), its joints where they were.
+    """
+    links = {
+        name: replace(
+            getattr(robot, name),
+            mass=getattr(robot, name).mass * (1.0 + mass.get(name, 0.0)),
+            inertia=getattr(robot, name).inertia * (1.0 + inertia.get(name, 0.0)),
+        )
+        for name in ('body', 'thigh', 'shank')
+    }
+    body = links['body']
+    links['body'] = replace(body, a=body.a + com_shift, b=body.b - com_shift)
+    return replace(robot, **links)
+
+
 def robot_off_its_model(robot: RobotParams, rng: np.random.Generator) -> RobotParams:
     """`robot` with its links drawn off it: uniform within the *_ERROR bounds above.
 
@@ -298,27 +322,15 @@ def robot_off_its_model(robot: RobotParams, rng: np.random.Generator) -> RobotPa
     come with errors: the plant is this robot, the controller keeps the description's.
     """
 
-    def off(value: float, bound: float) -> float:
-        return value * (1.0 + rng.uniform(-bound, bound))
+    def off(bound: float) -> float:
+        return float(rng.uniform(-bound, bound))
 
-    legs = {
-        name: replace(
-            getattr(robot, name),
-            mass=off(getattr(robot, name).mass, LINK_ERROR),
-            inertia=off(getattr(robot, name).inertia, LINK_ERROR),
-        )
-        for name in ('thigh', 'shank')
-    }
-    body = robot.body
-    shift = rng.uniform(-TORSO_COM_ERROR, TORSO_COM_ERROR)  # + : away from the hip
-    body = replace(
-        body,
-        mass=off(body.mass, TORSO_MASS_ERROR),
-        inertia=off(body.inertia, LINK_ERROR),
-        a=body.a + shift,
-        b=body.b - shift,
-    )
-    return replace(robot, body=body, **legs)
+    mass, inertia = {}, {}
+    for name in ('thigh', 'shank'):
+        mass[name], inertia[name] = off(LINK_ERROR), off(LINK_ERROR)
+    com_shift = off(TORSO_COM_ERROR)
+    mass['body'], inertia['body'] = off(TORSO_MASS_ERROR), off(LINK_ERROR)
+    return robot_off_by(robot, mass, inertia, com_shift)
 
 
 def model_error(plant: str, robot_name: str, seed: int = 0, hops: int = 50):

@@ -3,7 +3,6 @@ every leg link's mass and inertia and the torso's inertia off by up to +-10 %, t
 mass by up to +-15 % and its CoM by up to +-3 cm along its axis (thesis 8.2: the lab moves
 the battery and the laptop), the controller keeping the description's values."""
 
-from dataclasses import replace
 import secrets
 
 import numpy as np
@@ -18,6 +17,7 @@ from jimi_sim.scenarios import (
     make_plant,
     model_error,
     plant_gains,
+    robot_off_by,
     robot_off_its_model,
     run,
 )
@@ -38,24 +38,11 @@ def test_the_worst_corner_of_the_bounds_hops_50_hops():
     """Torso heavier and its CoM nearer the hip, legs heavier (the fewest hops of the
     corners: the draws that fell before the HypoSEA Raibert gain had the CoM low)."""
     model = load_robot('as_built')
-    b = model.body
-    truth = replace(
+    truth = robot_off_by(
         model,
-        body=replace(
-            b,
-            mass=b.mass * (1 + TORSO_MASS_ERROR),
-            inertia=b.inertia * (1 + LINK_ERROR),
-            a=b.a - TORSO_COM_ERROR,
-            b=b.b + TORSO_COM_ERROR,
-        ),
-        **{
-            name: replace(
-                getattr(model, name),
-                mass=getattr(model, name).mass * (1 + LINK_ERROR),
-                inertia=getattr(model, name).inertia * (1 + LINK_ERROR),
-            )
-            for name in ('thigh', 'shank')
-        },
+        mass={'body': TORSO_MASS_ERROR, 'thigh': LINK_ERROR, 'shank': LINK_ERROR},
+        inertia=dict.fromkeys(('body', 'thigh', 'shank'), LINK_ERROR),
+        com_shift=-TORSO_COM_ERROR,
     )
     ctrl = CentroidalController(model, plant_gains('jimi_sim_hyposea'))
     res = run(make_plant('jimi_sim_hyposea', truth), ctrl, duration=0.55 * 53)

@@ -40,12 +40,13 @@ def test_a_robot_it_never_saw_is_identified_from_its_harness_and_hopping_records
         # the rotor equation in stencil form (_rotor_terms): I_r and L_m within 1.2 % here
         assert abs(_relative(est['I_r'], true_p.I_r)) < 0.05, (name, est['I_r'])
         assert abs(_relative(est['L_m'], true_p.L_m)) < 0.05, (name, est['L_m'])
-        # b_r (0.6 % of the rotor damping beside K_T^2 / R_m: a 0.02 % K_T error moves it
-        # 5 %; up to 7 % here) and b_e (0.5 % of its equation): each within 5 % or reported
-        # as not separated, never written silently
-        for key in ('b_r', 'b_e'):
-            off = abs(_relative(est[key], getattr(true_p, key)))
-            assert off < 0.05 or f'{name}.{key}' in result.unseparated, (name, key, off)
+        # b_r on the current samples (_rotor_damping), clear of the electrical damping
+        # K_T^2 / R_m (170 b_r) that its stencil-form column carries: within 1 % here
+        assert abs(_relative(est['b_r'], true_p.b_r)) < 0.05, (name, est['b_r'])
+        # b_e (0.5 % of its equation): within 5 % or reported as not separated, never
+        # written silently
+        off = abs(_relative(est['b_e'], true_p.b_e))
+        assert off < 0.05 or f'{name}.b_e' in result.unseparated, (name, off)
         assert f'{name}.I_j' in result.unseparated  # lumped into the link it turns with
     for name in ('body', 'thigh', 'shank'):
         link, est = getattr(truth, name), result.links[name]

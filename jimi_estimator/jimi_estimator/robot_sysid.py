@@ -13,7 +13,9 @@ I_o = I_c + m |c|^2. Both sides are linear in the unknowns, so the HypoSEA param
 actuators and the twelve link parameters come out of one weighted least squares with the
 electrical and rotor equations (E1, E2), which fix the scale through the voltage. It is solved
 twice: the second time with E2 in stencil form (_rotor_terms), on the first solve's R_m and K_T,
-which E1 gives and then no longer takes part (its sampled current biases L_m).
+which E1 gives and then no longer takes part (its sampled current biases L_m). b_r comes from a
+third fit, of E2 on the current samples (_rotor_damping): in the stencil form its column
+carries the back-EMF's electrical damping, 170 times larger on JIMI.
 
 Which rows a sample gives depends on what else acts on the robot:
 - hung in the harness (a flight longer than HARNESS_FLIGHT): the harness pulls on the torso
@@ -92,11 +94,6 @@ TERM_TO_RESIDUAL = 5.0
 # Parameters needed within 10 % rather than 5 % (inductance, rotor and link inertias): their
 # estimate may move twice sysid.MAX_CUTOFF_SPREAD with the smoothing cut-off.
 LOOSER_SPREAD = ('L_m', 'I_r', 'inertia')
-# b_r shares the rotor velocity's column with the electrical damping K_T^2 / R_m (through the
-# back-EMF in the stencil drive): a K_T error e moves b_r by 2 e K_T^2 / (R_m b_r). E1 gives
-# K_T within about 0.03 % (model error, not in its variance): b_r is resolved only where it is
-# at least this share of the rotor's damping (as built: 0.6 %).
-MIN_DAMPING_SHARE = 0.02
 # the link parameters' own tolerance on their standard deviation (a link's inertia is a
 # small term of the joint torque: its std is larger than an actuator constant's)
 LINK_MAX_RELATIVE_STD = 0.05
@@ -161,6 +158,18 @@ class RobotSysIdResult:
         return out
 
 
+@dataclass(frozen=True)
+class _RotorSignals:
+    """One actuator's signals in one record, kept for the b_r fit (_rotor_damping)."""
+
+    current: FloatArray  # the current samples on the uniform grid [A]
+    rotor_velocity: FloatArray  # the rotor's, differenced, on the same grid [rad/s]
+    dt: float  # [s] the grid's period
+    sos: FloatArray  # the signals' low-pass
+    margin: int  # [samples] dropped at each end by each smoothing stage
+    smooth: dict[str, FloatArray]  # a_r, w_r, f1, f2, w_e: smoothed, both margins dropped
+
+
 @dataclass
 class _Rows:
     """Regression rows of one record: columns [hip ACTUATOR_THETA, knee ..., links]."""
@@ -168,6 +177,7 @@ class _Rows:
     blocks: dict[str, tuple[list[FloatArray], list[FloatArray]]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     voltage_shift: dict[str, list[float]] = field(default_factory=dict)  # [samples] per record
+    rotor: dict[str, list[_RotorSignals]] = field(default_factory=dict)  # per actuator, record
 
     def add(self, group: str, a: FloatArray, y: FloatArray) -> None:
         rows, ys = self.blocks.setdefault(group, ([], []))
@@ -357,13 +367,14 @@ def _record_rows(
             f'0 < rigid body <= cutoff < {0.45 * fs:g} Hz'
         )
     sos, sos_rb = low_pass(cutoff, fs), low_pass(rb_cutoff, fs)
-    sig = {}
+    sig, currents, velocities = {}, {}, {}
     for name in ACTUATOR_NAMES:
         a = acts[name]
         raw = actuator_signals(
             grid, a.t, a.rotor_angle, a.spring_deflection, a.motor_current,
             a.applied_voltage, prior.actuators[name],
         )  # fmt: skip
+        currents[name], velocities[name] = raw['i'], raw['w_r']
         shift = _voltage_shift(raw, sos, margin)
         raw['v'] = _shifted(raw['v'], shift)
         v_held = raw.pop('v_period')
@@ -396,6 +407,10 @@ def _record_rows(
     # E1, E2 of each actuator: every sample
     for k, name in enumerate(ACTUATOR_NAMES):
         s, p = {key: val[inner] for key, val in sig[name].items()}, prior.actuators[name]
+        kept = {key: s[key] for key in ('a_r', 'w_r', 'f1', 'f2', 'w_e')}
+        rows.rotor.setdefault(name, []).append(
+            _RotorSignals(currents[name], velocities[name], dt, sos, margin, kept)
+        )
         m = s['v'].size
         c0 = k * _N_ACT
         a1 = np.zeros((m, ncol))
@@ -641,6 +656,95 @@ def _with_held(sol: _Solve, first: _Solve, held: list[str]) -> _Solve:
     )
 
 
+def _period_mean_current(
+    current: FloatArray, tau: float, h: float, drift: FloatArray
+) -> FloatArray:
+    """The mean current over each period [t_k, t_k+1) from its samples at both ends [A].
+
+    Under the voltage held over the period the winding obeys tau di/dt + i = c - beta t, with
+    tau = L_m / R_m [s] and beta = K_T thetaddot_r / R_m [A/s] the back-EMF's drift (`drift`,
+    per period): within 1 ms the rotor's speed moves the back-EMF by as much as a quarter of
+    R_m i. So i = c + tau beta - beta t + C exp(-t / tau); its samples at both ends fix c and
+    C, and the period's mean is i_k - beta h / 2 - C (1 - tau (1 - a) / h), a = exp(-h / tau).
+    On an exact simulation the stencil of these means balances the rotor equation to 1e-5
+    (without the drift: 3e-3, as the sampled current does).
+    """
+    a = math.exp(-h / tau)
+    out = np.empty_like(current)
+    i0, i1, beta = current[:-1], current[1:], drift[:-1]
+    c = (i0 - i1 - beta * h) / (1.0 - a)
+    out[:-1] = i0 - 0.5 * beta * h - c * (1.0 - tau * (1.0 - a) / h)
+    out[-1] = out[-2]
+    return out
+
+
+@dataclass(frozen=True)
+class _Damping:
+    """b_r of one actuator from E2 on the current samples (_rotor_damping)."""
+
+    b_r: float  # [N m s/rad]
+    std: float  # [N m s/rad]
+    share: float  # b_r's term over the equation's largest term (rms) [-]
+    residual: float  # the equation's unexplained part, relative as share [-]
+
+
+def _rotor_damping(
+    signals: Sequence[_RotorSignals], G_er: float, est: dict[str, float], name: str,
+    cutoff_factor: float,
+) -> _Damping:  # fmt: skip
+    """b_r from the rotor equation on the current samples, K_T and L_m / R_m held at `est`.
+
+    E2, K_T <i> = I_r thetaddot_r + b_r thetadot_r + tau_e / G_er, with <i> the stencil-mean
+    current put together from the current samples (_period_mean_current). In the stencil
+    form the voltage stands for <i>, and its back-EMF K_T thetadot_r lays the electrical
+    damping K_T^2 / R_m (170 b_r on JIMI) on b_r's column: a K_T error of 0.03 % moved b_r by
+    5-7 %. Here the motor torque K_T <i> is the whole left side, so a K_T error scales b_r by
+    itself and no more (K_T / R_m enters only the back-EMF's drift, an acceleration term).
+    I_r and the spring's terms are fitted beside b_r and dropped: the second solve has them.
+    """
+    K_T, R_m = est[f'{name}.K_T'], est[f'{name}.R_m']
+    tau = est[f'{name}.L_m'] / R_m
+    cols, ys = [], []
+    for sig in signals:
+        drift = np.zeros_like(sig.rotor_velocity)
+        drift[:-1] = (K_T / R_m) * np.diff(sig.rotor_velocity) / sig.dt
+        mean = _stencil_voltage(_period_mean_current(sig.current, tau, sig.dt, drift))
+        ys.append(K_T * _smooth(mean, sig.sos, sig.margin)[sig.margin : -sig.margin])
+        s = sig.smooth
+        cols.append(
+            np.column_stack([s['w_r'], s['a_r']] + [s[k] / G_er for k in ('f1', 'f2', 'w_e')])
+        )
+    A, y = np.vstack(cols), np.concatenate(ys)
+    scale = np.maximum(np.sqrt(np.mean(A**2, axis=0)), 1e-30)
+    sol, *_ = np.linalg.lstsq(A / scale, y, rcond=None)
+    coef = sol / scale
+    res = y - A @ coef
+    cov = np.linalg.inv((A / scale).T @ (A / scale)) * float(res @ res) / res.size
+    terms = np.sqrt(np.mean((A * coef) ** 2, axis=0))
+    largest = max(float(terms.max()), float(np.sqrt(np.mean(y**2))), 1e-30)
+    b_r = float(coef[0])
+    return _Damping(
+        b_r=b_r,
+        std=math.sqrt(float(cov[0, 0]) * cutoff_factor) / scale[0],
+        share=float(terms[0]) / largest,
+        residual=float(np.sqrt(np.mean(res**2))) / largest,
+    )
+
+
+def _with_damping(sol: _Solve, damping: dict[str, _Damping]) -> _Solve:
+    """`sol` with each actuator's b_r, its variance (uncorrelated), share and residual."""
+    theta, cov = sol.theta.copy(), sol.cov.copy()
+    share, residual = dict(sol.share), dict(sol.share_residual)
+    for name, d in damping.items():
+        key = f'{name}.b_r'
+        j = THETA_NAMES.index(key)
+        theta[j] = d.b_r
+        cov[j, :], cov[:, j] = 0.0, 0.0
+        cov[j, j] = d.std**2
+        share[key], residual[key] = d.share, d.residual
+    return replace(sol, theta=theta, cov=cov, share=share, share_residual=residual)
+
+
 def _physical(
     sol: _Solve,
 ) -> tuple[
@@ -731,8 +835,16 @@ def identify_robot(
         for rec in records:
             _record_rows(rec, prior, cut, rb_cut, rows, electrical)
         held = [f'{n}.{k}' for n in ACTUATOR_NAMES for k in ('R_m', 'K_T')]
-        sol = _solve(rows, prior, fs / (2.0 * cut), held={k: est[k] for k in held})
-        return _with_held(sol, first, held), rows
+        sol = _with_held(
+            _solve(rows, prior, fs / (2.0 * cut), held={k: est[k] for k in held}), first, held
+        )
+        # third: b_r on the current samples, the rest held at the second solve's values
+        est = dict(zip(THETA_NAMES, sol.theta, strict=True))
+        damping = {
+            n: _rotor_damping(rows.rotor[n], prior.actuators[n].G_er, est, n, fs / (2.0 * cut))
+            for n in ACTUATOR_NAMES
+        }
+        return _with_damping(sol, damping), rows
 
     sol, rows = solve(1.0)
     acts, act_std, links, link_std, correlation = _physical(sol)
@@ -792,15 +904,6 @@ def identify_robot(
         for key, cols in _ACT_COLUMNS.items():
             check(name, key, acts[name][key], act_std[name][key], cols, MAX_RELATIVE_STD)
         unseparated[f'{name}.I_j'] = 'turns with its link: lumped into the link inertia'
-        e = acts[name]
-        damping_share = e['b_r'] / (e['b_r'] + e['K_T'] ** 2 / e['R_m'])
-        if damping_share < MIN_DAMPING_SHARE:
-            label = f'{name}.b_r'
-            why = (
-                f'{100 * damping_share:.1f} % of the rotor damping beside K_T^2 / R_m: '
-                f'K_T off by {100 * damping_share * 0.05 / 2:.3f} % moves it by 5 %'
-            )
-            unseparated[label] = '; '.join(filter(None, (unseparated.get(label), why)))
     for name in LINK_NAMES:
         for key, cols in _LINK_COLUMNS.items():
             check(name, key, links[name][key], link_std[name][key], cols, LINK_MAX_RELATIVE_STD)

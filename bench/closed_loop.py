@@ -11,6 +11,9 @@ The graph (`jimi launch` of a generated description, wall clock, private ROS dom
   hyposea_estimator, centroidal_controller, hyposea_torque_controller: separate processes
   (`compose:=false`) or, as `jimi launch robot` runs them by default, one container process
   (`compose:=true`, jimi_bringup.launching: intra-process bus, one I/O loop, lanes);
+  three layouts (MODES): `separate` (a process per node, normal scheduling), `composed` (the
+  container under SCHED_FIFO 50, the boards and the simulator 60: `jimi launch robot`'s
+  default, realtime:=true) and `composed_normal` (the container, normal scheduling);
 - simulator (ground-truth `robot_state` at 1 kHz for the controller; its own actuator, joint,
   Vicon topics and driver services remapped under `sim/`, so it is only the state source);
   `--no-sim` leaves it out (the disarmed controller then publishes its safe torque without a
@@ -61,6 +64,8 @@ CONFIG = ROOT / 'jimi_bringup' / 'config'
 BOARDS = ROOT / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
 PERIOD = 1e-3  # [s] STATUS period of the boards (1 kHz)
 NAMES = ('hip', 'knee')
+# measured process layouts: (compose, realtime); `composed` is `jimi launch robot`'s default
+MODES = {'separate': (False, False), 'composed': (True, True), 'composed_normal': (True, False)}
 
 
 def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
@@ -90,6 +95,7 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
                           'sensors': False})]}}  # fmt: skip
     core = [
         {'let': {'name': 'jimi_container', 'value': '$(if $(var compose) jimi_core)'}},
+        {'let': {'name': 'jimi_realtime_priority', 'value': '$(if $(var realtime) 50 0)'}},
         node('jimi_driver', 'motor_board_driver', 'driver.yaml',
              {'boards_file': str(boards_file), 'host_address': '127.0.0.1',
               'host_port': 0, 'allow_uncalibrated': True, 'configure_timeout': 60.0,
@@ -99,18 +105,24 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
         node('jimi_control', 'centroidal_controller', 'controller.yaml', {}),
         node('jimi_control', 'hyposea_torque_controller', 'controller.yaml', {}),
     ]  # fmt: skip
-    compose_arg = {'arg': {'name': 'compose', 'default': 'false',
-                           'choice': [{'value': 'true'}, {'value': 'false'}]}}  # fmt: skip
-    desc = {'launch': [compose_arg, *([simulator] if sim else []), *core]}
+    choice = [{'value': 'true'}, {'value': 'false'}]
+    args = [{'arg': {'name': name, 'default': 'false', 'choice': choice}}
+            for name in ('compose', 'realtime')]  # fmt: skip
+    device = {'let': {'name': 'jimi_realtime_priority', 'value': '$(if $(var realtime) 40 0)'}}
+    desc = {'launch': [*args, *([device, simulator] if sim else []), *core]}
     path = tmp / 'closed_loop.launch.yaml'
     path.write_text('# bench/closed_loop.py graph\n' + yaml.safe_dump(desc, sort_keys=False))
     return path
 
 
 def measure_loop(
-    compose: bool, seconds: float, warmup: float, env: dict[str, str], sim: bool
+    compose: bool, realtime: bool, seconds: float, warmup: float, env: dict[str, str], sim: bool
 ) -> dict:
-    """Bring the graph up, measure `seconds` of 1 kHz closed loop, stop it."""
+    """Bring the graph up, measure `seconds` of 1 kHz closed loop, stop it.
+
+    realtime: as `jimi launch robot realtime:=true`, the boards (and the simulator) at
+    SCHED_FIFO 60, the graph at 50.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
@@ -130,11 +142,18 @@ def measure_loop(
     boards = subprocess.Popen(
         [sys.executable, __file__, '--boards-out', str(dump),
          '--ports', ','.join(f'{n}:{p}' for n, p in ports.items())],
-        env=env,
+        env={**env, 'JIMI_REALTIME_PRIORITY': '60' if realtime else '0'},
     )  # fmt: skip
     desc = description(tmp, boards_file, sim)
     launch = start_jimi(
-        ['launch', str(desc), f'compose:={str(compose).lower()}', '--log-dir', str(tmp / 'logs')],
+        [
+            'launch',
+            str(desc),
+            f'compose:={str(compose).lower()}',
+            f'realtime:={str(realtime).lower()}',
+            '--log-dir',
+            str(tmp / 'logs'),
+        ],
         env,
         tmp / 'launch.out',
     )
@@ -228,6 +247,7 @@ def free_port() -> int:
 
 def run_boards(out: Path, ports: str) -> None:
     """The emulated boards' process: run until SIGINT, then dump STATUS and COMMAND logs."""
+    from jimi_common import realtime
     from jimi_hardware import protocol as proto
     from jimi_hardware.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
 
@@ -240,6 +260,7 @@ def run_boards(out: Path, ports: str) -> None:
         boards[name] = EmulatedBoard(board_id, bind=('127.0.0.1', int(port)),
                                      physics=physics[name], status_log=400_000)  # fmt: skip
     with BoardFleet(list(boards.values())):
+        print(f'boards: scheduling {realtime.enter_requested()}', file=sys.stderr, flush=True)
         try:
             while True:
                 time.sleep(0.5)
@@ -274,18 +295,18 @@ def main() -> None:
     os.environ.update(env)
     import dds_pingpong
 
-    runs: dict[str, list[dict]] = {'pingpong': [], 'separate': [], 'composed': []}
+    runs: dict[str, list[dict]] = {'pingpong': [], **{mode: [] for mode in MODES}}
     for _ in range(args.rounds):
         runs['pingpong'].append(dds_pingpong.measure(args.seconds))
-        for mode, compose in (('separate', False), ('composed', True)):
-            run = measure_loop(compose, args.seconds, args.warmup, env, not args.no_sim)
+        for mode, (compose, realtime) in MODES.items():
+            run = measure_loop(compose, realtime, args.seconds, args.warmup, env, not args.no_sim)
             runs[mode].append(run)
     result: dict[str, Any] = {}
     ping50 = float(np.median([r['p50_us'] for r in runs['pingpong']]))
     ping99 = float(np.median([r['p99_us'] for r in runs['pingpong']]))
     result['pingpong_rtt'] = {'p50_us': ping50, 'p99_us': ping99,
                               'lost': sum(r['lost'] for r in runs['pingpong'])}  # fmt: skip
-    for mode in ('separate', 'composed'):
+    for mode in MODES:
         rs = runs[mode]
         for key in ('loop', 'board_loop'):
             p50 = float(np.median([r[key]['p50_us'] for r in rs]))
@@ -303,7 +324,7 @@ def main() -> None:
     result['rounds'] = args.rounds
     result['seconds_per_run'] = args.seconds
     result['load_average_1min'] = float(
-        np.median([r['load_average_1min'] for m in ('separate', 'composed') for r in runs[m]])
+        np.median([r['load_average_1min'] for m in MODES for r in runs[m]])
     )
     result['machine'] = machine()
     emit('closed_loop', result, args.json)

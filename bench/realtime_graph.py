@@ -1,6 +1,7 @@
 """The whole graph in real time on this machine: hops, falls, losses and CPU per process.
 
-    python bench/realtime_graph.py [--seconds 75] [--repeats 2] [--sources sim_udp sim] [--json]
+    python bench/realtime_graph.py [--seconds 75] [--repeats 2] [--sources sim_udp sim]
+        [--scheduling realtime normal] [--json]
 
 Each run is jimi_bringup.demo_graph without lockstep, as `jimi demo` and `jimi launch` run by
 default: `jimi launch robot source:=<source> arm:=true record:=true` with the HypoSEA gait
@@ -13,6 +14,10 @@ or not the graph keeps up:
   estimators and both controllers (the hardware-side graph);
 - sim: the simulator publishes the driver's topics; the container runs the estimators and
   controllers.
+
+Each source runs under both schedulings of `jimi launch robot`, interleaved: realtime:=true
+(the default: SCHED_FIFO 60 for the board emulator or simulator, 50 for the container) and
+realtime:=false (the normal scheduler); result keys `<source>` and `<source>_normal`.
 
 Per run: hops, falls (and at which hop), real-time factor, apex, forward speed, messages
 recorded and known lost, the CPU seconds per wall second of every process. Summary: runs
@@ -34,6 +39,7 @@ from common import emit, machine
 
 from jimi_bringup.demo_graph import GraphRun, run_graph
 
+SCHEDULING = ('realtime', 'normal')
 CONTAINER = 'jimi_robot'  # the process of the hardware-side graph (robot.launch.yaml)
 KEPT = (
     'hops', 'falls', 'controller_safety_reason_at_end', 'real_time_factor',
@@ -42,11 +48,11 @@ KEPT = (
 )  # fmt: skip
 
 
-def one_run(source: str, seconds: float) -> dict[str, Any]:
+def one_run(source: str, seconds: float, realtime: bool = True) -> dict[str, Any]:
     """One real-time run of `seconds` wall seconds after the release; its figures."""
     run = GraphRun(
         seconds=seconds, state='estimated', actuators='hyposea', source=source,
-        forward_speed=0.25, forward_after_hops=5, lockstep=False,
+        forward_speed=0.25, forward_after_hops=5, lockstep=False, realtime=realtime,
     )  # fmt: skip
     with tempfile.TemporaryDirectory(prefix='jimi_realtime_') as tmp:
         result = run_graph(Path(tmp), run)
@@ -78,15 +84,24 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=75.0, help='wall time per run [s]')
     parser.add_argument('--repeats', type=int, default=2, help='runs per source [-]')
     parser.add_argument('--sources', nargs='+', default=['sim_udp', 'sim'])
+    parser.add_argument(
+        '--scheduling', nargs='+', default=['realtime', 'normal'], choices=SCHEDULING,
+        help="realtime: launch's default realtime:=true; normal: realtime:=false (interleaved)",
+    )  # fmt: skip
     parser.add_argument('--quick', action='store_true', help='one 40 s run per source')
     parser.add_argument('--json', action='store_true', help='one JSON object')
     args = parser.parse_args()
     seconds, repeats = (40.0, 1) if args.quick else (args.seconds, args.repeats)
     result: dict[str, Any] = {'seconds_per_run': seconds}
     for source in args.sources:
-        runs = [one_run(source, seconds) for _ in range(repeats)]
-        per_run = {f'run{k + 1}': r for k, r in enumerate(runs)}  # flat keys on the page
-        result[source] = summarize_runs(source, runs) | per_run
+        runs: dict[str, list[dict[str, Any]]] = {mode: [] for mode in args.scheduling}
+        for _ in range(repeats):  # interleaved: the machine's drift falls on both alike
+            for mode in args.scheduling:
+                runs[mode].append(one_run(source, seconds, realtime=mode == 'realtime'))
+        for mode, done in runs.items():
+            per_run = {f'run{k + 1}': r for k, r in enumerate(done)}  # flat keys on the page
+            key = source if mode == 'realtime' else f'{source}_{mode}'
+            result[key] = summarize_runs(source, done) | per_run
     result['machine'] = machine()
     emit('realtime_graph', result, args.json)
 

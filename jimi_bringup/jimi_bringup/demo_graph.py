@@ -59,6 +59,7 @@ class GraphRun:
     rss_warmup: float = 30.0  # resident memory is compared from this wall time on [s]
     lockstep: bool = False  # True: the simulation waits for the graph after every step
     until_hops: int = 0  # stop as soon as the controller reports this many hops (0: never)
+    realtime: bool = True  # launch's realtime:= (SCHED_FIFO for the devices and the graph)
 
     def __post_init__(self) -> None:
         if self.state not in STATES:
@@ -208,6 +209,7 @@ def launch_command(bag: Path, run: GraphRun, overrides: Path | None = None) -> l
         'robot',
         *source,
         f'lockstep:={"true" if run.lockstep else "false"}',
+        f'realtime:={"true" if run.realtime else "false"}',
         'arm:=true',
         'record:=true',
         f'bag:={bag}',

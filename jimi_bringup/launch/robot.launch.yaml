@@ -88,6 +88,17 @@ launch:
         in-process (jimi_common/intra_process.py; DDS only for outside subscribers, and a
         recorder takes them in batches on /jimi_robot/telemetry); false: a process per node
   - arg:
+      name: realtime
+      default: 'true'
+      choice: [{value: 'true'}, {value: 'false'}]
+      description: >-
+        run the board emulator (SCHED_FIFO 60), the hardware-side graph (50) and the
+        simulator (40) under the real-time scheduler, so the 1 kHz chain preempts the
+        recorder, plots and anything else on the machine; where the system refuses, each
+        process says so and runs normally. Not under lockstep:=true, where the simulation
+        runs as fast as the graph allows and would hold both cores (docs/launch.md,
+        "Real-time scheduling")
+  - arg:
       name: calibration_file
       default: $(if $(equals $(var source) hardware) ~/.ros/jimi_calibration.yaml ~/.ros/jimi_sim_udp_calibration.yaml)
       description: >-
@@ -166,10 +177,15 @@ launch:
         -o $(var bag) --use-sim-time=$(var use_sim_time)
       sigterm_timeout: 10.0
       on_exit: shutdown          # record:=true asked for the data: no recorder, no run
+      env:                       # real time: below the graph, above the simulator
+        - name: JIMI_REALTIME_PRIORITY
+          value: "$(if $(and $(var realtime) $(not $(var lockstep))) 45 0)"
   - group:
       children:
         - push-ros-namespace: {namespace: $(var namespace)}
         # --- simulation -----------------------------------------------------------------
+        # the simulator is the clock (sim time): below the graph, which it then never delays
+        - let: {name: jimi_realtime_priority, value: "$(if $(and $(var realtime) $(not $(var lockstep))) 40 0)"}
         - node:
             if: $(equals $(var source) sim)
             pkg: jimi_sim
@@ -184,6 +200,8 @@ launch:
               - {name: ground_truth_state, value: $(var ground_truth)}
               - {name: start_paused, value: $(var arm)} # arm_robot un-pauses it once armed
               - {name: lockstep, value: $(var lockstep)}
+        # the emulated boards stand for hardware with its own clock: above the graph
+        - let: {name: jimi_realtime_priority, value: "$(if $(and $(var realtime) $(not $(var lockstep))) 60 0)"}
         - node:
             if: $(and $(equals $(var source) sim_udp) $(not $(equals $(var part) robot)))
             pkg: jimi_sim
@@ -202,6 +220,7 @@ launch:
         # --- driver and Vicon bridge (real for sim_udp and hardware), composed with the
         # estimators and controllers of estimation_control.launch.yaml (same container) -----
         - let: {name: jimi_container, value: "$(if $(var compose) jimi_robot)"}
+        - let: {name: jimi_realtime_priority, value: "$(if $(and $(var realtime) $(not $(var lockstep))) 50 0)"}
         # real time: the torque loops answer each board sample first, the estimators and the
         # controller run after them on the newest sample; lockstep waits for them all
         - let: {name: jimi_container_lanes, value: "$(not $(var lockstep))"}

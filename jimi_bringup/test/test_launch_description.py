@@ -560,6 +560,44 @@ def test_container_settings_and_merge_across_an_include(tmp_path: Path) -> None:
     assert box.required  # the included member's on_exit: shutdown
 
 
+def test_jimi_realtime_priority_reaches_the_nodes_after_it_composed_or_alone(
+    tmp_path: Path,
+) -> None:
+    text = """
+        launch:
+          - node: {pkg: jimi_bringup, exec: talker, name: before}
+          - let: {name: jimi_realtime_priority, value: '60'}
+          - node: {pkg: jimi_bringup, exec: talker, name: device}
+          - let: {name: jimi_container, value: box}
+          - let: {name: jimi_realtime_priority, value: '50'}
+          - node: {pkg: jimi_bringup, exec: heartbeat}
+          - node: {pkg: jimi_bringup, exec: relay}
+          - let: {name: jimi_container, value: ''}
+          - let: {name: jimi_realtime_priority, value: '0'}
+          - node: {pkg: jimi_bringup, exec: talker, name: after}
+        """
+    plan = resolve(load_description(write(tmp_path, 'rt.launch.yaml', text)), {}, ENV)
+    env = {p.label: dict(p.env) for p in plan.processes}
+    assert 'JIMI_REALTIME_PRIORITY' not in env['before']
+    assert env['device']['JIMI_REALTIME_PRIORITY'] == '60'
+    assert env['box']['JIMI_REALTIME_PRIORITY'] == '50'  # once, for the whole container
+    assert sum(k == 'JIMI_REALTIME_PRIORITY' for k, _ in plan.processes[2].env) == 1
+    assert 'JIMI_REALTIME_PRIORITY' not in env['after']  # 0: normal scheduling
+
+
+@pytest.mark.parametrize('value', ['100', '-1', 'high'])
+def test_a_realtime_priority_out_of_range_is_refused_naming_the_range(
+    tmp_path: Path, value: str
+) -> None:
+    text = f"""
+        launch:
+          - let: {{name: jimi_realtime_priority, value: '{value}'}}
+          - node: {{pkg: jimi_bringup, exec: talker}}
+        """
+    with pytest.raises(ResolutionError, match=r'jimi_realtime_priority'):
+        resolve(load_description(write(tmp_path, 'rt.launch.yaml', text)), {}, ENV)
+
+
 @pytest.mark.parametrize(
     ('value', 'text'),
     [

@@ -16,7 +16,7 @@ only the composition container builds one, when a description asks for threads.)
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 import os
 import signal
 import threading
@@ -68,6 +68,21 @@ def spin_executor(executor: Any, context: Any, stop: threading.Event | None = No
         pass
 
 
+def enter_realtime(nodes: Sequence[Any]) -> str:
+    """The process into the scheduling its environment asks for (jimi_common.realtime).
+
+    Said once on stdout, with the nodes' names, when anything was asked for.
+    """
+    from jimi_common import realtime
+
+    wanted = realtime.requested()
+    outcome = realtime.enter(wanted)
+    if wanted:
+        names = ', '.join(node.get_name() for node in nodes)
+        print(f'{names}: scheduling {outcome}', flush=True)
+    return outcome
+
+
 def spin(*nodes: Any, kind: str | None = None) -> None:
     """Spin the nodes (one context) on the suite's executor until shutdown or Ctrl-C.
 
@@ -80,6 +95,7 @@ def spin(*nodes: Any, kind: str | None = None) -> None:
     for node in nodes:
         executor.add_node(node)
     heap.settle()  # the nodes are built: no full collection of start-up objects while running
+    enter_realtime(nodes)
     stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C ends the loop between callbacks: a KeyboardInterrupt raised inside one would
@@ -107,11 +123,19 @@ def run_node(
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from jimi_common import realtime
+
+    label = name or getattr(factory, '__name__', 'node')
+    try:
+        realtime.requested()
+    except ValueError as exc:
+        print(f'{label}: error: {exc}', flush=True)
+        return 2
     rclpy.init(args=args)
     try:
         node = factory()
     except refuse as exc:
-        print(f'{name or getattr(factory, "__name__", "node")}: error: {exc}', flush=True)
+        print(f'{label}: error: {exc}', flush=True)
         rclpy.try_shutdown()
         return 2
     try:

@@ -14,6 +14,7 @@ from jimi_bringup.bag.profiles import available_profiles, load_profile
 from jimi_bringup.bag.recorder import BagRecorder
 from jimi_bringup.cli.errors import CliError
 from jimi_bringup.cli.graph import QOS_CHOICES
+from jimi_common import realtime
 
 HELP = 'Record, inspect and play rosbag2 bags in MCAP storage (like ros2 bag).'
 
@@ -103,6 +104,8 @@ def _record(args: argparse.Namespace) -> int:
     stop = threading.Event()
     _on_signals(stop)
     recorder.start()
+    if realtime.requested():  # the launch's realtime:= (jimi_common/realtime.py)
+        print(f'recorder: scheduling {realtime.enter_requested()}', flush=True)
     what = 'all topics' if args.all else (f'profile {profile.name}' if profile else 'topics')
     print(f'recording {what} to {args.output} (Ctrl-C to stop)', flush=True)
     try:

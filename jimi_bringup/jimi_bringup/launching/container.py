@@ -29,6 +29,7 @@ import sys
 from typing import Any
 
 from jimi_bringup.launching.errors import ResolutionError
+from jimi_common import realtime
 
 # With two threads wanting the GIL, CPython hands it over every switch interval (5 ms by
 # default): a board STATUS arriving while the executor thread runs Python would wait that long
@@ -74,7 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         spec = parse_spec(args[0])
         classes = [load_plugin(entry['plugin']) for entry in spec['nodes']]
-    except ResolutionError as exc:
+        realtime.requested()
+    except (ResolutionError, ValueError) as exc:
         print(f'container: {exc}', file=sys.stderr)
         return 2
 
@@ -82,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from jimi_common import heap
-    from jimi_common.executor import make_executor, spin
+    from jimi_common.executor import enter_realtime, make_executor, spin
 
     rclpy.init()
     threads = int(spec.get('threads', 0))
@@ -116,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for node in nodes:
                 executor.add_node(node)
             heap.settle()
+            enter_realtime(nodes)
             executor.spin()
         else:
             spin(*nodes)
@@ -156,6 +159,7 @@ def _container_node(name: str, namespace: str, bus: Any) -> Any:
                 status.values.append(KeyValue(key=topic, value=value))
             for key, value in self.telemetry.report().items():
                 status.values.append(KeyValue(key=f'telemetry {key}', value=str(value)))
+            status.values.append(KeyValue(key='scheduling', value=realtime.policy()))
             status.level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.OK
             status.message = f'{errors} callback errors' if errors else 'ok'
             array.status.append(status)

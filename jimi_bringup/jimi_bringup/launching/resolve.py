@@ -43,6 +43,7 @@ from jimi_bringup.launching.substitutions import (
     substitute,
 )
 from jimi_bringup.launching.yaml_io import load_yaml
+from jimi_common import realtime
 
 _NAME_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 _NS_TOKEN_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
@@ -51,6 +52,9 @@ CONTAINER_MODULE = 'jimi_bringup.launching.container'
 COMPOSE_INTO = 'jimi_container'  # container name; '' = a process per node
 COMPOSE_LANES = 'jimi_container_lanes'  # 'true': heavy callbacks after the fast path
 COMPOSE_THREADS = 'jimi_container_threads'  # N > 0: an N-thread executor; 0: the suite's
+# `let` giving the nodes after it (composed or alone) SCHED_FIFO at this priority, 0 = normal:
+# JIMI_REALTIME_PRIORITY in their environment (jimi_common/realtime.py)
+REALTIME_PRIORITY = 'jimi_realtime_priority'
 
 
 @dataclass(frozen=True)
@@ -399,7 +403,7 @@ class _Resolver:
                 for a, b in decl.remappings
             ),
             args=self.words(decl.args, ctx, f'{w}.args'),
-            env=self.env(decl.process, ctx, w),
+            env=(*self.env(decl.process, ctx, w), *self.realtime_env(ctx, w)),
             where=w,
         )
         if spec.fqn in self._fqns:
@@ -408,6 +412,18 @@ class _Resolver:
             )
         self._fqns[spec.fqn] = w
         return spec
+
+    def realtime_env(self, ctx: Context, where: str) -> tuple[tuple[str, str], ...]:
+        """JIMI_REALTIME_PRIORITY for a node after a `jimi_realtime_priority` let (if > 0)."""
+        if REALTIME_PRIORITY not in ctx.arguments:
+            return ()
+        priority = self.integer(ctx.arguments[REALTIME_PRIORITY], ctx, REALTIME_PRIORITY)
+        if not 0 <= priority <= realtime.MAX_PRIORITY:
+            raise ResolutionError(
+                f'{where}: {REALTIME_PRIORITY} {priority}: allowed 0..{realtime.MAX_PRIORITY} '
+                '(0 = normal scheduling)'
+            )
+        return ((realtime.ENV_PRIORITY, str(priority)),) if priority else ()
 
     def add_process(self, spec: ProcessSpec, where: str) -> None:
         if spec.label in self._labels:
@@ -466,7 +482,7 @@ class _Resolver:
             self.processes[known.index] = replace(
                 first,
                 cmd=self._container_cmd(known.fields, known.entries),
-                env=(*first.env, *node.env),
+                env=tuple(dict((*first.env, *node.env)).items()),  # a name once, last wins
                 required=first.required or options['required'],
                 sigint_timeout=max(first.sigint_timeout, options['sigint_timeout']),
                 nodes=tuple(known.nodes),

@@ -378,3 +378,12 @@ def test_hyposea_gait_overrides_are_the_in_process_sea_gains() -> None:
 
     data = yaml.safe_load((BRINGUP / 'config' / 'overrides' / 'hyposea_gait.yaml').read_text())
     assert data['/**/centroidal_controller']['ros__parameters'] == SEA_GAINS
+
+
+def test_harness_excitation_overrides_are_the_simulated_experiments_amplitude() -> None:
+    """The identification acceptance (sysid_experiments) excites as the shipped file does."""
+    from jimi_bringup.sysid_experiments import HARNESS_AMPLITUDE
+
+    path = BRINGUP / 'config' / 'overrides' / 'harness_excitation.yaml'
+    exciter = yaml.safe_load(path.read_text())['/**/sysid_exciter']['ros__parameters']
+    assert exciter['amplitude'] == list(HARNESS_AMPLITUDE)

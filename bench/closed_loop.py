@@ -12,7 +12,7 @@ The graph (`jimi launch` of a generated description, wall clock, private ROS dom
   (`compose:=false`) or, as `jimi launch robot` runs them by default, one container process
   (`compose:=true`, jimi_bringup.launching: intra-process bus, one I/O loop, lanes);
   three layouts (MODES): `separate` (a process per node, normal scheduling), `composed` (the
-  container under SCHED_FIFO 50, the boards and the simulator 60: `jimi launch robot`'s
+  container under SCHED_FIFO 50, the boards 60, the simulator 40: `jimi launch robot`'s
   default, realtime:=true) and `composed_normal` (the container, normal scheduling);
 - simulator (ground-truth `robot_state` at 1 kHz for the controller; its own actuator, joint,
   Vicon topics and driver services remapped under `sim/`, so it is only the state source);
@@ -59,6 +59,8 @@ import yaml
 sys.path.insert(0, os.path.dirname(__file__))
 from common import emit, machine, summarize
 
+from jimi_common import realtime as rt
+
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'jimi_bringup' / 'config'
 BOARDS = ROOT / 'jimi_hardware' / 'config' / 'boards_sim.yaml'
@@ -79,6 +81,10 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
     sim_remaps.update({'joint_states': 'sim/joint_states', 'motor_board_driver/arm': 'sim/arm',
                        'motor_board_driver/calibrate': 'sim/calibrate'})  # fmt: skip
 
+    def priority(value: int) -> dict[str, Any]:  # the nodes after it, under realtime:=true
+        return {'let': {'name': 'jimi_realtime_priority',
+                        'value': f'$(if $(var realtime) {value} 0)'}}  # fmt: skip
+
     def param(values: dict[str, Any]) -> list[dict[str, Any]]:
         return [{'name': k, 'value': v} for k, v in values.items()]
 
@@ -95,7 +101,7 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
                           'sensors': False})]}}  # fmt: skip
     core = [
         {'let': {'name': 'jimi_container', 'value': '$(if $(var compose) jimi_core)'}},
-        {'let': {'name': 'jimi_realtime_priority', 'value': '$(if $(var realtime) 50 0)'}},
+        priority(rt.GRAPH_PRIORITY),
         node('jimi_driver', 'motor_board_driver', 'driver.yaml',
              {'boards_file': str(boards_file), 'host_address': '127.0.0.1',
               'host_port': 0, 'allow_uncalibrated': True, 'configure_timeout': 60.0,
@@ -108,8 +114,8 @@ def description(tmp: Path, boards_file: Path, sim: bool) -> Path:
     choice = [{'value': 'true'}, {'value': 'false'}]
     args = [{'arg': {'name': name, 'default': 'false', 'choice': choice}}
             for name in ('compose', 'realtime')]  # fmt: skip
-    device = {'let': {'name': 'jimi_realtime_priority', 'value': '$(if $(var realtime) 40 0)'}}
-    desc = {'launch': [*args, *([device, simulator] if sim else []), *core]}
+    sim_part = [priority(rt.SIMULATOR_PRIORITY), simulator] if sim else []
+    desc = {'launch': [*args, *sim_part, *core]}
     path = tmp / 'closed_loop.launch.yaml'
     path.write_text('# bench/closed_loop.py graph\n' + yaml.safe_dump(desc, sort_keys=False))
     return path
@@ -120,8 +126,8 @@ def measure_loop(
 ) -> dict:
     """Bring the graph up, measure `seconds` of 1 kHz closed loop, stop it.
 
-    realtime: as `jimi launch robot realtime:=true`, the boards (and the simulator) at
-    SCHED_FIFO 60, the graph at 50.
+    realtime: the priorities of `jimi launch robot realtime:=true` (jimi_common.realtime):
+    the boards at SCHED_FIFO 60, the graph at 50, the simulator at 40.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -142,7 +148,7 @@ def measure_loop(
     boards = subprocess.Popen(
         [sys.executable, __file__, '--boards-out', str(dump),
          '--ports', ','.join(f'{n}:{p}' for n, p in ports.items())],
-        env={**env, 'JIMI_REALTIME_PRIORITY': '60' if realtime else '0'},
+        env={**env, rt.ENV_PRIORITY: str(rt.DEVICE_PRIORITY if realtime else 0)},
     )  # fmt: skip
     desc = description(tmp, boards_file, sim)
     launch = start_jimi(
@@ -247,7 +253,6 @@ def free_port() -> int:
 
 def run_boards(out: Path, ports: str) -> None:
     """The emulated boards' process: run until SIGINT, then dump STATUS and COMMAND logs."""
-    from jimi_common import realtime
     from jimi_hardware import protocol as proto
     from jimi_hardware.board_emulator_core import BoardFleet, DcMotorPhysics, EmulatedBoard
 
@@ -260,7 +265,7 @@ def run_boards(out: Path, ports: str) -> None:
         boards[name] = EmulatedBoard(board_id, bind=('127.0.0.1', int(port)),
                                      physics=physics[name], status_log=400_000)  # fmt: skip
     with BoardFleet(list(boards.values())):
-        print(f'boards: scheduling {realtime.enter_requested()}', file=sys.stderr, flush=True)
+        rt.enter_requested('boards', stream=sys.stderr)  # stdout: the JSON
         try:
             while True:
                 time.sleep(0.5)

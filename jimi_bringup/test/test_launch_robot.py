@@ -387,3 +387,23 @@ def test_harness_excitation_overrides_are_the_simulated_experiments_amplitude() 
     path = BRINGUP / 'config' / 'overrides' / 'harness_excitation.yaml'
     exciter = yaml.safe_load(path.read_text())['/**/sysid_exciter']['ros__parameters']
     assert exciter['amplitude'] == list(HARNESS_AMPLITUDE)
+
+
+@pytest.mark.parametrize('lockstep', ['false', 'true'])
+def test_realtime_priorities_are_jimi_common_s_and_off_under_lockstep(lockstep: str) -> None:
+    from jimi_common import realtime as rt
+
+    def priority(proc: ProcessSpec) -> int:
+        return int(dict(proc.env).get(rt.ENV_PRIORITY, '0'))
+
+    for source, device, expected in (
+        ('sim_udp', 'board_emulator', rt.DEVICE_PRIORITY),
+        ('sim', 'simulator', rt.SIMULATOR_PRIORITY),
+    ):
+        procs = by_label(plan_for(source=source, compose='true', record='true', lockstep=lockstep))
+        on = lockstep == 'false'
+        assert priority(procs[device]) == (expected if on else 0)
+        assert priority(procs['jimi_robot']) == (rt.GRAPH_PRIORITY if on else 0)
+        assert priority(procs['recorder']) == (rt.RECORDER_PRIORITY if on else 0)
+    off = by_label(plan_for(source='sim_udp', compose='true', realtime='false'))
+    assert all(priority(p) == 0 for p in off.values())

@@ -75,12 +75,7 @@ def enter_realtime(nodes: Sequence[Any]) -> str:
     """
     from jimi_common import realtime
 
-    wanted = realtime.requested()
-    outcome = realtime.enter(wanted)
-    if wanted:
-        names = ', '.join(node.get_name() for node in nodes)
-        print(f'{names}: scheduling {outcome}', flush=True)
-    return outcome
+    return realtime.enter_requested(', '.join(node.get_name() for node in nodes))
 
 
 def spin(*nodes: Any, kind: str | None = None) -> None:

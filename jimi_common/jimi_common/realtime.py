@@ -20,9 +20,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 import os
+import sys
+from typing import TextIO
 
 ENV_PRIORITY = 'JIMI_REALTIME_PRIORITY'
 MAX_PRIORITY = 99  # SCHED_FIFO's range is 1..99 on Linux
+# The priorities of `jimi launch robot realtime:=true` (robot.launch.yaml; docs/launch.md)
+DEVICE_PRIORITY = 60  # the board emulator: it stands for hardware with its own clock
+GRAPH_PRIORITY = 50  # the hardware-side graph, the container jimi_robot
+RECORDER_PRIORITY = 45  # a bag must not lose what the graph publishes
+SIMULATOR_PRIORITY = 40  # the clock (sim time): a late step slows time, nothing else
 
 
 def requested(environ: Mapping[str, str] | None = None) -> int:
@@ -73,9 +80,19 @@ def enter(priority: int) -> str:
     return f'SCHED_FIFO {priority} ({switched} threads)'
 
 
-def enter_requested(environ: Mapping[str, str] | None = None) -> str:
-    """`enter` at the environment's priority (ValueError on a malformed one)."""
-    return enter(requested(environ))
+def enter_requested(
+    label: str = '', stream: TextIO | None = None, environ: Mapping[str, str] | None = None
+) -> str:
+    """`enter` at the environment's priority (ValueError on a malformed one).
+
+    When a priority was asked for and `label` is given, the outcome is said once on `stream`
+    (default stdout): `<label>: scheduling SCHED_FIFO 50 (19 threads)`.
+    """
+    wanted = requested(environ)
+    outcome = enter(wanted)
+    if wanted and label:
+        print(f'{label}: scheduling {outcome}', file=stream or sys.stdout, flush=True)
+    return outcome
 
 
 def policy() -> str:

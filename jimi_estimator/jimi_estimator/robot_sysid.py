@@ -264,9 +264,20 @@ _PERIOD_WEIGHTS = np.array([-1.0, 7.0, 7.0, -1.0]) / 12.0
 ROTOR_SHIFT_RANGE = 0.5  # [samples] searched either side of E1's timing
 
 
-def _stencil_voltage(v_period: FloatArray) -> FloatArray:
-    """The voltage held over each period, averaged with the first difference's weights."""
-    out: FloatArray = np.convolve(v_period, _PERIOD_WEIGHTS[::-1], mode='same')
+def _stencil_mean(per_period: FloatArray) -> FloatArray:
+    """Per-period values averaged with the first difference's weights (matching D(theta_r)).
+
+    per_period[k]: the value over [t_k, t_k+1), a held voltage or a period's mean current.
+    """
+    out: FloatArray = np.convolve(per_period, _PERIOD_WEIGHTS[::-1], mode='same')
+    return out
+
+
+def _rotor_columns(s: dict[str, FloatArray], G_er: float) -> FloatArray:
+    """E2's columns besides the motor torque: I_r, b_r, then the spring's K_e, K_e l_p, b_e."""
+    out: FloatArray = np.column_stack(
+        [s['a_r'], s['w_r']] + [s[k] / G_er for k in ('f1', 'f2', 'w_e')]
+    )
     return out
 
 
@@ -284,7 +295,7 @@ def _rotor_terms(
     K_T / R_m is known (E1 fixes both within 0.3 %).
     """
     g = K_T / R_m
-    y: FloatArray = g * (_stencil_voltage(v_period) - K_T * raw['w_r'])
+    y: FloatArray = g * (_stencil_mean(v_period) - K_T * raw['w_r'])
     l_col: FloatArray = -g * raw['di']
     return y, l_col
 
@@ -308,10 +319,7 @@ def _rotor_shift(
     own parameters fitted afresh for each candidate. l_col: the smoothed L_m column (it does
     not depend on the timing).
     """
-    cols = np.column_stack(
-        [smooth['a_r'], smooth['w_r']] + [smooth[k] / G_er for k in ('f1', 'f2', 'w_e')]
-    )
-    A = np.column_stack([-l_col, cols])
+    A = np.column_stack([-l_col, _rotor_columns(smooth, G_er)])
 
     def residual(shift: float) -> float:
         y, _l = _rotor_terms(_shifted(v_held, shift), raw, R_m, K_T)
@@ -708,12 +716,9 @@ def _rotor_damping(
     for sig in signals:
         drift = np.zeros_like(sig.rotor_velocity)
         drift[:-1] = (K_T / R_m) * np.diff(sig.rotor_velocity) / sig.dt
-        mean = _stencil_voltage(_period_mean_current(sig.current, tau, sig.dt, drift))
+        mean = _stencil_mean(_period_mean_current(sig.current, tau, sig.dt, drift))
         ys.append(K_T * _smooth(mean, sig.sos, sig.margin)[sig.margin : -sig.margin])
-        s = sig.smooth
-        cols.append(
-            np.column_stack([s['w_r'], s['a_r']] + [s[k] / G_er for k in ('f1', 'f2', 'w_e')])
-        )
+        cols.append(_rotor_columns(sig.smooth, G_er))
     A, y = np.vstack(cols), np.concatenate(ys)
     scale = np.maximum(np.sqrt(np.mean(A**2, axis=0)), 1e-30)
     sol, *_ = np.linalg.lstsq(A / scale, y, rcond=None)
@@ -722,11 +727,11 @@ def _rotor_damping(
     cov = np.linalg.inv((A / scale).T @ (A / scale)) * float(res @ res) / res.size
     terms = np.sqrt(np.mean((A * coef) ** 2, axis=0))
     largest = max(float(terms.max()), float(np.sqrt(np.mean(y**2))), 1e-30)
-    b_r = float(coef[0])
+    j = 1  # b_r's column (_rotor_columns)
     return _Damping(
-        b_r=b_r,
-        std=math.sqrt(float(cov[0, 0]) * cutoff_factor) / scale[0],
-        share=float(terms[0]) / largest,
+        b_r=float(coef[j]),
+        std=math.sqrt(float(cov[j, j]) * cutoff_factor) / scale[j],
+        share=float(terms[j]) / largest,
         residual=float(np.sqrt(np.mean(res**2))) / largest,
     )
 

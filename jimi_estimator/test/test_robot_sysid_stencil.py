@@ -17,7 +17,7 @@ from jimi_estimator.robot_sysid import (
     _rotor_terms,
     _RotorSignals,
     _shifted,
-    _stencil_voltage,
+    _stencil_mean,
 )
 from jimi_estimator.sysid import low_pass
 
@@ -88,13 +88,13 @@ def test_the_current_samples_give_each_period_s_mean_current():
     w_r = derivative(theta, H, 1, 4)
     drift = np.append(K_T / R_M * np.diff(w_r) / H, 0.0)  # [A/s] the back-EMF's, per period
     from_samples = _unexplained(
-        K_T * _stencil_voltage(_period_mean_current(i, L_M / R_M, H, drift)), theta
+        K_T * _stencil_mean(_period_mean_current(i, L_M / R_M, H, drift)), theta
     )
     assert from_samples < 1e-4
     assert _unexplained(K_T * i, theta) > 100.0 * from_samples
     # a back-EMF held over each period misses most of it
     held = _period_mean_current(i, L_M / R_M, H, np.zeros_like(i))
-    assert _unexplained(K_T * _stencil_voltage(held), theta) > 50.0 * from_samples
+    assert _unexplained(K_T * _stencil_mean(held), theta) > 50.0 * from_samples
 
 
 def _rotor_signals(i, theta):

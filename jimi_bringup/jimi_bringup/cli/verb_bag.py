@@ -104,8 +104,7 @@ def _record(args: argparse.Namespace) -> int:
     stop = threading.Event()
     _on_signals(stop)
     recorder.start()
-    if realtime.requested():  # the launch's realtime:= (jimi_common/realtime.py)
-        print(f'recorder: scheduling {realtime.enter_requested()}', flush=True)
+    realtime.enter_requested('recorder')  # the launch's realtime:= (jimi_common/realtime.py)
     what = 'all topics' if args.all else (f'profile {profile.name}' if profile else 'topics')
     print(f'recording {what} to {args.output} (Ctrl-C to stop)', flush=True)
     try:

@@ -381,8 +381,11 @@ def test_the_real_driver_over_udp_keeps_real_time_on_hyposeas(
     log = (tmp_path / 'graph_launch.log').read_text(errors='replace')
     assert result['launch_exit_code'] == 0, log
     assert result['robot_started'], log
-    assert result['controller_safety_state_at_end'] in (1, 4), result  # armed, or fallen
+    state = result['controller_safety_state_at_end']
+    assert state in (1, 3, 4), result  # armed, safe on a stale state, or fallen
     slow = _held_real_time(result)
+    if state == 3:  # SAFETY_STALE_STATE: the graph fell behind and the controller went safe
+        slow.append(f'controller safe at the end: {result["controller_safety_reason_at_end"]}')
     check_bag(tmp_path / 'graph', log, without=('/clock',))  # no sim time in real time
     # The Vicon stream arrives 5-10 ms after capture (uniform): the latency found from the
     # bag's Vicon and encoder joint angles is their mean, whatever the bridge was told, plus

@@ -258,10 +258,12 @@ def _last_diagnostics(bag: Path, prefix: str) -> dict[str, dict[str, str]]:
 def _held_real_time(result: dict) -> list[str]:
     """The run went on the wall clock and recorded everything; its capacity shortfalls.
 
-    On the wall clock, not lockstep: the simulation never waited for the graph (a factor well
-    under 1 is a starved simulator, which is the host's capacity).
+    On the wall clock, not lockstep: the simulation never waited for the graph. A factor under
+    1 is a starved simulator, which is the host's capacity: under realtime:= the simulator
+    yields to the graph and the recorder by design (SCHED_FIFO 40 below 50 and 45).
     """
-    assert 0.5 <= result['real_time_factor'] <= 1.1, result
+    assert 'lockstep:=false' in result['command'].split(), result
+    assert result['real_time_factor'] <= 1.1, result
     assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
     if result['real_time_factor'] < 0.9:
         return [f'real-time factor {result["real_time_factor"]} (needs >= 0.9)']

@@ -6,10 +6,12 @@ Every row is one `python -m jimi_sim.scenarios <scenario> ...` run (deterministi
 real-time QP deadline, so the figures do not depend on the machine's load), on two plants
 with ideal torque actuators, `harness` (the controller package's own rigid-contact simulator)
 and `jimi_sim`, and the HypoSEA rows on `jimi_sim_hyposea` (jimi_sim's electromechanics, the
-torque loop at 2 kHz on the exact actuator state, `jimi_control.gains.SEA_GAINS`). Ground-truth
+torque loop at 2 kHz on the exact actuator state, `jimi_control.gains.SEA_GAINS`, the foot
+sliding where sticking would leave the cone). Ground-truth
 state, rigid ground, mu 0.8, 1 kHz control. Per row: its criterion, `met`, and the scenario's
 figures: hops, fallen, apex mean/std [m], cone violations (all, and after hop 10: the first
-hops settle from the drop), mean speed [m/s], hop speeds after a push, final CoM x [m].
+hops settle from the drop), on the HypoSEA rows the foot's slides (count, after hop 10,
+largest and median distance [mm]), mean speed [m/s], hop speeds after a push, final CoM x [m].
 The delay rows give the torque transport delay [ms] the loop still hops with (the latency
 budget of the over-DDS chain, docs/CONTROL.md).
 --quick: design robot, jimi_sim plant only, no HypoSEA or delay rows.
@@ -38,6 +40,10 @@ KEEP = (
     'apex_std',
     'cone_violations',
     'cone_violations_after_hop_10',
+    'slips',
+    'slips_after_hop_10',
+    'slip_max_mm',
+    'slip_median_mm',
     'qp_failures',
     'mean_speed',
     'hop_speeds_after_push',

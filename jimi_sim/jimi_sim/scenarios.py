@@ -6,6 +6,8 @@
 Each scenario runs the controller against a plant in-process (no DDS) and prints its figures;
 `--json` prints one JSON object. The plant is the rigid-contact harness (jimi_sim.harness) or
 the simulator (jimi_sim.physics through jimi_sim.sim_plant), with ideal or HypoSEA actuators.
+The HypoSEA plant simulates sliding (friction_slip): its foot slides where sticking would
+leave the friction cone, and the figures count the slides and how far they went.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from jimi_control.gains import ControlGains, offline_gains
 from jimi_control.phase import Phase
 from jimi_description.params import RobotParams, load_robot
 from jimi_sim.harness import HarnessConfig, HarnessSim
+from jimi_sim.physics.slips import SlipEpisode
 
 FloatArray = NDArray[np.float64]
 CONTROL_DT = 1e-3  # [s], the node's 1 kHz
@@ -62,6 +65,10 @@ class Plant(Protocol):
 
     def cone_violations(self) -> int:
         """Contact forces / impulses outside the friction cone so far."""
+        ...
+
+    def slips(self) -> list[SlipEpisode] | None:
+        """The foot's slides so far; None where the plant does not simulate sliding."""
         ...
 
 
@@ -106,6 +113,10 @@ class HarnessPlant:
         """Count."""
         return self.sim.cone_violations
 
+    def slips(self) -> list[SlipEpisode] | None:
+        """The harness pins the foot: it reports cone violations but does not slide."""
+        return None
+
 
 @dataclass
 class Hop:
@@ -126,6 +137,8 @@ class RunResult:
     reason: str = ''
     cone_violations: int = 0  # whole run
     cone_violations_steady: int = 0  # after the 10th hop (steady hopping)
+    slips: list[SlipEpisode] | None = None  # whole run; None: the plant does not slide
+    steady_from: float = math.inf  # sim time of the 10th hop's lift-off [s]
     qp_failures: int = 0
     wall_time: float = 0.0
     final_x: float = 0.0
@@ -197,8 +210,10 @@ def run(
         prev_phase = status.phase
         if violations_at_settle is None and status.hop_count >= 10:
             violations_at_settle = plant.cone_violations()
+            result.steady_from = t
     result.wall_time = time.perf_counter() - start
     result.cone_violations = plant.cone_violations()
+    result.slips = plant.slips()
     if violations_at_settle is not None:
         result.cone_violations_steady = result.cone_violations - violations_at_settle
     result.qp_failures = status.qp_failures if status is not None else 0
@@ -210,9 +225,17 @@ PLANTS = ('harness', 'jimi_sim', 'jimi_sim_hyposea')
 
 
 def make_plant(
-    kind: str, robot: RobotParams, step_x: float = math.inf, step_height: float = 0.0
+    kind: str,
+    robot: RobotParams,
+    step_x: float = math.inf,
+    step_height: float = 0.0,
+    friction_slip: bool | None = None,
 ) -> Plant:
-    """'harness' (own rigid-contact sim), 'jimi_sim' (ideal torques) or 'jimi_sim_hyposea'."""
+    """'harness' (own rigid-contact sim), 'jimi_sim' (ideal torques) or 'jimi_sim_hyposea'.
+
+    friction_slip (jimi_sim plants): the foot slides where sticking would leave the cone;
+    None = the plant's default, on for jimi_sim_hyposea, off for jimi_sim.
+    """
     if kind == 'harness':
         return HarnessPlant(robot, step_x=step_x, step_height=step_height)
     if kind in ('jimi_sim', 'jimi_sim_hyposea'):
@@ -226,6 +249,7 @@ def make_plant(
             actuators='hyposea' if hyposea else 'ideal',
             initial='standing' if hyposea else 'drop',
             substeps=2 if hyposea else 1,
+            friction_slip=hyposea if friction_slip is None else friction_slip,
         )
     raise ValueError(f'plant = {kind!r}; allowed: {list(PLANTS)}')
 
@@ -238,6 +262,19 @@ def plant_gains(plant: str) -> ControlGains:
     return offline_gains(hyposea=plant == 'jimi_sim_hyposea')
 
 
+def _slip_summary(res: RunResult) -> dict[str, Any]:
+    """Slides of the foot (count, after hop 10, largest and median distance [mm]), if simulated."""
+    if res.slips is None:
+        return {}
+    distances = [1e3 * s.distance for s in res.slips]
+    return {
+        'slips': len(res.slips),
+        'slips_after_hop_10': sum(1 for s in res.slips if s.start >= res.steady_from),
+        'slip_max_mm': max(distances, default=0.0),
+        'slip_median_mm': float(np.median(distances)) if distances else 0.0,
+    }
+
+
 def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
     steady = res.hops[skip:]
     apex = [h.apex_height for h in steady if math.isfinite(h.apex_height)]
@@ -247,6 +284,7 @@ def _summary(res: RunResult, skip: int = 5) -> dict[str, Any]:
         'reason': res.reason,
         'cone_violations': res.cone_violations,
         'cone_violations_after_hop_10': res.cone_violations_steady,
+        **_slip_summary(res),
         'qp_failures': res.qp_failures,
         'apex_mean': float(np.mean(apex)) if apex else float('nan'),
         'apex_std': float(np.std(apex)) if apex else float('nan'),
@@ -418,8 +456,11 @@ STEP_GAIT = {'jimi_sim_hyposea': (0.08, 0.3, 30.0)}
 STEP_GAIT_DEFAULT = (0.15, 0.5, 12.0)
 
 
-def step_up(plant: str, robot_name: str, height: float = 0.10):
-    """Hop forward onto a `height` [m] step at x = 1 m (negative: a step down)."""
+def step_up(plant: str, robot_name: str, height: float = 0.10, friction_slip: bool | None = None):
+    """Hop forward onto a `height` [m] step at x = 1 m (negative: a step down).
+
+    friction_slip: as in make_plant (None: the plant's default).
+    """
     robot = load_robot(robot_name)
     apex_m, speed_ms, duration = STEP_GAIT.get(plant, STEP_GAIT_DEFAULT)
     ctrl = CentroidalController(robot, plant_gains(plant))
@@ -428,7 +469,8 @@ def step_up(plant: str, robot_name: str, height: float = 0.10):
     def events(t: float, _plant: Plant, c: CentroidalController) -> None:
         c.set_speed_target(speed_ms * min(max(t - 1.5, 0.0) / 3.0, 1.0))
 
-    res = run(make_plant(plant, robot, step_x=1.0, step_height=height), ctrl, duration, events)
+    terrain = make_plant(plant, robot, 1.0, height, friction_slip)
+    res = run(terrain, ctrl, duration, events)
     out = _summary(res)
     out.update(height=height, apex_command=apex_m, speed_command=speed_ms)
     out['final_x'] = res.final_x
@@ -524,6 +566,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--height', type=float, default=0.10, help='step_up: [m], < 0 a step down')
     ap.add_argument('--delay', type=int, default=0, help='torque delay [control periods]')
     ap.add_argument(
+        '--friction-slip',
+        choices=('on', 'off'),
+        default=None,
+        help="step_up: the foot slides outside the cone (default: the plant's, on for HypoSEAs)",
+    )
+    ap.add_argument(
         '--control-every', type=int, default=1, help='controller step every N periods [-]'
     )
     ap.add_argument('--json', action='store_true')
@@ -545,7 +593,8 @@ def main(argv: list[str] | None = None) -> int:
     elif args.scenario == 'push':
         out = fn(args.plant, args.robot, args.impulse)
     elif args.scenario == 'step_up':
-        out = fn(args.plant, args.robot, args.height)
+        slip = None if args.friction_slip is None else args.friction_slip == 'on'
+        out = fn(args.plant, args.robot, args.height, slip)
     elif args.scenario == 'model_error':
         out = fn(args.plant, args.robot, args.seed, args.hops)
     else:

@@ -24,7 +24,7 @@ from jimi_control.hyposea_torque import (
 )
 from jimi_description.params import RobotParams
 from jimi_sim.errors import SimStateError
-from jimi_sim.physics import Box, SimConfig, Simulator, TerrainConfig
+from jimi_sim.physics import Box, SimConfig, Simulator, SlipEpisode, TerrainConfig
 from jimi_sim.physics.types import EventKind
 
 FloatArray = NDArray[np.float64]
@@ -43,8 +43,13 @@ class JimiSimPlant:
         initial: str = 'drop',
         substeps: int = 1,
         torque_gains: TorqueGains | None = None,
+        friction_slip: bool = False,
     ):
-        """Rigid ground; optional step of `step_height` [m] from `step_x` [m]."""
+        """Rigid ground; optional step of `step_height` [m] from `step_x` [m].
+
+        friction_slip: the foot slides where sticking would leave the friction cone (else the
+        simulator only reports such forces and keeps the foot pinned).
+        """
         boxes: tuple[Box, ...] = ()
         if step_height > 0.0 and math.isfinite(step_x):
             boxes = (Box(step_x, step_x + 100.0, step_height),)
@@ -55,6 +60,7 @@ class JimiSimPlant:
             contact='rigid',
             actuators=actuators,
             terrain=TerrainConfig(boxes=boxes),
+            friction_slip=friction_slip,
         )
         self.sim = Simulator(robot, cfg)
         self.sim.reset(initial)
@@ -121,6 +127,10 @@ class JimiSimPlant:
         """CoM (x, z) [m]."""
         rs = self.sim.robot_state()
         return np.array([rs.com_x, rs.com_z])
+
+    def slips(self) -> list[SlipEpisode] | None:
+        """The foot's slides so far; None when sliding is not simulated (friction_slip off)."""
+        return self.sim.slips if self.sim.config.friction_slip else None
 
     def cone_violations(self) -> int:
         """Stance steps outside the cone plus impact impulses outside it (jimi_sim's count)."""

@@ -8,7 +8,7 @@ import pytest
 
 from jimi_description.model import build_model, thesis_to_model
 from jimi_description.params import load_robot
-from jimi_sim.physics import EventKind, SimConfig, SimState, Simulator
+from jimi_sim.physics import ContactEvent, EventKind, SimConfig, SimState, Simulator
 from jimi_sim.physics.contact import foot_jacobian, impact_map
 
 
@@ -113,3 +113,52 @@ def test_impulse_outside_the_cone_is_reported_and_optionally_slides(robot):
     assert slip.foot_velocity()[0] > 0.1
     assert slip.foot_velocity()[1] >= -1e-9  # the normal velocity was stopped, not reversed
     assert slip.foot_position()[1] >= -1e-9
+
+
+def test_a_slide_is_one_slip_episode_as_long_and_as_far_as_the_foot_went(robot):
+    """physics.slips pairs the impact's SLIP_START with the event that ends the slide, and its
+    distance is the foot's travel along the ground meanwhile (the knee pushes the landed foot
+    down, so it slides a while before it lifts or sticks)."""
+    state = _translating_state(robot, 0.002, 4.0, -0.05, posture=(0.0, 0.0, 0.0))
+    sim = Simulator(robot, SimConfig(friction_slip=True))
+    sim.reset(state)
+    push_down = {'hip': 0.0, 'knee': 10.0}  # [N m]
+
+    def ended() -> list[ContactEvent]:
+        return [e for e in sim.events if e.kind in (EventKind.SLIP_STOP, EventKind.LIFTOFF)]
+
+    while not ended() and sim.t < 1.0:
+        sim.step(push_down)
+    start = next(e for e in sim.events if e.kind == EventKind.SLIP_START)
+    assert start.detail == 'impact'
+    end = ended()[0]
+    episode = sim.slips[0]
+    assert episode.ended_by == ('stick' if end.kind == EventKind.SLIP_STOP else 'liftoff')
+    assert episode.start == start.t
+    assert episode.duration == pytest.approx(end.t - start.t, abs=1e-12)
+    assert episode.distance == pytest.approx(abs(end.foot_x - start.foot_x), abs=1e-12)
+    assert episode.duration > 5e-3 and episode.distance > 1e-2  # [s], [m]: it slid
+    assert episode.normal_force == 0.0  # begun by the impact, not by a stance force
+
+
+def test_slip_episodes_pair_each_start_with_its_end_and_keep_an_open_one():
+    from jimi_sim.physics import slip_episodes
+
+    def event(kind, t, x, fz=0.0, detail=''):
+        return ContactEvent(kind, t, x, 0.0, 1.0, fz, detail=detail)
+
+    events = [
+        event(EventKind.TOUCHDOWN, 0.0, 0.0),
+        event(EventKind.SLIP_START, 0.1, 0.00, fz=8.0),
+        event(EventKind.LIFTOFF, 0.102, 0.003),
+        event(EventKind.TOUCHDOWN, 0.4, 0.5),
+        event(EventKind.SLIP_START, 0.4, 0.5, detail='impact'),
+        event(EventKind.SLIP_STOP, 0.43, 0.49),
+        event(EventKind.SLIP_START, 0.6, 0.49, fz=20.0),
+    ]
+    first, second, third = slip_episodes(events)
+    assert (first.ended_by, first.normal_force) == ('liftoff', 8.0)
+    assert first.duration == pytest.approx(0.002) and first.distance == pytest.approx(0.003)
+    assert (second.ended_by, second.normal_force) == ('stick', 0.0)
+    assert second.distance == pytest.approx(0.01)
+    assert (third.ended_by, third.duration, third.distance) == ('open', 0.0, 0.0)

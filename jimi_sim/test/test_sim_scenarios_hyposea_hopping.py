@@ -30,6 +30,10 @@ def test_hyposea_plant_hops_in_place_without_falling():
     apex = np.array([h.apex_height for h in res.hops[10:]])
     target = SEA_GAINS['apex_height']
     assert np.all(np.abs(apex - target) < 0.1 * target), apex
+    # The plant slides the foot where sticking would leave the cone: what slides there is
+    # are grazes (measured: about one per hop, at lift-off, 4.5 um median, 0.09 mm at most).
+    assert res.slips is not None, 'the HypoSEA plant must simulate sliding'
+    assert all(s.distance < 0.5e-3 for s in res.slips), max(s.distance for s in res.slips)
 
 
 @pytest.mark.parametrize('knee_sign', [1.0, -1.0])

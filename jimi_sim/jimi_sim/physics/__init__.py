@@ -18,6 +18,7 @@ Stable public API (other packages build on it)::
     sim.actuator_truth('knee')            # ActuatorTruth: i_m, theta_r, theta_e, tau_ee, ...
     sim.push(20.0, 0.0, duration=0.0)     # impulse [N s] (or force [N] over a duration [s])
     sim.friction_report, sim.fallen, sim.zeno_steps, sim.state()   # reports; a SimState to reset
+    sim.slips                             # SlipEpisode: start, duration, distance (friction_slip)
 
 SimConfig (all SI): dt (1e-3 s), substeps, contact 'rigid' | 'soft', actuators 'ideal' (u = joint
 torques [N m]) | 'hyposea' (u = motor voltage [V] or duty [-1, 1], hyposea_input), friction_slip
@@ -52,6 +53,7 @@ from jimi_sim.physics.config import (
     TerrainConfig,
 )
 from jimi_sim.physics.simulator import Simulator, load_initial_states
+from jimi_sim.physics.slips import SlipEpisode, slip_episodes
 from jimi_sim.physics.types import (
     ActuatorTruth,
     ContactEvent,
@@ -77,7 +79,9 @@ __all__ = [
     'SimConfig',
     'SimState',
     'Simulator',
+    'SlipEpisode',
     'SupplyConfig',
     'TerrainConfig',
     'load_initial_states',
+    'slip_episodes',
 ]

@@ -29,6 +29,7 @@ from jimi_sim.physics.layout import IACT, IBUS, IQ, IV
 from jimi_sim.physics.monitors import StepMonitors
 from jimi_sim.physics.plant import PlantDynamics
 from jimi_sim.physics.pushes import PushSchedule
+from jimi_sim.physics.slips import SlipEpisode, slip_episodes
 from jimi_sim.physics.types import (
     ActuatorTruth,
     ContactEvent,
@@ -135,6 +136,11 @@ class Simulator:
     def steps(self) -> int:
         """Steps taken since reset."""
         return self._steps
+
+    @property
+    def slips(self) -> list[SlipEpisode]:
+        """The foot's slip episodes since reset (friction_slip; none without it)."""
+        return slip_episodes(self._events)
 
     @property
     def friction_report(self) -> tuple[int, float]:

@@ -10,8 +10,9 @@ torque loop at 2 kHz on the exact actuator state, `jimi_control.gains.SEA_GAINS`
 sliding where sticking would leave the cone). Ground-truth
 state, rigid ground, mu 0.8, 1 kHz control. Per row: its criterion, `met`, and the scenario's
 figures: hops, fallen, apex mean/std [m], cone violations (all, and after hop 10: the first
-hops settle from the drop), on the HypoSEA rows the foot's slides (count, after hop 10,
-largest and median distance [mm]), mean speed [m/s], hop speeds after a push, final CoM x [m].
+hops settle from the drop), on the HypoSEA rows the foot's slides (count and largest distance
+[mm], whole run and after hop 10; median distance [mm]), mean speed [m/s], hop speeds after
+a push, final CoM x [m].
 The delay rows give the torque transport delay [ms] the loop still hops with (the latency
 budget of the over-DDS chain, docs/CONTROL.md).
 --quick: design robot, jimi_sim plant only, no HypoSEA or delay rows.
@@ -43,6 +44,7 @@ KEEP = (
     'slips',
     'slips_after_hop_10',
     'slip_max_mm',
+    'slip_max_mm_after_hop_10',
     'slip_median_mm',
     'qp_failures',
     'mean_speed',

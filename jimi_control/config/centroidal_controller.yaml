@@ -67,6 +67,12 @@ centroidal_controller:
     friction_scale: 0.7
     # below this F_zd the QP cone narrows (mu F_zd / ramp): light contact at touch-down and lift-off carries little horizontal force [N] (0 .. 1000)
     cone_ramp_force: 60.0
+    # push-off (CoM rising): the QP cone narrows from full at this F_zd to zero at liftoff_taper_end_force, so F_x is gone before the foot unloads (0 = off; on HypoSEAs with liftoff_hip_hold it removes the lift-off slides, docs/CONTROL.md) [N] (0 .. 2000)
+    liftoff_taper_force: 0.0
+    # F_zd at which the push-off taper reaches F_x = 0 [N] (0 .. 2000)
+    liftoff_taper_end_force: 0.0
+    # after lift-off is requested the hip keeps its last stance torque while the knee starts the swing, until the estimated F_z is 0 or this long (0 = off) [s] (0 .. 0.05)
+    liftoff_hip_hold: 0.0
     # 1: after the lift-off condition keep the stance law at F_zd = 0 until the foot is seen to leave; 0: swing at once (pushes a light foot sideways) [-] (0 .. 1)
     unload_until_liftoff: 0.0
     # longest unloading before the swing starts anyway [s] (0 .. 0.2)

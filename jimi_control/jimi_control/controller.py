@@ -195,6 +195,9 @@ class CentroidalController:
         self._qdd_previous: FloatArray | None = None  # last stance QP accelerations, or None
         self._unloading = False  # stance law at F_zd = 0 until the foot leaves
         self._unload_start = 0.0  # [s]
+        # hip torque [N m] held at the start of the swing (liftoff_hip_hold), None: not held
+        self._held_hip: float | None = None
+        self._stance_hip = 0.0  # the last stance hip torque [N m]
         self._knee_sign = 0.0  # joint-space flight knee branch (0 = not chosen yet)
         self._ik_prev: FloatArray | None = None  # last flight IK joint solution [hip, knee]
         self.status.apex_height_target = self.apex_target
@@ -309,9 +312,18 @@ class CentroidalController:
             self._on_liftoff(t, snap)
         if self.phase.phase == Phase.STANCE:
             tau, self._liftoff_request = self._stance(t, snap, self._predicted(state, snap))
+            self._stance_hip = float(tau[0])
         else:
             tau, self._liftoff_request = self._flight(t, snap), False
             self._qdd_previous = None
+            if self._held_hip is not None and (
+                grf_z <= 0.0 or not t - self._lo[0] < self.gains.liftoff_hip_hold
+            ):
+                self._held_hip = None  # the foot is off (or the hold is over): swing
+            if self._held_hip is not None:
+                # The foot is still unloading: the swing's hip torque would push it sideways
+                # (the knee's lifts it); the hip keeps its stance torque until it is off.
+                tau = np.array([self._held_hip, tau[1]])
         st.phase = int(self.phase.phase)
         st.hip_torque, st.knee_torque = float(tau[0]), float(tau[1])
         self._tau_previous = np.array(tau, dtype=float)
@@ -387,6 +399,7 @@ class CentroidalController:
     def _on_touchdown(self, t: float, snap: Snapshot) -> None:
         st = self.status
         self._unloading = False
+        self._held_hip = None
         st.last_touchdown = t
         if self._prev_td is not None and t > self._prev_td[0]:
             st.forward_speed = (snap.com[0] - self._prev_td[1]) / (t - self._prev_td[0])
@@ -399,6 +412,7 @@ class CentroidalController:
     def _on_liftoff(self, t: float, snap: Snapshot) -> None:
         st = self.status
         self._unloading = False
+        self._held_hip = self._stance_hip if self.gains.liftoff_hip_hold > 0.0 else None
         st.last_liftoff = t
         st.hop_count += 1
         self._lo = (t, snap.leg_angle, snap.leg_length, float(snap.com[1]))
@@ -457,6 +471,12 @@ class CentroidalController:
         mu = g.friction_scale * self.mu
         if g.cone_ramp_force > 0.0:
             mu *= min(fz_d / g.cone_ramp_force, 1.0)
+        if g.liftoff_taper_force > 0.0 and ts > g.min_phase_time and snap.com_vel[1] > 0.0:
+            # Push-off: the horizontal force fades out while F_zd falls from the taper's start
+            # to its end, early enough that a series-elastic hip (slow to raise its torque
+            # with its back-EMF near the bus) is at its zero-F_x torque when the foot unloads.
+            span = g.liftoff_taper_force - g.liftoff_taper_end_force
+            mu *= min(max((fz_d - g.liftoff_taper_end_force) / span, 0.0), 1.0)
         st.desired_grf_z = fz_d
         st.desired_com_torque = tau_cd
         r = snap.leg

@@ -139,6 +139,26 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'below this F_zd the QP cone narrows (mu F_zd / ramp): light '
         'contact at touch-down and lift-off carries little horizontal force',
     ),
+    'liftoff_taper_force': ParameterSpec(
+        0.0,
+        0.0,
+        2000.0,
+        'N',
+        'push-off (CoM rising): the QP cone narrows from full at this F_zd to zero at '
+        'liftoff_taper_end_force, so F_x is gone before the foot unloads (0 = off; on '
+        'HypoSEAs with liftoff_hip_hold it removes the lift-off slides, docs/CONTROL.md)',
+    ),
+    'liftoff_taper_end_force': ParameterSpec(
+        0.0, 0.0, 2000.0, 'N', 'F_zd at which the push-off taper reaches F_x = 0'
+    ),
+    'liftoff_hip_hold': ParameterSpec(
+        0.0,
+        0.0,
+        0.05,
+        's',
+        'after lift-off is requested the hip keeps its last stance torque while the knee '
+        'starts the swing, until the estimated F_z is 0 or this long (0 = off)',
+    ),
     'unload_until_liftoff': ParameterSpec(
         0.0,
         0.0,
@@ -252,6 +272,9 @@ class ControlGains:
     apex_kp: float
     friction_scale: float
     cone_ramp_force: float
+    liftoff_taper_force: float
+    liftoff_taper_end_force: float
+    liftoff_hip_hold: float
     liftoff_force: float
     min_stance_force: float
     unload_until_liftoff: float
@@ -284,6 +307,12 @@ class ControlGains:
                 f'leg_retraction = {self.leg_retraction} m leaves a leg shorter than 0.2 m with '
                 f'leg_length_touchdown = {self.leg_length_touchdown} m; allowed: '
                 f'leg_retraction <= leg_length_touchdown - 0.2'
+            ) from None
+        if 0.0 < self.liftoff_taper_force <= self.liftoff_taper_end_force:
+            raise ControlParameterError(
+                f'liftoff_taper_force = {self.liftoff_taper_force} N is not above '
+                f'liftoff_taper_end_force = {self.liftoff_taper_end_force} N; allowed: '
+                f'0 (off) or liftoff_taper_force > liftoff_taper_end_force'
             ) from None
 
     @classmethod

@@ -51,6 +51,13 @@ def test_cross_parameter_check_on_retraction():
         ControlGains.from_dict({'leg_length_touchdown': 0.35, 'leg_retraction': 0.2})
 
 
+def test_a_push_off_taper_must_start_above_its_end():
+    with pytest.raises(ControlParameterError, match=r'liftoff_taper_force = 30\.0 N is not above'):
+        ControlGains.from_dict({'liftoff_taper_force': 30.0, 'liftoff_taper_end_force': 30.0})
+    off = ControlGains.from_dict({'liftoff_taper_force': 0.0, 'liftoff_taper_end_force': 50.0})
+    assert off.liftoff_taper_force == 0.0  # off: the end force is not checked
+
+
 def test_shipped_parameter_file_matches_the_parameter_table():
     from pathlib import Path
 

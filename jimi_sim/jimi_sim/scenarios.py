@@ -263,14 +263,19 @@ def plant_gains(plant: str) -> ControlGains:
 
 
 def _slip_summary(res: RunResult) -> dict[str, Any]:
-    """Slides of the foot (count, after hop 10, largest and median distance [mm]), if simulated."""
+    """The foot's slides, if the plant simulates them: counts, distances [mm].
+
+    Count and largest distance for the whole run and after hop 10, median distance.
+    """
     if res.slips is None:
         return {}
     distances = [1e3 * s.distance for s in res.slips]
+    steady = [1e3 * s.distance for s in res.slips if s.start >= res.steady_from]
     return {
         'slips': len(res.slips),
-        'slips_after_hop_10': sum(1 for s in res.slips if s.start >= res.steady_from),
+        'slips_after_hop_10': len(steady),
         'slip_max_mm': max(distances, default=0.0),
+        'slip_max_mm_after_hop_10': max(steady, default=0.0),
         'slip_median_mm': float(np.median(distances)) if distances else 0.0,
     }
 

@@ -13,6 +13,7 @@ import pytest
 
 from jimi_control.controller import CentroidalController
 from jimi_control.gains import SEA_GAINS, offline_gains
+from jimi_control.phase import Phase
 from jimi_description.params import load_robot
 from jimi_sim import scenarios
 
@@ -31,7 +32,7 @@ def test_hyposea_plant_hops_in_place_without_falling():
     target = SEA_GAINS['apex_height']
     assert np.all(np.abs(apex - target) < 0.1 * target), apex
     # The plant slides the foot where sticking would leave the cone: what slides there is
-    # are grazes (measured: about one per hop, at lift-off, 4.5 um median, 0.09 mm at most).
+    # are grazes at lift-off (measured: about one per hop, 4.5 um median, 0.09 mm at most).
     assert res.slips is not None, 'the HypoSEA plant must simulate sliding'
     assert all(s.distance < 0.5e-3 for s in res.slips), max(s.distance for s in res.slips)
 
@@ -59,3 +60,59 @@ def test_joint_space_flight_ik_reaches_the_leg_target_on_its_knee_branch(knee_si
 def test_sea_overrides_damp_the_flight_inverse_dynamics():
     # Undamped (1e-3), the near-straight leg after lift-off asks for bang-bang +-75 N m.
     assert SEA_GAINS['flight_damping'] >= 1.0
+
+
+LIFTOFF_GAINS = {'liftoff_taper_force': 100.0, 'liftoff_taper_end_force': 30.0}
+
+
+def _lift_off_slides(updates: dict[str, float]) -> tuple[scenarios.RunResult, list[float]]:
+    """15 hops in place on the design robot: the run and its slides after hop 10 [m]."""
+    robot = load_robot('design')
+    gains = offline_gains(hyposea=True).with_updates(updates)
+    plant = scenarios.make_plant('jimi_sim_hyposea', robot)
+    res = scenarios.run(plant, CentroidalController(robot, gains), duration=0.55 * 15)
+    assert res.slips is not None
+    return res, [s.distance for s in res.slips if s.start >= res.steady_from]
+
+
+def test_the_push_off_taper_and_the_hip_hold_leave_no_more_than_grazes_at_lift_off():
+    """At push-off the hip turns at ~7 rad/s and its back-EMF leaves little voltage to raise
+    its torque: an F_x still asked at the lift-off request stays while the knee unloads the
+    foot, which slides. With F_x faded out before (the taper) and the hip held until the foot
+    is off, what is left is the instant of lift-off itself (F ~0.1 N, well under 1 um)."""
+    plain, plain_slides = _lift_off_slides({})
+    both, both_slides = _lift_off_slides({**LIFTOFF_GAINS, 'liftoff_hip_hold': 0.008})
+    hold_only, hold_slides = _lift_off_slides({'liftoff_hip_hold': 0.008})
+    for res in (plain, both, hold_only):
+        assert not res.fallen, res.reason
+    assert sum(d > 1e-6 for d in plain_slides) >= 3, plain_slides  # [m]
+    assert sum(d > 1e-6 for d in hold_slides) >= 3, hold_slides  # the hold alone: not enough
+    assert both_slides and max(both_slides) < 1e-6, both_slides
+
+
+def test_the_hip_hold_keeps_the_stance_hip_torque_until_the_foot_is_off():
+    """liftoff_hip_hold: from the lift-off request the hip command is the last stance one while
+    the foot still carries load (estimated F_z > 0), for at most the hold; then the swing."""
+    hold = 0.008  # [s]
+    robot = load_robot('design')
+    gains = offline_gains(hyposea=True).with_updates({'liftoff_hip_hold': hold})
+    ctrl = CentroidalController(robot, gains)
+    ctrl.arm(True)
+    plant = scenarios.make_plant('jimi_sim_hyposea', robot)
+    steps = []  # (t [s], phase, hip command [N m], estimated F_z [N])
+    for _ in range(1600):
+        state = plant.state()
+        tau, status = ctrl.step(plant.t, state)
+        steps.append((plant.t, status.phase, float(tau[0]), float(state.grf[1])))
+        plant.apply(tau, scenarios.CONTROL_DT)
+    liftoffs = [k for k in range(1, len(steps)) if steps[k][1] != steps[k - 1][1]]
+    liftoffs = [k for k in liftoffs if steps[k][1] == Phase.FLIGHT and k > 100]
+    assert len(liftoffs) >= 2
+    for k in liftoffs:
+        stance_hip = steps[k - 1][2]
+        held = 0
+        while steps[k + held][3] > 0.0 and steps[k + held][0] - steps[k][0] < hold:
+            assert steps[k + held][2] == stance_hip
+            held += 1
+        assert held >= 1  # the foot was still loaded at the request
+        assert steps[k + held][2] != stance_hip  # then the swing's own hip torque

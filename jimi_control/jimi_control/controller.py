@@ -57,6 +57,9 @@ from jimi_description.params import RobotParams
 FloatArray = NDArray[np.float64]
 
 
+MIN_SWING_SHARE = 0.5  # swing_lead ends the swing at no less than this share of the flight
+
+
 class Safety(IntEnum):
     """Safety state (values match jimi_msgs/ControllerStatus SAFETY_*)."""
 
@@ -540,6 +543,9 @@ class CentroidalController:
         tf = t - t_lo
         remaining = time_to_touchdown(float(snap.com[1]), vz, z_td, self.gravity)
         duration = tf + remaining if remaining is not None else max(g.flight_time, tf)
+        # A series-elastic leg lags its swing: planned to end at the touch-down, it is still
+        # swinging forward when the foot lands, and the impact slides (swing_lead).
+        duration *= max(1.0 - g.swing_lead * abs(self.speed_target), MIN_SWING_SHARE)
         sigma = flight_sigma(tf, duration)
         st.sigma = sigma
         rate = math.pi / duration if sigma < math.pi else 0.0

@@ -114,6 +114,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
     'raibert_integral': ParameterSpec(
         0.01, 0.0, 0.5, 's', 'per-hop integral gain of the foot placement on the hop speed error'
     ),
+    'swing_lead': ParameterSpec(
+        0.0,
+        0.0,
+        1.0,
+        's/m',
+        'the swing reaches its touch-down target early, by this share of the predicted '
+        'flight per m/s of commanded speed (at least half the flight is left; 0 = at touch-down)',
+    ),
     'max_leg_angle': ParameterSpec(
         0.5, 0.05, 1.2, 'rad', 'limit of the touch-down virtual leg angle from the vertical'
     ),
@@ -265,6 +273,7 @@ class ControlGains:
     leg_length_max: float
     raibert_gain: float
     raibert_integral: float
+    swing_lead: float
     max_leg_angle: float
     speed_limit: float
     apex_height: float
@@ -393,6 +402,10 @@ SEA_GAINS = {
     # off the model set the hop speed swinging +-0.2 m/s until a fall; at 0.07 random links
     # off by +-10 %, the torso by +-15 % and +-3 cm hop (scenarios.model_error)
     'raibert_gain': 0.07,
+    # The series-elastic leg lags its swing: ended at the touch-down, at 0.5 m/s it landed
+    # still swinging forward (foot at +1.25 m/s against the body's 0.46) and every impact
+    # slid at the cone's edge. Ending it 10 % of the flight early at 0.5 m/s leaves none.
+    'swing_lead': 0.2,
     'h_R': 0.015,  # smaller first hops from standing (0.03 overshot to 9 cm; as built fell)
 }
 """Overrides used with HypoSEA actuators (the simulator's jimi_sim_hyposea plant)."""

@@ -79,7 +79,8 @@ def test_apex_and_speed_command_steps_while_hopping_on_the_hyposeas():
 def test_a_10_cm_step_up_or_down_is_hopped_over_on_the_hyposeas_with_the_foot_pinned(height):
     """As built on jimi_sim_hyposea at an 8 cm apex and 0.3 m/s (scenarios.STEP_GAIT), the
     foot pinned where it lands (friction_slip off). With sliding simulated the step up
-    falls at this gait: the foot lands by the step's edge and slides (docs/CONTROL.md)."""
+    depends on where the foot meets the step's edge: half the speeds near this one fall
+    (docs/CONTROL.md)."""
     from jimi_sim.scenarios import step_up
 
     out = step_up('jimi_sim_hyposea', 'as_built', height, friction_slip=False)

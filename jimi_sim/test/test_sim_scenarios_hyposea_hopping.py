@@ -116,3 +116,30 @@ def test_the_hip_hold_keeps_the_stance_hip_torque_until_the_foot_is_off():
             held += 1
         assert held >= 1  # the foot was still loaded at the request
         assert steps[k + held][2] != stance_hip  # then the swing's own hip torque
+
+
+def _forward(swing_lead: float) -> scenarios.RunResult:
+    """0.5 m/s on the design robot (ramped in over 1.5-6.5 s, as `scenarios.speed`), 12 s."""
+    robot = load_robot('design')
+    gains = offline_gains(hyposea=True).with_updates({'swing_lead': swing_lead})
+    ctrl = CentroidalController(robot, gains)
+
+    def ramp(t, _plant, c):
+        c.set_speed_target(0.5 * min(max(t - 1.5, 0.0) / 5.0, 1.0))
+
+    return scenarios.run(scenarios.make_plant('jimi_sim_hyposea', robot), ctrl, 12.0, ramp)
+
+
+def test_forward_hopping_lands_inside_the_cone_with_the_swing_lead():
+    """A series-elastic leg lags its swing: planned to end at the touch-down, at 0.5 m/s it
+    lands still swinging forward and the impact slides at the cone's edge (or leaves it).
+    Ending the swing early (SEA_GAINS swing_lead) lands every hop inside the cone."""
+    lead, late = _forward(SEA_GAINS['swing_lead']), _forward(0.0)
+    for res in (lead, late):
+        assert not res.fallen, res.reason
+        assert res.mean_speed(8.0, 12.0) > 0.35  # [m/s] it hops forward
+    assert lead.cone_violations_steady == 0
+    assert late.cone_violations_steady >= 5, late.cone_violations_steady
+    # what still slides is the lift-off graze; the late swing's landings slid until they stuck
+    assert {s.ended_by for s in lead.slips if s.start >= lead.steady_from} == {'liftoff'}
+    assert sum(s.ended_by == 'stick' for s in late.slips if s.start >= late.steady_from) >= 5

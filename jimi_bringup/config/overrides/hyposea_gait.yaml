@@ -21,3 +21,4 @@
     apex_height: 0.06          # [m] [0.1]
     h_R: 0.015                 # [m] [0.03]
     raibert_gain: 0.07         # foot placement on the speed error: 0.1 overcorrects here [s] [0.1]
+    swing_lead: 0.2            # the lagging leg ends its swing early, per m/s commanded [s/m] [0]

@@ -55,6 +55,8 @@ centroidal_controller:
     raibert_integral: 0.01
     # the swing reaches its touch-down target early, by this share of the predicted flight per m/s of commanded speed (at least half the flight is left; 0 = at touch-down) [s/m] (0 .. 1)
     swing_lead: 0.0
+    # the landing torques replace the swing when the touch-down is due within this time (0 = two control periods; a series-elastic leg needs longer, docs/CONTROL.md) [s] (0 .. 0.05)
+    landing_hold: 0.0
     # limit of the touch-down virtual leg angle from the vertical [rad] (0.05 .. 1.2)
     max_leg_angle: 0.5
     # commanded forward speed is clamped here [m/s] (0 .. 3)

@@ -555,8 +555,11 @@ class CentroidalController:
         st.desired_grf_x = st.desired_grf_z = st.desired_com_torque = 0.0
         st.qp_status = int(QPStatus.NOT_RUN)
         foot_z, foot_zdot = float(snap.foot[1]), float(snap.foot_vel[1])
-        if foot_zdot < 0.0 and foot_z < -2.0 * foot_zdot / g.rate and tf > g.min_phase_time:
-            # Touch-down is due within two control periods: hold the torques that load the
+        landing = g.landing_hold if g.landing_hold > 0.0 else 2.0 / g.rate  # [s]
+        if foot_zdot < 0.0 and foot_z < -landing * foot_zdot and tf > g.min_phase_time:
+            # Touch-down is due within two control periods (or landing_hold: a series-elastic
+            # leg needs that long to reach them, else the swing's spring torques lift the
+            # foot off again just after the impact): hold the torques that load the
             # pinned foot lightly and vertically just after the impact (the stance solve (5.1)
             # at the post-impact velocity of the impact map (3.43)), not the swing torques, so
             # the rest of the period after a mid-period impact does not push the foot sideways.

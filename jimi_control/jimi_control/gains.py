@@ -122,6 +122,14 @@ PARAMETERS: dict[str, ParameterSpec] = {
         'the swing reaches its touch-down target early, by this share of the predicted '
         'flight per m/s of commanded speed (at least half the flight is left; 0 = at touch-down)',
     ),
+    'landing_hold': ParameterSpec(
+        0.0,
+        0.0,
+        0.05,
+        's',
+        'the landing torques replace the swing when the touch-down is due within this '
+        'time (0 = two control periods; a series-elastic leg needs longer, docs/CONTROL.md)',
+    ),
     'max_leg_angle': ParameterSpec(
         0.5, 0.05, 1.2, 'rad', 'limit of the touch-down virtual leg angle from the vertical'
     ),
@@ -274,6 +282,7 @@ class ControlGains:
     raibert_gain: float
     raibert_integral: float
     swing_lead: float
+    landing_hold: float
     max_leg_angle: float
     speed_limit: float
     apex_height: float

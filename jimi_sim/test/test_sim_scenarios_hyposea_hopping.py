@@ -143,3 +143,22 @@ def test_forward_hopping_lands_inside_the_cone_with_the_swing_lead():
     # what still slides is the lift-off graze; the late swing's landings slid until they stuck
     assert {s.ended_by for s in lead.slips if s.start >= lead.steady_from} == {'liftoff'}
     assert sum(s.ended_by == 'stick' for s in late.slips if s.start >= late.steady_from) >= 5
+
+
+def test_a_longer_landing_hold_keeps_the_landed_foot_down_at_an_8_cm_apex():
+    """At an 8 cm apex in place the springs still hold the swing's torques at the impact and
+    lift the landed foot off again; it re-touches ~1 ms later with ~0.001 N s, outside the
+    cone. The landing torques from 12 ms before the touch-down (landing_hold) keep it down."""
+    robot = load_robot('as_built')
+
+    def hop(landing_hold: float) -> scenarios.RunResult:
+        gains = offline_gains(hyposea=True).with_updates({'landing_hold': landing_hold})
+        ctrl = CentroidalController(robot, gains)
+        ctrl.set_apex_target(0.08)
+        return scenarios.run(scenarios.make_plant('jimi_sim_hyposea', robot), ctrl, 0.55 * 25)
+
+    held, plain = hop(0.012), hop(0.0)
+    for res in (held, plain):
+        assert not res.fallen, res.reason
+    assert plain.cone_violations_steady >= 3, plain.cone_violations_steady
+    assert held.cone_violations_steady == 0

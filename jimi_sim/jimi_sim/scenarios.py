@@ -376,12 +376,18 @@ def robot_off_its_model(robot: RobotParams, rng: np.random.Generator) -> RobotPa
     return robot_off_by(robot, mass, inertia, com_shift)
 
 
-def model_error(plant: str, robot_name: str, seed: int = 0, hops: int = 50):
-    """>= `hops` hops in place on a robot drawn off the controller's model (seed: the draw)."""
+def model_error(
+    plant: str, robot_name: str, seed: int = 0, hops: int = 50, friction_slip: bool | None = None
+):
+    """>= `hops` hops in place on a robot drawn off the controller's model (seed: the draw).
+
+    friction_slip: as in make_plant (None: the plant's default).
+    """
     model = load_robot(robot_name)
     truth = robot_off_its_model(model, np.random.default_rng(seed))
     ctrl = CentroidalController(model, plant_gains(plant))
-    res = run(make_plant(plant, truth), ctrl, duration=0.55 * (hops + 3))
+    terrain = make_plant(plant, truth, friction_slip=friction_slip)
+    res = run(terrain, ctrl, duration=0.55 * (hops + 3))
     out = _summary(res)
     out.update(
         seed=seed,
@@ -574,7 +580,8 @@ def main(argv: list[str] | None = None) -> int:
         '--friction-slip',
         choices=('on', 'off'),
         default=None,
-        help="step_up: the foot slides outside the cone (default: the plant's, on for HypoSEAs)",
+        help="step_up, model_error: the foot slides outside the cone (default: the plant's, "
+        'on for HypoSEAs)',
     )
     ap.add_argument(
         '--control-every', type=int, default=1, help='controller step every N periods [-]'
@@ -601,7 +608,8 @@ def main(argv: list[str] | None = None) -> int:
         slip = None if args.friction_slip is None else args.friction_slip == 'on'
         out = fn(args.plant, args.robot, args.height, slip)
     elif args.scenario == 'model_error':
-        out = fn(args.plant, args.robot, args.seed, args.hops)
+        slip = None if args.friction_slip is None else args.friction_slip == 'on'
+        out = fn(args.plant, args.robot, args.seed, args.hops, slip)
     else:
         out = fn(args.plant, args.robot)
     out = {'scenario': args.scenario, 'robot': args.robot, 'plant': args.plant, **out}

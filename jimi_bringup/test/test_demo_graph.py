@@ -260,14 +260,20 @@ def _held_real_time(result: dict) -> list[str]:
 
     On the wall clock, not lockstep: the simulation never waited for the graph. A factor under
     1 is a starved simulator, which is the host's capacity: under realtime:= the simulator
-    yields to the graph and the recorder by design (SCHED_FIFO 40 below 50 and 45).
+    yields to the graph and the recorder by design (SCHED_FIFO 40 below 50 and 45). Messages
+    the recorder counted as lost are a shortfall of the same kind (it is below the graph; 232
+    lost on a host at 489 us per period): counted, never silent, and judged with the host's
+    speed like the rest.
     """
     assert 'lockstep:=false' in result['command'].split(), result
     assert result['real_time_factor'] <= 1.1, result
-    assert result['messages_known_lost'] == 0 and result['messages_recorded'] > 10_000
+    assert result['messages_recorded'] > 10_000, result
+    slow = []
     if result['real_time_factor'] < 0.9:
-        return [f'real-time factor {result["real_time_factor"]} (needs >= 0.9)']
-    return []
+        slow.append(f'real-time factor {result["real_time_factor"]} (needs >= 0.9)')
+    if result['messages_known_lost'] != 0:
+        slow.append(f'recorder lost {result["messages_known_lost"]} messages (needs 0)')
+    return slow
 
 
 REAL_TIME_HOST_US = 280.0
